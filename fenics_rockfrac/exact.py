@@ -1,0 +1,87 @@
+"""Closed-form solutions used as initial data, boundary data and references.
+
+Plane waves of the first-order system: with travel direction k (unit), polarisation d (d = k
+for P, d perpendicular to k for S), speed c and profile g,
+
+    v(x, t) = A d g(xi),   sigma(x, t) = -(A / c) C : sym(d (x) k) g(xi),   xi = k.(x - x0) - c t.
+
+Written once over the op namespace: ``plane_wave`` returns NumPy arrays (component-first) or
+UFL expressions depending on its inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.ops import ops_for
+
+__all__ = ["interface_coefficients", "plane_wave", "profile"]
+
+
+def profile(xi: Any, kind: str, length: float) -> Any:
+    """Wave profile g: ``"sine"`` sin(2 pi xi / wavelength) or ``"gaussian"`` exp(-(xi/w)^2)."""
+    ops = ops_for(xi)
+    if kind == "sine":
+        return ops.sin(2.0 * math.pi * xi / length)
+    return ops.exp(-((xi / length) ** 2))
+
+
+def plane_wave(x: Any, t: Any, *, wave: str, angle_deg: float, amplitude: float, kind: str,
+               length: float, x0: tuple[float, float], rho: Any, lam: Any, mu: Any,
+               ) -> tuple[Any, Any]:
+    """Velocity and stress of a plane P or S wave at points x (2D) and time t.
+
+    Args:
+        x: Points: NumPy array of shape (2, ...) or a UFL SpatialCoordinate.
+        t: Time (float or UFL constant).
+        wave: ``"P"`` or ``"S"``.
+        angle_deg: Direction of travel, degrees from the x axis.
+        amplitude: Particle-velocity amplitude A (m/s).
+        kind: Profile, ``"sine"`` or ``"gaussian"``.
+        length: Wavelength (sine) or width (gaussian).
+        x0: A point on the wave's reference front.
+        rho: Density (number or UFL).
+        lam: Effective 2D Lame constant.
+        mu: Shear modulus.
+
+    Returns:
+        ``(v, sigma)``: for NumPy, v of shape (2, ...) and sigma of shape (2, 2, ...); for UFL,
+        a vector and a 2x2 tensor expression.
+    """
+    ops = ops_for(x, t, rho, lam, mu)
+    th = math.radians(angle_deg)
+    k = (math.cos(th), math.sin(th))
+    d = k if wave == "P" else (-math.sin(th), math.cos(th))
+    c = ops.sqrt((lam + 2 * mu) / rho) if wave == "P" else ops.sqrt(mu / rho)
+    xi = k[0] * (x[0] - x0[0]) + k[1] * (x[1] - x0[1]) - c * t
+    g = profile(xi, kind, length)
+    eps = [[0.5 * (d[i] * k[j] + d[j] * k[i]) for j in range(2)] for i in range(2)]
+    tr = eps[0][0] + eps[1][1]
+    C_eps = [[lam * tr * (i == j) + 2 * mu * eps[i][j] for j in range(2)] for i in range(2)]
+    scale = -amplitude / c * g
+    if ops.name == "ufl":
+        import ufl
+
+        v = ufl.as_vector([amplitude * d[0] * g, amplitude * d[1] * g])
+        sigma = ufl.as_matrix([[scale * C_eps[i][j] for j in range(2)] for i in range(2)])
+        return v, sigma
+    v = np.array([amplitude * d[0] * g, amplitude * d[1] * g])
+    sigma = np.array([[scale * C_eps[i][j] for j in range(2)] for i in range(2)])
+    return v, sigma
+
+
+def interface_coefficients(Z1: float, Z2: float) -> dict[str, float]:
+    """Normal-incidence reflection/transmission of a wave from impedance Z1 into Z2.
+
+    Returns:
+        Ratios to the incident amplitude of the reflected and transmitted velocity and stress.
+    """
+    return {
+        "v_reflected": (Z1 - Z2) / (Z1 + Z2),
+        "v_transmitted": 2 * Z1 / (Z1 + Z2),
+        "s_reflected": (Z2 - Z1) / (Z1 + Z2),
+        "s_transmitted": 2 * Z2 / (Z1 + Z2),
+    }

@@ -1,0 +1,110 @@
+"""Isotropic linear-elastic materials: moduli, wave speeds and impedances (MODEL.md section 1).
+
+In 2D the in-plane response is that of plane strain (default) or plane stress. Plane stress is
+plane strain with the effective Lame constant ``lambda* = 2 lambda mu / (lambda + 2 mu)``; every
+in-plane quantity below (``lam2d``, ``c_d``, ``Z_1``) uses the effective constant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["Material", "MaterialError"]
+
+
+class MaterialError(ValueError):
+    """A material parameter is out of its physical range."""
+
+
+@dataclass(frozen=True)
+class Material:
+    """An isotropic material given by (lambda, mu, rho); build it with a classmethod.
+
+    Attributes:
+        lam: First Lame constant (Pa), three-dimensional.
+        mu: Shear modulus (Pa).
+        rho: Mass density (kg/m^3).
+        plane: ``"strain"`` or ``"stress"``: the 2D reduction.
+    """
+
+    lam: float
+    mu: float
+    rho: float
+    plane: str = "strain"
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "mu", "rho"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise MaterialError(f"material.{name} = {value!r} must be a finite number")
+        if self.rho <= 0:
+            raise MaterialError(f"material.rho = {self.rho} must be > 0 (kg/m^3)")
+        if self.mu <= 0:
+            raise MaterialError(f"material.mu = {self.mu} must be > 0 (Pa)")
+        # Strong ellipticity in 3D: lambda + 2 mu/3 > 0  <=>  -1 < nu < 0.5.
+        if self.lam + 2.0 * self.mu / 3.0 <= 0:
+            raise MaterialError(
+                f"material: lambda = {self.lam}, mu = {self.mu} give nu = {self.nu:.4g}; "
+                "need -1 < nu < 0.5"
+            )
+        if self.plane not in ("strain", "stress"):
+            raise MaterialError(f"material.plane = {self.plane!r}; allowed: 'strain', 'stress'")
+
+    @classmethod
+    def from_young(cls, E: float, nu: float, rho: float, plane: str = "strain") -> Material:
+        """Material from Young's modulus E (Pa), Poisson ratio nu and density rho."""
+        for name, value in (("E", E), ("nu", nu), ("rho", rho)):
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise MaterialError(f"material.{name} = {value!r} must be a finite number")
+        if E <= 0:
+            raise MaterialError(f"material.E = {E} must be > 0 (Pa)")
+        if not -1.0 < nu < 0.5:
+            raise MaterialError(f"material.nu = {nu} must satisfy -1 < nu < 0.5")
+        if rho <= 0:
+            raise MaterialError(f"material.rho = {rho} must be > 0 (kg/m^3)")
+        lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+        mu = E / (2.0 * (1.0 + nu))
+        return cls(lam=lam, mu=mu, rho=rho, plane=plane)
+
+    @classmethod
+    def from_lame(cls, lam: float, mu: float, rho: float, plane: str = "strain") -> Material:
+        """Material from the Lame constants (Pa) and density rho."""
+        return cls(lam=lam, mu=mu, rho=rho, plane=plane)
+
+    @property
+    def E(self) -> float:
+        """Young's modulus (Pa)."""
+        return self.mu * (3.0 * self.lam + 2.0 * self.mu) / (self.lam + self.mu)
+
+    @property
+    def nu(self) -> float:
+        """Poisson's ratio."""
+        return self.lam / (2.0 * (self.lam + self.mu))
+
+    @property
+    def lam2d(self) -> float:
+        """Effective first Lame constant of the 2D model (plane strain: lambda)."""
+        if self.plane == "stress":
+            return 2.0 * self.lam * self.mu / (self.lam + 2.0 * self.mu)
+        return self.lam
+
+    @property
+    def c_d(self) -> float:
+        """Dilatational (P) wave speed of the 2D model, eq. (1)."""
+        return math.sqrt((self.lam2d + 2.0 * self.mu) / self.rho)
+
+    @property
+    def c_s(self) -> float:
+        """Shear (S) wave speed, eq. (1)."""
+        return math.sqrt(self.mu / self.rho)
+
+    @property
+    def Z_1(self) -> float:
+        """Normal impedance rho c_d, eq. (2)."""
+        return self.rho * self.c_d
+
+    @property
+    def Z_2(self) -> float:
+        """Tangential impedance rho c_s, eq. (2)."""
+        return self.rho * self.c_s

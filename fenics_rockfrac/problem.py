@@ -1,0 +1,369 @@
+"""Assemble a validated scene into a semi-discrete DG system M dq/dt = R(t, q).
+
+:class:`Elastodynamics` owns the mesh, the mixed DG space (v, sigma), the compiled right-hand
+side (a named sum of terms from :mod:`fenics_rockfrac.forms`), the block-diagonal inverse mass
+and the energy/power diagnostics. Time integrators only call :meth:`Elastodynamics.rhs`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import basix.ufl
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+import dolfinx
+from dolfinx import fem, la
+from dolfinx import mesh as dmesh
+from fenics_rockfrac import forms as F
+from fenics_rockfrac import interface as riemann
+from fenics_rockfrac.exact import plane_wave
+from fenics_rockfrac.material import Material
+from fenics_rockfrac.meshes import rectangle_mesh
+from fenics_rockfrac.timefunctions import from_spec
+from fenics_rockfrac.timestepping.massinv import BlockMass
+
+__all__ = ["Elastodynamics", "material_of", "stability_limit"]
+
+FREE_TAG = 1000
+
+
+def material_of(m: dict[str, Any], plane: str) -> Material:
+    """A :class:`Material` from a validated scene material table."""
+    if m.get("E") is not None:
+        return Material.from_young(m["E"], m["nu"], m["rho"], plane=plane)
+    return Material.from_lame(m["lam"], m["mu"], m["rho"], plane=plane)
+
+
+# Largest CFL number (dt c_d,max (2p+1) / h_min, h_min the smallest inscribed-circle diameter)
+# that is stable for every degree 1..4, per RK order. Calibrated from the eigenvalues of the
+# assembled operator (tests/test_stability.py re-checks it on unstructured meshes).
+CFL_LIMIT = {3: 0.55, 4: 0.6}
+
+
+def stability_limit(h_min: float, c_max: float, degree: int, rk_order: int) -> float:
+    """Largest stable explicit step, see ``CFL_LIMIT``."""
+    return CFL_LIMIT[rk_order] * h_min / (c_max * (2 * degree + 1))
+
+
+@dataclass
+class BoundaryPart:
+    """A tagged boundary part with its flux and load descriptors."""
+
+    index: int
+    tag: int
+    kind: str
+    name: str
+    g: Callable[[float], float] | None = None
+    g_const: Any = None
+    facets: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+
+
+class Elastodynamics:
+    """The DG velocity-stress system of one scene.
+
+    Args:
+        scene: A validated scene (see :mod:`fenics_rockfrac.scene`).
+        comm: MPI communicator.
+    """
+
+    def __init__(self, scene: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+        self.scene = scene
+        self.comm = comm
+        num = scene["numerics"]
+        self.degree = p = int(num["degree"])
+        self.rk_order = int(num["rk_order"])
+        self.terms: list[str] = []
+        self._build_mesh()
+        self._build_material()
+        Ve = basix.ufl.element("DG", "triangle", p, shape=(2,))
+        Se = basix.ufl.element("DG", "triangle", p, shape=(2, 2), symmetry=True)
+        self.W = fem.functionspace(self.msh, basix.ufl.mixed_element([Ve, Se]))
+        self.q = fem.Function(self.W, name="state")
+        self.t = fem.Constant(self.msh, 0.0)
+        self.dx = ufl.Measure("dx", self.msh, metadata={"quadrature_degree": 2 * p})
+        self.dS = ufl.Measure("dS", self.msh, metadata={"quadrature_degree": 2 * p})
+        self._tag_boundary()
+        self._build_forms()
+        self.mass = BlockMass(self.W, self._mass_form())
+        self._b = la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
+        self.h_min, self.c_max = self._min_size(), self._c_max
+        self.dt_limit = stability_limit(self.h_min, self.c_max, p, self.rk_order)
+
+    # --- set-up -------------------------------------------------------------------------
+    def _build_mesh(self) -> None:
+        g = self.scene["geometry"]
+        x0, y0 = g["origin"]
+        bps: list[tuple[float, float]] = []
+        for b in self.scene["boundary"]:
+            if b["interval"] is None:
+                continue
+            for c in b["interval"]:
+                side = b["side"]
+                pt = {"left": (x0, c), "right": (x0 + g["width"], c), "bottom": (c, y0),
+                      "top": (c, y0 + g["height"])}[side]
+                bps.append(pt)
+        self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
+                                  kind=g["mesh"], diagonal=g["diagonal"],
+                                  splits_x=g["splits_x"], splits_y=g["splits_y"], breakpoints=bps)
+        tdim = self.msh.topology.dim
+        self.msh.topology.create_entities(tdim - 1)
+        self.msh.topology.create_connectivity(tdim - 1, tdim)
+        self.num_cells_owned = self.msh.topology.index_map(tdim).size_local
+        self.num_cells = self.comm.allreduce(self.num_cells_owned, op=MPI.SUM)
+
+    def _build_material(self) -> None:
+        ms = self.scene["material"]
+        plane = ms["plane"]
+        base = material_of(ms, plane)
+        regions = [(r["box"], material_of(r, plane)) for r in ms["regions"]]
+        self.materials = [base] + [m for _, m in regions]
+        self._c_max = max(m.c_d for m in self.materials)
+        if not regions:
+            self.mat = F.MaterialFields(
+                rho=fem.Constant(self.msh, base.rho), lam=fem.Constant(self.msh, base.lam2d),
+                mu=fem.Constant(self.msh, base.mu))
+            return
+        Q = fem.functionspace(self.msh, ("DG", 0))
+        ncell = self.msh.topology.index_map(2).size_local + self.msh.topology.index_map(2).num_ghosts
+        mid = dmesh.compute_midpoints(self.msh, 2, np.arange(ncell, dtype=np.int32))
+        which = np.zeros(ncell, dtype=np.int32)
+        for i, (box, _) in enumerate(regions):
+            inside = ((mid[:, 0] >= box[0]) & (mid[:, 0] <= box[2])
+                      & (mid[:, 1] >= box[1]) & (mid[:, 1] <= box[3]))
+            which[inside] = i + 1
+        fields = []
+        for name, attr in (("rho", "rho"), ("lambda", "lam2d"), ("mu", "mu")):
+            f = fem.Function(Q, name=name)
+            vals = np.array([getattr(m, attr) for m in self.materials])
+            f.x.array[Q.dofmap.list[:, 0]] = vals[which]
+            fields.append(f)
+        self.mat = F.MaterialFields(*fields)
+
+    def _min_size(self) -> float:
+        """Smallest inscribed-circle diameter over owned cells, reduced over ranks."""
+        x = self.msh.geometry.x
+        cells = self.msh.geometry.dofmap[: self.num_cells_owned]
+        a, b, c = x[cells[:, 0], :2], x[cells[:, 1], :2], x[cells[:, 2], :2]
+        la_, lb, lc = (np.linalg.norm(b - c, axis=1), np.linalg.norm(c - a, axis=1),
+                       np.linalg.norm(a - b, axis=1))
+        area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+        d = 4.0 * area / (la_ + lb + lc)
+        local = float(d.min()) if d.size else math.inf
+        return float(self.comm.allreduce(local, op=MPI.MIN))
+
+    def _tag_boundary(self) -> None:
+        g = self.scene["geometry"]
+        x0, y0 = g["origin"]
+        x1, y1 = x0 + g["width"], y0 + g["height"]
+        tol = 1e-9 * max(g["width"], g["height"])
+        tdim = 2
+        bfacets = dmesh.exterior_facet_indices(self.msh.topology)
+        mid = dmesh.compute_midpoints(self.msh, tdim - 1, bfacets)
+        on_side = {
+            "left": (np.abs(mid[:, 0] - x0) < tol, mid[:, 1]),
+            "right": (np.abs(mid[:, 0] - x1) < tol, mid[:, 1]),
+            "bottom": (np.abs(mid[:, 1] - y0) < tol, mid[:, 0]),
+            "top": (np.abs(mid[:, 1] - y1) < tol, mid[:, 0]),
+        }
+        tags = np.full(bfacets.size, FREE_TAG, dtype=np.int32)
+        self.parts: list[BoundaryPart] = []
+        for i, b in enumerate(self.scene["boundary"]):
+            mask, s = on_side[b["side"]]
+            if b["interval"] is not None:
+                lo, hi = b["interval"]
+                mask = mask & (s >= lo) & (s <= hi)
+            tags[mask] = i + 1
+            part = BoundaryPart(index=i, tag=i + 1, kind=b["kind"],
+                                name=f"{b['kind']}[{i}]:{b['side']}")
+            if b["kind"] in ("traction", "pressure", "velocity"):
+                part.g = from_spec(b["time"])
+                part.g_const = fem.Constant(self.msh, part.g(0.0))
+            self.parts.append(part)
+        order = np.argsort(bfacets)
+        self.facet_tags = dmesh.meshtags(self.msh, tdim - 1, bfacets[order], tags[order])
+        self.ds = ufl.Measure("ds", self.msh, subdomain_data=self.facet_tags,
+                              metadata={"quadrature_degree": 2 * self.degree})
+        # Only parts that own facets somewhere contribute terms.
+        for part in self.parts:
+            part.facets = bfacets[tags == part.tag]
+        counts = self.comm.allreduce(np.array([p.facets.size for p in self.parts] +
+                                              [int(np.sum(tags == FREE_TAG))]), op=MPI.SUM)
+        self._part_counts = counts
+
+    def _exact(self, x: Any, t: Any) -> tuple[Any, Any]:
+        ini = self.scene["initial"]
+        length = ini["wavelength"] if ini["profile"] == "sine" else ini["width"]
+        return plane_wave(x, t, wave=ini["wave"], angle_deg=ini["angle"],
+                          amplitude=ini["amplitude"], kind=ini["profile"], length=length,
+                          x0=tuple(ini["x0"]), rho=self.mat.rho, lam=self.mat.lam,
+                          mu=self.mat.mu)
+
+    def _build_forms(self) -> None:
+        w, tau = ufl.TestFunctions(self.W)
+        v, sigma = ufl.split(self.q)
+        n = ufl.FacetNormal(self.msh)
+        mat = self.mat
+        Z1, Z2 = mat.Z1, mat.Z2
+        p = self.degree
+        terms: dict[str, Any] = {}
+        terms["volume"] = F.volume_term(v, sigma, w, tau, self.dx)
+        terms["interior-flux:bonded"] = F.interior_flux_term(v, sigma, w, tau, mat, n, self.dS)
+        work: list[Any] = []
+        radiated: list[Any] = []
+        x = ufl.SpatialCoordinate(self.msh)
+        s = ufl.dot(sigma, n)
+        if self._part_counts[-1] > 0:
+            flux = riemann.traction(s, v, Z1, Z2, ufl.as_vector([0.0, 0.0]), n)
+            terms["boundary:free"] = F.boundary_term(v, sigma, w, tau, flux, n,
+                                                     self.ds(FREE_TAG))
+        hi_q = {"quadrature_degree": 2 * p + 4}
+        for part, count in zip(self.parts, self._part_counts[:-1], strict=True):
+            if count == 0:
+                continue
+            b = self.scene["boundary"][part.index]
+            dsi = self.ds(part.tag)
+            if part.kind == "free":
+                flux = riemann.traction(s, v, Z1, Z2, ufl.as_vector([0.0, 0.0]), n)
+            elif part.kind == "traction":
+                S = part.g_const * ufl.as_vector([float(c) for c in b["value"]])
+                flux = riemann.traction(s, v, Z1, Z2, S, n)
+                work.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            elif part.kind == "pressure":
+                S = -part.g_const * float(b["pressure"]) * n
+                flux = riemann.traction(s, v, Z1, Z2, S, n)
+                work.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            elif part.kind == "velocity":
+                V = part.g_const * ufl.as_vector([float(c) for c in b["value"]])
+                flux = riemann.velocity(s, v, Z1, Z2, V, n)
+                work.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            elif part.kind == "absorbing":
+                flux = riemann.absorbing(s, v, Z1, Z2, n)
+                radiated.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            elif part.kind == "symmetry":
+                flux = riemann.symmetry(s, v, Z1, Z2, n)
+            elif part.kind == "exact":
+                v_ex, sig_ex = self._exact(x, self.t)
+                flux = riemann.exterior_state(s, v, Z1, Z2, ufl.dot(sig_ex, n), v_ex, n)
+                dsi = self.ds(part.tag, metadata=hi_q)
+                radiated.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            else:  # pragma: no cover - the scene validator refuses other kinds
+                raise ValueError(part.kind)
+            terms[f"boundary:{part.name}"] = F.boundary_term(v, sigma, w, tau, flux, n, dsi)
+        self.sources: list[tuple[Callable[[float], float], Any]] = []
+        dxq = ufl.Measure("dx", self.msh, metadata=hi_q)
+        for i, src in enumerate(self.scene["source"]):
+            g = from_spec(src["time"])
+            gc = fem.Constant(self.msh, g(0.0))
+            self.sources.append((g, gc))
+            r2 = (x[0] - src["x"][0]) ** 2 + (x[1] - src["x"][1]) ** 2
+            G = ufl.exp(-r2 / src["radius"] ** 2) / (math.pi * src["radius"] ** 2)
+            if src["kind"] == "point-force":
+                f = gc * G * ufl.as_vector([float(c) for c in src["force"]])
+            else:  # isotropic moment M0 I: equivalent body force -M0 grad G
+                f = -gc * float(src["moment"]) * ufl.grad(G)
+            terms[f"source:{src['kind']}[{i}]"] = F.source_term(f, w, dxq)
+            work.append(ufl.dot(f, v) * dxq)
+        self.term_forms = terms
+        self.terms = list(terms)
+        self.L = fem.form(sum(terms.values()))
+        self.work_form = fem.form(sum(work)) if work else None
+        self.radiated_form = fem.form(sum(radiated)) if radiated else None
+        # Energy-norm error against the exact solution (plane-wave scenes only).
+        self.error_form = None
+        if self.scene["initial"]["kind"] == "plane-wave":
+            v_ex, sig_ex = self._exact(x, self.t)
+            kin, strain = F.energy_density(v - v_ex, sigma - sig_ex, mat)
+            ek, es = F.energy_density(v_ex, sig_ex, mat)
+            self.error_form = (fem.form((kin + strain) * dxq), fem.form((ek + es) * dxq))
+
+    def _mass_form(self) -> fem.Form:
+        dv, dsig = ufl.TrialFunctions(self.W)
+        w, tau = ufl.TestFunctions(self.W)
+        return fem.form(F.mass_term(dv, dsig, w, tau, self.mat, self.dx))
+
+    # --- evaluation ---------------------------------------------------------------------
+    def set_time(self, t: float) -> None:
+        """Update the time constant and every load's time-function value."""
+        self.t.value = t
+        for part in self.parts:
+            if part.g is not None:
+                part.g_const.value = part.g(t)
+        for g, gc in self.sources:
+            gc.value = g(t)
+
+    def new_vector(self) -> la.Vector:
+        """A zero ghosted vector shaped like the state."""
+        return la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
+
+    def rhs(self, t: float, y: np.ndarray, out: la.Vector) -> float:
+        """out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
+        self.q.x.array[:] = y
+        self.set_time(t)
+        b = self._b
+        b.array[:] = 0.0
+        fem.assemble_vector(b.array, self.L)
+        b.scatter_reverse(la.InsertMode.add)
+        power = self.mass.owned_dot(y, b.array)
+        self.mass.solve(b.array, out)
+        return power
+
+    def boundary_rates(self) -> tuple[float, float]:
+        """Load work rate and radiated power at the current state (reduced)."""
+        w = fem.assemble_scalar(self.work_form) if self.work_form is not None else 0.0
+        r = fem.assemble_scalar(self.radiated_form) if self.radiated_form is not None else 0.0
+        return tuple(self.comm.allreduce(np.array([w, r]), op=MPI.SUM))  # type: ignore[return-value]
+
+    def energies(self, y: np.ndarray) -> tuple[float, float]:
+        """Kinetic and strain energy of state y (reduced over ranks)."""
+        return self.mass.energies(y, self.comm)
+
+    def initial_state(self) -> np.ndarray:
+        """The scene's initial state, L2-projected (energy inner product) onto the space."""
+        ini = self.scene["initial"]
+        y = self.new_vector()
+        if ini["kind"] == "rest":
+            return y.array.copy()
+        x = ufl.SpatialCoordinate(self.msh)
+        if ini["kind"] == "uniform":
+            sxx, syy, sxy = (float(c) for c in ini["sigma"])
+            v0 = ufl.as_vector([float(c) for c in ini["v"]])
+            s0 = ufl.as_matrix([[sxx, sxy], [sxy, syy]])
+        else:
+            v0, s0 = self._exact(x, 0.0)
+        w, tau = ufl.TestFunctions(self.W)
+        dxq = ufl.Measure("dx", self.msh, metadata={"quadrature_degree": 2 * self.degree + 4})
+        rhs = fem.form(F.mass_term(v0, s0, w, tau, self.mat, dxq))
+        b = la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
+        fem.assemble_vector(b.array, rhs)
+        b.scatter_reverse(la.InsertMode.add)
+        self.mass.solve(b.array, y)
+        return y.array.copy()
+
+    def error(self, y: np.ndarray, t: float) -> float:
+        """Relative energy-norm error against the plane-wave solution at time t."""
+        if self.error_form is None:
+            raise ValueError("no exact solution for this scene (initial.kind != 'plane-wave')")
+        self.q.x.array[:] = y
+        self.t.value = t
+        e = self.comm.allreduce(fem.assemble_scalar(self.error_form[0]), op=MPI.SUM)
+        r = self.comm.allreduce(fem.assemble_scalar(self.error_form[1]), op=MPI.SUM)
+        return math.sqrt(e / r)
+
+    @property
+    def num_dofs(self) -> int:
+        """Global number of degrees of freedom."""
+        im = self.W.dofmap.index_map
+        return im.size_global * self.W.dofmap.index_map_bs
+
+    def model_terms(self) -> list[str]:
+        """Names of the terms the right-hand side assembles."""
+        return list(self.terms)
+
+
+_ = dolfinx  # imported for its side effects on the dolfinx namespace

@@ -1,0 +1,430 @@
+"""Scenes: the TOML schema, loading, ``--set`` overrides, validation and the built-ins.
+
+A scene is a TOML file (or a built-in name, see ``rockfrac scenes``). Validation happens
+before any mesh is built and raises :class:`SceneError` with a one-line message naming the
+key, the value and what is allowed. The validated scene is a plain nested dict with every
+default filled in; ``rockfrac show NAME`` prints a built-in as TOML.
+
+Keys (units SI):
+
+- ``[scene]`` name, description, t_end (s, > 0)
+- ``[geometry]`` kind = "rectangle"; width, height, origin = [x0, y0]; h (target cell size);
+  mesh = "unstructured" (gmsh) | "structured"; diagonal ("right", "left", "crossed") for
+  structured meshes; splits_x, splits_y: lines embedded in the mesh (material boundaries)
+- ``[material]`` E, nu, rho or lam, mu, rho; plane = "strain" | "stress";
+  ``[[material.regions]]`` box = [x0, y0, x1, y1] with their own E, nu, rho (or lam, mu, rho)
+- ``[[boundary]]`` side = left|right|bottom|top, interval = [a, b] along the side (optional),
+  kind = free|traction|pressure|velocity|absorbing|symmetry|exact, value = [x, y]
+  (traction or velocity), pressure (Pa, positive pushes inward), time = {kind = constant|ramp|
+  ricker|table, ...}. Sides not listed are free surfaces.
+- ``[[source]]`` kind = point-force|explosive, x = [x, y], radius, force = [fx, fy] (N/m) or
+  moment (N, isotropic moment M0), time = {...}
+- ``[initial]`` kind = rest|uniform|plane-wave; uniform: v = [vx, vy],
+  sigma = [sxx, syy, sxy]; plane-wave: wave = P|S, angle (deg, direction of travel),
+  amplitude (m/s, particle velocity), profile = sine|gaussian, wavelength (sine) or width
+  (gaussian), x0 = [x, y] (a point on the initial front/centre)
+- ``[numerics]`` degree (1..4), rk_order (3 | 4), cfl (0 < cfl <= 1, of the stability limit), dt
+  (optional: a fixed step, refused above the limit)
+- ``[[probes]]`` name, x = [x, y]
+- ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
+  png, probe_every (steps)
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = ["SceneError", "builtin_names", "load_scene", "parse_set", "scene_to_toml", "validate"]
+
+
+class SceneError(ValueError):
+    """A scene is invalid; the message names the key and what is allowed."""
+
+
+# --- schema ---------------------------------------------------------------------------------
+# A field is (type, default, check, help); default REQUIRED means the key must be given.
+
+REQUIRED = object()
+Num = (int, float)
+
+
+def _pos(x: float) -> bool:
+    return x > 0
+
+
+def _nonneg(x: float) -> bool:
+    return x >= 0
+
+
+def _vec2(x: Any) -> bool:
+    return isinstance(x, list) and len(x) == 2 and all(_isnum(c) for c in x)
+
+
+def _isnum(x: Any) -> bool:
+    return isinstance(x, Num) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _choice(*allowed: str) -> tuple[Callable[[Any], bool], str]:
+    return (lambda x: x in allowed), "one of " + ", ".join(repr(a) for a in allowed)
+
+
+F = tuple[Any, Any, Callable[[Any], bool] | None, str]
+
+
+def _f(typ: Any, default: Any = REQUIRED, check: Any = None, allowed: str = "") -> F:
+    if isinstance(check, tuple):
+        check, allowed = check
+    return (typ, default, check, allowed)
+
+
+TIME = {
+    "kind": _f(str, "constant", _choice("constant", "ramp", "ricker", "table")),
+    "t_ramp": _f(Num, 0.0, _nonneg, ">= 0 (s)"),
+    "f0": _f(Num, 0.0, _nonneg, ">= 0 (Hz)"),
+    "t0": _f(Num, 0.0),
+    "t": _f(list, None),
+    "value": _f(list, None),
+}
+
+SCHEMA: dict[str, Any] = {
+    "scene": {
+        "name": _f(str, "unnamed"),
+        "description": _f(str, ""),
+        "t_end": _f(Num, REQUIRED, _pos, "> 0 (s)"),
+    },
+    "geometry": {
+        "kind": _f(str, "rectangle", _choice("rectangle")),
+        "width": _f(Num, 1.0, _pos, "> 0 (m)"),
+        "height": _f(Num, 1.0, _pos, "> 0 (m)"),
+        "origin": _f(list, [0.0, 0.0], _vec2, "[x0, y0]"),
+        "h": _f(Num, 0.1, _pos, "> 0 (m)"),
+        "mesh": _f(str, "unstructured", _choice("unstructured", "structured")),
+        "diagonal": _f(str, "right", _choice("right", "left", "crossed")),
+        "splits_x": _f(list, []),
+        "splits_y": _f(list, []),
+    },
+    "material": {
+        "E": _f(Num, None),
+        "nu": _f(Num, None),
+        "rho": _f(Num, REQUIRED),
+        "lam": _f(Num, None),
+        "mu": _f(Num, None),
+        "plane": _f(str, "strain", _choice("strain", "stress")),
+        "regions": [
+            {
+                "box": _f(list, REQUIRED),
+                "E": _f(Num, None),
+                "nu": _f(Num, None),
+                "rho": _f(Num, REQUIRED),
+                "lam": _f(Num, None),
+                "mu": _f(Num, None),
+            }
+        ],
+    },
+    "boundary": [
+        {
+            "side": _f(str, REQUIRED, _choice("left", "right", "bottom", "top")),
+            "interval": _f(list, None),
+            "kind": _f(
+                str,
+                REQUIRED,
+                _choice("free", "traction", "pressure", "velocity", "absorbing", "symmetry",
+                        "exact"),
+            ),
+            "value": _f(list, [0.0, 0.0], _vec2, "[x, y]"),
+            "pressure": _f(Num, 0.0),
+            "time": TIME,
+        }
+    ],
+    "source": [
+        {
+            "kind": _f(str, REQUIRED, _choice("point-force", "explosive")),
+            "x": _f(list, REQUIRED, _vec2, "[x, y]"),
+            "radius": _f(Num, REQUIRED, _pos, "> 0 (m)"),
+            "force": _f(list, [0.0, 0.0], _vec2, "[fx, fy]"),
+            "moment": _f(Num, 0.0),
+            "time": TIME,
+        }
+    ],
+    "initial": {
+        "kind": _f(str, "rest", _choice("rest", "uniform", "plane-wave")),
+        "v": _f(list, [0.0, 0.0], _vec2, "[vx, vy]"),
+        "sigma": _f(list, [0.0, 0.0, 0.0]),
+        "wave": _f(str, "P", _choice("P", "S")),
+        "angle": _f(Num, 0.0),
+        "amplitude": _f(Num, 1.0),
+        "profile": _f(str, "sine", _choice("sine", "gaussian")),
+        "wavelength": _f(Num, 1.0, _pos, "> 0 (m)"),
+        "width": _f(Num, 0.1, _pos, "> 0 (m)"),
+        "x0": _f(list, [0.0, 0.0], _vec2, "[x, y]"),
+    },
+    "numerics": {
+        "degree": _f(int, 2, lambda p: 1 <= p <= 4, "an integer 1..4"),
+        "rk_order": _f(int, 4, lambda k: k in (3, 4), "3 or 4"),
+        "cfl": _f(Num, 0.5, lambda c: 0 < c <= 1, "0 < cfl <= 1 (fraction of the limit)"),
+        "dt": _f(Num, 0.0, _nonneg, ">= 0 (s; 0 = from cfl)"),
+    },
+    "probes": [{"name": _f(str, REQUIRED), "x": _f(list, REQUIRED, _vec2, "[x, y]")}],
+    "output": {
+        "fields": _f(bool, True),
+        "every": _f(int, 0, _nonneg, ">= 0 steps"),
+        "png": _f(bool, True),
+        "probe_every": _f(int, 1, _pos, ">= 1 steps"),
+    },
+}
+
+LIST_SECTIONS = ("boundary", "source", "probes")
+
+
+def _typename(t: Any) -> str:
+    if t is Num:
+        return "a number"
+    return {str: "a string", int: "an integer", bool: "true/false", list: "a list"}.get(t, str(t))
+
+
+def _check_field(key: str, value: Any, spec: F) -> Any:
+    typ, _, check, allowed = spec
+    if typ is Num:
+        ok = _isnum(value)
+    elif typ is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif typ is float:
+        ok = _isnum(value)
+    else:
+        ok = isinstance(value, typ)
+    if not ok:
+        raise SceneError(f"{key} = {value!r}: expected {_typename(typ)}")
+    if check is not None and not check(value):
+        raise SceneError(f"{key} = {value!r}: allowed {allowed or 'values listed in the docs'}")
+    return float(value) if typ is Num else value
+
+
+def _validate_table(prefix: str, data: Any, schema: Mapping[str, Any]) -> dict[str, Any]:
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{prefix} = {data!r}: expected a table")
+    unknown = [k for k in data if k not in schema]
+    if unknown:
+        k = unknown[0]
+        raise SceneError(
+            f"unknown key {prefix + '.' if prefix else ''}{k}; allowed: {', '.join(schema)}"
+        )
+    out: dict[str, Any] = {}
+    for k, spec in schema.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(spec, dict):
+            out[k] = _validate_table(key, data.get(k, {}), spec)
+        elif isinstance(spec, list):
+            items = data.get(k, [])
+            if not isinstance(items, list):
+                raise SceneError(f"{key}: expected a list of tables ([[{key}]])")
+            out[k] = [_validate_table(f"{key}[{i}]", it, spec[0]) for i, it in enumerate(items)]
+        elif k in data:
+            out[k] = _check_field(key, data[k], spec)
+        elif spec[1] is REQUIRED:
+            raise SceneError(f"missing key {key} ({_typename(spec[0])}"
+                             + (f", {spec[3]}" if spec[3] else "") + ")")
+        else:
+            out[k] = copy.deepcopy(spec[1])
+    return out
+
+
+def _material_check(key: str, m: Mapping[str, Any]) -> None:
+    from fenics_rockfrac.material import Material, MaterialError
+
+    young = m.get("E") is not None or m.get("nu") is not None
+    lame = m.get("lam") is not None or m.get("mu") is not None
+    if young == lame:
+        raise SceneError(f"{key}: give either E and nu, or lam and mu (with rho)")
+    try:
+        if young:
+            if m.get("E") is None or m.get("nu") is None:
+                raise SceneError(f"{key}: E and nu must both be given")
+            Material.from_young(m["E"], m["nu"], m["rho"])
+        else:
+            if m.get("lam") is None or m.get("mu") is None:
+                raise SceneError(f"{key}: lam and mu must both be given")
+            Material.from_lame(m["lam"], m["mu"], m["rho"])
+    except MaterialError as e:
+        msg = str(e).replace("material", key, 1)
+        raise SceneError(msg) from None
+
+
+def _time_check(key: str, t: Mapping[str, Any]) -> None:
+    if t["kind"] == "ricker" and t["f0"] <= 0:
+        raise SceneError(f"{key}.f0 = {t['f0']}: a ricker time function needs f0 > 0 (Hz)")
+    if t["kind"] == "table":
+        tt, vv = t["t"], t["value"]
+        if not (isinstance(tt, list) and isinstance(vv, list) and len(tt) == len(vv) >= 2):
+            raise SceneError(f"{key}: a table needs lists t and value of equal length >= 2")
+        if not all(_isnum(x) for x in tt + vv):
+            raise SceneError(f"{key}: table entries must be numbers")
+        if any(b <= a for a, b in zip(tt, tt[1:], strict=False)):
+            raise SceneError(f"{key}.t: times must increase strictly")
+
+
+def validate(data: Mapping[str, Any]) -> dict[str, Any]:
+    """Validate a raw scene dict and fill in defaults.
+
+    Raises:
+        SceneError: naming the first offending key.
+    """
+    sc = _validate_table("", data, SCHEMA)
+    g = sc["geometry"]
+    x0, y0 = g["origin"]
+    W, H = g["width"], g["height"]
+    for name, lo, hi in (("splits_x", x0, x0 + W), ("splits_y", y0, y0 + H)):
+        for c in g[name]:
+            if not _isnum(c) or not lo < c < hi:
+                raise SceneError(f"geometry.{name} entry {c!r}: must lie strictly inside "
+                                 f"({lo}, {hi})")
+    if g["h"] > max(W, H):
+        raise SceneError(f"geometry.h = {g['h']}: must not exceed the domain size {max(W, H)}")
+    _material_check("material", sc["material"])
+    for i, r in enumerate(sc["material"]["regions"]):
+        key = f"material.regions[{i}]"
+        if not (len(r["box"]) == 4 and all(_isnum(c) for c in r["box"])
+                and r["box"][0] < r["box"][2] and r["box"][1] < r["box"][3]):
+            raise SceneError(f"{key}.box = {r['box']!r}: expected [x0, y0, x1, y1], x0<x1, y0<y1")
+        _material_check(key, r)
+    side_len = {"left": H, "right": H, "bottom": W, "top": W}
+    side_lo = {"left": y0, "right": y0, "bottom": x0, "top": x0}
+    has_exact = sc["initial"]["kind"] == "plane-wave"
+    for i, b in enumerate(sc["boundary"]):
+        key = f"boundary[{i}]"
+        _time_check(key + ".time", b["time"])
+        iv = b["interval"]
+        if iv is not None:
+            lo, L = side_lo[b["side"]], side_len[b["side"]]
+            if not (len(iv) == 2 and all(_isnum(c) for c in iv) and lo <= iv[0] < iv[1] <= lo + L):
+                raise SceneError(f"{key}.interval = {iv!r}: expected [a, b] with "
+                                 f"{lo} <= a < b <= {lo + L} along side {b['side']}")
+        if b["kind"] == "exact" and not has_exact:
+            raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
+                             f" (got {sc['initial']['kind']!r})")
+    for i, s in enumerate(sc["source"]):
+        _time_check(f"source[{i}].time", s["time"])
+    ini = sc["initial"]
+    if ini["kind"] == "uniform" and not (len(ini["sigma"]) == 3
+                                         and all(_isnum(c) for c in ini["sigma"])):
+        raise SceneError(f"initial.sigma = {ini['sigma']!r}: expected [sxx, syy, sxy]")
+    return sc
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenes."""
+    files = resources.files("fenics_rockfrac") / "scenes"
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_text(name: str) -> str:
+    """The TOML text of a built-in scene."""
+    path = resources.files("fenics_rockfrac") / "scenes" / f"{name}.toml"
+    if not path.is_file():
+        raise SceneError(f"unknown scene {name!r}; built-ins: {', '.join(builtin_names())}")
+    return path.read_text()
+
+
+def parse_set(items: list[str]) -> list[tuple[list[str], Any]]:
+    """Parse ``--set key=value`` items; values are TOML literals (strings may be bare)."""
+    out = []
+    for item in items:
+        if "=" not in item:
+            raise SceneError(f"--set {item!r}: expected key=value, e.g. numerics.degree=3")
+        key, raw = item.split("=", 1)
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        out.append((key.strip().split("."), value))
+    return out
+
+
+def _apply_set(data: dict[str, Any], path: list[str], value: Any) -> None:
+    node: Any = data
+    for i, part in enumerate(path[:-1]):
+        nxt = path[i + 1]
+        if isinstance(node, list):
+            try:
+                node = node[int(part)]
+            except (ValueError, IndexError):
+                raise SceneError(f"--set {'.'.join(path)}: no entry {part}") from None
+            continue
+        if part not in node:
+            node[part] = [] if part in LIST_SECTIONS and nxt.isdigit() else {}
+        node = node[part]
+    last = path[-1]
+    if isinstance(node, list):
+        try:
+            node[int(last)] = value
+        except (ValueError, IndexError):
+            raise SceneError(f"--set {'.'.join(path)}: no entry {last}") from None
+    else:
+        node[last] = value
+
+
+def load_scene(source: str | Path, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Load a built-in name or a TOML file, apply ``--set`` overrides and validate."""
+    text: str
+    src = str(source)
+    if src.endswith(".toml") or Path(src).exists():
+        p = Path(src)
+        if not p.is_file():
+            raise SceneError(f"scene file {src!r} not found")
+        text = p.read_text()
+    else:
+        text = builtin_text(src)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"scene {src!r} is not valid TOML: {e}") from None
+    for path, value in parse_set(overrides or []):
+        _apply_set(data, path, value)
+    return validate(data)
+
+
+def scene_to_toml(data: Mapping[str, Any]) -> str:
+    """Serialise a (validated or raw) scene dict as TOML."""
+    lines: list[str] = []
+
+    def val(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {val(x)}" for k, x in v.items() if x is not None) + " }"
+        return repr(v)
+
+    def table(name: str, d: Mapping[str, Any], array: bool = False) -> None:
+        lines.append(f"[[{name}]]" if array else f"[{name}]")
+        subs = []
+        for k, v in d.items():
+            if v is None:
+                continue
+            if isinstance(v, list) and v and isinstance(v[0], dict):
+                subs.append((k, v))
+            else:
+                lines.append(f"{k} = {val(v)}")
+        lines.append("")
+        for k, items in subs:
+            for it in items:
+                table(f"{name}.{k}", it, array=True)
+
+    for k, v in data.items():
+        if isinstance(v, list):
+            for it in v:
+                table(k, it, array=True)
+        elif isinstance(v, dict):
+            table(k, v)
+    return "\n".join(lines)

@@ -1,0 +1,59 @@
+"""Scalar time functions g(t) that scale boundary loads and sources.
+
+Each is a small callable built from a scene table ``{kind = ..., ...}``; see ``from_spec``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TimeFunction", "constant", "from_spec", "ramp", "ricker", "tabulated"]
+
+TimeFunction = Callable[[float], float]
+
+
+def constant() -> TimeFunction:
+    """g(t) = 1."""
+    return lambda t: 1.0
+
+
+def ramp(t_ramp: float) -> TimeFunction:
+    """Ramp-and-hold: g rises linearly from 0 at t = 0 to 1 at t_ramp, then stays 1."""
+    if t_ramp <= 0:
+        return lambda t: 1.0 if t >= 0 else 0.0
+    return lambda t: min(max(t / t_ramp, 0.0), 1.0)
+
+
+def ricker(f0: float, t0: float) -> TimeFunction:
+    """Ricker wavelet of peak frequency f0 centred at t0 (peak value 1 at t0)."""
+
+    def g(t: float) -> float:
+        a = (math.pi * f0 * (t - t0)) ** 2
+        return (1.0 - 2.0 * a) * math.exp(-a)
+
+    return g
+
+
+def tabulated(times: list[float], values: list[float]) -> TimeFunction:
+    """Piecewise-linear interpolation of (times, values), held constant outside."""
+    tt = np.asarray(times, dtype=float)
+    vv = np.asarray(values, dtype=float)
+    return lambda t: float(np.interp(t, tt, vv))
+
+
+def from_spec(spec: Mapping[str, Any]) -> TimeFunction:
+    """Build a time function from a validated scene table."""
+    kind = spec["kind"]
+    if kind == "constant":
+        return constant()
+    if kind == "ramp":
+        return ramp(float(spec["t_ramp"]))
+    if kind == "ricker":
+        return ricker(float(spec["f0"]), float(spec["t0"]))
+    if kind == "table":
+        return tabulated(spec["t"], spec["value"])
+    raise ValueError(f"time.kind = {kind!r}; allowed: constant, ramp, ricker, table")

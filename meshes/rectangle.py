@@ -1,0 +1,109 @@
+"""A rectangle with named sides, meshed by gmsh (unstructured) or structured triangles.
+
+Internal lines (``splits_x``, ``splits_y``: material boundaries, later pre-cut interfaces) and
+boundary breakpoints (ends of loaded patches) are made conforming, so that every material
+boundary and every patch end is a union of element edges.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from mpi4py import MPI
+
+import dolfinx
+import dolfinx.io.gmsh
+from dolfinx import mesh as dmesh
+
+__all__ = ["SIDES", "rectangle_mesh"]
+
+SIDES = ("left", "right", "bottom", "top")
+
+
+def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h: float,
+                    splits_x: Sequence[float], splits_y: Sequence[float],
+                    breakpoints: Sequence[tuple[float, float]]) -> dmesh.Mesh:
+    import gmsh
+
+    was_init = gmsh.isInitialized()
+    if not was_init:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    model = gmsh.model
+    model.add("rectangle")
+    try:
+        if comm.rank == 0:
+            occ = model.occ
+            rect = occ.addRectangle(x0, y0, 0.0, W, H)
+            tools: list[tuple[int, int]] = []
+            for c in splits_x:
+                a, b = occ.addPoint(c, y0, 0), occ.addPoint(c, y0 + H, 0)
+                tools.append((1, occ.addLine(a, b)))
+            for c in splits_y:
+                a, b = occ.addPoint(x0, c, 0), occ.addPoint(x0 + W, c, 0)
+                tools.append((1, occ.addLine(a, b)))
+            for px, py in breakpoints:
+                tools.append((0, occ.addPoint(px, py, 0)))
+            if tools:
+                occ.fragment([(2, rect)], tools)
+            occ.synchronize()
+            surfaces = [s[1] for s in model.getEntities(2)]
+            model.addPhysicalGroup(2, surfaces, tag=1)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h)
+            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+            gmsh.option.setNumber("Mesh.Algorithm", 6)
+            gmsh.option.setNumber("Mesh.RandomSeed", 1)
+            model.mesh.generate(2)
+        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)
+        data = dolfinx.io.gmsh.model_to_mesh(model, comm, 0, gdim=2, partitioner=partitioner)
+    finally:
+        model.remove()
+        if not was_init:
+            gmsh.finalize()
+    return data.mesh
+
+
+def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height: float,
+                   h: float, kind: str = "unstructured", diagonal: str = "right",
+                   splits_x: Sequence[float] = (), splits_y: Sequence[float] = (),
+                   breakpoints: Sequence[tuple[float, float]] = ()) -> dmesh.Mesh:
+    """Mesh the rectangle [x0, x0+width] x [y0, y0+height] with triangles of size about h.
+
+    Args:
+        comm: Communicator; the mesh is built on rank 0 and distributed.
+        origin: Lower-left corner (x0, y0).
+        width: Extent in x.
+        height: Extent in y.
+        h: Target element size.
+        kind: ``"unstructured"`` (gmsh) or ``"structured"`` (ceil(W/h) x ceil(H/h) squares,
+            each cut into triangles).
+        diagonal: Diagonal direction of structured meshes.
+        splits_x: x-coordinates of vertical lines to conform to.
+        splits_y: y-coordinates of horizontal lines to conform to.
+        breakpoints: Points on the boundary that must be mesh vertices.
+
+    Returns:
+        The distributed mesh, ghosted by shared facets (interior-facet integrals need it).
+    """
+    x0, y0 = float(origin[0]), float(origin[1])
+    if kind == "structured":
+        nx = max(1, int(np.ceil(width / h - 1e-9)))
+        ny = max(1, int(np.ceil(height / h - 1e-9)))
+        for c in splits_x:
+            if abs((c - x0) / width * nx - round((c - x0) / width * nx)) > 1e-9:
+                raise ValueError(f"geometry.splits_x {c} is not on a grid line of the "
+                                 f"structured {nx} x {ny} mesh; use mesh = 'unstructured'")
+        for c in splits_y:
+            if abs((c - y0) / height * ny - round((c - y0) / height * ny)) > 1e-9:
+                raise ValueError(f"geometry.splits_y {c} is not on a grid line of the "
+                                 f"structured {nx} x {ny} mesh; use mesh = 'unstructured'")
+        diag = {"right": dmesh.DiagonalType.right, "left": dmesh.DiagonalType.left,
+                "crossed": dmesh.DiagonalType.crossed}[diagonal]
+        return dmesh.create_rectangle(
+            comm, [np.array([x0, y0]), np.array([x0 + width, y0 + height])], [nx, ny],
+            dmesh.CellType.triangle, diagonal=diag, ghost_mode=dmesh.GhostMode.shared_facet)
+    return _gmsh_rectangle(comm, x0, y0, width, height, h, splits_x, splits_y, breakpoints)
