@@ -40,15 +40,20 @@ def material_of(m: dict[str, Any], plane: str) -> Material:
     return Material.from_lame(m["lam"], m["mu"], m["rho"], plane=plane)
 
 
-# Largest CFL number (dt c_d,max (2p+1) / h_min, h_min the smallest inscribed-circle diameter)
-# that is stable for every degree 1..4, per RK order. Calibrated from the eigenvalues of the
-# assembled operator (tests/test_stability.py re-checks it on unstructured meshes).
-CFL_LIMIT = {3: 0.55, 4: 0.6}
+# Stable Courant numbers dt c_d,max (2p+1) / h_min (h_min: smallest inscribed-circle diameter)
+# per (RK order, degree p). Measured from the eigenvalues of the assembled operator on
+# structured and unstructured meshes (the smallest over meshes: RK3 1.13/1.06/1.00/0.91,
+# RK4 1.26/1.18/1.12/1.01 for p = 1..4), then times ~0.85 for safety. tests/test_stability.py
+# re-measures the true limit and checks that it lies above these values.
+CFL_LIMIT = {
+    3: {1: 0.95, 2: 0.9, 3: 0.85, 4: 0.77},
+    4: {1: 1.05, 2: 1.0, 3: 0.95, 4: 0.85},
+}
 
 
 def stability_limit(h_min: float, c_max: float, degree: int, rk_order: int) -> float:
-    """Largest stable explicit step, see ``CFL_LIMIT``."""
-    return CFL_LIMIT[rk_order] * h_min / (c_max * (2 * degree + 1))
+    """Largest explicit step the solver accepts, from ``CFL_LIMIT`` and the smallest cell."""
+    return CFL_LIMIT[rk_order][degree] * h_min / (c_max * (2 * degree + 1))
 
 
 @dataclass
@@ -276,11 +281,20 @@ class Elastodynamics:
         self.radiated_form = fem.form(sum(radiated)) if radiated else None
         # Energy-norm error against the exact solution (plane-wave scenes only).
         self.error_form = None
-        if self.scene["initial"]["kind"] == "plane-wave":
+        if self.has_exact_solution:
             v_ex, sig_ex = self._exact(x, self.t)
             kin, strain = F.energy_density(v - v_ex, sigma - sig_ex, mat)
             ek, es = F.energy_density(v_ex, sig_ex, mat)
             self.error_form = (fem.form((kin + strain) * dxq), fem.form((ek + es) * dxq))
+
+    @property
+    def has_exact_solution(self) -> bool:
+        """True when the plane wave is the exact solution: one material, all sides 'exact'."""
+        sc = self.scene
+        sides = {b["side"] for b in sc["boundary"] if b["kind"] == "exact" and b["interval"] is None}
+        return (sc["initial"]["kind"] == "plane-wave" and not sc["material"]["regions"]
+                and not sc["source"] and sides == {"left", "right", "bottom", "top"}
+                and all(b["kind"] == "exact" for b in sc["boundary"]))
 
     def _mass_form(self) -> fem.Form:
         dv, dsig = ufl.TrialFunctions(self.W)

@@ -58,7 +58,7 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
             gmsh.option.setNumber("Mesh.Algorithm", 6)
             gmsh.option.setNumber("Mesh.RandomSeed", 1)
             model.mesh.generate(2)
-        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)
+        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
         data = dolfinx.io.gmsh.model_to_mesh(model, comm, 0, gdim=2, partitioner=partitioner)
     finally:
         model.remove()

@@ -1,0 +1,156 @@
+"""Run one scene: build the problem, step it, write every output.
+
+Whatever happens during stepping (an exception, Ctrl-C), the probes, the energy history and a
+summary with ``status`` are written for what was computed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from fenics_rockfrac.diagnostics import EnergyHistory, Probes, StateViews
+from fenics_rockfrac.io import FieldWriter, plot_state, write_csv, write_json
+from fenics_rockfrac.problem import Elastodynamics
+from fenics_rockfrac.scene import SceneError
+from fenics_rockfrac.timestepping import ExplicitRK
+
+__all__ = ["choose_dt", "run_scene"]
+
+
+def choose_dt(pb: Elastodynamics, t_end: float) -> tuple[float, int]:
+    """Step size and count: numerics.dt if given (refused above the limit), else cfl * limit."""
+    num = pb.scene["numerics"]
+    limit = pb.dt_limit
+    if num["dt"] > 0:
+        if num["dt"] > limit:
+            raise SceneError(
+                f"numerics.dt = {num['dt']:.4g} s exceeds the explicit stability limit "
+                f"{limit:.4g} s (RK{pb.rk_order}, degree {pb.degree}, smallest cell "
+                f"{pb.h_min:.3g} m, c_d = {pb.c_max:.4g} m/s); use numerics.dt <= {limit:.4g}"
+                " or numerics.dt = 0 with numerics.cfl")
+        dt = num["dt"]
+    else:
+        dt = num["cfl"] * limit
+    n = max(1, math.ceil(t_end / dt - 1e-12))
+    return t_end / n, n
+
+
+def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,
+              progress: bool = True) -> dict[str, Any]:
+    """Run a validated scene and write its outputs to ``out`` (None: write nothing).
+
+    Returns:
+        The summary dictionary (also written as out/summary.json).
+    """
+    wall0 = time.perf_counter()
+    outdir = Path(out) if out is not None else None
+    if outdir is not None and comm.rank == 0:
+        outdir.mkdir(parents=True, exist_ok=True)
+    pb = Elastodynamics(scene, comm)
+    t_end = scene["scene"]["t_end"]
+    dt, nsteps = choose_dt(pb, t_end)
+    views = StateViews(pb.W)
+    pr = scene["probes"]
+    probes = Probes(views, [p["name"] for p in pr],
+                    np.array([p["x"] for p in pr]).reshape(-1, 2))
+    outcfg = scene["output"]
+    y = pb.initial_state()
+    views.update(y)
+    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.boundary_rates)
+    hist = EnergyHistory()
+    kin0, str0 = pb.energies(y)
+    hist.record(0.0, kin0, str0, rk)
+    probes.record(0.0)
+    writer = None
+    if outdir is not None and outcfg["fields"]:
+        writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
+        writer.write(0.0)
+    status = "running"
+    t = 0.0
+    step = 0
+    bar = None
+    if progress and comm.rank == 0:
+        from tqdm import tqdm
+
+        bar = tqdm(total=nsteps, desc=scene["scene"]["name"], unit="step", leave=False)
+    try:
+        for step in range(1, nsteps + 1):
+            rk.step(t, y, dt)
+            t = step * dt
+            kin, strain = pb.energies(y)
+            if not math.isfinite(kin + strain):
+                raise FloatingPointError(f"non-finite energy at step {step}, t = {t:.6g} s")
+            hist.record(t, kin, strain, rk)
+            if step % outcfg["probe_every"] == 0 or step == nsteps:
+                views.update(y)
+                probes.record(t)
+            if writer is not None and outcfg["every"] and step % outcfg["every"] == 0:
+                views.update(y)
+                writer.write(t)
+            if bar is not None:
+                bar.update(1)
+        status = "completed"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except Exception as e:  # keep what was computed, then re-raise
+        status = f"failed: {e}"
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        views.update(y)
+        kin, strain = pb.energies(y)
+        summary: dict[str, Any] = {
+            "scene": scene["scene"]["name"],
+            "status": status,
+            "t_end": t_end,
+            "t": t,
+            "steps": step if status != "completed" else nsteps,
+            "dt": dt,
+            "dt_limit": pb.dt_limit,
+            "cells": pb.num_cells,
+            "dofs": pb.num_dofs,
+            "degree": pb.degree,
+            "rk_order": pb.rk_order,
+            "ranks": comm.size,
+            "h_min": pb.h_min,
+            "energies": {
+                "kinetic": kin,
+                "strain": strain,
+                "total": kin + strain,
+                "initial": kin0 + str0,
+                "work": rk.work,
+                "radiated": rk.radiated,
+                "dissipated": rk.dissipated,
+                "balance_residual": (kin + strain) - (kin0 + str0) - rk.work - rk.radiated
+                + rk.dissipated,
+            },
+            "model": pb.model_terms(),
+        }
+        if pb.error_form is not None:
+            summary["error_energy_rel"] = pb.error(y, t)
+        summary["wall_s"] = comm.allreduce(time.perf_counter() - wall0, op=MPI.MAX)
+        if outdir is not None:
+            if writer is not None:
+                if outcfg["every"] == 0 or nsteps % outcfg["every"] != 0:
+                    writer.write(t)
+                writer.close()
+            header, data = probes.table()
+            write_csv(outdir / "probes.csv", header, data, comm)
+            write_csv(outdir / "energy.csv", EnergyHistory.header, hist.array(), comm)
+            if outcfg["png"]:
+                plot_state(outdir / "final.png", views.v, views.sigma,
+                           f"{scene['scene']['name']}  t = {t:.4g} s")
+            write_json(outdir / "summary.json", summary, comm)
+    summary["_probes"] = probes
+    summary["_history"] = hist.array()
+    summary["_problem"] = pb
+    summary["_state"] = y
+    return summary
