@@ -7,6 +7,12 @@ PyPI wheel), which orders MPI initialisation correctly.
 
 from __future__ import annotations
 
+import os
+
+# Explicit DG stages are memory-bound batched small matmuls: BLAS threads only contend with
+# MPI ranks and pytest workers. Effective only if numpy was not imported before this package.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 try:  # the PyPI wheel's MPI/PETSc bootstrap; absent where dolfinx comes from conda or apt
     import dolfinx_solver  # noqa: F401
 except ImportError:  # pragma: no cover

@@ -45,8 +45,8 @@ class Material:
         # Strong ellipticity in 3D: lambda + 2 mu/3 > 0  <=>  -1 < nu < 0.5.
         if self.lam + 2.0 * self.mu / 3.0 <= 0:
             raise MaterialError(
-                f"material: lambda = {self.lam}, mu = {self.mu} give nu = {self.nu:.4g}; "
-                "need -1 < nu < 0.5"
+                f"material: lambda = {self.lam}, mu = {self.mu} give nu outside (-1, 0.5); "
+                "need lambda + 2 mu / 3 > 0"
             )
         if self.plane not in ("strain", "stress"):
             raise MaterialError(f"material.plane = {self.plane!r}; allowed: 'strain', 'stress'")

@@ -153,7 +153,7 @@ class Elastodynamics:
     def _min_size(self) -> float:
         """Smallest inscribed-circle diameter over owned cells, reduced over ranks."""
         x = self.msh.geometry.x
-        cells = self.msh.geometry.dofmap[: self.num_cells_owned]
+        cells = self.msh.geometry.dofmaps[0][: self.num_cells_owned]
         a, b, c = x[cells[:, 0], :2], x[cells[:, 1], :2], x[cells[:, 2], :2]
         la_, lb, lc = (np.linalg.norm(b - c, axis=1), np.linalg.norm(c - a, axis=1),
                        np.linalg.norm(a - b, axis=1))

@@ -1,0 +1,76 @@
+"""Shared helpers: scene dictionaries for the verification problems."""
+
+from __future__ import annotations
+
+import copy
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+ROCK = {"E": 65.0e9, "nu": 0.27, "rho": 2600.0}
+SIDES = ("left", "right", "bottom", "top")
+
+
+def deep_update(base: dict[str, Any], upd: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for k, v in upd.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_update(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def plane_wave_scene(**upd: Any) -> dict[str, Any]:
+    """A dimensionless plane-wave problem on the unit square, exact data on every side."""
+    base = {
+        "scene": {"name": "pw", "t_end": 0.25},
+        "geometry": {"h": 0.1, "mesh": "unstructured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "initial": {"kind": "plane-wave", "wave": "P", "angle": 30.0, "wavelength": 1.0},
+        "boundary": [{"side": s, "kind": "exact"} for s in SIDES],
+        "numerics": {"degree": 2, "rk_order": 4, "cfl": 0.5},
+        "output": {"fields": False, "png": False},
+    }
+    return deep_update(base, upd)
+
+
+def strip_scene(length: float = 1.0, height: float = 0.04, **upd: Any) -> dict[str, Any]:
+    """A 1D strip along x: symmetry top and bottom, a Gaussian P pulse moving +x."""
+    base = {
+        "scene": {"name": "strip", "t_end": 1.0e-4},
+        "geometry": {"width": length, "height": height, "h": 0.02, "mesh": "structured"},
+        "material": dict(ROCK),
+        "initial": {"kind": "plane-wave", "wave": "P", "angle": 0.0, "amplitude": 1.0,
+                    "profile": "gaussian", "width": 0.05, "x0": [0.3, 0.0]},
+        "boundary": [{"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"},
+                     {"side": "left", "kind": "absorbing"},
+                     {"side": "right", "kind": "absorbing"}],
+        "numerics": {"degree": 3, "rk_order": 4, "cfl": 0.5},
+        "output": {"fields": False, "png": False},
+    }
+    return deep_update(base, upd)
+
+
+def rockfrac(*args: str, nproc: int = 1, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the rockfrac command line (optionally under mpiexec) and capture its output."""
+    cmd = [str(BIN / "rockfrac"), *args]
+    if nproc > 1:
+        cmd = [str(BIN / "mpiexec"), "-n", str(nproc), *cmd]
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
+                          cwd=ROOT)
+
+
+@pytest.fixture
+def tmp_out(tmp_path: Path) -> Path:
+    return tmp_path / "out"
