@@ -1,0 +1,39 @@
+"""`mpiexec -n 2` reproduces the serial summary (energies to 1e-10 relative) and probes."""
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import rockfrac
+
+CASES = {
+    "plane-wave": ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5"],
+    "loaded-patch": ["--set", "geometry.h=0.01", "--set", "scene.t_end=1e-5"],
+    "bimaterial-bar": ["--set", "scene.t_end=3e-5", "--set", "numerics.degree=2"],
+}
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("scene", list(CASES))
+def test_two_ranks_reproduce_serial(scene, tmp_path):
+    runs = {}
+    for n in (1, 2):
+        out = tmp_path / f"n{n}"
+        r = rockfrac("run", scene, "--out", str(out), "--no-progress", *CASES[scene], nproc=n)
+        assert r.returncode == 0, r.stderr
+        runs[n] = (json.loads((out / "summary.json").read_text()),
+                   np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1))
+    s1, p1 = runs[1]
+    s2, p2 = runs[2]
+    assert s2["ranks"] == 2
+    for key in ("steps", "cells", "dofs", "dt", "model"):
+        assert s1[key] == s2[key]
+    for key, v1 in s1["energies"].items():
+        if key == "balance_residual":  # a difference of O(1) numbers: compare absolutely
+            assert abs(v1 - s2["energies"][key]) < 1e-10 * s1["energies"]["total"]
+            continue
+        assert v1 == pytest.approx(s2["energies"][key], rel=1e-10, abs=1e-300)
+    scale = np.abs(p1[:, 1:]).max(axis=0) + 1e-300
+    np.testing.assert_allclose(p2[:, 1:] / scale, p1[:, 1:] / scale, atol=1e-10)
+    np.testing.assert_array_equal(p1[:, 0], p2[:, 0])
