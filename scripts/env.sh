@@ -6,10 +6,18 @@ cd "$(dirname "$0")/.."
 VENV=.venv
 STAMP=$VENV/.rockfrac-installed
 
+# A candidate counts only if it runs and is >= 3.12 (pyenv shims exist on PATH even for
+# versions that are not selected, and fail when called).
+usable() {
+    "$1" -c 'import sys, venv; sys.exit(0 if sys.version_info >= (3, 12) else 1)' >/dev/null 2>&1
+}
+
 find_python() {
     local cand
     for cand in python3.13 python3.12; do
-        if command -v "$cand" >/dev/null 2>&1; then command -v "$cand"; return 0; fi
+        if command -v "$cand" >/dev/null 2>&1 && usable "$(command -v "$cand")"; then
+            command -v "$cand"; return 0
+        fi
     done
     local roots=()
     [ -n "${PYENV_ROOT:-}" ] && roots+=("$PYENV_ROOT/versions")
@@ -18,11 +26,12 @@ find_python() {
     for root in "${roots[@]}"; do
         [ -d "$root" ] || continue
         for dir in $(ls -1d "$root"/3.13* "$root"/3.12* 2>/dev/null | sort -rV); do
-            if [ -x "$dir/bin/python3" ]; then echo "$dir/bin/python3"; return 0; fi
+            if [ -x "$dir/bin/python3" ] && usable "$dir/bin/python3"; then
+                echo "$dir/bin/python3"; return 0
+            fi
         done
     done
-    if command -v python3 >/dev/null 2>&1 &&
-        python3 -c 'import sys; sys.exit(0 if sys.version_info >= (3, 12) else 1)'; then
+    if command -v python3 >/dev/null 2>&1 && usable "$(command -v python3)"; then
         command -v python3; return 0
     fi
     return 1
