@@ -23,6 +23,8 @@ from dolfinx import mesh as dmesh
 from fenics_rockfrac import forms as F
 from fenics_rockfrac import interface as riemann
 from fenics_rockfrac.exact import plane_wave
+from fenics_rockfrac.kernels import BulkOperator
+from fenics_rockfrac.kernels.mass import ReferenceMass
 from fenics_rockfrac.material import Material
 from fenics_rockfrac.meshes import rectangle_mesh
 from fenics_rockfrac.timefunctions import from_spec
@@ -94,9 +96,19 @@ class Elastodynamics:
         self.dx = ufl.Measure("dx", self.msh, metadata={"quadrature_degree": 2 * p})
         self.dS = ufl.Measure("dS", self.msh, metadata={"quadrature_degree": 2 * p})
         self._tag_boundary()
+        self.kernel = num["kernel"]
         self._build_forms()
-        self.mass = BlockMass(self.W, self._mass_form())
         self._b = la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
+        self.bulk: BulkOperator | None = None
+        if self.kernel == "ufl":
+            self.mass: BlockMass | ReferenceMass = BlockMass(self.W, self._mass_form())
+        else:
+            rho, lam, mu = self._cell_material()
+            self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu),
+                                     backend=self.kernel)
+            self.mass = ReferenceMass(self.bulk.ref, self.bulk.dofs, self.bulk.geo.nc_owned,
+                                      self.bulk.geo.detJ, rho, lam, mu, self.comm,
+                                      backend=self.kernel)
         self.h_min, self.c_max = self._min_size(), self._c_max
         self.dt_limit = stability_limit(self.h_min, self.c_max, p, self.rk_order)
 
@@ -149,6 +161,19 @@ class Elastodynamics:
             f.x.array[Q.dofmap.list[:, 0]] = vals[which]
             fields.append(f)
         self.mat = F.MaterialFields(*fields)
+
+    def _cell_material(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """rho, effective lambda and mu per local cell (owned then ghost)."""
+        tdim = 2
+        nc = (self.msh.topology.index_map(tdim).size_local
+              + self.msh.topology.index_map(tdim).num_ghosts)
+        out = []
+        for f in (self.mat.rho, self.mat.lam, self.mat.mu):
+            if isinstance(f, fem.Constant):
+                out.append(np.full(nc, float(f.value)))
+            else:
+                out.append(f.x.array[f.function_space.dofmap.list[:nc, 0]].copy())
+        return out[0], out[1], out[2]
 
     def _min_size(self) -> float:
         """Smallest inscribed-circle diameter over owned cells, reduced over ranks."""
@@ -276,7 +301,12 @@ class Elastodynamics:
             work.append(ufl.dot(f, v) * dxq)
         self.term_forms = terms
         self.terms = list(terms)
-        self.L = fem.form(sum(terms.values()))
+        bulk_terms = ("volume", "interior-flux:bonded")
+        if self.kernel == "ufl":
+            self.L: fem.Form | None = fem.form(sum(terms.values()))
+        else:  # volume and interior fluxes come from the bulk kernel (same terms, checked)
+            rest = [f for k, f in terms.items() if k not in bulk_terms]
+            self.L = fem.form(sum(rest)) if rest else None
         self.work_form = fem.form(sum(work)) if work else None
         self.radiated_form = fem.form(sum(radiated)) if radiated else None
         # Energy-norm error against the exact solution (plane-wave scenes only).
@@ -321,8 +351,13 @@ class Elastodynamics:
         self.set_time(t)
         b = self._b
         b.array[:] = 0.0
-        fem.assemble_vector(b.array, self.L)
-        b.scatter_reverse(la.InsertMode.add)
+        if self.bulk is not None:
+            self.bulk.apply(y, b.array)  # owned cells only, complete: no reverse scatter
+            if self.L is not None:  # boundary and source terms live on owned cells
+                fem.assemble_vector(b.array, self.L)
+        else:
+            fem.assemble_vector(b.array, self.L)
+            b.scatter_reverse(la.InsertMode.add)
         power = self.mass.owned_dot(y, b.array)
         self.mass.solve(b.array, out)
         return power

@@ -24,7 +24,8 @@ Keys (units SI):
   amplitude (m/s, particle velocity), profile = sine|gaussian, wavelength (sine) or width
   (gaussian), x0 = [x, y] (a point on the initial front/centre)
 - ``[numerics]`` degree (1..4), rk_order (3 | 4), cfl (0 < cfl <= 1, of the stability limit), dt
-  (optional: a fixed step, refused above the limit)
+  (optional: a fixed step, refused above the limit), kernel = "c" (compiled bulk operator and
+  mass, default) | "numpy" (their reference) | "ufl" (every term assembled by DOLFINx)
 - ``[[probes]]`` name, x = [x, y]
 - ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
   png, probe_every (steps)
@@ -169,6 +170,7 @@ SCHEMA: dict[str, Any] = {
         "rk_order": _f(int, 4, lambda k: k in (3, 4), "3 or 4"),
         "cfl": _f(Num, 0.5, lambda c: 0 < c <= 1, "0 < cfl <= 1 (fraction of the limit)"),
         "dt": _f(Num, 0.0, _nonneg, ">= 0 (s; 0 = from cfl)"),
+        "kernel": _f(str, "c", _choice("c", "numpy", "ufl")),
     },
     "probes": [{"name": _f(str, REQUIRED), "x": _f(list, REQUIRED, _vec2, "[x, y]")}],
     "output": {

@@ -8,19 +8,23 @@ import pytest
 from conftest import rockfrac
 
 CASES = {
-    "plane-wave": ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5"],
-    "loaded-patch": ["--set", "geometry.h=0.01", "--set", "scene.t_end=1e-5"],
-    "bimaterial-bar": ["--set", "scene.t_end=3e-5", "--set", "numerics.degree=2"],
+    "plane-wave": ("plane-wave", ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5"]),
+    "plane-wave-ufl": ("plane-wave", ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5",
+                                      "--set", "numerics.kernel='ufl'"]),
+    "loaded-patch": ("loaded-patch", ["--set", "geometry.h=0.01", "--set", "scene.t_end=1e-5"]),
+    "bimaterial-bar": ("bimaterial-bar", ["--set", "scene.t_end=3e-5",
+                                          "--set", "numerics.degree=2"]),
 }
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("scene", list(CASES))
-def test_two_ranks_reproduce_serial(scene, tmp_path):
+@pytest.mark.parametrize("case", list(CASES))
+def test_two_ranks_reproduce_serial(case, tmp_path):
+    scene, args = CASES[case]
     runs = {}
     for n in (1, 2):
         out = tmp_path / f"n{n}"
-        r = rockfrac("run", scene, "--out", str(out), "--no-progress", *CASES[scene], nproc=n)
+        r = rockfrac("run", scene, "--out", str(out), "--no-progress", *args, nproc=n)
         assert r.returncode == 0, r.stderr
         runs[n] = (json.loads((out / "summary.json").read_text()),
                    np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1))

@@ -1,0 +1,84 @@
+"""Each fast kernel equals its reference to round-off: bulk C == bulk NumPy == UFL assembly;
+reference-mass C == NumPy == blocks of the assembled UFL mass matrix."""
+
+import numpy as np
+import pytest
+
+from conftest import deep_update
+from fenics_rockfrac.kernels import BulkOperator
+from fenics_rockfrac.kernels.mass import ReferenceMass
+from fenics_rockfrac.problem import Elastodynamics
+from fenics_rockfrac.scene import validate
+from fenics_rockfrac.timestepping import BlockMass
+
+from dolfinx import fem
+
+SCENE = {
+    "scene": {"t_end": 1.0},
+    "geometry": {"h": 0.2, "splits_x": [0.5]},
+    "material": {"E": 3.0, "nu": 0.25, "rho": 1.3,
+                 "regions": [{"box": [0.5, 0.0, 1.0, 1.0], "E": 1.0, "nu": 0.3, "rho": 2.0}]},
+    "boundary": [{"side": "left", "kind": "absorbing"},
+                 {"side": "top", "interval": [0.2, 0.7], "kind": "pressure", "pressure": 1.0},
+                 {"side": "right", "kind": "symmetry"},
+                 {"side": "bottom", "kind": "velocity", "value": [0.1, 0.2]}],
+    "source": [{"kind": "explosive", "x": [0.3, 0.3], "radius": 0.1, "moment": 1.0}],
+}
+
+
+def _problem(p, kernel, **upd):
+    return Elastodynamics(validate(deep_update(SCENE, {"numerics": {"degree": p,
+                                                                    "kernel": kernel}, **upd})))
+
+
+@pytest.mark.parametrize("p", [1, 2, 3, 4])
+def test_bulk_kernels_equal_ufl(p):
+    pb = _problem(p, "ufl")
+    y = np.random.default_rng(p).normal(size=pb.q.x.array.size)
+    pb.q.x.array[:] = y
+    L = fem.form(pb.term_forms["volume"] + pb.term_forms["interior-flux:bonded"])
+    ref = np.zeros_like(y)
+    fem.assemble_vector(ref, L)
+    rho, lam, mu = pb._cell_material()
+    for backend in ("numpy", "c"):
+        op = BulkOperator(pb.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu), backend)
+        got = np.zeros_like(y)
+        op.apply(y, got)
+        assert np.max(np.abs(got - ref)) < 1e-13 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("p", [1, 3])
+def test_reference_mass_equals_assembled_blocks(p):
+    pb = _problem(p, "ufl")
+    dense = pb.mass
+    assert isinstance(dense, BlockMass)
+    rho, lam, mu = pb._cell_material()
+    op = BulkOperator(pb.W, np.ones_like(rho), np.ones_like(rho), "numpy")
+    y = np.random.default_rng(1).normal(size=pb.q.x.array.size)
+    out_ref = pb.new_vector()
+    dense.solve(y, out_ref)
+    e_ref = dense.energies(y, pb.comm)
+    for backend in ("numpy", "c"):
+        m = ReferenceMass(op.ref, op.dofs, op.geo.nc_owned, op.geo.detJ, rho, lam, mu, pb.comm,
+                          backend)
+        out = pb.new_vector()
+        m.solve(y, out)
+        np.testing.assert_allclose(out.array, out_ref.array, rtol=1e-11,
+                                   atol=1e-12 * np.abs(out_ref.array).max())
+        np.testing.assert_allclose(m.energies(y), e_ref, rtol=1e-12)
+
+
+@pytest.mark.parametrize("p", [1, 2])
+def test_full_rhs_identical_for_every_kernel_choice(p):
+    outs = {}
+    for kernel in ("ufl", "numpy", "c"):
+        pb = _problem(p, kernel)
+        y = np.random.default_rng(3).normal(size=pb.q.x.array.size)
+        out = pb.new_vector()
+        power = pb.rhs(0.05, y, out)
+        outs[kernel] = (out.array.copy(), power)
+    ref, pref = outs["ufl"]
+    for kernel in ("numpy", "c"):
+        got, pw = outs[kernel]
+        assert np.max(np.abs(got - ref)) < 1e-11 * np.max(np.abs(ref))
+        assert pw == pytest.approx(pref, rel=1e-11)
