@@ -347,7 +347,8 @@ class Elastodynamics:
 
     def rhs(self, t: float, y: np.ndarray, out: la.Vector) -> float:
         """out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
-        self.q.x.array[:] = y
+        if y is not self.q.x.array:  # integrators may stage directly in the state vector
+            self.q.x.array[:] = y
         self.set_time(t)
         b = self._b
         b.array[:] = 0.0

@@ -62,7 +62,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     outcfg = scene["output"]
     y = pb.initial_state()
     views.update(y)
-    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.boundary_rates)
+    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.boundary_rates, stage=pb.q.x)
     hist = EnergyHistory()
     kin0, str0 = pb.energies(y)
     hist.record(0.0, kin0, str0, rk)

@@ -1,135 +1,162 @@
-/* Bulk DG right-hand side on affine triangles: volume terms + bonded interior fluxes.
- * A transcription of BulkOperator._apply_numpy (the reference); see bulk.py for the layout.
- * Cell dofs: v (nb x 2) then sigma (nb x 3: xx, xy, yy), node-major. */
+/* Bulk DG kernels on affine triangles: volume terms + bonded interior fluxes, and the
+ * reference-structured mass (solve, energies). A transcription of the NumPy reference in
+ * bulk.py / mass.py; see there for the layout. Cell dofs: v (nb x 2) then sigma (nb x 3: xx, xy,
+ * yy), node-major. Inside a cell the kernels work on component-major copies (y[k][i]) so that
+ * every inner loop is a contiguous axpy over basis functions (vectorisable without
+ * reassociating sums, so results do not depend on the compiler's vector width).
+ *
+ * NB (scalar basis size) and NQ (facet Gauss points) are fixed at compile time, one module per
+ * degree, so that every loop has a constant trip count. */
 #include <stdint.h>
 #include <string.h>
 
-#define MAXNB 15
-#define MAXNQ 8
+#ifndef NB
+#error "compile with -DNB=<basis size> -DNQ=<facet points>"
+#endif
+#define ND (5 * NB)
 
-static void gather(const double *y, const int64_t *dofs, int nd, double *out)
+/* node-major cell values -> component-major y[5][NB] */
+static inline void load_cell(const double *y, const int64_t *dofs, double out[5][NB])
 {
-    for (int k = 0; k < nd; ++k)
-        out[k] = y[dofs[k]];
-}
-
-static void scatter_add(double *b, const int64_t *dofs, int nd, const double *r)
-{
-    for (int k = 0; k < nd; ++k)
-        b[dofs[k]] += r[k];
-}
-
-void bulk_volume(int nc_owned, int nb, const double *y, double *b, const int64_t *dofs,
-                 const double *D, const double *detJ, const double *Jinv)
-{
-    const int nd = 5 * nb;
-    double yc[5 * MAXNB], r[5 * MAXNB];
-    for (int c = 0; c < nc_owned; ++c)
+    for (int i = 0; i < NB; ++i)
     {
-        gather(y, dofs + (int64_t)c * nd, nd, yc);
-        const double *v = yc, *s = yc + 2 * nb;
-        const double *Ji = Jinv + 4 * (int64_t)c; /* Ji[r*2 + i] = dX_r/dx_i */
-        const double dJ = detJ[c];
-        for (int i = 0; i < nb; ++i)
-        {
-            double ds[2][3] = {{0, 0, 0}, {0, 0, 0}}, dv[2][2] = {{0, 0}, {0, 0}};
-            for (int rr = 0; rr < 2; ++rr)
-            {
-                const double *Dr = D + ((int64_t)rr * nb + i) * nb;
-                for (int j = 0; j < nb; ++j)
-                {
-                    const double d = Dr[j];
-                    ds[rr][0] += d * s[3 * j];
-                    ds[rr][1] += d * s[3 * j + 1];
-                    ds[rr][2] += d * s[3 * j + 2];
-                    dv[rr][0] += d * v[2 * j];
-                    dv[rr][1] += d * v[2 * j + 1];
-                }
-            }
-            const double wx0 = dJ * Ji[0], wx1 = dJ * Ji[2]; /* d/dx = sum_r Jinv[r,0] d/dX_r */
-            const double wy0 = dJ * Ji[1], wy1 = dJ * Ji[3];
-            double Sx[3], Sy[3], Vx[2], Vy[2];
-            for (int k = 0; k < 3; ++k)
-            {
-                Sx[k] = wx0 * ds[0][k] + wx1 * ds[1][k];
-                Sy[k] = wy0 * ds[0][k] + wy1 * ds[1][k];
-            }
-            for (int k = 0; k < 2; ++k)
-            {
-                Vx[k] = wx0 * dv[0][k] + wx1 * dv[1][k];
-                Vy[k] = wy0 * dv[0][k] + wy1 * dv[1][k];
-            }
-            r[2 * i] = Sx[0] + Sy[1];
-            r[2 * i + 1] = Sx[1] + Sy[2];
-            r[2 * nb + 3 * i] = Vx[0];
-            r[2 * nb + 3 * i + 1] = Vy[0] + Vx[1];
-            r[2 * nb + 3 * i + 2] = Vy[1];
-        }
-        scatter_add(b, dofs + (int64_t)c * nd, nd, r);
+        out[0][i] = y[dofs[2 * i]];
+        out[1][i] = y[dofs[2 * i + 1]];
+        out[2][i] = y[dofs[2 * NB + 3 * i]];
+        out[3][i] = y[dofs[2 * NB + 3 * i + 1]];
+        out[4][i] = y[dofs[2 * NB + 3 * i + 2]];
     }
 }
 
-/* bonded Riemann solution of one component, MODEL.md (3a)-(3b) */
-static inline void bonded1(double sp, double sm, double vp, double vm, double Zp, double Zm,
-                           double *s, double *v)
+static inline void add_cell(double *b, const int64_t *dofs, double r[5][NB])
 {
-    const double Zs = Zp + Zm;
-    *s = (Zm * sp + Zp * sm) / Zs + Zp * Zm * (vm - vp) / Zs;
-    *v = (sm - sp) / Zs + (Zp * vp + Zm * vm) / Zs;
+    for (int i = 0; i < NB; ++i)
+    {
+        b[dofs[2 * i]] += r[0][i];
+        b[dofs[2 * i + 1]] += r[1][i];
+        b[dofs[2 * NB + 3 * i]] += r[2][i];
+        b[dofs[2 * NB + 3 * i + 1]] += r[3][i];
+        b[dofs[2 * NB + 3 * i + 2]] += r[4][i];
+    }
 }
 
-void bulk_facets(int nf, int nc_owned, int nb, int nq, const double *y, double *b,
-                 const int64_t *dofs, const double *T, const double *qw, const int64_t *fc,
-                 const int64_t *flf, const int64_t *fo, const double *normal,
-                 const double *length, const double *Z1, const double *Z2)
+static inline void store_cell(double *b, const int64_t *dofs, double r[5][NB])
 {
-    const int nd = 5 * nb;
-    double yc[2][5 * MAXNB], r[5 * MAXNB];
-    double tr[2][MAXNQ][2], vq[2][MAXNQ][2], Fs[MAXNQ][2], Fv[MAXNQ][2];
+    for (int i = 0; i < NB; ++i)
+    {
+        b[dofs[2 * i]] = r[0][i];
+        b[dofs[2 * i + 1]] = r[1][i];
+        b[dofs[2 * NB + 3 * i]] = r[2][i];
+        b[dofs[2 * NB + 3 * i + 1]] = r[3][i];
+        b[dofs[2 * NB + 3 * i + 2]] = r[4][i];
+    }
+}
+
+/* Dt[r][j][i] = D_r[i][j] = int phi_i d(phi_j)/dX_r */
+void bulk_volume(int nc_owned, int nb_, const double *y, double *b, const int64_t *dofs,
+                 const double *Dt, const double *detJ, const double *Jinv)
+{
+    double u[5][NB], d[2][5][NB], r[5][NB];
+    for (int c = 0; c < nc_owned; ++c)
+    {
+        const int64_t *dc = dofs + (int64_t)c * ND;
+        load_cell(y, dc, u);
+        memset(d, 0, sizeof(d));
+        for (int rr = 0; rr < 2; ++rr)
+            for (int j = 0; j < NB; ++j)
+            {
+                const double *col = Dt + ((int64_t)rr * NB + j) * NB;
+                for (int k = 0; k < 5; ++k)
+                {
+                    const double ukj = u[k][j];
+                    for (int i = 0; i < NB; ++i)
+                        d[rr][k][i] += col[i] * ukj;
+                }
+            }
+        const double *Ji = Jinv + 4 * (int64_t)c; /* Ji[r*2 + i] = dX_r/dx_i */
+        const double dJ = detJ[c];
+        const double wx0 = dJ * Ji[0], wx1 = dJ * Ji[2]; /* d/dx = sum_r Jinv[r,0] d/dX_r */
+        const double wy0 = dJ * Ji[1], wy1 = dJ * Ji[3];
+        for (int i = 0; i < NB; ++i)
+        {
+            /* k: 0 vx, 1 vy, 2 sxx, 3 sxy, 4 syy */
+            const double sxx_x = wx0 * d[0][2][i] + wx1 * d[1][2][i];
+            const double sxy_x = wx0 * d[0][3][i] + wx1 * d[1][3][i];
+            const double sxy_y = wy0 * d[0][3][i] + wy1 * d[1][3][i];
+            const double syy_y = wy0 * d[0][4][i] + wy1 * d[1][4][i];
+            const double vx_x = wx0 * d[0][0][i] + wx1 * d[1][0][i];
+            const double vx_y = wy0 * d[0][0][i] + wy1 * d[1][0][i];
+            const double vy_x = wx0 * d[0][1][i] + wx1 * d[1][1][i];
+            const double vy_y = wy0 * d[0][1][i] + wy1 * d[1][1][i];
+            r[0][i] = sxx_x + sxy_y;
+            r[1][i] = sxy_x + syy_y;
+            r[2][i] = vx_x;
+            r[3][i] = vx_y + vy_x;
+            r[4][i] = vy_y;
+        }
+        add_cell(b, dc, r);
+    }
+}
+
+/* bonded Riemann solution of one component, MODEL.md (3a)-(3b), with the facet's impedance
+ * factors k = [Zm/Zs, Zp/Zs, Zp Zm/Zs, 1/Zs] precomputed (Zs = Zp + Zm) */
+static inline void bonded1(double sp, double sm, double vp, double vm, const double *k,
+                           double *s, double *v)
+{
+    *s = k[0] * sp + k[1] * sm + k[2] * (vm - vp);
+    *v = k[3] * (sm - sp) + k[1] * vp + k[0] * vm;
+}
+
+/* Tt[f][o][i][q] = Tq[f][o][q][i] = basis i at facet point q */
+void bulk_facets(int nf, int nc_owned, int nb_, int nq_, const double *y, double *b,
+                 const int64_t *dofs, const double *Tt, const double *Tq, const double *qw, const int64_t *fc,
+                 const int64_t *flf, const int64_t *fo, const double *normal,
+                 const double *length, const double *zk)
+{
+    double u[5][NB], r[5][NB];
+    double tr[2][5][NQ]; /* per side: vx, vy, tx, ty at the points (index 4 unused) */
+    double g[5][NQ];
     for (int f = 0; f < nf; ++f)
     {
         const double nx = normal[2 * f], ny = normal[2 * f + 1];
-        const double *Tside[2];
         for (int side = 0; side < 2; ++side)
         {
             const int64_t c = fc[2 * f + side];
-            gather(y, dofs + c * nd, nd, yc[side]);
-            const double *Ts = T + ((flf[2 * f + side] * 2 + fo[2 * f + side]) * nq) * nb;
-            Tside[side] = Ts;
-            const double *v = yc[side], *s = yc[side] + 2 * nb;
-            for (int q = 0; q < nq; ++q)
-            {
-                double a0 = 0, a1 = 0, sxx = 0, sxy = 0, syy = 0;
-                for (int i = 0; i < nb; ++i)
+            load_cell(y, dofs + c * ND, u);
+            const double *T = Tt + ((flf[2 * f + side] * 2 + fo[2 * f + side]) * NB) * NQ;
+            double a[5][NQ];
+            memset(a, 0, sizeof(a));
+            for (int i = 0; i < NB; ++i)
+                for (int k = 0; k < 5; ++k)
                 {
-                    const double t = Ts[q * nb + i];
-                    a0 += t * v[2 * i];
-                    a1 += t * v[2 * i + 1];
-                    sxx += t * s[3 * i];
-                    sxy += t * s[3 * i + 1];
-                    syy += t * s[3 * i + 2];
+                    const double uk = u[k][i];
+                    for (int q = 0; q < NQ; ++q)
+                        a[k][q] += T[i * NQ + q] * uk;
                 }
-                vq[side][q][0] = a0;
-                vq[side][q][1] = a1;
-                tr[side][q][0] = sxx * nx + sxy * ny;
-                tr[side][q][1] = sxy * nx + syy * ny;
+            for (int q = 0; q < NQ; ++q)
+            {
+                tr[side][0][q] = a[0][q];
+                tr[side][1][q] = a[1][q];
+                tr[side][2][q] = a[2][q] * nx + a[3][q] * ny;
+                tr[side][3][q] = a[3][q] * nx + a[4][q] * ny;
             }
         }
-        const int64_t c0 = fc[2 * f], c1 = fc[2 * f + 1];
-        for (int q = 0; q < nq; ++q)
+        double Fs[2][NQ], Fv[2][NQ];
+        const double *kn = zk + 8 * (int64_t)f, *kt = kn + 4;
+        for (int q = 0; q < NQ; ++q)
         {
             /* normal (n) and tangential (t = (-ny, nx)) parts */
             double s_n, v_n, s_t, v_t;
-            bonded1(tr[0][q][0] * nx + tr[0][q][1] * ny, tr[1][q][0] * nx + tr[1][q][1] * ny,
-                    vq[0][q][0] * nx + vq[0][q][1] * ny, vq[1][q][0] * nx + vq[1][q][1] * ny,
-                    Z1[c0], Z1[c1], &s_n, &v_n);
-            bonded1(-tr[0][q][0] * ny + tr[0][q][1] * nx, -tr[1][q][0] * ny + tr[1][q][1] * nx,
-                    -vq[0][q][0] * ny + vq[0][q][1] * nx, -vq[1][q][0] * ny + vq[1][q][1] * nx,
-                    Z2[c0], Z2[c1], &s_t, &v_t);
-            Fs[q][0] = s_n * nx - s_t * ny;
-            Fs[q][1] = s_n * ny + s_t * nx;
-            Fv[q][0] = v_n * nx - v_t * ny;
-            Fv[q][1] = v_n * ny + v_t * nx;
+            bonded1(tr[0][2][q] * nx + tr[0][3][q] * ny, tr[1][2][q] * nx + tr[1][3][q] * ny,
+                    tr[0][0][q] * nx + tr[0][1][q] * ny, tr[1][0][q] * nx + tr[1][1][q] * ny,
+                    kn, &s_n, &v_n);
+            bonded1(-tr[0][2][q] * ny + tr[0][3][q] * nx, -tr[1][2][q] * ny + tr[1][3][q] * nx,
+                    -tr[0][0][q] * ny + tr[0][1][q] * nx, -tr[1][0][q] * ny + tr[1][1][q] * nx,
+                    kt, &s_t, &v_t);
+            Fs[0][q] = s_n * nx - s_t * ny;
+            Fs[1][q] = s_n * ny + s_t * nx;
+            Fv[0][q] = v_n * nx - v_t * ny;
+            Fv[1][q] = v_n * ny + v_t * nx;
         }
         for (int side = 0; side < 2; ++side)
         {
@@ -138,95 +165,95 @@ void bulk_facets(int nf, int nc_owned, int nb, int nq, const double *y, double *
                 continue;
             const double sg = side == 0 ? 1.0 : -1.0;
             const double mx = sg * nx, my = sg * ny;
-            const double *Ts = Tside[side];
-            memset(r, 0, sizeof(double) * nd);
-            for (int q = 0; q < nq; ++q)
+            for (int q = 0; q < NQ; ++q)
             {
                 const double w = qw[q] * length[f];
-                const double dt0 = sg * (Fs[q][0] - tr[side][q][0]) * w;
-                const double dt1 = sg * (Fs[q][1] - tr[side][q][1]) * w;
-                const double dv0 = (Fv[q][0] - vq[side][q][0]) * w;
-                const double dv1 = (Fv[q][1] - vq[side][q][1]) * w;
-                const double gxx = mx * dv0, gxy = my * dv0 + mx * dv1, gyy = my * dv1;
-                for (int i = 0; i < nb; ++i)
-                {
-                    const double t = Ts[q * nb + i];
-                    r[2 * i] += t * dt0;
-                    r[2 * i + 1] += t * dt1;
-                    r[2 * nb + 3 * i] += t * gxx;
-                    r[2 * nb + 3 * i + 1] += t * gxy;
-                    r[2 * nb + 3 * i + 2] += t * gyy;
-                }
+                const double dt0 = sg * (Fs[0][q] - tr[side][2][q]) * w;
+                const double dt1 = sg * (Fs[1][q] - tr[side][3][q]) * w;
+                const double dv0 = (Fv[0][q] - tr[side][0][q]) * w;
+                const double dv1 = (Fv[1][q] - tr[side][1][q]) * w;
+                g[0][q] = dt0;
+                g[1][q] = dt1;
+                g[2][q] = mx * dv0;
+                g[3][q] = my * dv0 + mx * dv1;
+                g[4][q] = my * dv1;
             }
-            scatter_add(b, dofs + c * nd, nd, r);
+            /* lift with the (q, i) table: contiguous axpys over the basis */
+            const double *T = Tq + ((flf[2 * f + side] * 2 + fo[2 * f + side]) * NQ) * NB;
+            memset(r, 0, sizeof(r));
+            for (int q = 0; q < NQ; ++q)
+                for (int k = 0; k < 5; ++k)
+                {
+                    const double gk = g[k][q];
+                    for (int i = 0; i < NB; ++i)
+                        r[k][i] += T[q * NB + i] * gk;
+                }
+            add_cell(b, dofs + c * ND, r);
         }
     }
 }
 
 /* Block-diagonal mass on affine cells: M_c = detJ_c (M_ref (x) W_c), W_c = rho_c I_2 on v and
- * the 3x3 compliance weight on sigma. out = M^-1 b on owned cells. */
-void mass_solve(int nc_owned, int nb, const double *b, double *out, const int64_t *dofs,
+ * the 3x3 compliance weight on sigma. out = M^-1 b on owned cells (Minv symmetric). */
+void mass_solve(int nc_owned, int nb_, const double *b, double *out, const int64_t *dofs,
                 const double *Minv, const double *inv_rho_detJ, const double *Winv)
 {
-    const int nd = 5 * nb;
-    double bc[5 * MAXNB], r[5 * MAXNB];
+    double u[5][NB], a[5][NB], r[5][NB];
     for (int c = 0; c < nc_owned; ++c)
     {
-        const int64_t *dc = dofs + (int64_t)c * nd;
-        gather(b, dc, nd, bc);
+        const int64_t *dc = dofs + (int64_t)c * ND;
+        load_cell(b, dc, u);
+        memset(a, 0, sizeof(a));
+        for (int j = 0; j < NB; ++j)
+        {
+            const double *Mj = Minv + (int64_t)j * NB;
+            for (int k = 0; k < 5; ++k)
+            {
+                const double ukj = u[k][j];
+                for (int i = 0; i < NB; ++i)
+                    a[k][i] += Mj[i] * ukj;
+            }
+        }
         const double sv = inv_rho_detJ[c];
         const double *Wi = Winv + 9 * (int64_t)c; /* already divided by detJ */
-        for (int i = 0; i < nb; ++i)
+        for (int i = 0; i < NB; ++i)
         {
-            double a[5] = {0, 0, 0, 0, 0};
-            const double *Mi = Minv + (int64_t)i * nb;
-            for (int j = 0; j < nb; ++j)
-            {
-                const double m = Mi[j];
-                a[0] += m * bc[2 * j];
-                a[1] += m * bc[2 * j + 1];
-                a[2] += m * bc[2 * nb + 3 * j];
-                a[3] += m * bc[2 * nb + 3 * j + 1];
-                a[4] += m * bc[2 * nb + 3 * j + 2];
-            }
-            r[2 * i] = sv * a[0];
-            r[2 * i + 1] = sv * a[1];
+            r[0][i] = sv * a[0][i];
+            r[1][i] = sv * a[1][i];
             for (int k = 0; k < 3; ++k)
-                r[2 * nb + 3 * i + k] = Wi[3 * k] * a[2] + Wi[3 * k + 1] * a[3] + Wi[3 * k + 2] * a[4];
+                r[2 + k][i] = Wi[3 * k] * a[2][i] + Wi[3 * k + 1] * a[3][i] + Wi[3 * k + 2] * a[4][i];
         }
-        for (int k = 0; k < nd; ++k)
-            out[dc[k]] = r[k];
+        store_cell(out, dc, r);
     }
 }
 
 /* kinetic and strain energy 1/2 y^T M y over owned cells */
-void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
+void mass_energy(int nc_owned, int nb_, const double *y, const int64_t *dofs, const double *M,
                  const double *rho_detJ, const double *W, double *energies)
 {
-    const int nd = 5 * nb;
-    double yc[5 * MAXNB];
+    double u[5][NB], a[5][NB];
     double kin = 0.0, str = 0.0;
     for (int c = 0; c < nc_owned; ++c)
     {
-        gather(y, dofs + (int64_t)c * nd, nd, yc);
+        load_cell(y, dofs + (int64_t)c * ND, u);
+        memset(a, 0, sizeof(a));
+        for (int j = 0; j < NB; ++j)
+        {
+            const double *Mj = M + (int64_t)j * NB;
+            for (int k = 0; k < 5; ++k)
+            {
+                const double ukj = u[k][j];
+                for (int i = 0; i < NB; ++i)
+                    a[k][i] += Mj[i] * ukj;
+            }
+        }
         const double *Wc = W + 9 * (int64_t)c; /* already multiplied by detJ */
         double ek = 0.0, es = 0.0;
-        for (int i = 0; i < nb; ++i)
+        for (int i = 0; i < NB; ++i)
         {
-            double a[5] = {0, 0, 0, 0, 0};
-            const double *Mi = M + (int64_t)i * nb;
-            for (int j = 0; j < nb; ++j)
-            {
-                const double m = Mi[j];
-                a[0] += m * yc[2 * j];
-                a[1] += m * yc[2 * j + 1];
-                a[2] += m * yc[2 * nb + 3 * j];
-                a[3] += m * yc[2 * nb + 3 * j + 1];
-                a[4] += m * yc[2 * nb + 3 * j + 2];
-            }
-            ek += yc[2 * i] * a[0] + yc[2 * i + 1] * a[1];
+            ek += u[0][i] * a[0][i] + u[1][i] * a[1][i];
             for (int k = 0; k < 3; ++k)
-                es += yc[2 * nb + 3 * i + k] * (Wc[3 * k] * a[2] + Wc[3 * k + 1] * a[3] + Wc[3 * k + 2] * a[4]);
+                es += u[2 + k][i] * (Wc[3 * k] * a[2][i] + Wc[3 * k + 1] * a[3][i] + Wc[3 * k + 2] * a[4][i]);
         }
         kin += 0.5 * rho_detJ[c] * ek;
         str += 0.5 * es;

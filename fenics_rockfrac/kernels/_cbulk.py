@@ -17,17 +17,31 @@ __all__ = ["CBulk", "load_module"]
 _SRC = Path(__file__).with_name("_bulk.c")
 _CDEF = """
 void bulk_volume(int nc_owned, int nb, const double *y, double *b, const int64_t *dofs,
-                 const double *D, const double *detJ, const double *Jinv);
+                 const double *Dt, const double *detJ, const double *Jinv);
 void bulk_facets(int nf, int nc_owned, int nb, int nq, const double *y, double *b,
-                 const int64_t *dofs, const double *T, const double *qw, const int64_t *fc,
+                 const int64_t *dofs, const double *Tt, const double *Tq, const double *qw, const int64_t *fc,
                  const int64_t *flf, const int64_t *fo, const double *normal,
-                 const double *length, const double *Z1, const double *Z2);
+                 const double *length, const double *zk);
 void mass_solve(int nc_owned, int nb, const double *b, double *out, const int64_t *dofs,
                 const double *Minv, const double *inv_rho_detJ, const double *Winv);
 void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
                  const double *rho_detJ, const double *W, double *energies);
 """
-_module: Any = None
+_modules: dict[int, Any] = {}
+
+
+_FLAGS = ["-O3", "-march=native", "-fno-fast-math", "-std=c99"]
+
+
+def _cpu_id() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            lines = [ln for ln in f if ln.startswith(("model name", "flags"))][:2]
+        return "".join(lines) + " ".join(_FLAGS)
+    except OSError:  # pragma: no cover
+        import platform
+
+        return platform.processor() + " ".join(_FLAGS)
 
 
 def _cache_dir() -> Path:
@@ -36,23 +50,24 @@ def _cache_dir() -> Path:
     return Path(root)
 
 
-def load_module() -> Any:
-    """The compiled kernel module; compiled on first use into the cache (atomic rename)."""
-    global _module
-    if _module is not None:
-        return _module
+def load_module(degree: int) -> Any:
+    """The kernel module for a degree; compiled on first use into the cache (atomic rename)."""
+    if degree in _modules:
+        return _modules[degree]
     import cffi
 
-    src = _SRC.read_text()
-    tag = hashlib.sha256((src + _CDEF + sys.version).encode()).hexdigest()[:16]
-    name = f"_rockfrac_bulk_{tag}"
+    nb, nq = (degree + 1) * (degree + 2) // 2, degree + 1
+    src = f"#define NB {nb}\n#define NQ {nq}\n" + _SRC.read_text()
+    # -march=native: the binary is tied to this processor, so its identity is in the cache key
+    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
+    name = f"_rockfrac_bulk_p{degree}_{tag}"
     cache = _cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     found = sorted(cache.glob(f"{name}*.so"))
     if not found:
         ffi = cffi.FFI()
         ffi.cdef(_CDEF)
-        ffi.set_source(name, src, extra_compile_args=["-O3", "-fno-fast-math", "-std=c99"])
+        ffi.set_source(name, src, extra_compile_args=_FLAGS)
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             so = Path(ffi.compile(tmpdir=tmp, verbose=False))
             os.replace(so, cache / so.name)
@@ -61,36 +76,47 @@ def load_module() -> Any:
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    _module = mod
+    _modules[degree] = mod
     return mod
+
+
+def _impedance_factors(Z1: np.ndarray, Z2: np.ndarray, fc: np.ndarray) -> np.ndarray:
+    """Per interior facet [Zm/Zs, Zp/Zs, Zp Zm/Zs, 1/Zs] for the normal then tangential part."""
+    out = np.zeros((fc.shape[0], 8))
+    for k, Z in enumerate((Z1, Z2)):
+        Zp, Zm = Z[fc[:, 0]], Z[fc[:, 1]]
+        Zs = Zp + Zm
+        out[:, 4 * k: 4 * k + 4] = np.column_stack([Zm / Zs, Zp / Zs, Zp * Zm / Zs, 1.0 / Zs])
+    return np.ascontiguousarray(out)
 
 
 class CBulk:
     """Holds contiguous copies of the operator data and calls the C kernel."""
 
     def __init__(self, op: Any) -> None:
-        self.mod = load_module()
+        self.mod = load_module(op.ref.degree)
         ffi = self.mod.ffi
         geo, ref = op.geo, op.ref
         self.keep = {
             "dofs": np.ascontiguousarray(op.dofs, dtype=np.int64),
-            "D": np.ascontiguousarray(ref.D, dtype=float),
+            "D": np.ascontiguousarray(ref.D.transpose(0, 2, 1), dtype=float),  # Dt[r][j][i]
             "detJ": np.ascontiguousarray(geo.detJ[: geo.nc], dtype=float),
             "Jinv": np.ascontiguousarray(geo.Jinv, dtype=float),
-            "T": np.ascontiguousarray(ref.T, dtype=float),
+            "T": np.ascontiguousarray(ref.T.transpose(0, 1, 3, 2), dtype=float),  # Tt[f][o][i][q]
+            "Tq": np.ascontiguousarray(ref.T, dtype=float),  # Tq[f][o][q][i]
             "qw": np.ascontiguousarray(ref.qw, dtype=float),
             "fc": np.ascontiguousarray(geo.fc, dtype=np.int64),
             "flf": np.ascontiguousarray(geo.flf, dtype=np.int64),
             "fo": np.ascontiguousarray(geo.fo, dtype=np.int64),
             "n": np.ascontiguousarray(geo.n, dtype=float),
             "length": np.ascontiguousarray(geo.length, dtype=float),
-            "Z1": op.Z1, "Z2": op.Z2,
+            "zk": _impedance_factors(op.Z1, op.Z2, geo.fc),
         }
         self.p = {k: ffi.from_buffer(("int64_t *" if v.dtype == np.int64 else "double *"), v)
                   for k, v in self.keep.items()}
         self.nc_owned, self.nb, self.nq, self.nf = geo.nc_owned, ref.nb, ref.nq, geo.fc.shape[0]
-        if self.nb > 15 or self.nq > 8:
-            raise ValueError("C bulk kernel supports degree <= 4")
+        if self.nq != op.ref.degree + 1:
+            raise RuntimeError("facet quadrature size differs from the compiled NQ")
 
     def apply(self, y: np.ndarray, b: np.ndarray) -> None:
         """b += bulk residual of y (both float64, contiguous)."""
@@ -99,5 +125,4 @@ class CBulk:
         bp = ffi.from_buffer("double *", b)
         lib.bulk_volume(self.nc_owned, self.nb, yp, bp, p["dofs"], p["D"], p["detJ"], p["Jinv"])
         lib.bulk_facets(self.nf, self.nc_owned, self.nb, self.nq, yp, bp, p["dofs"], p["T"],
-                        p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"], p["Z1"],
-                        p["Z2"])
+                        p["Tq"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"], p["zk"])

@@ -47,6 +47,8 @@ class MeshGeometry:
         cells = f2c.array[offs[interior][:, None] + np.arange(2)[None, :]]
         keep = (cells[:, 0] < nc_owned) | (cells[:, 1] < nc_owned)
         interior, cells = interior[keep], cells[keep]
+        order = np.lexsort((cells.max(axis=1), cells.min(axis=1)))  # sweep cells in order
+        interior, cells = interior[order], cells[order]
         fg = dmesh.entities_to_geometry(msh, tdim - 1, interior.astype(np.int32))
         self.fc = cells.astype(np.int64)
         self.flf = np.zeros_like(self.fc)

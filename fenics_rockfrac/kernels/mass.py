@@ -62,7 +62,7 @@ class ReferenceMass:
         if backend == "c":
             from fenics_rockfrac.kernels._cbulk import load_module
 
-            self._mod = load_module()
+            self._mod = load_module(ref.degree)
             ffi = self._mod.ffi
             self._p = {k: ffi.from_buffer("int64_t *" if k == "dofs" else "double *",
                                           getattr(self, k))

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.blas import daxpy
 
 from dolfinx import la
 
@@ -47,18 +48,21 @@ class ExplicitRK:
         rhs: ``rhs(t, y_array, out_vector) -> power`` with out = M^-1 R(t, y).
         rates: Optional ``rates() -> (work_rate, radiated_rate)`` at the state of the last
             rhs call.
+        stage: Optional vector to hold the stage states (e.g. the problem's own state
+            Function's vector, so that the right-hand side needs no copy).
     """
 
     def __init__(self, order: int, new_vector: Callable[[], la.Vector],
                  rhs: Callable[[float, np.ndarray, la.Vector], float],
-                 rates: Callable[[], tuple[float, float]] | None = None) -> None:
+                 rates: Callable[[], tuple[float, float]] | None = None,
+                 stage: la.Vector | None = None) -> None:
         if order not in TABLEAUX:
             raise ValueError(f"numerics.rk_order = {order}; allowed: {sorted(TABLEAUX)}")
         self.tab = TABLEAUX[order]
         self.rhs = rhs
         self.rates = rates
         self.k = [new_vector() for _ in self.tab.b]
-        self.stage = new_vector()
+        self.stage = stage if stage is not None else new_vector()
         self.work = 0.0
         self.radiated = 0.0
         self.dissipated = 0.0
@@ -72,14 +76,14 @@ class ExplicitRK:
             ys[:] = y
             for j in range(i):
                 if A[i, j] != 0.0:
-                    ys += (dt * A[i, j]) * self.k[j].array
+                    daxpy(self.k[j].array, ys, a=dt * A[i, j])  # in place, no temporary
             power = self.rhs(t + c[i] * dt, ys, self.k[i])
             w, r = self.rates() if self.rates is not None else (0.0, 0.0)
             w_acc += b[i] * w
             r_acc += b[i] * r
             p_acc += b[i] * power
         for i in range(len(b)):
-            y += (dt * b[i]) * self.k[i].array
+            daxpy(self.k[i].array, y, a=dt * b[i])
         self.work += dt * w_acc
         self.radiated += dt * r_acc
         # power = work + radiated - dissipation (semi-discrete identity)
