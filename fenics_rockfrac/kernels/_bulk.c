@@ -15,41 +15,67 @@
 #endif
 #define ND (5 * NB)
 
-/* node-major cell values -> component-major y[5][NB] */
-static inline void load_cell(const double *y, const int64_t *dofs, double out[5][NB])
+/* Cell c's dofs: dofs[c*ND + k], or c*ND + k when dofs == NULL (contiguous DG layout). */
+#define DOF(dofs, c, k) ((dofs) ? (dofs)[(int64_t)(c) * ND + (k)] : (int64_t)(c) * ND + (k))
+
+/* node-major cell values -> component-major out[5][NB] */
+static inline void load_cell(const double *y, const int64_t *dofs, int64_t c, double out[5][NB])
 {
+    if (!dofs)
+    {
+        const double *p = y + c * ND;
+        for (int i = 0; i < NB; ++i)
+        {
+            out[0][i] = p[2 * i];
+            out[1][i] = p[2 * i + 1];
+            out[2][i] = p[2 * NB + 3 * i];
+            out[3][i] = p[2 * NB + 3 * i + 1];
+            out[4][i] = p[2 * NB + 3 * i + 2];
+        }
+        return;
+    }
     for (int i = 0; i < NB; ++i)
     {
-        out[0][i] = y[dofs[2 * i]];
-        out[1][i] = y[dofs[2 * i + 1]];
-        out[2][i] = y[dofs[2 * NB + 3 * i]];
-        out[3][i] = y[dofs[2 * NB + 3 * i + 1]];
-        out[4][i] = y[dofs[2 * NB + 3 * i + 2]];
+        out[0][i] = y[DOF(dofs, c, 2 * i)];
+        out[1][i] = y[DOF(dofs, c, 2 * i + 1)];
+        out[2][i] = y[DOF(dofs, c, 2 * NB + 3 * i)];
+        out[3][i] = y[DOF(dofs, c, 2 * NB + 3 * i + 1)];
+        out[4][i] = y[DOF(dofs, c, 2 * NB + 3 * i + 2)];
     }
 }
 
-static inline void add_cell(double *b, const int64_t *dofs, double r[5][NB])
+static inline void put_cell(double *b, const int64_t *dofs, int64_t c, double r[5][NB], int add)
 {
-    for (int i = 0; i < NB; ++i)
+    if (!dofs)
     {
-        b[dofs[2 * i]] += r[0][i];
-        b[dofs[2 * i + 1]] += r[1][i];
-        b[dofs[2 * NB + 3 * i]] += r[2][i];
-        b[dofs[2 * NB + 3 * i + 1]] += r[3][i];
-        b[dofs[2 * NB + 3 * i + 2]] += r[4][i];
+        double *p = b + c * ND;
+        if (add)
+            for (int i = 0; i < NB; ++i)
+            {
+                p[2 * i] += r[0][i];
+                p[2 * i + 1] += r[1][i];
+                p[2 * NB + 3 * i] += r[2][i];
+                p[2 * NB + 3 * i + 1] += r[3][i];
+                p[2 * NB + 3 * i + 2] += r[4][i];
+            }
+        else
+            for (int i = 0; i < NB; ++i)
+            {
+                p[2 * i] = r[0][i];
+                p[2 * i + 1] = r[1][i];
+                p[2 * NB + 3 * i] = r[2][i];
+                p[2 * NB + 3 * i + 1] = r[3][i];
+                p[2 * NB + 3 * i + 2] = r[4][i];
+            }
+        return;
     }
-}
-
-static inline void store_cell(double *b, const int64_t *dofs, double r[5][NB])
-{
     for (int i = 0; i < NB; ++i)
-    {
-        b[dofs[2 * i]] = r[0][i];
-        b[dofs[2 * i + 1]] = r[1][i];
-        b[dofs[2 * NB + 3 * i]] = r[2][i];
-        b[dofs[2 * NB + 3 * i + 1]] = r[3][i];
-        b[dofs[2 * NB + 3 * i + 2]] = r[4][i];
-    }
+        for (int k = 0; k < 5; ++k)
+        {
+            const int loc = k < 2 ? 2 * i + k : 2 * NB + 3 * i + (k - 2);
+            double *t = b + DOF(dofs, c, loc);
+            *t = add ? *t + r[k][i] : r[k][i];
+        }
 }
 
 /* Dt[r][j][i] = D_r[i][j] = int phi_i d(phi_j)/dX_r */
@@ -59,8 +85,7 @@ void bulk_volume(int nc_owned, int nb_, const double *y, double *b, const int64_
     double u[5][NB], d[2][5][NB], r[5][NB];
     for (int c = 0; c < nc_owned; ++c)
     {
-        const int64_t *dc = dofs + (int64_t)c * ND;
-        load_cell(y, dc, u);
+        load_cell(y, dofs, c, u);
         memset(d, 0, sizeof(d));
         for (int rr = 0; rr < 2; ++rr)
             for (int j = 0; j < NB; ++j)
@@ -94,7 +119,7 @@ void bulk_volume(int nc_owned, int nb_, const double *y, double *b, const int64_
             r[3][i] = vx_y + vy_x;
             r[4][i] = vy_y;
         }
-        add_cell(b, dc, r);
+        put_cell(b, dofs, c, r, 1);
     }
 }
 
@@ -107,31 +132,67 @@ static inline void bonded1(double sp, double sm, double vp, double vm, const dou
     *v = k[3] * (sm - sp) + k[1] * vp + k[0] * vm;
 }
 
-/* Tt[f][o][i][q] = Tq[f][o][q][i] = basis i at facet point q */
+/* Facet traces use only the NF = p + 1 basis functions of the facet's nodes (the others
+ * vanish on it): fn[f][m] is the m-th of them, Tf[f][o][q][m] its value at point q. */
+#define NF (NQ)
+
+static inline void load_facet(const double *y, const int64_t *dofs, int64_t c, const int64_t *fn,
+                              double out[5][NF])
+{
+    for (int m = 0; m < NF; ++m)
+    {
+        const int i = (int)fn[m];
+        out[0][m] = y[DOF(dofs, c, 2 * i)];
+        out[1][m] = y[DOF(dofs, c, 2 * i + 1)];
+        out[2][m] = y[DOF(dofs, c, 2 * NB + 3 * i)];
+        out[3][m] = y[DOF(dofs, c, 2 * NB + 3 * i + 1)];
+        out[4][m] = y[DOF(dofs, c, 2 * NB + 3 * i + 2)];
+    }
+}
+
+static inline void add_facet(double *b, const int64_t *dofs, int64_t c, const int64_t *fn,
+                             double r[5][NF])
+{
+    for (int m = 0; m < NF; ++m)
+    {
+        const int i = (int)fn[m];
+        b[DOF(dofs, c, 2 * i)] += r[0][m];
+        b[DOF(dofs, c, 2 * i + 1)] += r[1][m];
+        b[DOF(dofs, c, 2 * NB + 3 * i)] += r[2][m];
+        b[DOF(dofs, c, 2 * NB + 3 * i + 1)] += r[3][m];
+        b[DOF(dofs, c, 2 * NB + 3 * i + 2)] += r[4][m];
+    }
+}
+
 void bulk_facets(int nf, int nc_owned, int nb_, int nq_, const double *y, double *b,
-                 const int64_t *dofs, const double *Tt, const double *Tq, const double *qw, const int64_t *fc,
-                 const int64_t *flf, const int64_t *fo, const double *normal,
+                 const int64_t *dofs, const double *Tf, const int64_t *fnodes, const double *qw,
+                 const int64_t *fc, const int64_t *flf, const int64_t *fo, const double *normal,
                  const double *length, const double *zk)
 {
-    double u[5][NB], r[5][NB];
-    double tr[2][5][NQ]; /* per side: vx, vy, tx, ty at the points (index 4 unused) */
+    double u[5][NF], r[5][NF];
+    double tr[2][4][NQ]; /* per side: vx, vy, tx, ty at the points */
     double g[5][NQ];
     for (int f = 0; f < nf; ++f)
     {
         const double nx = normal[2 * f], ny = normal[2 * f + 1];
+        const double *Ts[2];
+        const int64_t *fns[2];
         for (int side = 0; side < 2; ++side)
         {
             const int64_t c = fc[2 * f + side];
-            load_cell(y, dofs + c * ND, u);
-            const double *T = Tt + ((flf[2 * f + side] * 2 + fo[2 * f + side]) * NB) * NQ;
+            const int64_t lf = flf[2 * f + side];
+            fns[side] = fnodes + lf * NF;
+            load_facet(y, dofs, c, fns[side], u);
+            const double *T = Tf + ((lf * 2 + fo[2 * f + side]) * NQ) * NF;
+            Ts[side] = T;
             double a[5][NQ];
-            memset(a, 0, sizeof(a));
-            for (int i = 0; i < NB; ++i)
+            for (int q = 0; q < NQ; ++q)
                 for (int k = 0; k < 5; ++k)
                 {
-                    const double uk = u[k][i];
-                    for (int q = 0; q < NQ; ++q)
-                        a[k][q] += T[i * NQ + q] * uk;
+                    double acc = 0.0;
+                    for (int m = 0; m < NF; ++m)
+                        acc += T[q * NF + m] * u[k][m];
+                    a[k][q] = acc;
                 }
             for (int q = 0; q < NQ; ++q)
             {
@@ -178,17 +239,16 @@ void bulk_facets(int nf, int nc_owned, int nb_, int nq_, const double *y, double
                 g[3][q] = my * dv0 + mx * dv1;
                 g[4][q] = my * dv1;
             }
-            /* lift with the (q, i) table: contiguous axpys over the basis */
-            const double *T = Tq + ((flf[2 * f + side] * 2 + fo[2 * f + side]) * NQ) * NB;
+            const double *T = Ts[side];
             memset(r, 0, sizeof(r));
             for (int q = 0; q < NQ; ++q)
                 for (int k = 0; k < 5; ++k)
                 {
                     const double gk = g[k][q];
-                    for (int i = 0; i < NB; ++i)
-                        r[k][i] += T[q * NB + i] * gk;
+                    for (int m = 0; m < NF; ++m)
+                        r[k][m] += T[q * NF + m] * gk;
                 }
-            add_cell(b, dofs + c * ND, r);
+            add_facet(b, dofs, c, fns[side], r);
         }
     }
 }
@@ -201,8 +261,7 @@ void mass_solve(int nc_owned, int nb_, const double *b, double *out, const int64
     double u[5][NB], a[5][NB], r[5][NB];
     for (int c = 0; c < nc_owned; ++c)
     {
-        const int64_t *dc = dofs + (int64_t)c * ND;
-        load_cell(b, dc, u);
+        load_cell(b, dofs, c, u);
         memset(a, 0, sizeof(a));
         for (int j = 0; j < NB; ++j)
         {
@@ -223,7 +282,7 @@ void mass_solve(int nc_owned, int nb_, const double *b, double *out, const int64
             for (int k = 0; k < 3; ++k)
                 r[2 + k][i] = Wi[3 * k] * a[2][i] + Wi[3 * k + 1] * a[3][i] + Wi[3 * k + 2] * a[4][i];
         }
-        store_cell(out, dc, r);
+        put_cell(out, dofs, c, r, 0);
     }
 }
 
@@ -235,7 +294,7 @@ void mass_energy(int nc_owned, int nb_, const double *y, const int64_t *dofs, co
     double kin = 0.0, str = 0.0;
     for (int c = 0; c < nc_owned; ++c)
     {
-        load_cell(y, dofs + (int64_t)c * ND, u);
+        load_cell(y, dofs, c, u);
         memset(a, 0, sizeof(a));
         for (int j = 0; j < NB; ++j)
         {

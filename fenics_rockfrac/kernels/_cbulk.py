@@ -19,8 +19,8 @@ _CDEF = """
 void bulk_volume(int nc_owned, int nb, const double *y, double *b, const int64_t *dofs,
                  const double *Dt, const double *detJ, const double *Jinv);
 void bulk_facets(int nf, int nc_owned, int nb, int nq, const double *y, double *b,
-                 const int64_t *dofs, const double *Tt, const double *Tq, const double *qw, const int64_t *fc,
-                 const int64_t *flf, const int64_t *fo, const double *normal,
+                 const int64_t *dofs, const double *Tf, const int64_t *fnodes, const double *qw,
+                 const int64_t *fc, const int64_t *flf, const int64_t *fo, const double *normal,
                  const double *length, const double *zk);
 void mass_solve(int nc_owned, int nb, const double *b, double *out, const int64_t *dofs,
                 const double *Minv, const double *inv_rho_detJ, const double *Winv);
@@ -80,6 +80,11 @@ def load_module(degree: int) -> Any:
     return mod
 
 
+def is_contiguous(dofs: np.ndarray) -> bool:
+    """True when cell c's dofs are exactly c * nd + [0, nd)."""
+    return bool(np.array_equal(dofs.ravel(), np.arange(dofs.size)))
+
+
 def _impedance_factors(Z1: np.ndarray, Z2: np.ndarray, fc: np.ndarray) -> np.ndarray:
     """Per interior facet [Zm/Zs, Zp/Zs, Zp Zm/Zs, 1/Zs] for the normal then tangential part."""
     out = np.zeros((fc.shape[0], 8))
@@ -102,8 +107,8 @@ class CBulk:
             "D": np.ascontiguousarray(ref.D.transpose(0, 2, 1), dtype=float),  # Dt[r][j][i]
             "detJ": np.ascontiguousarray(geo.detJ[: geo.nc], dtype=float),
             "Jinv": np.ascontiguousarray(geo.Jinv, dtype=float),
-            "T": np.ascontiguousarray(ref.T.transpose(0, 1, 3, 2), dtype=float),  # Tt[f][o][i][q]
-            "Tq": np.ascontiguousarray(ref.T, dtype=float),  # Tq[f][o][q][i]
+            "Tf": np.ascontiguousarray(ref.Tf, dtype=float),  # Tf[f][o][q][m]
+            "fnodes": np.ascontiguousarray(ref.facet_nodes, dtype=np.int64),
             "qw": np.ascontiguousarray(ref.qw, dtype=float),
             "fc": np.ascontiguousarray(geo.fc, dtype=np.int64),
             "flf": np.ascontiguousarray(geo.flf, dtype=np.int64),
@@ -114,6 +119,8 @@ class CBulk:
         }
         self.p = {k: ffi.from_buffer(("int64_t *" if v.dtype == np.int64 else "double *"), v)
                   for k, v in self.keep.items()}
+        if is_contiguous(op.dofs):  # the usual DG layout: address cells without an index array
+            self.p["dofs"] = ffi.NULL
         self.nc_owned, self.nb, self.nq, self.nf = geo.nc_owned, ref.nb, ref.nq, geo.fc.shape[0]
         if self.nq != op.ref.degree + 1:
             raise RuntimeError("facet quadrature size differs from the compiled NQ")
@@ -124,5 +131,5 @@ class CBulk:
         yp = ffi.from_buffer("double *", y)
         bp = ffi.from_buffer("double *", b)
         lib.bulk_volume(self.nc_owned, self.nb, yp, bp, p["dofs"], p["D"], p["detJ"], p["Jinv"])
-        lib.bulk_facets(self.nf, self.nc_owned, self.nb, self.nq, yp, bp, p["dofs"], p["T"],
-                        p["Tq"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"], p["zk"])
+        lib.bulk_facets(self.nf, self.nc_owned, self.nb, self.nq, yp, bp, p["dofs"], p["Tf"],
+                        p["fnodes"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"], p["zk"])

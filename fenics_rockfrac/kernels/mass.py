@@ -67,6 +67,10 @@ class ReferenceMass:
             self._p = {k: ffi.from_buffer("int64_t *" if k == "dofs" else "double *",
                                           getattr(self, k))
                        for k in ("dofs", "M", "Minv", "rho_detJ", "inv_rho_detJ", "W", "Winv")}
+            from fenics_rockfrac.kernels._cbulk import is_contiguous
+
+            if is_contiguous(self.dofs):
+                self._p["dofs"] = ffi.NULL
             self._e = np.zeros(2)
 
     def solve(self, b: np.ndarray, out: la.Vector) -> None:

@@ -49,5 +49,19 @@ class ReferenceOperators:
             for o, ss in enumerate((s, 1.0 - s)):
                 X = REF_VERTS[a] + ss[:, None] * (REF_VERTS[b] - REF_VERTS[a])
                 T[f, o] = el.tabulate(0, X)[0, :, :, 0]
+        # Only the p + 1 Lagrange functions of the facet's own nodes are nonzero on a facet (the
+        # others vanish at p + 1 points of a degree-p restriction); store which, and drop the
+        # round-off of the rest so that every kernel skips them alike.
+        nodes = []
+        for f in range(3):
+            on = np.flatnonzero(np.abs(T[f]).max(axis=(0, 1)) > 1e-10)
+            if on.size != degree + 1:
+                raise RuntimeError(f"facet {f}: {on.size} nonzero basis traces, expected {degree + 1}")
+            off = np.setdiff1d(np.arange(self.nb), on)
+            T[f][:, :, off] = 0.0
+            nodes.append(on)
+        self.facet_nodes = np.array(nodes, dtype=np.int64)  # (3, p + 1)
         self.T = T
+        # compressed tables Tf[f, o, q, m] = T[f, o, q, facet_nodes[f, m]]
+        self.Tf = np.array([T[f][:, :, self.facet_nodes[f]] for f in range(3)])
         self.Minv = np.linalg.inv(self.M)
