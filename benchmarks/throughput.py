@@ -74,9 +74,9 @@ def _median_time(f, inner: int, repeats: int) -> tuple[float, list[float]]:
 
 def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
     """Time RHS and RK4 step for one configuration (collective under MPI)."""
-    import fenics_rockfrac  # noqa: F401
     from mpi4py import MPI
 
+    import fenics_rockfrac  # noqa: F401
     from fenics_rockfrac.problem import Elastodynamics
     from fenics_rockfrac.scene import validate
     from fenics_rockfrac.timestepping import ExplicitRK
@@ -198,7 +198,8 @@ def main() -> None:
     for r in data["rows"]:
         print(f"{r['ranks']:5d} {r['kernel']:>6} {r['degree']:d} {r['cells']:7d} {r['dofs']:8d} "
               f"{r['rhs_per_s']:7.1f} {r['dof_rhs_per_s'] / 1e6:12.1f} "
-              f"{r['dof_stage_per_s'] / 1e6:19.1f} {bound * r['ranks'] / r['dof_stage_per_s']:7.1f}")
+              f"{r['dof_stage_per_s'] / 1e6:19.1f} "
+              f"{bound * r['ranks'] / r['dof_stage_per_s']:7.1f}")
     print(f"wrote {out}/throughput.json and throughput.png")
 
 

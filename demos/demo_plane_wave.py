@@ -22,12 +22,11 @@
 from pathlib import Path
 
 import numpy as np
-
-import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
 from mpi4py import MPI
 
-from fenics_rockfrac.scene import load_scene
+import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
 from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.scene import load_scene
 
 comm = MPI.COMM_WORLD
 out = Path("out") / "demo_plane_wave"

@@ -42,9 +42,9 @@ def main(argv: list[str] | None = None) -> int:
             print(builtin_text(args.scene), end="")
             return 0
         scene = load_scene(args.scene, args.set)
-        import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
         from mpi4py import MPI
 
+        import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
         from fenics_rockfrac.run import run_scene
 
         comm = MPI.COMM_WORLD

@@ -10,9 +10,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from mpi4py import MPI
-
 from dolfinx import fem, geometry
+from mpi4py import MPI
 
 __all__ = ["EnergyHistory", "Probes", "StateViews"]
 

@@ -13,10 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mpi4py import MPI
-
 from dolfinx import fem
 from dolfinx.io import VTXWriter
+from mpi4py import MPI
 
 __all__ = ["FieldWriter", "atomic_write_text", "plot_state", "write_csv", "write_json"]
 

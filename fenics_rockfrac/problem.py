@@ -13,13 +13,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import basix.ufl
+import dolfinx
 import numpy as np
 import ufl
-from mpi4py import MPI
-
-import dolfinx
 from dolfinx import fem, la
 from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
 from fenics_rockfrac import forms as F
 from fenics_rockfrac import interface as riemann
 from fenics_rockfrac.exact import plane_wave
@@ -147,7 +147,8 @@ class Elastodynamics:
                 mu=fem.Constant(self.msh, base.mu))
             return
         Q = fem.functionspace(self.msh, ("DG", 0))
-        ncell = self.msh.topology.index_map(2).size_local + self.msh.topology.index_map(2).num_ghosts
+        cmap = self.msh.topology.index_map(2)
+        ncell = cmap.size_local + cmap.num_ghosts
         mid = dmesh.compute_midpoints(self.msh, 2, np.arange(ncell, dtype=np.int32))
         which = np.zeros(ncell, dtype=np.int32)
         for i, (box, _) in enumerate(regions):
@@ -321,7 +322,8 @@ class Elastodynamics:
     def has_exact_solution(self) -> bool:
         """True when the plane wave is the exact solution: one material, all sides 'exact'."""
         sc = self.scene
-        sides = {b["side"] for b in sc["boundary"] if b["kind"] == "exact" and b["interval"] is None}
+        sides = {b["side"] for b in sc["boundary"]
+                 if b["kind"] == "exact" and b["interval"] is None}
         return (sc["initial"]["kind"] == "plane-wave" and not sc["material"]["regions"]
                 and not sc["source"] and sides == {"left", "right", "bottom", "top"}
                 and all(b["kind"] == "exact" for b in sc["boundary"]))
@@ -346,7 +348,7 @@ class Elastodynamics:
         return la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
 
     def rhs(self, t: float, y: np.ndarray, out: la.Vector) -> float:
-        """out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
+        """Out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
         if y is not self.q.x.array:  # integrators may stage directly in the state vector
             self.q.x.array[:] = y
         self.set_time(t)

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-from mpi4py import MPI
-
 import dolfinx
 import dolfinx.io.gmsh
+import numpy as np
 from dolfinx import mesh as dmesh
+from mpi4py import MPI
 
 __all__ = ["SIDES", "rectangle_mesh"]
 

@@ -5,9 +5,9 @@ import tomllib
 
 import numpy as np
 import pytest
-
 from conftest import rockfrac
-from fenics_rockfrac.scene import builtin_names, builtin_text, load_scene, validate
+
+from fenics_rockfrac.scene import builtin_names, load_scene, validate
 
 
 def test_scenes_lists_builtins():

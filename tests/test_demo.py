@@ -4,7 +4,6 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import BIN, ROOT
 
 DEMOS = sorted((ROOT / "demos").glob("demo_*.py"))

@@ -1,8 +1,8 @@
 """Energy: never increases without load; the loss falls under refinement; the balance closes."""
 
 import numpy as np
-
 from conftest import deep_update
+
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import validate
 
@@ -79,9 +79,8 @@ def test_energy_balance_with_loads_and_sources():
 
 def test_explosive_source_is_radially_symmetric():
     sc = deep_update(FREE_BOX, {
-        "initial": {"kind": "rest"}, "scene": {"t_end": 0.3}, "geometry": {"h": 0.05,
-                                                                              "mesh": "structured",
-                                                                              "diagonal": "crossed"},
+        "initial": {"kind": "rest"}, "scene": {"t_end": 0.3},
+        "geometry": {"h": 0.05, "mesh": "structured", "diagonal": "crossed"},
         "source": [{"kind": "explosive", "x": [0.5, 0.5], "radius": 0.06, "moment": 1.0,
                     "time": {"kind": "ricker", "f0": 5.0, "t0": 0.2}}],
         # points inside cells, images of each other under the mesh's symmetries

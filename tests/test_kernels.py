@@ -3,15 +3,14 @@ reference-mass C == NumPy == blocks of the assembled UFL mass matrix."""
 
 import numpy as np
 import pytest
-
 from conftest import deep_update
+from dolfinx import fem
+
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.kernels.mass import ReferenceMass
 from fenics_rockfrac.problem import Elastodynamics
 from fenics_rockfrac.scene import validate
 from fenics_rockfrac.timestepping import BlockMass
-
-from dolfinx import fem
 
 SCENE = {
     "scene": {"t_end": 1.0},

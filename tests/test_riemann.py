@@ -97,9 +97,8 @@ def test_free_surface_doubles_velocity():
 def test_same_function_builds_ufl():
     """The UFL flux assembled on a facet equals the NumPy evaluation of the same function."""
     import ufl
-    from mpi4py import MPI
-
     from dolfinx import fem, mesh
+    from mpi4py import MPI
 
     msh = mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
     n = ufl.FacetNormal(msh)

@@ -3,8 +3,8 @@ a run at the declared limit stays bounded; a step above it is refused."""
 
 import numpy as np
 import pytest
-
 from conftest import deep_update
+
 from fenics_rockfrac.problem import CFL_LIMIT, Elastodynamics
 from fenics_rockfrac.run import choose_dt, run_scene
 from fenics_rockfrac.scene import SceneError, validate

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import SIDES, deep_update
+
 from fenics_rockfrac.problem import Elastodynamics
 from fenics_rockfrac.scene import validate
 from fenics_rockfrac.timestepping import ExplicitRK

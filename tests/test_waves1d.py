@@ -3,8 +3,8 @@ boundary, traction and velocity loads. The strip has symmetry planes top and bot
 
 import numpy as np
 import pytest
+from conftest import ROCK, strip_scene
 
-from conftest import ROCK, deep_update, strip_scene
 from fenics_rockfrac.exact import interface_coefficients
 from fenics_rockfrac.material import Material
 from fenics_rockfrac.run import run_scene

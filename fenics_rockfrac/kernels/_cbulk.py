@@ -126,10 +126,11 @@ class CBulk:
             raise RuntimeError("facet quadrature size differs from the compiled NQ")
 
     def apply(self, y: np.ndarray, b: np.ndarray) -> None:
-        """b += bulk residual of y (both float64, contiguous)."""
+        """B += bulk residual of y (both float64, contiguous)."""
         ffi, lib, p = self.mod.ffi, self.mod.lib, self.p
         yp = ffi.from_buffer("double *", y)
         bp = ffi.from_buffer("double *", b)
         lib.bulk_volume(self.nc_owned, self.nb, yp, bp, p["dofs"], p["D"], p["detJ"], p["Jinv"])
         lib.bulk_facets(self.nf, self.nc_owned, self.nb, self.nq, yp, bp, p["dofs"], p["Tf"],
-                        p["fnodes"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"], p["zk"])
+                        p["fnodes"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"],
+                        p["zk"])

@@ -14,8 +14,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 from dolfinx import fem
+
 from fenics_rockfrac.interface.riemann import bonded
 from fenics_rockfrac.kernels.geometry import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators

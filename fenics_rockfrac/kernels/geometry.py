@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
 from dolfinx import mesh as dmesh
+
 from fenics_rockfrac.kernels.reference import FACET_VERTICES
 
 __all__ = ["MeshGeometry"]

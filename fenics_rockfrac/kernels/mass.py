@@ -14,9 +14,9 @@ assembled UFL mass matrix) is the reference this is tested against.
 from __future__ import annotations
 
 import numpy as np
+from dolfinx import la
 from mpi4py import MPI
 
-from dolfinx import la
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
 __all__ = ["ReferenceMass", "compliance_weight"]
@@ -74,7 +74,7 @@ class ReferenceMass:
             self._e = np.zeros(2)
 
     def solve(self, b: np.ndarray, out: la.Vector) -> None:
-        """out = M^-1 b on owned dofs, then ghosts updated."""
+        """Out = M^-1 b on owned dofs, then ghosts updated."""
         if self.backend == "c":
             ffi, p = self._mod.ffi, self._p
             self._mod.lib.mass_solve(self.no, self.nb, ffi.from_buffer("double *", b),

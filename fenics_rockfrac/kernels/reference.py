@@ -56,7 +56,8 @@ class ReferenceOperators:
         for f in range(3):
             on = np.flatnonzero(np.abs(T[f]).max(axis=(0, 1)) > 1e-10)
             if on.size != degree + 1:
-                raise RuntimeError(f"facet {f}: {on.size} nonzero basis traces, expected {degree + 1}")
+                raise RuntimeError(
+                    f"facet {f}: {on.size} nonzero basis traces, expected {degree + 1}")
             off = np.setdiff1d(np.arange(self.nb), on)
             T[f][:, :, off] = 0.0
             nodes.append(on)

@@ -8,9 +8,8 @@ global solve. Every owned dof belongs to exactly one owned cell.
 from __future__ import annotations
 
 import numpy as np
-from mpi4py import MPI
-
 from dolfinx import fem, la
+from mpi4py import MPI
 
 __all__ = ["BlockMass"]
 
@@ -58,7 +57,7 @@ class BlockMass:
             raise RuntimeError("velocity dofs sit at different local positions in different cells")
 
     def solve(self, b: np.ndarray, out: la.Vector) -> None:
-        """out = M^-1 b on owned dofs, then ghost values updated."""
+        """Out = M^-1 b on owned dofs, then ghost values updated."""
         bc = b[self.dofs]
         out.array[self.dofs] = np.einsum("cij,cj->ci", self.inv, bc)
         out.scatter_forward()

@@ -11,9 +11,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.blas import daxpy
-
 from dolfinx import la
+from scipy.linalg.blas import daxpy
 
 __all__ = ["TABLEAUX", "ExplicitRK", "Tableau"]
 
