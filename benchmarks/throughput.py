@@ -121,8 +121,15 @@ def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
 def worker(args: argparse.Namespace) -> None:
     from mpi4py import MPI
 
+    comm = MPI.COMM_WORLD
+    comm.Barrier()
+    bw = stream_triad()  # every rank at once: the bandwidth these ranks share
+    total = comm.allreduce(bw["GBps_median"], op=MPI.SUM)
     rows = [measure(c, p, k, args.repeats) for c, p, k in json.loads(args.worker)]
-    if MPI.COMM_WORLD.rank == 0:
+    for r in rows:
+        r["triad_GBps_all_ranks"] = total
+        r["bound_dof_stage_per_s"] = total * 1e9 / BYTES_PER_DOF_STAGE
+    if comm.rank == 0:
         Path(args.result).write_text(json.dumps(rows))
 
 
@@ -158,10 +165,14 @@ def plot(data: dict, path: Path) -> None:
     for r in data["rows"]:
         if r["kernel"] == "ufl":
             ax.loglog([r["cells"]], [r["dof_stage_per_s"]], "kx")
+    b2 = max((r["bound_dof_stage_per_s"] for r in data["rows"] if r["ranks"] == 2),
+             default=2 * bound)
     ax.axhline(bound, color="k", lw=1)
     ax.axhline(bound / 5, color="k", lw=1, ls=":")
+    ax.axhline(b2 / 5, color="gray", lw=1, ls=":")
     ax.text(1.1e4, bound * 1.05, "bandwidth bound (1 core, 40 B/DOF-stage)")
-    ax.text(1.1e4, bound / 5 * 1.05, "bound / 5")
+    ax.text(1.1e4, bound / 5 * 1.05, "bound / 5 (1 core)")
+    ax.text(1.1e4, b2 / 5 * 1.05, "bound / 5 (2 ranks)", color="gray")
     ax.set_xlabel("triangles")
     ax.set_ylabel("DOF-stage updates per second (RK4)")
     ax.set_title("explicit DG throughput (x: generic DOLFINx assembly)")
@@ -193,13 +204,13 @@ def main() -> None:
     (out / "throughput.json").write_text(json.dumps(data, indent=1))
     plot(data, out / "throughput.png")
     print(f"STREAM triad {data['bandwidth']['GBps_median']:.1f} GB/s (1 core) -> bound "
-          f"{bound / 1e6:.0f} M DOF-stage/s")
+          f"{bound / 1e6:.0f} M DOF-stage/s; bound/x uses the triad of the same number of ranks")
     print("ranks kernel p   cells     dofs   RHS/s  MDOF/s(rhs)  MDOF-stage/s(step)  bound/x")
     for r in data["rows"]:
         print(f"{r['ranks']:5d} {r['kernel']:>6} {r['degree']:d} {r['cells']:7d} {r['dofs']:8d} "
               f"{r['rhs_per_s']:7.1f} {r['dof_rhs_per_s'] / 1e6:12.1f} "
               f"{r['dof_stage_per_s'] / 1e6:19.1f} "
-              f"{bound * r['ranks'] / r['dof_stage_per_s']:7.1f}")
+              f"{r['bound_dof_stage_per_s'] / r['dof_stage_per_s']:7.1f}")
     print(f"wrote {out}/throughput.json and throughput.png")
 
 

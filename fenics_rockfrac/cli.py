@@ -21,7 +21,60 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("scenes", help="list the built-in scenes")
     s = sub.add_parser("show", help="print a built-in scene as TOML")
     s.add_argument("scene")
+    st = sub.add_parser("strength", help="compressive strength and fracture angle (eq. 20-21)"
+                        " and the Fig. 5 curve")
+    st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
+    st.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    st.add_argument("--out", default="out/strength", help="folder for fig5.png and fig5.csv")
     return ap
+
+
+def _strength(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    import numpy as np
+
+    from fenics_rockfrac.interface.strength import strength_table
+    from fenics_rockfrac.io import atomic_write_text
+
+    if not (math.isfinite(args.k) and 0.0 <= args.k <= 1.0):
+        print(f"rockfrac: error: --k = {args.k}: allowed 0 <= k <= 1", file=sys.stderr)
+        return 2
+    rows = strength_table(args.k)
+    out = Path(args.out)
+    ks = np.linspace(0.0, 1.0, 101)
+    curves = {m: np.array([r["p_bar/tau_bar"] for kk in ks for r in strength_table(float(kk))
+                           if r["model"] == m]) for m in ("l2", "mc")}
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["k,l2,mc"] + [f"{k:.4f},{a:.10g},{b:.10g}" for k, a, b in
+                           zip(ks, curves["l2"], curves["mc"], strict=True)]
+    atomic_write_text(out / "fig5.csv", "\n".join(lines) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.8), constrained_layout=True)
+    ax.plot(ks, curves["l2"], label="l2 (Tresca-like)")
+    ax.plot(ks, curves["mc"], label="Mohr-Coulomb")
+    ax.set_xlabel("friction coefficient k")
+    ax.set_ylabel("p_bar / tau_bar")
+    ax.set_title("uniaxial compressive strength (Fig. 5)")
+    ax.legend()
+    fig.savefig(out / "fig5.png", dpi=110)
+    plt.close(fig)
+    if args.json:
+        print(json.dumps({"k": args.k, "models": rows, "fig5": str(out / "fig5.png")}, indent=1))
+    else:
+        print(f"uniaxial compression, k = {args.k:g} (s_bar: tensile strength, "
+              "tau_bar = k s_bar: shear strength)")
+        print(f"{'model':10s} {'p_bar/s_bar':>12s} {'p_bar/tau_bar':>14s} {'theta (deg)':>12s}")
+        for r in rows:
+            print(f"{r['model']:10s} {r['p_bar/s_bar']:12.4f} {r['p_bar/tau_bar']:14.4f} "
+                  f"{r['theta_deg']:12.2f}")
+        print(f"Fig. 5 curve: {out / 'fig5.png'}, {out / 'fig5.csv'}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "show":
             print(builtin_text(args.scene), end="")
             return 0
+        if args.cmd == "strength":
+            return _strength(args)
         scene = load_scene(args.scene, args.set)
         from mpi4py import MPI
 

@@ -25,6 +25,8 @@ __all__ = [
     "FacetFlux",
     "absorbing",
     "bonded",
+    "separation",
+    "slip",
     "bonded_scalar",
     "exterior_state",
     "symmetry",
@@ -128,3 +130,51 @@ def exterior_state(s: Any, v: Any, Z1: Any, Z2: Any, s_ext: Any, v_ext: Any, n: 
 def absorbing(s: Any, v: Any, Z1: Any, Z2: Any, n: Any) -> FacetFlux:
     """First-order absorbing boundary: bonded to an exterior at rest (no incoming wave)."""
     return exterior_state(s, v, Z1, Z2, 0.0 * s, 0.0 * v, n)
+
+
+# --- debonded modes (MODEL.md (4), (7)) -----------------------------------------------------
+
+
+def separation(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any,
+               Z2_m: Any, S: Any, n: Any) -> FacetFlux:
+    """Separation: both crack faces carry the traction S (with n), MODEL.md (4a)-(4b).
+
+    Each side keeps its outgoing characteristic: v+* = v+ + (S - s+)/Z+, v-* = v- - (S - s-)/Z-.
+    """
+    S_n, S_t = _split(S, n)
+    out = []
+    for s, v, Z1, Z2, sign in ((s_p, v_p, Z1_p, Z2_p, 1.0), (s_m, v_m, Z1_m, Z2_m, -1.0)):
+        s_n, s_t = _split(s, n)
+        v_n, v_t = _split(v, n)
+        w_n = v_n + sign * (S_n - s_n) / Z1
+        w_t = v_t + sign * (S_t - s_t) / Z2
+        out.append(w_n * n + w_t)
+    return FacetFlux(S, out[0], out[1])
+
+
+def slip(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any, Z2_m: Any,
+         k: Any, n: Any) -> FacetFlux:
+    """Contact-slip with Coulomb friction k, MODEL.md (7).
+
+    Normal traction and velocity as bonded; tangential traction of magnitude k <-s_B,1>+ along
+    the bonded tangential traction e_tau; tangential velocities from each side's characteristic
+    with that traction, as in (4b). Where tau_B = 0 the direction is undefined and the interface
+    sticks (the bonded solution is returned there).
+    """
+    ops = ops_for(s_p, s_m, v_p, v_m, n)
+    B = bonded(s_p, s_m, v_p, v_m, Z1_p, Z2_p, Z1_m, Z2_m, n)
+    sB_n, sB_t = _split(B.s, n)
+    vB_n, _ = _split(B.v_plus, n)
+    tau_B = ops.sqrt(ops.dot(sB_t, sB_t))
+    moving = ops.conditional(ops.gt(tau_B, 0.0), 1.0, 0.0)
+    e_tau = sB_t / ops.max(tau_B, 1e-300)
+    S_t = k * ops.max(-sB_n, 0.0) * e_tau
+    out = []
+    for s, v, Z2, sign in ((s_p, v_p, Z2_p, 1.0), (s_m, v_m, Z2_m, -1.0)):
+        _, s_t = _split(s, n)
+        _, v_t = _split(v, n)
+        out.append(vB_n * n + v_t + sign * (S_t - s_t) / Z2)
+    S = sB_n * n + S_t
+    return FacetFlux(moving * S + (1 - moving) * B.s,
+                     moving * out[0] + (1 - moving) * B.v_plus,
+                     moving * out[1] + (1 - moving) * B.v_minus)
