@@ -96,7 +96,7 @@ def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
     setup = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     y = pb.initial_state()
     out = pb.new_vector()
-    rk = ExplicitRK(4, pb.new_vector, pb.rhs, pb.boundary_rates, stage=pb.q.x)
+    rk = ExplicitRK(4, pb.new_vector, pb.rhs, pb.rates, stage=pb.q.x)
     dt = 0.5 * pb.dt_limit
 
     def sync(f):

@@ -23,6 +23,7 @@ from mpi4py import MPI
 from fenics_rockfrac import forms as F
 from fenics_rockfrac import interface as riemann
 from fenics_rockfrac.exact import plane_wave
+from fenics_rockfrac.interfaces import BONDED_TAG, InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.kernels.mass import ReferenceMass
 from fenics_rockfrac.material import Material
@@ -68,6 +69,8 @@ class BoundaryPart:
     name: str
     g: Callable[[float], float] | None = None
     g_const: Any = None
+    gp: Callable[[float], float] | None = None
+    gp_const: Any = None
     facets: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
 
 
@@ -104,8 +107,9 @@ class Elastodynamics:
             self.mass: BlockMass | ReferenceMass = BlockMass(self.W, self._mass_form())
         else:
             rho, lam, mu = self._cell_material()
+            exclude = self.interfaces.all_facets if self.interfaces is not None else None
             self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu),
-                                     backend=self.kernel)
+                                     backend=self.kernel, exclude=exclude)
             self.mass = ReferenceMass(self.bulk.ref, self.bulk.dofs, self.bulk.geo.nc_owned,
                                       self.bulk.geo.detJ, rho, lam, mu, self.comm,
                                       backend=self.kernel)
@@ -125,14 +129,20 @@ class Elastodynamics:
                 pt = {"left": (x0, c), "right": (x0 + g["width"], c), "bottom": (c, y0),
                       "top": (c, y0 + g["height"])}[side]
                 bps.append(pt)
+        segments = [itf["segment"] for itf in self.scene["interface"]]
         self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
                                   kind=g["mesh"], diagonal=g["diagonal"],
-                                  splits_x=g["splits_x"], splits_y=g["splits_y"], breakpoints=bps)
+                                  splits_x=g["splits_x"], splits_y=g["splits_y"], breakpoints=bps,
+                                  segments=segments)
         tdim = self.msh.topology.dim
         self.msh.topology.create_entities(tdim - 1)
         self.msh.topology.create_connectivity(tdim - 1, tdim)
         self.num_cells_owned = self.msh.topology.index_map(tdim).size_local
         self.num_cells = self.comm.allreduce(self.num_cells_owned, op=MPI.SUM)
+        self.interfaces: InterfaceSet | None = None
+        if self.scene["interface"]:
+            self.interfaces = InterfaceSet(self.msh, self.scene["interface"],
+                                           int(self.scene["numerics"]["degree"]))
 
     def _build_material(self) -> None:
         ms = self.scene["material"]
@@ -215,9 +225,26 @@ class Elastodynamics:
             if b["kind"] in ("traction", "pressure", "velocity"):
                 part.g = from_spec(b["time"])
                 part.g_const = fem.Constant(self.msh, part.g(0.0))
+                pt = b["pressure_time"]
+                if b["kind"] == "traction" and b["pressure"] != 0.0:
+                    part.gp = part.g if pt["kind"] == "same" else from_spec(pt)
+                    part.gp_const = fem.Constant(self.msh, part.gp(0.0))
             self.parts.append(part)
-        order = np.argsort(bfacets)
-        self.facet_tags = dmesh.meshtags(self.msh, tdim - 1, bfacets[order], tags[order])
+        ent, val = bfacets, tags
+        if self.interfaces is not None:  # interior facets: bonded, or one tag per interface
+            fmap = self.msh.topology.index_map(tdim - 1)
+            nf = fmap.size_local + fmap.num_ghosts
+            itag = np.full(nf, BONDED_TAG, dtype=np.int32)
+            for facets, tag in self.interfaces.tag_values():
+                itag[facets] = tag
+            itag[bfacets] = -1
+            inner = np.flatnonzero(itag >= 0).astype(np.int32)
+            ent = np.concatenate([bfacets, inner])
+            val = np.concatenate([tags, itag[inner]])
+        order = np.argsort(ent)
+        self.facet_tags = dmesh.meshtags(self.msh, tdim - 1, ent[order], val[order])
+        if self.interfaces is not None:
+            self.interfaces.measure(self.facet_tags)
         self.ds = ufl.Measure("ds", self.msh, subdomain_data=self.facet_tags,
                               metadata={"quadrature_degree": 2 * self.degree})
         # Only parts that own facets somewhere contribute terms.
@@ -244,7 +271,15 @@ class Elastodynamics:
         p = self.degree
         terms: dict[str, Any] = {}
         terms["volume"] = F.volume_term(v, sigma, w, tau, self.dx)
-        terms["interior-flux:bonded"] = F.interior_flux_term(v, sigma, w, tau, mat, n, self.dS)
+        itf = self.interfaces
+        dS_bonded = self.dS
+        if itf is not None:
+            dS_bonded = ufl.Measure("dS", self.msh, subdomain_data=self.facet_tags,
+                                    metadata={"quadrature_degree": 2 * p})(BONDED_TAG)
+        terms["interior-flux:bonded"] = F.interior_flux_term(v, sigma, w, tau, mat, n, dS_bonded)
+        if itf is not None:
+            terms.update(itf.terms(v, sigma, w, tau, mat, n))
+            itf.build(v, sigma, mat, n)
         work: list[Any] = []
         radiated: list[Any] = []
         x = ufl.SpatialCoordinate(self.msh)
@@ -263,6 +298,8 @@ class Elastodynamics:
                 flux = riemann.traction(s, v, Z1, Z2, ufl.as_vector([0.0, 0.0]), n)
             elif part.kind == "traction":
                 S = part.g_const * ufl.as_vector([float(c) for c in b["value"]])
+                if part.gp_const is not None:
+                    S = S - part.gp_const * float(b["pressure"]) * n
                 flux = riemann.traction(s, v, Z1, Z2, S, n)
                 work.append(ufl.dot(flux.s, flux.v_plus) * dsi)
             elif part.kind == "pressure":
@@ -303,11 +340,12 @@ class Elastodynamics:
         self.term_forms = terms
         self.terms = list(terms)
         bulk_terms = ("volume", "interior-flux:bonded")
+        em = itf.forms_entity_maps if itf is not None else None
         if self.kernel == "ufl":
-            self.L: fem.Form | None = fem.form(sum(terms.values()))
+            self.L: fem.Form | None = fem.form(sum(terms.values()), entity_maps=em)
         else:  # volume and interior fluxes come from the bulk kernel (same terms, checked)
             rest = [f for k, f in terms.items() if k not in bulk_terms]
-            self.L = fem.form(sum(rest)) if rest else None
+            self.L = fem.form(sum(rest), entity_maps=em) if rest else None
         self.work_form = fem.form(sum(work)) if work else None
         self.radiated_form = fem.form(sum(radiated)) if radiated else None
         # Energy-norm error against the exact solution (plane-wave scenes only).
@@ -340,8 +378,12 @@ class Elastodynamics:
         for part in self.parts:
             if part.g is not None:
                 part.g_const.value = part.g(t)
+            if part.gp is not None:
+                part.gp_const.value = part.gp(t)
         for g, gc in self.sources:
             gc.value = g(t)
+        if self.interfaces is not None:
+            self.interfaces.set_time(t)
 
     def new_vector(self) -> la.Vector:
         """A zero ghosted vector shaped like the state."""
@@ -356,8 +398,10 @@ class Elastodynamics:
         b.array[:] = 0.0
         if self.bulk is not None:
             self.bulk.apply(y, b.array)  # owned cells only, complete: no reverse scatter
-            if self.L is not None:  # boundary and source terms live on owned cells
+            if self.L is not None:  # boundary, source (owned cells) and interface terms
                 fem.assemble_vector(b.array, self.L)
+                if self.interfaces is not None:  # interface facets also feed ghost cells
+                    b.scatter_reverse(la.InsertMode.add)
         else:
             fem.assemble_vector(b.array, self.L)
             b.scatter_reverse(la.InsertMode.add)
@@ -365,11 +409,23 @@ class Elastodynamics:
         self.mass.solve(b.array, out)
         return power
 
-    def boundary_rates(self) -> tuple[float, float]:
-        """Load work rate and radiated power at the current state (reduced)."""
+    def rates(self) -> dict[str, float]:
+        """Energy rates at the current state (reduced): load work (incl. crack-face pressure),
+        radiated power and, with interfaces, friction and interface dissipation."""
         w = fem.assemble_scalar(self.work_form) if self.work_form is not None else 0.0
         r = fem.assemble_scalar(self.radiated_form) if self.radiated_form is not None else 0.0
-        return tuple(self.comm.allreduce(np.array([w, r]), op=MPI.SUM))  # type: ignore[return-value]
+        w, r = self.comm.allreduce(np.array([w, r]), op=MPI.SUM)
+        out = {"work": float(w), "radiated": float(r)}
+        if self.interfaces is not None:
+            ir = self.interfaces.rates()
+            out["work"] += ir["crack_work"]
+            out["friction"] = ir["friction"]
+            out["interface_dissipated"] = ir["interface_dissipated"] + ir["crack_work"]
+        return out
+
+    def aux_rate(self) -> np.ndarray | None:
+        """Rate of the auxiliary state (the interface gap) at the current stage."""
+        return self.interfaces.aux_rate() if self.interfaces is not None else None
 
     def energies(self, y: np.ndarray) -> tuple[float, float]:
         """Kinetic and strain energy of state y (reduced over ranks)."""
@@ -383,9 +439,20 @@ class Elastodynamics:
             return y.array.copy()
         x = ufl.SpatialCoordinate(self.msh)
         if ini["kind"] == "uniform":
-            sxx, syy, sxy = (float(c) for c in ini["sigma"])
-            v0 = ufl.as_vector([float(c) for c in ini["v"]])
-            s0 = ufl.as_matrix([[sxx, sxy], [sxy, syy]])
+            def state(r: dict[str, Any]) -> tuple[Any, Any]:
+                sxx, syy, sxy = (float(c) for c in r["sigma"])
+                return (ufl.as_vector([float(c) for c in r["v"]]),
+                        ufl.as_matrix([[sxx, sxy], [sxy, syy]]))
+
+            v0, s0 = state(ini)
+            for r in ini["regions"]:  # later regions override earlier ones
+                bx = r["box"]
+                inside = ufl.conditional(
+                    ufl.And(ufl.And(ufl.ge(x[0], bx[0]), ufl.le(x[0], bx[2])),
+                            ufl.And(ufl.ge(x[1], bx[1]), ufl.le(x[1], bx[3]))), 1.0, 0.0)
+                vr, sr = state(r)
+                v0 = v0 + inside * (vr - v0)
+                s0 = s0 + inside * (sr - s0)
         else:
             v0, s0 = self._exact(x, 0.0)
         w, tau = ufl.TestFunctions(self.W)
@@ -414,8 +481,12 @@ class Elastodynamics:
         return im.size_global * self.W.dofmap.index_map_bs
 
     def model_terms(self) -> list[str]:
-        """Names of the terms the right-hand side assembles."""
-        return list(self.terms)
+        """Names of the terms the right-hand side assembles, and the kernels the run uses."""
+        out = list(self.terms)
+        if self.interfaces is not None:
+            out.append("interface-fields:D,eta,gap")
+            out += [f"damage-ode[{i}]" for i, e in enumerate(self.interfaces.evolving) if e]
+        return out
 
 
 _ = dolfinx  # imported for its side effects on the dolfinx namespace

@@ -62,7 +62,9 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     outcfg = scene["output"]
     y = pb.initial_state()
     views.update(y)
-    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.boundary_rates, stage=pb.q.x)
+    itf = pb.interfaces
+    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.rates, stage=pb.q.x,
+                    aux=pb.aux_rate if itf is not None else None)
     hist = EnergyHistory()
     kin0, str0 = pb.energies(y)
     hist.record(0.0, kin0, str0, rk)
@@ -83,6 +85,10 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         for step in range(1, nsteps + 1):
             rk.step(t, y, dt)
             t = step * dt
+            if itf is not None:
+                pb.q.x.array[:] = y
+                pb.set_time(t)
+                itf.after_step(dt, rk.aux_increment)
             kin, strain = pb.energies(y)
             if not math.isfinite(kin + strain):
                 raise FloatingPointError(f"non-finite energy at step {step}, t = {t:.6g} s")
@@ -134,6 +140,12 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             },
             "model": pb.model_terms(),
         }
+        if itf is not None:
+            summary["energies"]["friction"] = rk.integrals.get("friction", 0.0)
+            summary["energies"]["interface_dissipated"] = rk.integrals.get(
+                "interface_dissipated", 0.0)
+            pb.q.x.array[:] = y
+            summary["interfaces"] = itf.stats()
         if pb.error_form is not None:
             summary["error_energy_rel"] = pb.error(y, t)
         summary["wall_s"] = comm.allreduce(time.perf_counter() - wall0, op=MPI.MAX)
@@ -145,6 +157,10 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             header, data = probes.table()
             write_csv(outdir / "probes.csv", header, data, comm)
             write_csv(outdir / "energy.csv", EnergyHistory.header, hist.array(), comm)
+            if itf is not None and itf.history:
+                times = hist.array()[1: len(itf.history) + 1, :1]
+                write_csv(outdir / "interfaces.csv", ["t", *itf.history_header()],
+                          np.column_stack([times, np.array(itf.history)]), comm)
             if outcfg["png"]:
                 plot_state(outdir / "final.png", views.v, views.sigma,
                            f"{scene['scene']['name']}  t = {t:.4g} s")

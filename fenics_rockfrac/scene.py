@@ -16,16 +16,26 @@ Keys (units SI):
 - ``[[boundary]]`` side = left|right|bottom|top, interval = [a, b] along the side (optional),
   kind = free|traction|pressure|velocity|absorbing|symmetry|exact, value = [x, y]
   (traction or velocity), pressure (Pa, positive pushes inward), time = {kind = constant|ramp|
-  ricker|table, ...}. Sides not listed are free surfaces.
+  smooth|ricker|table, ...} (ramp: t_ramp; smooth: C1 ramp over t_ramp from t0; ricker: f0,
+  t0; table: t, value). A traction part may also carry a pressure, scaled by pressure_time
+  (default: the same time function). Sides not listed are free surfaces; where parts overlap
+  the later one wins.
 - ``[[source]]`` kind = point-force|explosive, x = [x, y], radius, force = [fx, fy] (N/m) or
   moment (N, isotropic moment M0), time = {...}
 - ``[initial]`` kind = rest|uniform|plane-wave; uniform: v = [vx, vy],
   sigma = [sxx, syy, sxy]; plane-wave: wave = P|S, angle (deg, direction of travel),
   amplitude (m/s, particle velocity), profile = sine|gaussian, wavelength (sine) or width
-  (gaussian), x0 = [x, y] (a point on the initial front/centre)
+  (gaussian), x0 = [x, y] (a point on the initial front/centre); uniform states may take
+  ``[[initial.regions]]`` box = [x0, y0, x1, y1] with their own v and sigma
 - ``[numerics]`` degree (1..4), rk_order (3 | 4), cfl (0 < cfl <= 1, of the stability limit), dt
   (optional: a fixed step, refused above the limit), kernel = "c" (compiled bulk operator and
   mass, default) | "numpy" (their reference) | "ufl" (every term assembled by DOLFINx)
+- ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1]
+  (meshed conformingly), D (initial damage), eta (initial contact fraction), k (friction),
+  model (effective stress: l2 | mc | mc-cutoff | a registered name), strength (s_bar, Pa), c0
+  (s_lo / s_bar), tau (s), a, beta (l2; 0 = 1/k), t_cut (mc-cutoff; 0 = strength / k),
+  t_contact (contact relaxation time, s), pressure (crack-face pressure on the separated part,
+  Pa) with time = {...}
 - ``[[probes]]`` name, x = [x, y]
 - ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
   png, probe_every (steps)
@@ -85,7 +95,7 @@ def _f(typ: Any, default: Any = REQUIRED, check: Any = None, allowed: str = "") 
 
 
 TIME = {
-    "kind": _f(str, "constant", _choice("constant", "ramp", "ricker", "table")),
+    "kind": _f(str, "constant", _choice("constant", "ramp", "smooth", "ricker", "table")),
     "t_ramp": _f(Num, 0.0, _nonneg, ">= 0 (s)"),
     "f0": _f(Num, 0.0, _nonneg, ">= 0 (Hz)"),
     "t0": _f(Num, 0.0),
@@ -141,6 +151,8 @@ SCHEMA: dict[str, Any] = {
             "value": _f(list, [0.0, 0.0], _vec2, "[x, y]"),
             "pressure": _f(Num, 0.0),
             "time": TIME,
+            "pressure_time": {**TIME, "kind": _f(str, "same", _choice(
+                "same", "constant", "ramp", "smooth", "ricker", "table"))},
         }
     ],
     "source": [
@@ -164,6 +176,13 @@ SCHEMA: dict[str, Any] = {
         "wavelength": _f(Num, 1.0, _pos, "> 0 (m)"),
         "width": _f(Num, 0.1, _pos, "> 0 (m)"),
         "x0": _f(list, [0.0, 0.0], _vec2, "[x, y]"),
+        "regions": [
+            {
+                "box": _f(list, REQUIRED),
+                "v": _f(list, [0.0, 0.0], _vec2, "[vx, vy]"),
+                "sigma": _f(list, [0.0, 0.0, 0.0]),
+            }
+        ],
     },
     "numerics": {
         "degree": _f(int, 2, lambda p: 1 <= p <= 4, "an integer 1..4"),
@@ -172,6 +191,25 @@ SCHEMA: dict[str, Any] = {
         "dt": _f(Num, 0.0, _nonneg, ">= 0 (s; 0 = from cfl)"),
         "kernel": _f(str, "c", _choice("c", "numpy", "ufl")),
     },
+    "interface": [
+        {
+            "name": _f(str, ""),
+            "segment": _f(list, REQUIRED),
+            "D": _f(Num, 0.0, lambda x: 0 <= x <= 1, "0 <= D <= 1"),
+            "eta": _f(Num, 1.0, lambda x: 0 <= x <= 1, "0 <= eta <= 1"),
+            "k": _f(Num, 0.3, lambda x: 0 <= x <= 10, "0 <= k <= 10"),
+            "model": _f(str, "mc"),
+            "strength": _f(Num, 1.0e6, _pos, "> 0 (Pa)"),
+            "c0": _f(Num, 0.5, lambda x: 0 <= x < 1, "0 <= c0 < 1"),
+            "tau": _f(Num, 1.0e-6, _pos, "> 0 (s)"),
+            "a": _f(Num, 10.0, _pos, "> 0"),
+            "beta": _f(Num, 0.0, _nonneg, ">= 0 (0: 1/k, matched to MC)"),
+            "t_cut": _f(Num, 0.0, _nonneg, ">= 0 (Pa; 0: strength / k)"),
+            "t_contact": _f(Num, 0.0, _nonneg, ">= 0 (s)"),
+            "pressure": _f(Num, 0.0),
+            "time": TIME,
+        }
+    ],
     "probes": [{"name": _f(str, REQUIRED), "x": _f(list, REQUIRED, _vec2, "[x, y]")}],
     "output": {
         "fields": _f(bool, True),
@@ -181,7 +219,7 @@ SCHEMA: dict[str, Any] = {
     },
 }
 
-LIST_SECTIONS = ("boundary", "source", "probes")
+LIST_SECTIONS = ("boundary", "source", "probes", "interface")
 
 
 def _typename(t: Any) -> str:
@@ -300,6 +338,8 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
     for i, b in enumerate(sc["boundary"]):
         key = f"boundary[{i}]"
         _time_check(key + ".time", b["time"])
+        if b["pressure_time"]["kind"] != "same":
+            _time_check(key + ".pressure_time", b["pressure_time"])
         iv = b["interval"]
         if iv is not None:
             lo, L = side_lo[b["side"]], side_len[b["side"]]
@@ -311,7 +351,34 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
                              f" (got {sc['initial']['kind']!r})")
     for i, s in enumerate(sc["source"]):
         _time_check(f"source[{i}].time", s["time"])
+    from fenics_rockfrac.interface.strength import EFFECTIVE_STRESSES
+
+    for i, itf in enumerate(sc["interface"]):
+        key = f"interface[{i}]"
+        seg = itf["segment"]
+        if not (len(seg) == 4 and all(_isnum(c) for c in seg)):
+            raise SceneError(f"{key}.segment = {seg!r}: expected [x0, y0, x1, y1]")
+        inside = all(x0 - 1e-12 <= seg[j] <= x0 + W + 1e-12 for j in (0, 2)) and all(
+            y0 - 1e-12 <= seg[j] <= y0 + H + 1e-12 for j in (1, 3))
+        if not inside or math.hypot(seg[2] - seg[0], seg[3] - seg[1]) <= 0:
+            raise SceneError(f"{key}.segment = {seg!r}: must be a segment of positive length "
+                             "inside the rectangle")
+        if itf["model"] not in EFFECTIVE_STRESSES:
+            raise SceneError(f"{key}.model = {itf['model']!r}: allowed one of "
+                             + ", ".join(repr(m) for m in EFFECTIVE_STRESSES))
+        if itf["model"] == "l2" and itf["k"] == 0 and itf["beta"] == 0:
+            raise SceneError(f"{key}: model 'l2' with k = 0 needs beta > 0")
+        _time_check(key + ".time", itf["time"])
     ini = sc["initial"]
+    for i, r in enumerate(ini["regions"]):
+        key = f"initial.regions[{i}]"
+        if ini["kind"] != "uniform":
+            raise SceneError(f"{key}: regions need initial.kind = 'uniform'")
+        if not (len(r["box"]) == 4 and all(_isnum(c) for c in r["box"])
+                and r["box"][0] < r["box"][2] and r["box"][1] < r["box"][3]):
+            raise SceneError(f"{key}.box = {r['box']!r}: expected [x0, y0, x1, y1], x0<x1, y0<y1")
+        if not (len(r["sigma"]) == 3 and all(_isnum(c) for c in r["sigma"])):
+            raise SceneError(f"{key}.sigma = {r['sigma']!r}: expected [sxx, syy, sxy]")
     if ini["kind"] == "uniform" and not (len(ini["sigma"]) == 3
                                          and all(_isnum(c) for c in ini["sigma"])):
         raise SceneError(f"initial.sigma = {ini['sigma']!r}: expected [sxx, syy, sxy]")

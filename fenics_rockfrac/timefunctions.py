@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TimeFunction", "constant", "from_spec", "ramp", "ricker", "tabulated"]
+__all__ = ["TimeFunction", "constant", "from_spec", "ramp", "ricker", "smooth_ramp", "tabulated"]
 
 TimeFunction = Callable[[float], float]
 
@@ -26,6 +26,22 @@ def ramp(t_ramp: float) -> TimeFunction:
     if t_ramp <= 0:
         return lambda t: 1.0 if t >= 0 else 0.0
     return lambda t: min(max(t / t_ramp, 0.0), 1.0)
+
+
+def smooth_ramp(t_ramp: float, t0: float = 0.0) -> TimeFunction:
+    """C1 ramp: 0 before t0, (1 - cos(pi (t - t0) / t_ramp)) / 2 up to t0 + t_ramp, then 1.
+
+    Its rate has no jumps, so a slow smooth ramp loads a body quasi-statically (a linear ramp
+    rings with an amplitude proportional to its rate).
+    """
+    if t_ramp <= 0:
+        return lambda t: 1.0 if t >= t0 else 0.0
+
+    def g(t: float) -> float:
+        s = min(max((t - t0) / t_ramp, 0.0), 1.0)
+        return 0.5 * (1.0 - math.cos(math.pi * s))
+
+    return g
 
 
 def ricker(f0: float, t0: float) -> TimeFunction:
@@ -54,6 +70,8 @@ def from_spec(spec: Mapping[str, Any]) -> TimeFunction:
         return ramp(float(spec["t_ramp"]))
     if kind == "ricker":
         return ricker(float(spec["f0"]), float(spec["t0"]))
+    if kind == "smooth":
+        return smooth_ramp(float(spec["t_ramp"]), float(spec["t0"]))
     if kind == "table":
         return tabulated(spec["t"], spec["value"])
-    raise ValueError(f"time.kind = {kind!r}; allowed: constant, ramp, ricker, table")
+    raise ValueError(f"time.kind = {kind!r}; allowed: constant, ramp, smooth, ricker, table")

@@ -33,6 +33,7 @@ __all__ = [
     "compliance",
     "energy_density",
     "facet_side",
+    "interface_flux_term",
     "interior_flux_term",
     "mass_term",
     "source_term",
@@ -119,3 +120,31 @@ def boundary_term(v: Any, sigma: Any, w: Any, tau: Any, F: FacetFlux, n: Any, ds
 def source_term(f: Any, w: Any, dx: Any) -> Any:
     """Body force density f (N/m^3) in the momentum equation."""
     return ufl.inner(f, w) * dx
+
+
+def interface_flux_term(v: Any, sigma: Any, w: Any, tau: Any, mat: MaterialFields, n: Any,
+                        dS: Any, D: Any, eta: Any, gap: Any, k: Any, S: Any) -> Any:
+    """Interface facets: the target values (MODEL.md (9)-(10)) replace the bonded flux.
+
+    D, eta and gap are facet fields (restrict them, e.g. ``D("+")``); S is the crack-face
+    traction of the separated part (with n = n('+')). Contact or separation and stick or slip
+    are decided at every evaluation from the bonded traction of the current traces: separation
+    where s_B,1 > 0 or gap > 0 (eta acts only in contact), slip where (6) holds.
+    """
+    from fenics_rockfrac.interface.modes import is_separating, stick_indicator, target_values
+
+    n = n("+")
+    s_p, s_m = ufl.dot(sigma("+"), n), ufl.dot(sigma("-"), n)
+    v_p, v_m = v("+"), v("-")
+    Z1, Z2 = mat.Z1, mat.Z2
+    B = bonded(s_p, s_m, v_p, v_m, Z1("+"), Z2("+"), Z1("-"), Z2("-"), n)
+    sB_n = ufl.dot(B.s, n)
+    sB_t = B.s - sB_n * n
+    tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
+    eta_eff = eta * (1 - is_separating(sB_n, gap))
+    gamma = stick_indicator(sB_n, tau_B, k)
+    F = target_values(s_p, s_m, v_p, v_m, Z1("+"), Z2("+"), Z1("-"), Z2("-"), n, D, eta_eff,
+                      gamma, k, S)
+    plus = facet_side(F.s, s_p, F.v_plus, v_p, w("+"), ufl.dot(tau("+"), n))
+    minus = facet_side(-F.s, -s_m, F.v_minus, v_m, w("-"), -ufl.dot(tau("-"), n))
+    return (plus + minus) * dS

@@ -22,7 +22,8 @@ SIDES = ("left", "right", "bottom", "top")
 
 def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h: float,
                     splits_x: Sequence[float], splits_y: Sequence[float],
-                    breakpoints: Sequence[tuple[float, float]]) -> dmesh.Mesh:
+                    breakpoints: Sequence[tuple[float, float]],
+                    segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
     import gmsh
 
     was_init = gmsh.isInitialized()
@@ -45,6 +46,9 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
                 tools.append((1, occ.addLine(a, b)))
             for px, py in breakpoints:
                 tools.append((0, occ.addPoint(px, py, 0)))
+            for sx0, sy0, sx1, sy1 in segments:
+                a, b = occ.addPoint(sx0, sy0, 0), occ.addPoint(sx1, sy1, 0)
+                tools.append((1, occ.addLine(a, b)))
             if tools:
                 occ.fragment([(2, rect)], tools)
             occ.synchronize()
@@ -69,7 +73,8 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
 def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height: float,
                    h: float, kind: str = "unstructured", diagonal: str = "right",
                    splits_x: Sequence[float] = (), splits_y: Sequence[float] = (),
-                   breakpoints: Sequence[tuple[float, float]] = ()) -> dmesh.Mesh:
+                   breakpoints: Sequence[tuple[float, float]] = (),
+                   segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
     """Mesh the rectangle [x0, x0+width] x [y0, y0+height] with triangles of size about h.
 
     Args:
@@ -84,6 +89,9 @@ def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height
         splits_x: x-coordinates of vertical lines to conform to.
         splits_y: y-coordinates of horizontal lines to conform to.
         breakpoints: Points on the boundary that must be mesh vertices.
+        segments: Straight segments [x0, y0, x1, y1] (interfaces) that must be unions of
+            element edges (unstructured: embedded by gmsh; structured: must lie on grid lines,
+            which the caller checks).
 
     Returns:
         The distributed mesh, ghosted by shared facets (interior-facet integrals need it).
@@ -105,4 +113,5 @@ def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height
         return dmesh.create_rectangle(
             comm, [np.array([x0, y0]), np.array([x0 + width, y0 + height])], [nx, ny],
             dmesh.CellType.triangle, diagonal=diag, ghost_mode=dmesh.GhostMode.shared_facet)
-    return _gmsh_rectangle(comm, x0, y0, width, height, h, splits_x, splits_y, breakpoints)
+    return _gmsh_rectangle(comm, x0, y0, width, height, h, splits_x, splits_y, breakpoints,
+                           segments)

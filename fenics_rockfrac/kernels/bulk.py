@@ -43,15 +43,16 @@ class BulkOperator:
         Z1: Normal impedance per local cell (owned and ghost).
         Z2: Tangential impedance per local cell.
         backend: ``"numpy"`` (reference) or ``"c"``.
+        exclude: Interior facets left to other terms (interfaces).
     """
 
     def __init__(self, W: fem.FunctionSpace, Z1: np.ndarray, Z2: np.ndarray,
-                 backend: str = "c") -> None:
+                 backend: str = "c", exclude: np.ndarray | None = None) -> None:
         p = W.sub(0).element.basix_element.degree if hasattr(W.sub(0).element, "basix_element") \
             else None
         msh = W.mesh
         self.ref = ReferenceOperators(int(p) if p is not None else _degree(W))
-        self.geo = MeshGeometry(msh)
+        self.geo = MeshGeometry(msh, exclude=exclude)
         nb = self.ref.nb
         check_layout(W, nb)
         self.nb, self.nd = nb, 5 * nb

@@ -23,7 +23,7 @@ class MeshGeometry:
         length: (nf,) facet length.
     """
 
-    def __init__(self, msh: dmesh.Mesh) -> None:
+    def __init__(self, msh: dmesh.Mesh, exclude: np.ndarray | None = None) -> None:
         tdim = 2
         top = msh.topology
         nc_owned = top.index_map(tdim).size_local
@@ -46,6 +46,8 @@ class MeshGeometry:
         interior = np.flatnonzero(counts == 2)
         cells = f2c.array[offs[interior][:, None] + np.arange(2)[None, :]]
         keep = (cells[:, 0] < nc_owned) | (cells[:, 1] < nc_owned)
+        if exclude is not None and len(exclude):
+            keep &= ~np.isin(interior, exclude)
         interior, cells = interior[keep], cells[keep]
         order = np.lexsort((cells.max(axis=1), cells.min(axis=1)))  # sweep cells in order
         interior, cells = interior[order], cells[order]

@@ -45,16 +45,20 @@ class ExplicitRK:
         order: 3 (SSP-RK3) or 4 (classical RK4).
         new_vector: Factory of ghosted vectors shaped like the state.
         rhs: ``rhs(t, y_array, out_vector) -> power`` with out = M^-1 R(t, y).
-        rates: Optional ``rates() -> (work_rate, radiated_rate)`` at the state of the last
-            rhs call.
+        rates: Optional ``rates() -> {name: rate}`` at the state of the last rhs call (e.g.
+            work, radiated); each is integrated with the scheme's weights into
+            ``integrals[name]``, as is the power returned by ``rhs``.
         stage: Optional vector to hold the stage states (e.g. the problem's own state
             Function's vector, so that the right-hand side needs no copy).
+        aux: Optional ``aux() -> array``: the rate of an auxiliary quantity at the stage state
+            (e.g. the interface gap); ``aux_increment`` holds its integral over the last step.
     """
 
     def __init__(self, order: int, new_vector: Callable[[], la.Vector],
                  rhs: Callable[[float, np.ndarray, la.Vector], float],
-                 rates: Callable[[], tuple[float, float]] | None = None,
-                 stage: la.Vector | None = None) -> None:
+                 rates: Callable[[], dict[str, float]] | None = None,
+                 stage: la.Vector | None = None,
+                 aux: Callable[[], np.ndarray] | None = None) -> None:
         if order not in TABLEAUX:
             raise ValueError(f"numerics.rk_order = {order}; allowed: {sorted(TABLEAUX)}")
         self.tab = TABLEAUX[order]
@@ -62,14 +66,30 @@ class ExplicitRK:
         self.rates = rates
         self.k = [new_vector() for _ in self.tab.b]
         self.stage = stage if stage is not None else new_vector()
-        self.work = 0.0
-        self.radiated = 0.0
-        self.dissipated = 0.0
+        self.aux = aux
+        self.aux_increment: np.ndarray | None = None
+        self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
+
+    @property
+    def work(self) -> float:
+        """Integrated load work."""
+        return self.integrals["work"]
+
+    @property
+    def radiated(self) -> float:
+        """Integrated power through absorbing/exact boundaries (negative: energy left)."""
+        return self.integrals["radiated"]
+
+    @property
+    def dissipated(self) -> float:
+        """Energy lost: work + radiated - integral of dE/dt (the semi-discrete identity)."""
+        return self.work + self.radiated - self.integrals["power"]
 
     def step(self, t: float, y: np.ndarray, dt: float) -> None:
         """Advance y (array of a ghosted vector, updated in place) from t to t + dt."""
         A, b, c = self.tab.A, self.tab.b, self.tab.c
-        w_acc = r_acc = p_acc = 0.0
+        acc: dict[str, float] = dict.fromkeys(self.integrals, 0.0)
+        aux_acc = None
         for i in range(len(b)):
             ys = self.stage.array
             ys[:] = y
@@ -77,13 +97,15 @@ class ExplicitRK:
                 if A[i, j] != 0.0:
                     daxpy(self.k[j].array, ys, a=dt * A[i, j])  # in place, no temporary
             power = self.rhs(t + c[i] * dt, ys, self.k[i])
-            w, r = self.rates() if self.rates is not None else (0.0, 0.0)
-            w_acc += b[i] * w
-            r_acc += b[i] * r
-            p_acc += b[i] * power
+            acc["power"] += b[i] * power
+            if self.rates is not None:
+                for key, val in self.rates().items():
+                    acc[key] = acc.get(key, 0.0) + b[i] * val
+            if self.aux is not None:
+                a = self.aux()
+                aux_acc = b[i] * a if aux_acc is None else aux_acc + b[i] * a
         for i in range(len(b)):
             daxpy(self.k[i].array, y, a=dt * b[i])
-        self.work += dt * w_acc
-        self.radiated += dt * r_acc
-        # power = work + radiated - dissipation (semi-discrete identity)
-        self.dissipated += dt * (w_acc + r_acc - p_acc)
+        for key, val in acc.items():
+            self.integrals[key] = self.integrals.get(key, 0.0) + dt * val
+        self.aux_increment = None if aux_acc is None else dt * aux_acc

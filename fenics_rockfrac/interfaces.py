@@ -1,0 +1,337 @@
+"""Pre-existing interfaces in a run: facet fields, their forms and their evolution.
+
+Interface facets (straight segments meshed conformingly) form one facet submesh Gamma. On it a
+quadrature space Q (points = the facet Gauss points of the interface integrals) holds the
+facet fields D (damage), eta (contact fraction), gap (normal displacement jump, the only
+displacement the model needs) and s_bar (strength). The interface term of the right-hand side
+is :func:`fenics_rockfrac.forms.interface_flux_term`, assembled by DOLFINx with entity maps.
+
+Values of any UFL expression at the points are read by assembling ``g q('+') dS`` with q the
+Q test function and dividing by the weights ``q('+') dS`` (quadrature functions have a
+diagonal mass). Between steps (explicitly staggered, as the damage ODE is stiff only in D):
+
+- the gap advances with the RK stages (``aux_rate``: d gap/dt = (v*- - v*+) . n);
+- eta drops to 0 on separation and relaxes toward 1 in contact (t_contact);
+- D follows (11)-(13) under the bonded traction of the new state, integrated exactly.
+
+Everything here is invariant under swapping the '+' and '-' sides of a facet (n, the gap and
+the slip direction all flip consistently), so no result depends on DOLFINx's choice of '+'.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from typing import Any
+
+import basix.ufl
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+from dolfinx import fem, la
+from dolfinx import mesh as dmesh
+from fenics_rockfrac import forms as F
+from fenics_rockfrac.interface.damage import integrate_damage, target_damage
+from fenics_rockfrac.interface.modes import mode_weights
+from fenics_rockfrac.interface.riemann import bonded
+from fenics_rockfrac.interface.strength import EFFECTIVE_STRESSES
+from fenics_rockfrac.scene import SceneError
+from fenics_rockfrac.timefunctions import from_spec
+
+__all__ = ["BONDED_TAG", "IFACE_TAG0", "InterfaceSet", "locate_segment_facets"]
+
+BONDED_TAG = 2000
+IFACE_TAG0 = 3000
+
+
+def locate_segment_facets(msh: dmesh.Mesh, seg: list[float]) -> np.ndarray:
+    """Local facets (owned and ghost) whose both vertices lie on the segment."""
+    x0, y0, x1, y1 = seg
+    d = np.array([x1 - x0, y1 - y0])
+    L = float(np.hypot(*d))
+    t = d / L
+    tol = 1e-8 * L
+
+    def on(x: np.ndarray) -> np.ndarray:
+        rx, ry = x[0] - x0, x[1] - y0
+        s = rx * t[0] + ry * t[1]
+        dist = np.abs(rx * t[1] - ry * t[0])
+        return (dist < tol) & (s > -tol) & (s < L + tol)
+
+    return dmesh.locate_entities(msh, 1, on)
+
+
+class InterfaceSet:
+    """The interfaces of a scene on a mesh.
+
+    Args:
+        msh: The mesh (interfaces meshed conformingly).
+        specs: Validated ``[[interface]]`` tables.
+        degree: Polynomial degree p of the DG space (Gauss points: p + 1 per facet).
+    """
+
+    def __init__(self, msh: dmesh.Mesh, specs: list[dict[str, Any]], degree: int) -> None:
+        self.msh, self.specs, self.comm = msh, specs, msh.comm
+        self.facets: list[np.ndarray] = []
+        fmap = msh.topology.index_map(1)
+        for i, spec in enumerate(specs):
+            f = locate_segment_facets(msh, spec["segment"])
+            self.facets.append(f)
+            owned = f[f < fmap.size_local]
+            length = self.comm.allreduce(float(self._lengths(owned).sum()), op=MPI.SUM)
+            seg = spec["segment"]
+            want = math.hypot(seg[2] - seg[0], seg[3] - seg[1])
+            if abs(length - want) > 1e-8 * want:
+                raise SceneError(f"interface[{i}].segment: the mesh resolves {length:.6g} m of "
+                                 f"its {want:.6g} m; use an unstructured mesh or put it on grid "
+                                 "lines")
+        allf = np.unique(np.concatenate(self.facets)).astype(np.int32)
+        self.all_facets = allf
+        self.qdeg = 2 * degree + 1  # p + 1 Gauss points, exact for the trace products
+        sub = dmesh.create_submesh(msh, 1, allf)
+        self.gamma, self.emap = sub[0], sub[1]
+        qe = basix.ufl.quadrature_element(self.gamma.basix_cell(), value_shape=(),
+                                          degree=self.qdeg)
+        self.Q = Q = fem.functionspace(self.gamma, qe)
+        self.D = fem.Function(Q, name="D")
+        self.eta = fem.Function(Q, name="eta")
+        self.gap = fem.Function(Q, name="gap")
+        self.s_bar = fem.Function(Q, name="s_bar")
+        # which interface each point belongs to: submesh cell -> parent facet -> interface
+        parent = self.emap.sub_topology_to_topology(
+            np.arange(self.gamma.topology.index_map(1).size_local
+                      + self.gamma.topology.index_map(1).num_ghosts, dtype=np.int32), False)
+        which_facet = np.full(fmap.size_local + fmap.num_ghosts, -1, dtype=np.int64)
+        for i, f in enumerate(self.facets):
+            which_facet[f] = i
+        cell_iface = which_facet[parent]
+        dofs = Q.dofmap.list
+        self.iface = np.full(Q.dofmap.index_map.size_local + Q.dofmap.index_map.num_ghosts, -1)
+        self.iface[dofs.ravel()] = np.repeat(cell_iface, dofs.shape[1])
+        self.n_owned = Q.dofmap.index_map.size_local
+        par = {key: np.array([s[key] for s in specs], dtype=float)
+               for key in ("D", "eta", "k", "strength", "c0", "tau", "a", "t_contact")}
+        self.par = {k: v[self.iface] for k, v in par.items()}
+        self.D.x.array[:] = self.par["D"]
+        self.eta.x.array[:] = self.par["eta"]
+        self.s_bar.x.array[:] = self.par["strength"]
+        self.evolving = [s["D"] < 1.0 for s in specs]
+        self.pressure_g = [from_spec(s["time"]) for s in specs]
+        self.k_const = [fem.Constant(msh, float(s["k"])) for s in specs]
+        self.p_const = [fem.Constant(msh, float(s["pressure"]) * g(0.0))
+                        for s, g in zip(specs, self.pressure_g, strict=True)]
+        self._weights: np.ndarray | None = None
+        self.history: list[list[float]] = []
+
+    def _lengths(self, facets: np.ndarray) -> np.ndarray:
+        if facets.size == 0:
+            return np.zeros(0)
+        g = dmesh.entities_to_geometry(self.msh, 1, facets.astype(np.int32))
+        x = self.msh.geometry.x
+        return np.linalg.norm(x[g[:, 1]] - x[g[:, 0]], axis=1)
+
+    # --- forms ------------------------------------------------------------------------------
+    def tag_values(self) -> list[tuple[np.ndarray, int]]:
+        """(facets, tag) pairs for the facet meshtags."""
+        return [(f, IFACE_TAG0 + i) for i, f in enumerate(self.facets)]
+
+    def measure(self, tags: dmesh.MeshTags) -> None:
+        """Set the interface measure on the facet tags (quadrature degree of Q)."""
+        self.dS = ufl.Measure("dS", self.msh, subdomain_data=tags,
+                              metadata={"quadrature_degree": self.qdeg})
+
+    def terms(self, v: Any, sigma: Any, w: Any, tau: Any, mat: F.MaterialFields,
+              n: Any) -> dict[str, Any]:
+        """The interface terms of the right-hand side, one per interface."""
+        out = {}
+        for i in range(len(self.specs)):
+            S = -self.p_const[i] * n("+")
+            out[f"interface[{i}]:targets"] = F.interface_flux_term(
+                v, sigma, w, tau, mat, n, self.dS(IFACE_TAG0 + i), self.D("+"), self.eta("+"),
+                self.gap("+"), self.k_const[i], S)
+        return out
+
+    def build(self, v: Any, sigma: Any, mat: F.MaterialFields, n: Any) -> None:
+        """Compile the point-value and energy forms (after :meth:`measure`)."""
+        q = ufl.TestFunction(self.Q)
+        nn = n("+")
+        s_p, s_m = ufl.dot(sigma("+"), nn), ufl.dot(sigma("-"), nn)
+        Z1, Z2 = mat.Z1, mat.Z2
+        B = bonded(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), nn)
+        sB_n = ufl.dot(B.s, nn)
+        sB_t = B.s - sB_n * nn
+        tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
+        em = [self.emap]
+        dS_all = sum((self.dS(IFACE_TAG0 + i) for i in range(1, len(self.specs))),
+                     self.dS(IFACE_TAG0))
+        self._w_form = fem.form(q("+") * dS_all, entity_maps=em)
+        self._sn_form = fem.form(sB_n * q("+") * dS_all, entity_maps=em)
+        self._tb_form = fem.form(tau_B * q("+") * dS_all, entity_maps=em)
+        # target velocities, as the right-hand side sees them, for the gap rate and the energy
+        from fenics_rockfrac.interface.modes import is_separating, stick_indicator, target_values
+
+        # target traction on the side whose outward normal is the segment's fixed normal e_n
+        # (e along the segment): signed normal and shear tractions, independent of '+'
+        st_forms, sn_forms = [], []
+        gap_rate = []
+        fric = []
+        press = []
+        idis = []
+        for i in range(len(self.specs)):
+            dSi = self.dS(IFACE_TAG0 + i)
+            k = self.k_const[i]
+            S = -self.p_const[i] * nn
+            eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.gap("+")))
+            gam = stick_indicator(sB_n, tau_B, k)
+            T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
+                              nn, self.D("+"), eta_eff, gam, k, S)
+            gap_rate.append(ufl.dot(T.v_minus - T.v_plus, nn) * q("+") * dSi)
+            x0, y0, x1, y1 = self.specs[i]["segment"]
+            L = math.hypot(x1 - x0, y1 - y0)
+            e = ufl.as_vector([(x1 - x0) / L, (y1 - y0) / L])
+            e_n = ufl.as_vector([-(y1 - y0) / L, (x1 - x0) / L])
+            sgn = ufl.sign(ufl.dot(nn, e_n))
+            st_forms.append(fem.form(sgn * ufl.dot(T.s, e) * dSi, entity_maps=em))
+            sn_forms.append(fem.form(sgn * ufl.dot(T.s, e_n) * dSi, entity_maps=em))
+            from fenics_rockfrac.interface.riemann import separation, slip
+
+            SL = slip(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), k, nn)
+            SE = separation(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), S, nn)
+            _, a_SL, a_S = mode_weights(self.D("+"), eta_eff, gam)
+            fric.append(-a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus) * dSi)
+            press.append(a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dSi)
+            # all energy lost on the interface facet: interface work minus its power change
+            lost = (-ufl.dot(T.s, T.v_plus - T.v_minus)
+                    + ufl.dot(T.s - s_p, T.v_plus - v("+"))
+                    - ufl.dot(T.s - s_m, T.v_minus - v("-")))
+            idis.append(lost * dSi)
+        self._st_forms, self._sn_forms = st_forms, sn_forms
+        self._gap_rate_form = fem.form(sum(gap_rate), entity_maps=em)
+        self._friction_form = fem.form(sum(fric), entity_maps=em)
+        self._pressure_form = fem.form(sum(press), entity_maps=em)
+        self._idis_form = fem.form(sum(idis), entity_maps=em)
+        self._vec = la.vector(self.Q.dofmap.index_map, 1)
+        self._weights = self._point_values(self._w_form, divide=False)
+
+    @property
+    def forms_entity_maps(self) -> list[Any]:
+        """Entity maps to pass to fem.form for forms that involve facet fields."""
+        return [self.emap]
+
+    # --- evaluation --------------------------------------------------------------------------
+    def _point_values(self, form: fem.Form, divide: bool = True) -> np.ndarray:
+        b = self._vec
+        b.array[:] = 0.0
+        fem.assemble_vector(b.array, form)
+        b.scatter_reverse(la.InsertMode.add)
+        b.scatter_forward()
+        if not divide:
+            return b.array.copy()
+        assert self._weights is not None
+        return b.array / np.where(self._weights > 0, self._weights, 1.0)
+
+    def set_time(self, t: float) -> None:
+        """Update the crack-face pressures."""
+        for s, g, c in zip(self.specs, self.pressure_g, self.p_const, strict=True):
+            c.value = float(s["pressure"]) * g(t)
+
+    def aux_rate(self) -> np.ndarray:
+        """Gap rate at the points for the current stage state."""
+        return self._point_values(self._gap_rate_form)
+
+    def rates(self) -> dict[str, float]:
+        """Friction dissipation, crack-pressure work and total interface dissipation rates."""
+        vals = np.array([fem.assemble_scalar(self._friction_form),
+                         fem.assemble_scalar(self._pressure_form),
+                         fem.assemble_scalar(self._idis_form)])
+        f, p, d = self.comm.allreduce(vals, op=MPI.SUM)
+        return {"friction": float(f), "crack_work": float(p), "interface_dissipated": float(d)}
+
+    def bonded_tractions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bonded normal traction and tangential magnitude at the points (current state)."""
+        return self._point_values(self._sn_form), np.abs(self._point_values(self._tb_form))
+
+    def _effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        spec = self.specs[i]
+        f = EFFECTIVE_STRESSES[spec["model"]]
+        k = float(spec["k"])
+        avail = {"k": k, "beta": spec["beta"] or (1.0 / k if k > 0 else 1.0),
+                 "s_bar": float(spec["strength"]),
+                 "t_cut": spec["t_cut"] or (float(spec["strength"]) / k if k > 0 else math.inf)}
+        names = inspect.signature(f).parameters
+        return np.asarray(f(s1, tb, **{n: v for n, v in avail.items() if n in names}))
+
+    def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
+        """Advance gap, eta and D over a completed step (the state is the step's end)."""
+        self.gap.x.array[:] += gap_increment
+        s1, tb = self.bonded_tractions()
+        self._record(s1)
+        sep = (s1 > 0) | (self.gap.x.array > 0)
+        tc = self.par["t_contact"]
+        decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
+        self.eta.x.array[:] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta.x.array) * decay)
+        for i in range(len(self.specs)):
+            if not self.evolving[i]:
+                continue
+            m = self.iface == i
+            s_eff = self._effective_stress(i, s1[m], tb[m])
+            sb = self.s_bar.x.array[m]
+            Dt = target_damage(s_eff, self.par["c0"][m] * sb, sb)
+            self.D.x.array[m] = integrate_damage(self.D.x.array[m], Dt, dt,
+                                                 float(self.specs[i]["tau"]),
+                                                 float(self.specs[i]["a"]))
+
+    def history_header(self) -> list[str]:
+        """Columns of :attr:`history` (after the time column)."""
+        cols = []
+        for i, spec in enumerate(self.specs):
+            name = spec["name"] or f"interface{i}"
+            cols += [f"{name}.{c}" for c in ("mean_D", "min_gap", "max_gap", "mean_sBn",
+                                             "mean_sn", "mean_st")]
+        return cols
+
+    def _record(self, s1: np.ndarray) -> None:
+        assert self._weights is not None
+        n = self.n_owned
+        row: list[float] = []
+        for i in range(len(self.specs)):
+            m = self.iface[:n] == i
+            w = self._weights[:n][m]
+            g = self.gap.x.array[:n][m]
+            sums = self.comm.allreduce(np.array([w.sum(), (w * self.D.x.array[:n][m]).sum(),
+                                                 (w * s1[:n][m]).sum()]), op=MPI.SUM)
+            gmin = self.comm.allreduce(float(g.min()) if g.size else math.inf, op=MPI.MIN)
+            gmax = self.comm.allreduce(float(g.max()) if g.size else -math.inf, op=MPI.MAX)
+            tr = self.comm.allreduce(np.array([fem.assemble_scalar(self._sn_forms[i]),
+                                               fem.assemble_scalar(self._st_forms[i])]),
+                                     op=MPI.SUM)
+            row += [sums[1] / sums[0], gmin, gmax, sums[2] / sums[0], tr[0] / sums[0],
+                    tr[1] / sums[0]]
+        self.history.append(row)
+
+    def stats(self) -> list[dict[str, Any]]:
+        """Per interface: length, mean D, length fractions sliding, separated, with D = 1."""
+        assert self._weights is not None
+        s1, tb = self.bonded_tractions()
+        k = self.par["k"]
+        gamma = np.where(tb > k * np.maximum(-s1, 0.0), 0.0, 1.0)
+        sep = (s1 > 0) | (self.gap.x.array > 0)
+        eta_eff = self.eta.x.array * (~sep)
+        a_B, a_SL, a_S = mode_weights(self.D.x.array, eta_eff, gamma)
+        n = self.n_owned
+        out = []
+        one = 1.0 - 1e-9
+        for i, spec in enumerate(self.specs):
+            m = self.iface[:n] == i
+            w = self._weights[:n][m]
+            sums = np.array([w.sum(), (w * self.D.x.array[:n][m]).sum(),
+                             (w * (a_SL[:n][m] >= one)).sum(), (w * (a_S[:n][m] >= one)).sum(),
+                             (w * (self.D.x.array[:n][m] >= one)).sum(),
+                             (w * self.gap.x.array[:n][m]).sum()])
+            L, sD, sSL, sS, sD1, sg = self.comm.allreduce(sums, op=MPI.SUM)
+            out.append({"name": spec["name"] or f"interface[{i}]", "length": float(L),
+                        "mean_D": float(sD / L), "fraction_sliding": float(sSL / L),
+                        "fraction_separated": float(sS / L),
+                        "fraction_D1": float(sD1 / L), "mean_gap": float(sg / L)})
+        return out
