@@ -27,10 +27,10 @@ from typing import Any
 import basix.ufl
 import numpy as np
 import ufl
-from mpi4py import MPI
-
 from dolfinx import fem, la
 from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
 from fenics_rockfrac import forms as F
 from fenics_rockfrac.interface.damage import integrate_damage, target_damage
 from fenics_rockfrac.interface.modes import mode_weights

@@ -411,7 +411,8 @@ class Elastodynamics:
 
     def rates(self) -> dict[str, float]:
         """Energy rates at the current state (reduced): load work (incl. crack-face pressure),
-        radiated power and, with interfaces, friction and interface dissipation."""
+        radiated power and, with interfaces, friction and interface dissipation.
+        """
         w = fem.assemble_scalar(self.work_form) if self.work_form is not None else 0.0
         r = fem.assemble_scalar(self.radiated_form) if self.radiated_form is not None else 0.0
         w, r = self.comm.allreduce(np.array([w, r]), op=MPI.SUM)

@@ -81,3 +81,18 @@ def test_full_rhs_identical_for_every_kernel_choice(p):
         got, pw = outs[kernel]
         assert np.max(np.abs(got - ref)) < 1e-11 * np.max(np.abs(ref))
         assert pw == pytest.approx(pref, rel=1e-11)
+
+
+def test_rhs_with_an_interface_identical_for_every_kernel_choice():
+    upd = {"geometry": {"h": 0.2, "splits_x": []},
+           "interface": [{"segment": [0.0, 0.4, 1.0, 0.4], "D": 0.7, "eta": 0.6, "k": 0.4,
+                          "pressure": 0.5}]}
+    outs = {}
+    for kernel in ("ufl", "c"):
+        pb = _problem(2, kernel, **upd)
+        y = np.random.default_rng(3).normal(size=pb.q.x.array.size)
+        out = pb.new_vector()
+        outs[kernel] = (out.array.copy() if pb.rhs(0.05, y, out) is not None else None)
+        outs[kernel] = out.array.copy()
+    ref = outs["ufl"]
+    assert np.max(np.abs(outs["c"] - ref)) < 1e-11 * np.max(np.abs(ref))

@@ -13,6 +13,8 @@ CASES = {
     "loaded-patch": ("loaded-patch", ["--set", "geometry.h=0.01", "--set", "scene.t_end=1e-5"]),
     "bimaterial-bar": ("bimaterial-bar", ["--set", "scene.t_end=3e-5",
                                           "--set", "numerics.degree=2"]),
+    "bar-impact": ("bar-impact", ["--set", "scene.t_end=4e-5"]),
+    "shear-slip": ("shear-slip", ["--set", "scene.t_end=9e-4"]),
 }
 
 
@@ -37,6 +39,12 @@ def test_two_ranks_reproduce_serial(case, tmp_path):
             assert abs(v1 - s2["energies"][key]) < 1e-10 * s1["energies"]["total"]
             continue
         assert v1 == pytest.approx(s2["energies"][key], rel=1e-10, abs=1e-300)
+    for i1, i2 in zip(s1.get("interfaces", []), s2.get("interfaces", []), strict=True):
+        for key, v1 in i1.items():
+            if isinstance(v1, float):
+                assert v1 == pytest.approx(i2[key], rel=1e-9, abs=1e-12 * (abs(v1) + 1e-9))
+            else:
+                assert v1 == i2[key]
     scale = np.abs(p1[:, 1:]).max(axis=0) + 1e-300
     np.testing.assert_allclose(p2[:, 1:] / scale, p1[:, 1:] / scale, atol=1e-10)
     np.testing.assert_array_equal(p1[:, 0], p2[:, 0])
