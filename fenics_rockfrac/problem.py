@@ -410,8 +410,10 @@ class Elastodynamics:
         return power
 
     def rates(self) -> dict[str, float]:
-        """Energy rates at the current state (reduced): load work (incl. crack-face pressure),
-        radiated power and, with interfaces, friction and interface dissipation.
+        """Energy rates at the current state, reduced over ranks.
+
+        Load work (including crack-face pressure), radiated power and, with interfaces, the
+        friction dissipation and all dissipation on interface facets.
         """
         w = fem.assemble_scalar(self.work_form) if self.work_form is not None else 0.0
         r = fem.assemble_scalar(self.radiated_form) if self.radiated_form is not None else 0.0

@@ -92,7 +92,7 @@ def test_rhs_with_an_interface_identical_for_every_kernel_choice():
         pb = _problem(2, kernel, **upd)
         y = np.random.default_rng(3).normal(size=pb.q.x.array.size)
         out = pb.new_vector()
-        outs[kernel] = (out.array.copy() if pb.rhs(0.05, y, out) is not None else None)
+        pb.rhs(0.05, y, out)
         outs[kernel] = out.array.copy()
     ref = outs["ufl"]
     assert np.max(np.abs(outs["c"] - ref)) < 1e-11 * np.max(np.abs(ref))
