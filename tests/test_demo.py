@@ -1,4 +1,4 @@
-"""Every demo runs as plain Python, in serial and under mpiexec -n 2 (it asserts its result)."""
+"""Every demo runs as plain Python, in serial and under mpiexec -n 2 (each asserts its result)."""
 
 import subprocess
 import sys
@@ -7,6 +7,17 @@ import pytest
 from conftest import BIN, ROOT
 
 DEMOS = sorted((ROOT / "demos").glob("demo_*.py"))
+# what a reader of each demo looks at afterwards
+OUTPUTS = {
+    "demo_plane_wave": "out/demo_plane_wave/convergence.png",
+    "demo_bar_impact": "out/demo_bar_impact/interface.png",
+    "demo_strength_curves": "out/demo_strength_curves/fig5.png",
+    "demo_custom_effective_stress": None,
+}
+
+
+def test_every_demo_is_listed():
+    assert {d.stem for d in DEMOS} == set(OUTPUTS)
 
 
 @pytest.mark.parametrize("nproc", [1, 2])
@@ -17,5 +28,6 @@ def test_demo_runs(demo, nproc, tmp_path):
         cmd = [str(BIN / "mpiexec"), "-n", str(nproc), *cmd]
     r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "observed rates" in r.stdout
-    assert (tmp_path / "out" / "demo_plane_wave" / "convergence.png").exists()
+    assert r.stdout.strip(), "a demo prints what it found"
+    if OUTPUTS[demo.stem]:
+        assert (tmp_path / OUTPUTS[demo.stem]).exists()
