@@ -136,9 +136,34 @@ class InterfaceSet:
         """(facets, tag) pairs for the facet meshtags."""
         return [(f, IFACE_TAG0 + i) for i, f in enumerate(self.facets)]
 
-    def measure(self, tags: dmesh.MeshTags) -> None:
-        """Set the interface measure on the facet tags (quadrature degree of Q)."""
-        self.dS = ufl.Measure("dS", self.msh, subdomain_data=tags,
+    def integration_data(self) -> list[tuple[int, np.ndarray]]:
+        """Interior-facet integration entities (cell+, lf+, cell-, lf-) of each interface.
+
+        The '+' cell is the one on the side opposite to the segment's fixed normal
+        e_n = (-dy, dx)/L, so n('+') = e_n on every facet: the '+' side, the sign of n and so
+        the slip direction and gap of every point do not depend on mesh numbering or ranks.
+        """
+        msh = self.msh
+        tdim = 2
+        msh.topology.create_connectivity(tdim, tdim - 1)
+        x = msh.geometry.x
+        g = msh.geometry.dofmaps[0]
+        out = []
+        for i, (spec, f) in enumerate(zip(self.specs, self.facets, strict=True)):
+            ent = fem.compute_integration_domains(fem.IntegralType.interior_facet,
+                                                  msh.topology, f.astype(np.int32))
+            ent = np.asarray(ent).reshape(-1, 4).copy()
+            x0, y0, x1, y1 = spec["segment"]
+            e_n = np.array([-(y1 - y0), x1 - x0])
+            cen = x[g[ent[:, 0]]].mean(axis=1)[:, :2]
+            swap = (cen - np.array([x0, y0])) @ e_n > 0
+            ent[swap] = ent[swap][:, [2, 3, 0, 1]]
+            out.append((IFACE_TAG0 + i, ent.ravel().astype(np.int32)))
+        return out
+
+    def set_measure(self, subdomain_data: list[tuple[int, np.ndarray]]) -> None:
+        """The interface measure (quadrature degree of Q) on the problem's dS data."""
+        self.dS = ufl.Measure("dS", self.msh, subdomain_data=subdomain_data,
                               metadata={"quadrature_degree": self.qdeg})
 
     def terms(self, v: Any, sigma: Any, w: Any, tau: Any, mat: F.MaterialFields,

@@ -243,8 +243,15 @@ class Elastodynamics:
             val = np.concatenate([tags, itag[inner]])
         order = np.argsort(ent)
         self.facet_tags = dmesh.meshtags(self.msh, tdim - 1, ent[order], val[order])
-        if self.interfaces is not None:
-            self.interfaces.measure(self.facet_tags)
+        self.dS_data: list[tuple[int, np.ndarray]] | None = None
+        if self.interfaces is not None:  # one list of interior-facet domains for every dS
+            bonded_facets = np.flatnonzero(
+                np.isin(np.arange(nf), inner) & (itag == BONDED_TAG)).astype(np.int32)
+            data = fem.compute_integration_domains(fem.IntegralType.interior_facet,
+                                                   self.msh.topology, bonded_facets)
+            self.dS_data = [(BONDED_TAG, np.asarray(data, dtype=np.int32).ravel()),
+                            *self.interfaces.integration_data()]
+            self.interfaces.set_measure(self.dS_data)
         self.ds = ufl.Measure("ds", self.msh, subdomain_data=self.facet_tags,
                               metadata={"quadrature_degree": 2 * self.degree})
         # Only parts that own facets somewhere contribute terms.
@@ -274,7 +281,7 @@ class Elastodynamics:
         itf = self.interfaces
         dS_bonded = self.dS
         if itf is not None:
-            dS_bonded = ufl.Measure("dS", self.msh, subdomain_data=self.facet_tags,
+            dS_bonded = ufl.Measure("dS", self.msh, subdomain_data=self.dS_data,
                                     metadata={"quadrature_degree": 2 * p})(BONDED_TAG)
         terms["interior-flux:bonded"] = F.interior_flux_term(v, sigma, w, tau, mat, n, dS_bonded)
         if itf is not None:

@@ -110,3 +110,25 @@ def test_interface_off_grid_is_refused():
                                            "segment": [0.1025, 0.0, 0.1025, 0.02]}]})
     with pytest.raises(SceneError, match=r"interface\[0\].segment: the mesh resolves"):
         run_scene(validate(bad), None, progress=False)
+
+
+def test_plus_side_is_fixed_by_the_segment_normal():
+    import ufl
+    from dolfinx import fem
+
+    from fenics_rockfrac.interfaces import IFACE_TAG0
+    from fenics_rockfrac.problem import Elastodynamics
+
+    sc = deep_update(BAR, {"geometry": {"mesh": "unstructured", "h": 0.01,
+                                        "width": 0.2, "height": 0.1},
+                           "interface": [{**BAR["interface"][0],
+                                          "segment": [0.02, 0.01, 0.18, 0.09]}]})
+    pb = Elastodynamics(validate(sc))
+    itf = pb.interfaces
+    n = ufl.FacetNormal(pb.msh)
+    e_n = ufl.as_vector(np.array([-0.08, 0.16]) / np.hypot(0.08, 0.16))
+    aligned = fem.assemble_scalar(fem.form(ufl.dot(n("+"), e_n) * itf.dS(IFACE_TAG0)))
+    length = fem.assemble_scalar(fem.form(1.0 * itf.dS(IFACE_TAG0)))
+    total = pb.comm.allreduce(length)
+    assert total == pytest.approx(np.hypot(0.16, 0.08), rel=1e-12)
+    assert pb.comm.allreduce(aligned) == pytest.approx(total, rel=1e-12)
