@@ -12,6 +12,7 @@ demo: env
 	$(PY) demos/demo_plane_wave.py
 
 test: env
+	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks
 	MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 \
 	$(PY) -m pytest -n $(JOBS) --durations=15 tests
 

@@ -9,7 +9,7 @@ combination), i.e. 40 bytes per DOF-stage. Bandwidth is measured here with a STR
 The generic DOLFINx-assembly path (``kernel = "ufl"``) is measured alongside at the smallest
 size, as the baseline the compiled kernels replace.
 
-    python benchmarks/throughput.py [--quick] [--out results/throughput]
+    python benchmarks/throughput.py [--quick] [--out benchmarks/results/throughput]
 
 writes throughput.json and throughput.png. Timing varies on shared machines: each number is the
 median of several repeats, and the JSON keeps all repeats.
@@ -183,7 +183,7 @@ def plot(data: dict, path: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="smallest mesh only, fewer repeats")
-    ap.add_argument("--out", default="results/throughput")
+    ap.add_argument("--out", default="benchmarks/results/throughput")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--result", default=None, help=argparse.SUPPRESS)
