@@ -85,3 +85,35 @@ def interface_coefficients(Z1: float, Z2: float) -> dict[str, float]:
         "s_reflected": (Z2 - Z1) / (Z1 + Z2),
         "s_transmitted": 2 * Z2 / (Z1 + Z2),
     }
+
+
+def plane_wave_displacement(x: Any, t: Any, *, wave: str, angle_deg: float, amplitude: float,
+                            kind: str, length: float, x0: tuple[float, float], rho: Any,
+                            lam: Any, mu: Any) -> Any:
+    """Displacement of the plane wave of :func:`plane_wave`: u = -(A/c) d G(xi), G' = g.
+
+    (So that du/dt = A d g(xi) = v.) UFL or NumPy, like :func:`plane_wave`.
+    """
+    ops = ops_for(x, t, rho, lam, mu)
+    th = math.radians(angle_deg)
+    k = (math.cos(th), math.sin(th))
+    d = k if wave == "P" else (-math.sin(th), math.cos(th))
+    c = ops.sqrt((lam + 2 * mu) / rho) if wave == "P" else ops.sqrt(mu / rho)
+    xi = k[0] * (x[0] - x0[0]) + k[1] * (x[1] - x0[1]) - c * t
+    if kind == "sine":
+        G = -length / (2 * math.pi) * ops.cos(2 * math.pi * xi / length)
+    else:
+        if ops.name == "ufl":
+            import ufl
+
+            G = 0.5 * math.sqrt(math.pi) * length * ufl.erf(xi / length)
+        else:
+            from scipy.special import erf
+
+            G = 0.5 * math.sqrt(math.pi) * length * erf(xi / length)
+    s = -amplitude / c * G
+    if ops.name == "ufl":
+        import ufl
+
+        return ufl.as_vector([s * d[0], s * d[1]])
+    return np.array([s * d[0], s * d[1]])

@@ -474,14 +474,33 @@ class Elastodynamics:
         self.mass.solve(b.array, y)
         return y.array.copy()
 
-    def error(self, y: np.ndarray, t: float) -> float:
-        """Relative energy-norm error against the plane-wave solution at time t."""
+    def error(self, y: np.ndarray, t: float, norm: str = "energy") -> float:
+        """Relative error against the plane-wave solution at time t.
+
+        ``norm = "energy"`` (velocity and stress) or ``"velocity"`` (rho-weighted L2 of v).
+        """
+        if norm == "velocity":
+            return self._velocity_error(y, t)
         if self.error_form is None:
             raise ValueError("no exact solution for this scene (initial.kind != 'plane-wave')")
         self.q.x.array[:] = y
         self.t.value = t
         e = self.comm.allreduce(fem.assemble_scalar(self.error_form[0]), op=MPI.SUM)
         r = self.comm.allreduce(fem.assemble_scalar(self.error_form[1]), op=MPI.SUM)
+        return math.sqrt(e / r)
+
+    def _velocity_error(self, y: np.ndarray, t: float) -> float:
+        x = ufl.SpatialCoordinate(self.msh)
+        v_ex, _ = self._exact(x, self.t)
+        v, _ = ufl.split(self.q)
+        dxq = ufl.Measure("dx", self.msh, metadata={"quadrature_degree": 2 * self.degree + 4})
+        if not hasattr(self, "_verr"):
+            self._verr = (fem.form(self.mat.rho * ufl.inner(v - v_ex, v - v_ex) * dxq),
+                          fem.form(self.mat.rho * ufl.inner(v_ex, v_ex) * dxq))
+        self.q.x.array[:] = y
+        self.t.value = t
+        e = self.comm.allreduce(fem.assemble_scalar(self._verr[0]), op=MPI.SUM)
+        r = self.comm.allreduce(fem.assemble_scalar(self._verr[1]), op=MPI.SUM)
         return math.sqrt(e / r)
 
     @property

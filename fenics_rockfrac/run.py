@@ -27,8 +27,13 @@ def choose_dt(pb: Elastodynamics, t_end: float) -> tuple[float, int]:
     """Step size and count: numerics.dt if given (refused above the limit), else cfl * limit."""
     num = pb.scene["numerics"]
     limit = pb.dt_limit
+    if num["method"] == "dg-rk" and num["cfl"] > 1:
+        raise SceneError(
+            f"numerics.cfl = {num['cfl']:g} exceeds the explicit stability limit (cfl <= 1: "
+            f"dt <= {limit:.4g} s for RK{pb.rk_order}, degree {pb.degree}); use an implicit "
+            "method (numerics.method = 'dg-slab' or 'cg-newmark') for larger steps")
     if num["dt"] > 0:
-        if num["dt"] > limit:
+        if num["dt"] > limit and num["method"] == "dg-rk":
             raise SceneError(
                 f"numerics.dt = {num['dt']:.4g} s exceeds the explicit stability limit "
                 f"{limit:.4g} s (RK{pb.rk_order}, degree {pb.degree}, smallest cell "
@@ -48,6 +53,8 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     Returns:
         The summary dictionary (also written as out/summary.json).
     """
+    if scene["numerics"]["method"] == "cg-newmark":
+        return run_cg(scene, out, comm, progress)
     wall0 = time.perf_counter()
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:
@@ -148,6 +155,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             summary["interfaces"] = itf.stats()
         if pb.error_form is not None:
             summary["error_energy_rel"] = pb.error(y, t)
+            summary["error_velocity_rel"] = pb.error(y, t, "velocity")
         summary["wall_s"] = comm.allreduce(time.perf_counter() - wall0, op=MPI.MAX)
         if outdir is not None:
             if writer is not None:
@@ -169,4 +177,105 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     summary["_history"] = hist.array()
     summary["_problem"] = pb
     summary["_state"] = y
+    return summary
+
+
+def run_cg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,
+           progress: bool = True) -> dict[str, Any]:
+    """Run a scene with the CG-Newmark baseline; same outputs as :func:`run_scene`.
+
+    The step is numerics.dt, or cfl * h_min / c_d (the CG Courant number; Newmark average
+    acceleration is unconditionally stable, so any cfl runs).
+    """
+    import basix.ufl
+    from dolfinx import fem
+
+    from fenics_rockfrac.cg import CGNewmark
+    from fenics_rockfrac.forms import cg_newmark as CGF
+
+    wall0 = time.perf_counter()
+    outdir = Path(out) if out is not None else None
+    if outdir is not None and comm.rank == 0:
+        outdir.mkdir(parents=True, exist_ok=True)
+    cg = CGNewmark(scene, comm)
+    num = scene["numerics"]
+    t_end = scene["scene"]["t_end"]
+    dt = num["dt"] if num["dt"] > 0 else num["cfl"] * cg.h_min / cg.c_max
+    nsteps = max(1, math.ceil(t_end / dt - 1e-12))
+    dt = t_end / nsteps
+    cg.setup(dt)
+    cg.initial_state()
+    p = cg.degree
+    T = fem.functionspace(cg.msh, basix.ufl.element("DG", "triangle", max(p - 1, 0),
+                                                    shape=(2, 2)))
+    sig = fem.Function(T, name="stress")
+    sig_expr = fem.Expression(CGF.stress(cg.u, cg.mat.lam, cg.mat.mu),
+                              T.element.interpolation_points)
+
+    class Views:
+        v = cg.v
+        sigma = sig
+
+    def refresh() -> None:
+        sig.interpolate(sig_expr)
+
+    refresh()
+    pr = scene["probes"]
+    probes = Probes(Views, [q["name"] for q in pr], np.array([q["x"] for q in pr]).reshape(-1, 2))
+    probes.record(0.0)
+    kin0, str0 = cg.energies()
+    rows = [(0.0, kin0, str0, 0.0, 0.0, 0.0)]
+    w_int = r_int = 0.0
+    pw0 = cg.power(0.0)
+    t = 0.0
+    status = "running"
+    step = 0
+    try:
+        for step in range(1, nsteps + 1):
+            cg.step(t)
+            t = step * dt
+            pw1 = cg.power(t)
+            w_int += 0.5 * dt * (pw0[0] + pw1[0])  # trapezoid: second order like the scheme
+            r_int += 0.5 * dt * (pw0[1] + pw1[1])
+            pw0 = pw1
+            kin, strain = cg.energies()
+            if not math.isfinite(kin + strain):
+                raise FloatingPointError(f"non-finite energy at step {step}, t = {t:.6g} s")
+            rows.append((t, kin, strain, w_int, r_int,
+                         w_int + r_int - (kin + strain - kin0 - str0)))
+            if step % scene["output"]["probe_every"] == 0 or step == nsteps:
+                refresh()
+                probes.record(t)
+        status = "completed"
+    except Exception as e:
+        status = f"failed: {e}"
+        raise
+    finally:
+        kin, strain = cg.energies()
+        summary: dict[str, Any] = {
+            "scene": scene["scene"]["name"], "status": status, "method": "cg-newmark",
+            "t_end": t_end, "t": t, "steps": step if status != "completed" else nsteps,
+            "dt": dt, "cells": cg.num_cells, "dofs": cg.num_dofs, "degree": p,
+            "ranks": comm.size, "h_min": cg.h_min,
+            "energies": {"kinetic": kin, "strain": strain, "total": kin + strain,
+                         "initial": kin0 + str0, "work": w_int, "radiated": r_int,
+                         "dissipated": w_int + r_int - (kin + strain - kin0 - str0),
+                         "balance_residual": 0.0},
+            "model": cg.terms,
+        }
+        if cg.geo.has_exact_solution:
+            summary["error_energy_rel"] = cg.error(t)
+            summary["error_velocity_rel"] = cg.error(t, "velocity")
+        summary["wall_s"] = comm.allreduce(time.perf_counter() - wall0, op=MPI.MAX)
+        if outdir is not None:
+            header, data = probes.table()
+            write_csv(outdir / "probes.csv", header, data, comm)
+            write_csv(outdir / "energy.csv", EnergyHistory.header, np.array(rows), comm)
+            if scene["output"]["png"]:
+                plot_state(outdir / "final.png", cg.v, sig,
+                           f"{scene['scene']['name']} (CG-Newmark P{p})  t = {t:.4g} s")
+            write_json(outdir / "summary.json", summary, comm)
+    summary["_probes"] = probes
+    summary["_history"] = np.array(rows)
+    summary["_problem"] = cg
     return summary

@@ -29,7 +29,11 @@ Keys (units SI):
   ``[[initial.regions]]`` box = [x0, y0, x1, y1] with their own v and sigma
 - ``[numerics]`` degree (1..4), rk_order (3 | 4), cfl (0 < cfl <= 1, of the stability limit), dt
   (optional: a fixed step, refused above the limit), kernel = "c" (compiled bulk operator and
-  mass, default) | "numpy" (their reference) | "ufl" (every term assembled by DOLFINx)
+  mass, default) | "numpy" (their reference) | "ufl" (every term assembled by DOLFINx);
+  method = "dg-rk" (default) | "dg-slab" (spacetime DG slabs of time degree q, implicit,
+  solver = direct | iterative) | "cg-newmark" (CG P1/P2 displacement, time_scheme = newmark |
+  generalized-alpha with rho_inf, mass = consistent | lumped); cfl may exceed 1 for the
+  implicit methods (it stays a multiple of the explicit DG limit)
 - ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1]
   (meshed conformingly), D (initial damage), eta (initial contact fraction), k (friction),
   model (effective stress: l2 | mc | mc-cutoff | a registered name), strength (s_bar, Pa), c0
@@ -187,9 +191,16 @@ SCHEMA: dict[str, Any] = {
     "numerics": {
         "degree": _f(int, 2, lambda p: 1 <= p <= 4, "an integer 1..4"),
         "rk_order": _f(int, 4, lambda k: k in (3, 4), "3 or 4"),
-        "cfl": _f(Num, 0.5, lambda c: 0 < c <= 1, "0 < cfl <= 1 (fraction of the limit)"),
+        "cfl": _f(Num, 0.5, lambda c: 0 < c <= 1000, "0 < cfl (fraction of the explicit limit;"
+                  " <= 1 for dg-rk)"),
         "dt": _f(Num, 0.0, _nonneg, ">= 0 (s; 0 = from cfl)"),
         "kernel": _f(str, "c", _choice("c", "numpy", "ufl")),
+        "method": _f(str, "dg-rk", _choice("dg-rk", "dg-slab", "cg-newmark")),
+        "q": _f(int, 1, lambda q: 0 <= q <= 3, "an integer 0..3"),
+        "solver": _f(str, "direct", _choice("direct", "iterative")),
+        "time_scheme": _f(str, "newmark", _choice("newmark", "generalized-alpha")),
+        "rho_inf": _f(Num, 0.8, lambda r: 0 <= r <= 1, "0 <= rho_inf <= 1"),
+        "mass": _f(str, "consistent", _choice("consistent", "lumped")),
     },
     "interface": [
         {
