@@ -235,7 +235,8 @@ class CGNewmark:
                                amplitude=ini["amplitude"], kind=ini["profile"], length=length,
                                x0=tuple(ini["x0"]), rho=self.mat.rho, lam=self.mat.lam,
                                mu=self.mat.mu)
-            self.u.interpolate(fem.Expression(self._exact_u(x, 0.0), V.element.interpolation_points))
+            pts = V.element.interpolation_points
+            self.u.interpolate(fem.Expression(self._exact_u(x, 0.0), pts))
             self.v.interpolate(fem.Expression(v0, V.element.interpolation_points))
         elif ini["kind"] == "uniform":
             if any(float(c) != 0.0 for c in ini["sigma"]) or ini["regions"]:

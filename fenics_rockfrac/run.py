@@ -70,8 +70,13 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     y = pb.initial_state()
     views.update(y)
     itf = pb.interfaces
-    rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.rates, stage=pb.q.x,
-                    aux=pb.aux_rate if itf is not None else None)
+    if scene["numerics"]["method"] == "dg-slab":
+        from fenics_rockfrac.timestepping.slab import DGSlab
+
+        rk: Any = DGSlab(pb, scene["numerics"]["q"], scene["numerics"]["solver"])
+    else:
+        rk = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs, pb.rates, stage=pb.q.x,
+                        aux=pb.aux_rate if itf is not None else None)
     hist = EnergyHistory()
     kin0, str0 = pb.energies(y)
     hist.record(0.0, kin0, str0, rk)

@@ -1,0 +1,210 @@
+"""Spacetime DG in time slabs: dG(q) in time, upwind at the slab's start, for M q' = R(t, q).
+
+The semi-discrete right-hand side R is linear in the state: R(t, q) = K q + F(t), where
+K = dR/dq is obtained from the SAME UFL form by ``ufl.derivative`` (no second copy of the
+physics) and F(t) = R(t, 0) is the load. On a slab [t_n, t_n + dt] the solution is
+Q(tau) = sum_j phi_j(tau) Q_j (Lagrange in time at the q + 1 right Radau points, so the slab's
+end value is the last coefficient), and the Galerkin conditions with test functions psi_i
+and the upwind jump at t_n read
+
+    sum_j [A_ij M - dt B_ij K] Q_j = psi_i(0) M q_n + dt int_0^1 psi_i F(t_n + tau dt) dtau,
+    A_ij = int psi_i phi_j' + psi_i(0) phi_j(0),   B_ij = int psi_i phi_j.
+
+The (q+1) x (q+1) block operator is a PETSc MatNest of linear combinations of M and K,
+converted to AIJ (parallel like the DG vectors) and factorised once with MUMPS (or solved by
+GMRES with block Jacobi/ILU) while dt is unchanged. dG(q) is unconditionally stable (the
+energy at slab ends never grows without load) and superconverges at slab ends toward 2q + 1.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem, la
+from dolfinx.fem import petsc as fpetsc
+from petsc4py import PETSc
+
+__all__ = ["DGSlab", "time_basis"]
+
+
+def time_basis(q: int) -> dict[str, np.ndarray]:
+    """dG(q) time matrices on [0, 1] with Lagrange basis at the right Radau points.
+
+    Returns:
+        nodes, A, B, psi0 (test functions at 0), Gauss points/weights (for loads).
+    """
+    if q == 0:
+        nodes = np.array([1.0])
+    else:  # right Radau points on [0, 1]: roots of P_{q+1} - P_q mapped, plus tau = 1
+        c = np.zeros(q + 2)
+        c[q + 1], c[q] = 1.0, -1.0
+        r = np.sort(np.polynomial.legendre.legroots(c).real)
+        nodes = 0.5 * (r + 1.0)
+        nodes[-1] = 1.0
+    n = q + 1
+    V = np.vander(nodes, n, increasing=True)
+    coef = np.linalg.inv(V)  # phi_j(tau) = sum_k coef[k, j] tau^k
+
+    def phi(tau: np.ndarray) -> np.ndarray:
+        return np.vander(np.atleast_1d(tau), n, increasing=True) @ coef
+
+    def dphi(tau: np.ndarray) -> np.ndarray:
+        tau = np.atleast_1d(tau)
+        D = np.zeros((tau.size, n))
+        for k in range(1, n):
+            D[:, k] = k * tau ** (k - 1)
+        return D @ coef
+
+    xg, wg = np.polynomial.legendre.leggauss(q + 2)
+    tg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    P, dP = phi(tg), dphi(tg)
+    p0 = phi(np.array([0.0]))[0]
+    A = P.T @ (wg[:, None] * dP) + np.outer(p0, p0)
+    B = P.T @ (wg[:, None] * P)
+    return {"nodes": nodes, "A": A, "B": B, "psi0": p0, "tg": tg, "wg": wg, "Pg": P}
+
+
+class DGSlab:
+    """dG(q) slab stepping of an :class:`~fenics_rockfrac.problem.Elastodynamics` problem.
+
+    Same interface as :class:`~fenics_rockfrac.timestepping.ExplicitRK` (``step``,
+    ``integrals``, ``work``, ``radiated``, ``dissipated``).
+
+    Args:
+        pb: The problem (linear: no interfaces).
+        q: Time degree 0..3.
+        solver: ``"direct"`` (MUMPS, factorised once per dt) or ``"iterative"`` (GMRES).
+    """
+
+    def __init__(self, pb: Any, q: int, solver: str = "direct") -> None:
+        if pb.interfaces is not None:
+            from fenics_rockfrac.scene import SceneError
+
+            raise SceneError("numerics.method = 'dg-slab' needs a linear scene; its contact "
+                             "and damage terms are not (remove [[interface]] or use 'dg-rk')")
+        self.pb, self.q, self.solver = pb, q, solver
+        self.tb = time_basis(q)
+        W = pb.W
+        du = ufl.TrialFunction(W)
+        em = pb.interfaces.forms_entity_maps if pb.interfaces is not None else None
+        L_ufl = sum(pb.term_forms.values())
+        self.K = fpetsc.assemble_matrix(fem.form(ufl.derivative(L_ufl, pb.q, du),
+                                                 entity_maps=em))
+        self.K.assemble()
+        self.M = fpetsc.assemble_matrix(pb._mass_form())
+        self.M.assemble()
+        self.dt: float | None = None
+        self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
+        self.aux_increment = None
+        self._zero = pb.new_vector()
+        self._F = pb.new_vector()
+
+    @property
+    def work(self) -> float:
+        """Integrated load work."""
+        return self.integrals["work"]
+
+    @property
+    def radiated(self) -> float:
+        """Integrated power through absorbing/exact boundaries."""
+        return self.integrals["radiated"]
+
+    @property
+    def dissipated(self) -> float:
+        """Work + radiated - (E_end - E_start): everything the scheme lost."""
+        return self.work + self.radiated - self.integrals["power"]
+
+    def _setup(self, dt: float) -> None:
+        n = self.q + 1
+        A, B = self.tb["A"], self.tb["B"]
+        blocks = []
+        for i in range(n):
+            row = []
+            for j in range(n):
+                S = self.M.copy()
+                S.scale(A[i, j])
+                S.axpy(-dt * B[i, j], self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+                row.append(S)
+            blocks.append(row)
+        nest = PETSc.Mat().createNest(blocks, comm=self.pb.comm)
+        self.S = nest.convert("aij")
+        ksp = PETSc.KSP().create(self.pb.comm)
+        ksp.setOperators(self.S)
+        if self.solver == "direct":
+            ksp.setType("preonly")
+            ksp.getPC().setType("lu")
+            ksp.getPC().setFactorSolverType("mumps")
+        else:
+            ksp.setType("gmres")
+            ksp.setTolerances(rtol=1e-12, atol=1e-30, max_it=2000)
+            ksp.getPC().setType("bjacobi")
+        ksp.setUp()
+        self.ksp = ksp
+        self.x = self.S.createVecRight()
+        self.b = self.S.createVecLeft()
+        self.dt = dt
+        # index sets of each time block in the converted (nest-ordered) vectors
+        im = self.pb.W.dofmap.index_map
+        nloc = im.size_local * self.pb.W.dofmap.index_map_bs
+        self.nloc = nloc
+
+    def _load(self, t: float) -> np.ndarray:
+        """F(t) = R(t, 0) on owned dofs (the load part of the right-hand side)."""
+        pb = self.pb
+        self._zero.array[:] = 0.0
+        pb.q.x.array[:] = 0.0
+        pb.set_time(t)
+        b = pb._b
+        b.array[:] = 0.0
+        if pb.bulk is not None:
+            if pb.L is not None:
+                fem.assemble_vector(b.array, pb.L)
+        else:
+            fem.assemble_vector(b.array, pb.L)
+        b.scatter_reverse(la.InsertMode.add)
+        return b.array[: self.nloc].copy()
+
+    def step(self, t: float, y: np.ndarray, dt: float) -> None:
+        """Advance y (owned+ghost array) over the slab [t, t + dt]."""
+        if self.dt is None or not math.isclose(dt, self.dt, rel_tol=1e-12):
+            self._setup(dt)
+        pb, tb, n, nl = self.pb, self.tb, self.q + 1, self.nloc
+        E0 = sum(pb.energies(y))
+        yv = self.M.createVecRight()
+        yv.array[:] = y[:nl]
+        My = self.M.createVecLeft()
+        self.M.mult(yv, My)
+        barr = self.b.array
+        loads = [self._load(t + tg * dt) for tg in tb["tg"]]
+        for i in range(n):
+            blk = tb["psi0"][i] * My.array
+            for g, Fg in enumerate(loads):
+                blk = blk + dt * tb["wg"][g] * tb["Pg"][g, i] * Fg
+            barr[i * nl:(i + 1) * nl] = blk
+        self.ksp.solve(self.b, self.x)
+        if self.ksp.getConvergedReason() < 0:
+            raise RuntimeError(f"dg-slab: the slab solve failed ({self.ksp.getConvergedReason()})")
+        X = self.x.array.reshape(n, nl)
+        # energy rates at the Gauss points of the slab solution (work and radiated power)
+        w_acc = r_acc = 0.0
+        state = pb.new_vector()
+        for g, tg in enumerate(tb["tg"]):
+            state.array[:nl] = tb["Pg"][g] @ X
+            state.scatter_forward()
+            pb.q.x.array[:] = state.array
+            pb.set_time(t + tg * dt)
+            rates = pb.rates()
+            w_acc += tb["wg"][g] * rates["work"]
+            r_acc += tb["wg"][g] * rates["radiated"]
+        y[:nl] = X[-1]
+        state.array[:] = 0.0
+        state.array[:nl] = X[-1]
+        state.scatter_forward()
+        y[:] = state.array
+        E1 = sum(pb.energies(y))
+        self.integrals["work"] += dt * w_acc
+        self.integrals["radiated"] += dt * r_acc
+        self.integrals["power"] += E1 - E0
