@@ -126,7 +126,8 @@ class DGSlab:
             for j in range(n):
                 S = self.M.copy()
                 S.scale(A[i, j])
-                S.axpy(-dt * B[i, j], self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+                S.axpy(-dt * B[i, j], self.K,
+                       structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
                 row.append(S)
             blocks.append(row)
         nest = PETSc.Mat().createNest(blocks, comm=self.pb.comm)
