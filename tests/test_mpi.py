@@ -13,6 +13,11 @@ CASES = {
     "loaded-patch": ("loaded-patch", ["--set", "geometry.h=0.01", "--set", "scene.t_end=1e-5"]),
     "bimaterial-bar": ("bimaterial-bar", ["--set", "scene.t_end=3e-5",
                                           "--set", "numerics.degree=2"]),
+    "plane-wave-slab": ("plane-wave", ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5",
+                                       "--set", "numerics.method='dg-slab'",
+                                       "--set", "numerics.cfl=4.0"]),
+    "plane-wave-cg": ("plane-wave", ["--set", "geometry.h=0.1", "--set", "scene.t_end=4e-5",
+                                     "--set", "numerics.method='cg-newmark'"]),
     "bar-impact": ("bar-impact", ["--set", "scene.t_end=4e-5"]),
     "shear-slip": ("shear-slip", ["--set", "scene.t_end=9e-4"]),
 }
