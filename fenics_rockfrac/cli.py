@@ -26,6 +26,9 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
     st.add_argument("--out", default="out/strength", help="folder for fig5.png and fig5.csv")
+    bn = sub.add_parser("bench", help="the speed-accuracy study of every method")
+    bn.add_argument("--quick", action="store_true", help="reduced study (fewer mesh sizes)")
+    bn.add_argument("--out", default="out/bench", help="folder for study.json/.png/.md")
     return ap
 
 
@@ -96,6 +99,16 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "strength":
             return _strength(args)
+        if args.cmd == "bench":
+            from mpi4py import MPI
+
+            import fenics_rockfrac  # noqa: F401
+            from fenics_rockfrac.study import run_study
+
+            run_study(Path(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
+            if MPI.COMM_WORLD.rank == 0:
+                print(f"wrote {args.out}/study.json, study.png, study.md")
+            return 0
         scene = load_scene(args.scene, args.set)
         from mpi4py import MPI
 

@@ -433,6 +433,8 @@ def _apply_set(data: dict[str, Any], path: list[str], value: Any) -> None:
     for i, part in enumerate(path[:-1]):
         nxt = path[i + 1]
         if isinstance(node, list):
+            if part.isdigit() and int(part) == len(node):  # the next entry: a new table
+                node.append({})
             try:
                 node = node[int(part)]
             except (ValueError, IndexError):
