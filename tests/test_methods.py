@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import deep_update, plane_wave_scene
+
 from fenics_rockfrac.problem import Elastodynamics
 from fenics_rockfrac.run import choose_dt, run_scene
 from fenics_rockfrac.scene import SceneError, validate
