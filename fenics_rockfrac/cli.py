@@ -26,6 +26,13 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
     st.add_argument("--out", default="out/strength", help="folder for fig5.png and fig5.csv")
+    wb = sub.add_parser("weibull", help="Weibull strength statistics (eq. 22) of a region")
+    wb.add_argument("--m", type=float, required=True, help="Weibull modulus")
+    wb.add_argument("--s0", type=float, required=True, help="scale s0 (Pa)")
+    wb.add_argument("--smin", type=float, required=True, help="threshold s_min (Pa)")
+    wb.add_argument("--A0", type=float, required=True, help="reference area A0 (m^2)")
+    wb.add_argument("--area", type=float, required=True, help="area A of the region (m^2)")
+    wb.add_argument("--json", action="store_true")
     bn = sub.add_parser("bench", help="the speed-accuracy study of every method")
     bn.add_argument("--quick", action="store_true", help="reduced study (fewer mesh sizes)")
     bn.add_argument("--out", default="out/bench", help="folder for study.json/.png/.md")
@@ -80,6 +87,35 @@ def _strength(args: argparse.Namespace) -> int:
     return 0
 
 
+def _weibull(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from fenics_rockfrac.nucleation import weibull_mean, weibull_quantile
+
+    for name, val, ok in (("--m", args.m, args.m > 0), ("--s0", args.s0, args.s0 > 0),
+                          ("--smin", args.smin, args.smin >= 0), ("--A0", args.A0, args.A0 > 0),
+                          ("--area", args.area, args.area > 0)):
+        if not (math.isfinite(val) and ok):
+            print(f"rockfrac: error: {name} = {val}: must be "
+                  f"{'>= 0' if name == '--smin' else '> 0'}", file=sys.stderr)
+            return 2
+    par = (args.m, args.s0, args.smin, args.A0)
+    qs = [0.05, 0.25, 0.5, 0.75, 0.95]
+    res = {"m": args.m, "s0": args.s0, "s_min": args.smin, "A0": args.A0, "area": args.area,
+           "mean": float(weibull_mean(args.area, *par)),
+           "quantiles": {f"{q:g}": float(weibull_quantile(q, args.area, *par)) for q in qs}}
+    if args.json:
+        print(json.dumps(res, indent=1))
+    else:
+        print(f"Weibull strength of an area {args.area:g} m^2 (m = {args.m:g}, s0 = {args.s0:g},"
+              f" s_min = {args.smin:g}, A0 = {args.A0:g}):")
+        print(f"  mean {res['mean']:.6g}")
+        for q in qs:
+            print(f"  {100 * q:4.0f} % quantile {res['quantiles'][f'{q:g}']:.6g}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
@@ -99,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "strength":
             return _strength(args)
+        if args.cmd == "weibull":
+            return _weibull(args)
         if args.cmd == "bench":
             from mpi4py import MPI
 

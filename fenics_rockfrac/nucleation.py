@@ -1,0 +1,98 @@
+"""Stochastic strengths (MODEL.md §7, eq. 22): Weibull with a size effect, keyed to vertices.
+
+    P(s_bar) = 1 - exp(-(A/A0) ((s_bar - s_min)/s0)^m),   s_bar >= s_min
+    mean     = s_min + s0 (A0/A)^(1/m) Gamma(1 + 1/m)
+
+A vertex's strength uses A = the area of its patch of triangles. Draws come from a
+counter-based hash of (seed, input index of the vertex), not from a per-process stream, so the
+field is the same for any number of ranks and any partition.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+__all__ = ["uniform_hash", "vertex_patch_areas", "vertex_strengths", "weibull_cdf",
+           "weibull_mean", "weibull_quantile", "weibull_sample"]
+
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLD = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        z = x + _GOLD
+        z = (z ^ (z >> np.uint64(30))) * _M1
+        z = (z ^ (z >> np.uint64(27))) * _M2
+        return z ^ (z >> np.uint64(31))
+
+
+def uniform_hash(seed: int, ids: np.ndarray, stream: int = 0) -> np.ndarray:
+    """Uniform numbers in (0, 1), one per id, a pure function of (seed, stream, id)."""
+    ids = np.asarray(ids, dtype=np.uint64)
+    key = _splitmix64(np.array([seed], dtype=np.uint64) ^ (np.uint64(stream) << np.uint64(40)))
+    z = _splitmix64(ids ^ key[0])
+    return ((z >> np.uint64(11)).astype(np.float64) + 0.5) / float(1 << 53)
+
+
+def weibull_cdf(s: Any, A: Any, m: float, s0: float, s_min: float, A0: float) -> Any:
+    """P(s_bar <= s) of (22)."""
+    x = np.maximum((np.asarray(s, dtype=float) - s_min) / s0, 0.0)
+    return 1.0 - np.exp(-(np.asarray(A, dtype=float) / A0) * x**m)
+
+
+def weibull_quantile(p: Any, A: Any, m: float, s0: float, s_min: float, A0: float) -> Any:
+    """The strength with P(s_bar) = p."""
+    p = np.asarray(p, dtype=float)
+    return s_min + s0 * ((A0 / np.asarray(A, dtype=float)) * -np.log1p(-p)) ** (1.0 / m)
+
+
+def weibull_mean(A: Any, m: float, s0: float, s_min: float, A0: float) -> Any:
+    """Mean strength s_min + s0 (A0/A)^(1/m) Gamma(1 + 1/m)."""
+    return s_min + s0 * (A0 / np.asarray(A, dtype=float)) ** (1.0 / m) * math.gamma(1 + 1 / m)
+
+
+def weibull_sample(u: Any, A: Any, m: float, s0: float, s_min: float, A0: float) -> Any:
+    """Strengths from uniforms u in (0, 1) by inversion."""
+    return weibull_quantile(u, A, m, s0, s_min, A0)
+
+
+def vertex_patch_areas(msh: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(input index, patch area) of every owned vertex: areas of all triangles around it,
+    summed across ranks.
+    """
+    from dolfinx import fem, la
+
+    V = fem.functionspace(msh, ("Lagrange", 1))
+    nc = msh.topology.index_map(2).size_local
+    x = msh.geometry.x
+    g = msh.geometry.dofmaps[0][:nc]
+    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
+    area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    vec = la.vector(V.dofmap.index_map, 1)
+    dofs = V.dofmap.list[:nc]
+    np.add.at(vec.array, dofs.ravel(), np.repeat(area, 3))
+    vec.scatter_reverse(la.InsertMode.add)
+    n_owned = V.dofmap.index_map.size_local
+    # input (original) index of each P1 dof: through the geometry node it sits on
+    inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
+    dof_node = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
+                        dtype=np.int64)
+    dof_node[dofs.ravel()] = g.ravel()
+    return inp[dof_node[:n_owned]], vec.array[:n_owned].copy()
+
+
+def vertex_strengths(msh: Any, m: float, s0: float, s_min: float, A0: float,
+                     seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weibull strength of every owned vertex: (input index, patch area, strength)."""
+    ids, A = vertex_patch_areas(msh)
+    u = uniform_hash(seed, ids)
+    return ids, A, weibull_sample(u, A, m, s0, s_min, A0)
+
+
+_ = MPI

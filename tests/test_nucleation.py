@@ -1,0 +1,86 @@
+"""Weibull strengths (MODEL.md §7): the paper's means, the size effect, rank independence."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import BIN, ROOT, rockfrac
+from scipy import stats
+
+from fenics_rockfrac.nucleation import (
+    uniform_hash,
+    weibull_cdf,
+    weibull_mean,
+    weibull_quantile,
+    weibull_sample,
+)
+
+PAPER = {"m": 4.0, "s0": 4.0e6, "s_min": 1.1e6}
+AREA = 0.08 * 0.16
+
+
+@pytest.mark.parametrize("A0, mean_mpa", [(1.0, 11.88), (0.1, 7.16), (0.01, 4.51),
+                                          (0.001, 3.02)])
+def test_paper_mean_strengths(A0, mean_mpa):
+    m = weibull_mean(AREA, PAPER["m"], PAPER["s0"], PAPER["s_min"], A0)
+    assert m / 1e6 == pytest.approx(mean_mpa, abs=0.005)
+    r = rockfrac("weibull", "--m", "4", "--s0", "4e6", "--smin", "1.1e6", "--A0", str(A0),
+                 "--area", str(AREA), "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["mean"] / 1e6 == pytest.approx(mean_mpa, abs=0.005)
+    q = out["quantiles"]["0.5"]
+    assert weibull_cdf(q, AREA, PAPER["m"], PAPER["s0"], PAPER["s_min"], A0) == pytest.approx(0.5)
+
+
+def test_bad_weibull_input():
+    r = rockfrac("weibull", "--m", "0", "--s0", "4e6", "--smin", "1e6", "--A0", "1",
+                 "--area", "1")
+    assert r.returncode == 2 and "--m = 0.0: must be > 0" in r.stderr
+
+
+def test_hash_is_uniform_deterministic_and_order_free():
+    ids = np.arange(200_000)
+    u = uniform_hash(3, ids)
+    assert stats.kstest(u, "uniform").pvalue > 1e-3
+    assert np.all((u > 0) & (u < 1))
+    perm = np.random.default_rng(0).permutation(ids)
+    np.testing.assert_array_equal(uniform_hash(3, perm), u[perm])
+    assert not np.allclose(uniform_hash(4, ids[:100]), u[:100])
+
+
+def test_sample_means_and_size_effect_within_sampling_error():
+    u = uniform_hash(11, np.arange(400_000))
+    par = (PAPER["m"], PAPER["s0"], PAPER["s_min"], 0.1)
+    means = []
+    for A in (AREA, AREA / 10):
+        s = weibull_sample(u, A, *par)
+        se = s.std() / math.sqrt(s.size)
+        assert s.mean() == pytest.approx(weibull_mean(A, *par), abs=3 * se)
+        assert s.min() >= PAPER["s_min"]
+        means.append(s.mean())
+    # A -> A/10 raises (mean - s_min) by 10^(1/m)
+    ratio = (means[1] - PAPER["s_min"]) / (means[0] - PAPER["s_min"])
+    assert ratio == pytest.approx(10 ** (1 / PAPER["m"]), rel=0.005)
+    np.testing.assert_allclose(weibull_quantile(weibull_cdf(s[:50], AREA / 10, *par),
+                                                AREA / 10, *par), s[:50], rtol=1e-10)
+
+
+@pytest.mark.mpi
+def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
+    res = {}
+    for n in (1, 2):
+        f = tmp_path / f"s{n}.npz"
+        cmd = [str(BIN / "mpiexec"), "-n", str(n), sys.executable,
+               str(ROOT / "tests" / "_mpi_weibull.py"), str(f)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        res[n] = np.load(f)
+    np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
+    np.testing.assert_allclose(res[2]["A"], res[1]["A"], rtol=1e-13)
+    np.testing.assert_allclose(res[2]["s"], res[1]["s"], rtol=1e-13)
+    # patches tile the rectangle three times over (each triangle counts at 3 vertices)
+    assert res[1]["A"].sum() == pytest.approx(3 * 0.08 * 0.16, rel=1e-12)
