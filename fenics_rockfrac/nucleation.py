@@ -63,8 +63,9 @@ def weibull_sample(u: Any, A: Any, m: float, s0: float, s_min: float, A0: float)
 
 
 def vertex_patch_areas(msh: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(input index, patch area) of every owned vertex: areas of all triangles around it,
-    summed across ranks.
+    """(input index, patch area) of every owned vertex.
+
+    The patch area sums the areas of all triangles around the vertex, across ranks.
     """
     from dolfinx import fem, la
 
