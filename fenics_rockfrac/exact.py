@@ -21,6 +21,18 @@ from fenics_rockfrac.ops import ops_for
 __all__ = ["interface_coefficients", "plane_wave", "profile"]
 
 
+def _frame(x: Any, t: Any, wave: str, angle_deg: float, x0: tuple[float, float], rho: Any,
+           lam: Any, mu: Any) -> tuple[tuple[float, float], tuple[float, float], Any, Any]:
+    """Travel direction k, polarisation d, speed c and phase xi of a plane P or S wave."""
+    ops = ops_for(x, t, rho, lam, mu)
+    th = math.radians(angle_deg)
+    k = (math.cos(th), math.sin(th))
+    d = k if wave == "P" else (-math.sin(th), math.cos(th))
+    c = ops.sqrt((lam + 2 * mu) / rho) if wave == "P" else ops.sqrt(mu / rho)
+    xi = k[0] * (x[0] - x0[0]) + k[1] * (x[1] - x0[1]) - c * t
+    return k, d, c, xi
+
+
 def profile(xi: Any, kind: str, length: float) -> Any:
     """Wave profile g: ``"sine"`` sin(2 pi xi / wavelength) or ``"gaussian"`` exp(-(xi/w)^2)."""
     ops = ops_for(xi)
@@ -52,11 +64,7 @@ def plane_wave(x: Any, t: Any, *, wave: str, angle_deg: float, amplitude: float,
         a vector and a 2x2 tensor expression.
     """
     ops = ops_for(x, t, rho, lam, mu)
-    th = math.radians(angle_deg)
-    k = (math.cos(th), math.sin(th))
-    d = k if wave == "P" else (-math.sin(th), math.cos(th))
-    c = ops.sqrt((lam + 2 * mu) / rho) if wave == "P" else ops.sqrt(mu / rho)
-    xi = k[0] * (x[0] - x0[0]) + k[1] * (x[1] - x0[1]) - c * t
+    k, d, c, xi = _frame(x, t, wave, angle_deg, x0, rho, lam, mu)
     g = profile(xi, kind, length)
     eps = [[0.5 * (d[i] * k[j] + d[j] * k[i]) for j in range(2)] for i in range(2)]
     tr = eps[0][0] + eps[1][1]
@@ -95,11 +103,7 @@ def plane_wave_displacement(x: Any, t: Any, *, wave: str, angle_deg: float, ampl
     (So that du/dt = A d g(xi) = v.) UFL or NumPy, like :func:`plane_wave`.
     """
     ops = ops_for(x, t, rho, lam, mu)
-    th = math.radians(angle_deg)
-    k = (math.cos(th), math.sin(th))
-    d = k if wave == "P" else (-math.sin(th), math.cos(th))
-    c = ops.sqrt((lam + 2 * mu) / rho) if wave == "P" else ops.sqrt(mu / rho)
-    xi = k[0] * (x[0] - x0[0]) + k[1] * (x[1] - x0[1]) - c * t
+    k, d, c, xi = _frame(x, t, wave, angle_deg, x0, rho, lam, mu)
     if kind == "sine":
         G = -length / (2 * math.pi) * ops.cos(2 * math.pi * xi / length)
     else:

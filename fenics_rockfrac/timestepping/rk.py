@@ -14,7 +14,33 @@ import numpy as np
 from dolfinx import la
 from scipy.linalg.blas import daxpy
 
-__all__ = ["TABLEAUX", "ExplicitRK", "Tableau"]
+__all__ = ["TABLEAUX", "EnergyIntegrals", "ExplicitRK", "Tableau"]
+
+
+class EnergyIntegrals:
+    """Time integrals of energy rates kept by a time scheme (``integrals[name]``).
+
+    ``power`` is the integral of dE/dt as the scheme sees it; work and radiated come from the
+    problem's rates; what is left of the identity E - E0 = work + radiated - dissipated is the
+    dissipation.
+    """
+
+    integrals: dict[str, float]
+
+    @property
+    def work(self) -> float:
+        """Integrated load work."""
+        return self.integrals["work"]
+
+    @property
+    def radiated(self) -> float:
+        """Integrated power through absorbing/exact boundaries (negative: energy left)."""
+        return self.integrals["radiated"]
+
+    @property
+    def dissipated(self) -> float:
+        """Energy lost: work + radiated - integral of dE/dt."""
+        return self.work + self.radiated - self.integrals["power"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +64,7 @@ TABLEAUX = {
 }
 
 
-class ExplicitRK:
+class ExplicitRK(EnergyIntegrals):
     """Explicit RK stepping of dy/dt = f(t, y) with energy-rate accounting.
 
     Args:
@@ -68,22 +94,7 @@ class ExplicitRK:
         self.stage = stage if stage is not None else new_vector()
         self.aux = aux
         self.aux_increment: np.ndarray | None = None
-        self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
-
-    @property
-    def work(self) -> float:
-        """Integrated load work."""
-        return self.integrals["work"]
-
-    @property
-    def radiated(self) -> float:
-        """Integrated power through absorbing/exact boundaries (negative: energy left)."""
-        return self.integrals["radiated"]
-
-    @property
-    def dissipated(self) -> float:
-        """Energy lost: work + radiated - integral of dE/dt (the semi-discrete identity)."""
-        return self.work + self.radiated - self.integrals["power"]
+        self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}
 
     def step(self, t: float, y: np.ndarray, dt: float) -> None:
         """Advance y (array of a ghosted vector, updated in place) from t to t + dt."""

@@ -27,6 +27,8 @@ from dolfinx import fem, la
 from dolfinx.fem import petsc as fpetsc
 from petsc4py import PETSc
 
+from fenics_rockfrac.timestepping.rk import EnergyIntegrals
+
 __all__ = ["DGSlab", "time_basis"]
 
 
@@ -67,7 +69,7 @@ def time_basis(q: int) -> dict[str, np.ndarray]:
     return {"nodes": nodes, "A": A, "B": B, "psi0": p0, "tg": tg, "wg": wg, "Pg": P}
 
 
-class DGSlab:
+class DGSlab(EnergyIntegrals):
     """dG(q) slab stepping of an :class:`~fenics_rockfrac.problem.Elastodynamics` problem.
 
     Same interface as :class:`~fenics_rockfrac.timestepping.ExplicitRK` (``step``,
@@ -97,25 +99,9 @@ class DGSlab:
         self.M = fpetsc.assemble_matrix(pb._mass_form())
         self.M.assemble()
         self.dt: float | None = None
-        self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
+        self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}  # power: E_end - E_0
         self.aux_increment = None
         self._zero = pb.new_vector()
-        self._F = pb.new_vector()
-
-    @property
-    def work(self) -> float:
-        """Integrated load work."""
-        return self.integrals["work"]
-
-    @property
-    def radiated(self) -> float:
-        """Integrated power through absorbing/exact boundaries."""
-        return self.integrals["radiated"]
-
-    @property
-    def dissipated(self) -> float:
-        """Work + radiated - (E_end - E_start): everything the scheme lost."""
-        return self.work + self.radiated - self.integrals["power"]
 
     def _setup(self, dt: float) -> None:
         n = self.q + 1
