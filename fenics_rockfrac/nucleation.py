@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["uniform_hash", "vertex_patch_areas", "vertex_strengths", "weibull_cdf",
-           "weibull_mean", "weibull_quantile", "weibull_sample"]
+__all__ = ["choose_plane", "critical_planes", "uniform_hash", "vertex_patch_areas",
+           "vertex_strengths", "vertex_stresses", "weibull_cdf", "weibull_mean",
+           "weibull_quantile", "weibull_sample"]
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -97,3 +98,91 @@ def vertex_strengths(msh: Any, m: float, s0: float, s_min: float, A0: float,
 
 
 _ = MPI
+
+
+# --- the critical-plane test at vertices (MODEL.md §7) --------------------------------------
+
+
+def critical_planes(sxx: np.ndarray, syy: np.ndarray, sxy: np.ndarray, model: str,
+                    params: dict[str, float], n_angles: int = 720) -> tuple[np.ndarray, ...]:
+    """For each stress state, the plane directions maximising s_eff, vectorised over states.
+
+    Plane direction angles theta in [0, pi) from the x axis; the traction on a plane of normal
+    n = (-sin theta, cos theta) gives s1 = n.sigma.n and tau = |t.sigma.n|. A grid of
+    n_angles is refined by one parabolic step around the best cell.
+
+    Returns:
+        (theta_best, s_eff_max, theta_conjugate): the maximiser, its value, and the mirror
+        plane about the principal axes (equally critical in uniaxial compression; equal to
+        theta_best where the maximum is unique up to symmetry).
+    """
+    from fenics_rockfrac.interface.strength import EFFECTIVE_STRESSES
+
+    f = EFFECTIVE_STRESSES[model]
+    th = np.linspace(0.0, np.pi, n_angles, endpoint=False)
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    # n = (-s, c), t = (c, s)
+    sn_x = -sxx[None] * s + sxy[None] * c
+    sn_y = -sxy[None] * s + syy[None] * c
+    s1 = -s * sn_x + c * sn_y
+    tau = np.abs(c * sn_x + s * sn_y)
+    vals = np.asarray(f(s1, tau, **params), dtype=float)
+    i = np.argmax(vals, axis=0)
+    cols = np.arange(vals.shape[1])
+    h = th[1] - th[0]
+    ym, y0, yp = vals[(i - 1) % n_angles, cols], vals[i, cols], vals[(i + 1) % n_angles, cols]
+    den = ym - 2 * y0 + yp
+    shift = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)
+    theta = (th[i] + np.clip(shift, -1, 1) * h) % np.pi
+    smax = y0 - 0.25 * (ym - yp) * np.clip(shift, -1, 1)
+    # the mirror plane about the principal direction of sigma
+    phi = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # principal axis angle
+    conj = (2 * phi - theta) % np.pi
+    return theta, smax, conj
+
+
+def choose_plane(theta: np.ndarray, conj: np.ndarray, seed: int,
+                 ids: np.ndarray) -> np.ndarray:
+    """Pick one of the two conjugate critical planes per vertex, reproducibly by the seed."""
+    u = uniform_hash(seed, ids, stream=1)
+    return np.where(u < 0.5, theta, conj)
+
+
+def vertex_stresses(pb: Any, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(input index, stress (n, 3) = sxx, syy, sxy) at every owned vertex.
+
+    The stress at a vertex is the area-weighted mean of the DG traces of the cells around it,
+    summed across ranks (so a vertex on a partition boundary sees its whole patch).
+    """
+    import basix
+    from dolfinx import fem, la
+
+    msh = pb.msh
+    V1 = fem.functionspace(msh, ("Lagrange", 1))
+    nc = msh.topology.index_map(2).size_local
+    x = msh.geometry.x
+    g = msh.geometry.dofmaps[0][:nc]
+    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
+    area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    # DG stress at the reference vertices of every owned cell
+    el = basix.ufl.element("DG", "triangle", pb.degree).basix_element
+    phi = el.tabulate(0, np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))[0, :, :, 0]  # (3, nb)
+    nb = phi.shape[1]
+    cd = pb.W.dofmap.list[:nc]
+    sig = y[cd[:, 2 * nb:]].reshape(nc, nb, 3)  # xx, xy, yy
+    at_v = np.einsum("vi,cik->cvk", phi, sig)  # (nc, 3 vertices, 3)
+    dofs = V1.dofmap.list[:nc]
+    im = V1.dofmap.index_map
+    acc = [la.vector(im, 1) for _ in range(4)]
+    for k in range(3):
+        np.add.at(acc[k].array, dofs.ravel(), (at_v[:, :, k] * area[:, None]).ravel())
+    np.add.at(acc[3].array, dofs.ravel(), np.repeat(area, 3))
+    for v in acc:
+        v.scatter_reverse(la.InsertMode.add)
+    n = im.size_local
+    w = acc[3].array[:n]
+    sxx, sxy, syy = (acc[k].array[:n] / w for k in range(3))
+    inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
+    dof_node = np.empty(im.size_local + im.num_ghosts, dtype=np.int64)
+    dof_node[dofs.ravel()] = g.ravel()
+    return inp[dof_node[:n]], np.column_stack([sxx, syy, sxy])

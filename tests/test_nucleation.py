@@ -84,3 +84,68 @@ def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
     np.testing.assert_allclose(res[2]["s"], res[1]["s"], rtol=1e-13)
     # patches tile the rectangle three times over (each triangle counts at 3 vertices)
     assert res[1]["A"].sum() == pytest.approx(3 * 0.08 * 0.16, rel=1e-12)
+
+
+@pytest.mark.parametrize("rot_deg", [0.0, 20.0, -65.0])
+@pytest.mark.parametrize("model, k", [("l2", 0.3), ("mc", 0.3), ("mc", 0.8), ("l2", 1.0)])
+def test_critical_planes_match_closed_forms(model, k, rot_deg):
+    from fenics_rockfrac.interface.strength import (
+        compressive_strength,
+        fracture_angle,
+        model_parameters,
+    )
+    from fenics_rockfrac.nucleation import critical_planes
+
+    a = math.radians(rot_deg)
+    R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    S = R @ np.array([[0.0, 0.0], [0.0, -1.0]]) @ R.T  # unit compression along R e_y
+    th, smax, conj = critical_planes(np.array([S[0, 0]]), np.array([S[1, 1]]),
+                                     np.array([S[0, 1]]), model, model_parameters(model, k))
+    axis = math.pi / 2 + a
+    want = fracture_angle(model, k)
+    for plane in (th[0], conj[0]):
+        d = abs((plane - axis + math.pi / 2) % math.pi - math.pi / 2)
+        assert math.degrees(d) == pytest.approx(math.degrees(want), abs=0.1)
+    strength = 1.0 if model == "l2" else k
+    assert strength / smax[0] == pytest.approx(compressive_strength(model, k), rel=1e-4)
+
+
+def test_conjugate_plane_choice_is_reproducible():
+    from fenics_rockfrac.nucleation import choose_plane
+
+    ids = np.arange(1000)
+    th, conj = np.full(1000, 0.3), np.full(1000, 1.2)
+    a = choose_plane(th, conj, 5, ids)
+    np.testing.assert_array_equal(a, choose_plane(th, conj, 5, ids))
+    assert 400 < np.sum(a == 0.3) < 600  # both planes, about evenly
+    perm = np.random.default_rng(1).permutation(ids)
+    np.testing.assert_array_equal(choose_plane(th, conj, 5, perm), a[perm])
+
+
+def test_vertex_stress_of_a_uniform_state_is_exact():
+    from fenics_rockfrac.nucleation import vertex_stresses
+    from fenics_rockfrac.problem import Elastodynamics
+    from fenics_rockfrac.scene import validate
+
+    sig = [1.5e6, -2.0e6, 0.7e6]
+    pb = Elastodynamics(validate({"scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
+                                  "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
+                                  "initial": {"kind": "uniform", "sigma": sig},
+                                  "numerics": {"degree": 3}}))
+    _, s = vertex_stresses(pb, pb.initial_state())
+    np.testing.assert_allclose(s, np.tile(sig, (s.shape[0], 1)), rtol=1e-12, atol=1e-6)
+
+
+@pytest.mark.mpi
+def test_vertex_stresses_identical_on_one_and_two_ranks(tmp_path):
+    res = {}
+    for n in (1, 2):
+        f = tmp_path / f"v{n}.npz"
+        cmd = [str(BIN / "mpiexec"), "-n", str(n), sys.executable,
+               str(ROOT / "tests" / "_mpi_vertex_stress.py"), str(f)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        res[n] = np.load(f)
+    np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
+    scale = np.abs(res[1]["s"]).max()
+    np.testing.assert_allclose(res[2]["s"], res[1]["s"], atol=1e-12 * scale)
