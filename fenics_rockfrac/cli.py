@@ -13,8 +13,12 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rockfrac", description="Dynamic fracture in rock (DG).")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene (built-in name or TOML file)")
-    r.add_argument("scene")
+    r.add_argument("scene", nargs="?", default=None)
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
+    r.add_argument("--resume", default=None, metavar="DIR",
+                   help="continue the run whose checkpoint is in DIR")
+    r.add_argument("--overwrite", action="store_true",
+                   help="allow writing into a folder that holds another scene's results")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key, e.g. --set numerics.degree=3")
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -116,6 +120,23 @@ def _weibull(args: argparse.Namespace) -> int:
     return 0
 
 
+def _guard_out(out: Path, scene: dict, overwrite: bool) -> None:
+    """Refuse a folder holding another scene's results (unless overwrite)."""
+    import json
+
+    from fenics_rockfrac.scene import SceneError
+
+    f = out / "summary.json"
+    if f.is_file() and not overwrite:
+        try:
+            other = json.loads(f.read_text()).get("scene")
+        except (OSError, ValueError):
+            other = "?"
+        if other != scene["scene"]["name"]:
+            raise SceneError(f"--out {out} holds results of scene {other!r}; choose another "
+                             "folder or pass --overwrite")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
@@ -147,15 +168,35 @@ def main(argv: list[str] | None = None) -> int:
             if MPI.COMM_WORLD.rank == 0:
                 print(f"wrote {args.out}/study.json, study.png, study.md")
             return 0
-        scene = load_scene(args.scene, args.set)
-        from mpi4py import MPI
+        resume = None
+        if args.resume is not None:
+            out = Path(args.resume)
+            if not (out / "scene.toml").is_file():
+                raise SceneError(f"--resume {out}: no scene.toml there (not a run folder)")
+            scene = load_scene(str(out / "scene.toml"), args.set)
+        elif args.scene is None:
+            raise SceneError("rockfrac run: give a SCENE (built-in name or TOML file) or "
+                             "--resume DIR")
+        else:
+            scene = load_scene(args.scene, args.set)
+            out = Path(args.out) if args.out else Path("out") / scene["scene"]["name"]
+            _guard_out(out, scene, args.overwrite)
+        from mpi4py import MPI  # the package import above already ran the MPI bootstrap
 
-        import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
         from fenics_rockfrac.run import run_scene
 
         comm = MPI.COMM_WORLD
-        out = Path(args.out) if args.out else Path("out") / scene["scene"]["name"]
-        summary = run_scene(scene, out, comm, progress=not args.no_progress)
+        if args.resume is not None:
+            from fenics_rockfrac.checkpoint import load_checkpoint
+
+            resume = load_checkpoint(out)
+        elif comm.rank == 0:
+            from fenics_rockfrac.io import atomic_write_text
+            from fenics_rockfrac.scene import scene_to_toml
+
+            atomic_write_text(out / "scene.toml", scene_to_toml(scene))
+        comm.Barrier()
+        summary = run_scene(scene, out, comm, progress=not args.no_progress, resume=resume)
         if comm.rank == 0:
             e = summary["energies"]
             msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "

@@ -47,8 +47,15 @@ def choose_dt(pb: Elastodynamics, t_end: float) -> tuple[float, int]:
 
 
 def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,
-              progress: bool = True) -> dict[str, Any]:
+              progress: bool = True, resume: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
+
+    Args:
+        scene: The validated scene.
+        out: Output folder, or None.
+        comm: Communicator.
+        progress: Show a progress bar (rank 0).
+        resume: A checkpoint (:func:`fenics_rockfrac.checkpoint.load_checkpoint`) to continue.
 
     Returns:
         The summary dictionary (also written as out/summary.json).
@@ -79,22 +86,41 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                         aux=pb.aux_rate if itf is not None else None)
     hist = EnergyHistory()
     kin0, str0 = pb.energies(y)
-    hist.record(0.0, kin0, str0, rk)
-    probes.record(0.0)
+    step0 = 0
+    t = 0.0
+    if resume is None:
+        hist.record(0.0, kin0, str0, rk)
+        probes.record(0.0)
+    else:
+        from fenics_rockfrac.checkpoint import restore
+
+        meta = resume["meta"]
+        if not math.isclose(meta["dt"], dt, rel_tol=1e-12):
+            raise SceneError(f"--resume: the checkpoint's dt {meta['dt']:.6g} s differs from "
+                             f"this run's {dt:.6g} s (scene changed?)")
+        restore(resume, pb, y)
+        rk.integrals = dict(meta["integrals"])
+        hist.rows = [tuple(r) for r in resume["history"]]
+        kin0, str0 = hist.rows[0][1], hist.rows[0][2]
+        probes.times = [float(r[0]) for r in resume["probes"]]
+        probes.rows = [np.array(r[1:]) for r in resume["probes"]]
+        step0, t = int(meta["step"]), float(meta["t"])
+        views.update(y)
     writer = None
     if outdir is not None and outcfg["fields"]:
         writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
-        writer.write(0.0)
+        writer.write(t)
     status = "running"
-    t = 0.0
-    step = 0
+    step = step0
+    last_ckpt = time.perf_counter()
     bar = None
     if progress and comm.rank == 0:
         from tqdm import tqdm
 
-        bar = tqdm(total=nsteps, desc=scene["scene"]["name"], unit="step", leave=False)
+        bar = tqdm(total=nsteps, initial=step0, desc=scene["scene"]["name"], unit="step",
+                   leave=False)
     try:
-        for step in range(1, nsteps + 1):
+        for step in range(step0 + 1, nsteps + 1):
             rk.step(t, y, dt)
             t = step * dt
             if itf is not None:
@@ -111,6 +137,12 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             if writer is not None and outcfg["every"] and step % outcfg["every"] == 0:
                 views.update(y)
                 writer.write(t)
+            if outdir is not None and step < nsteps and _checkpoint_due(outcfg, step, last_ckpt,
+                                                                        comm):
+                from fenics_rockfrac.checkpoint import save_checkpoint
+
+                save_checkpoint(outdir, pb, y, rk, step, t, dt, hist.array(), probes)
+                last_ckpt = time.perf_counter()
             if bar is not None:
                 bar.update(1)
         status = "completed"
@@ -183,6 +215,15 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     summary["_problem"] = pb
     summary["_state"] = y
     return summary
+
+
+def _checkpoint_due(outcfg: dict[str, Any], step: int, last: float, comm: MPI.Comm) -> bool:
+    """Checkpoint every output.checkpoint_every steps or output.checkpoint_seconds (wall)."""
+    n, secs = outcfg["checkpoint_every"], outcfg["checkpoint_seconds"]
+    due = bool(n) and step % n == 0
+    if secs > 0:  # the same decision on every rank
+        due = due or bool(comm.allreduce(time.perf_counter() - last >= secs, op=MPI.LOR))
+    return due
 
 
 def run_cg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,

@@ -42,7 +42,8 @@ Keys (units SI):
   Pa) with time = {...}
 - ``[[probes]]`` name, x = [x, y]
 - ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
-  png, probe_every (steps)
+  png, probe_every (steps), checkpoint_every (steps) and checkpoint_seconds (wall time): a
+  checkpoint.npz to continue with ``rockfrac run --resume DIR`` (dg-rk and dg-slab)
 """
 
 from __future__ import annotations
@@ -227,6 +228,8 @@ SCHEMA: dict[str, Any] = {
         "every": _f(int, 0, _nonneg, ">= 0 steps"),
         "png": _f(bool, True),
         "probe_every": _f(int, 1, _pos, ">= 1 steps"),
+        "checkpoint_every": _f(int, 0, _nonneg, ">= 0 steps (0: off)"),
+        "checkpoint_seconds": _f(Num, 0.0, _nonneg, ">= 0 s of wall time (0: off)"),
     },
 }
 

@@ -1,0 +1,113 @@
+"""Checkpoints: everything needed to continue a run exactly, independent of the rank count.
+
+A checkpoint is one NumPy archive written by rank 0 through a temporary file and a rename,
+so a kill at any moment leaves the previous complete checkpoint readable. The DG state is
+stored per cell keyed by the cell's original (input-mesh) index; interface facet fields per
+quadrature point keyed by the point's coordinates; histories, integrals, time and step as they
+are (they are the same on every rank). Resuming on any number of ranks maps the keys back.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import basix
+import numpy as np
+
+__all__ = ["interface_point_coordinates", "load_checkpoint", "restore", "save_checkpoint"]
+
+NAME = "checkpoint.npz"
+
+
+def interface_point_coordinates(itf: Any) -> np.ndarray:
+    """Coordinates (n_local_dofs, 2) of the quadrature points of the facet fields."""
+    gam = itf.gamma
+    pts, _ = basix.make_quadrature(basix.CellType.interval, itf.qdeg)
+    s = pts[:, 0]
+    g = gam.geometry.dofmaps[0]
+    x = gam.geometry.x[:, :2]
+    dofs = itf.Q.dofmap.list
+    out = np.zeros((itf.Q.dofmap.index_map.size_local + itf.Q.dofmap.index_map.num_ghosts, 2))
+    x0, x1 = x[g[:, 0]], x[g[:, 1]]
+    out[dofs] = x0[:, None, :] + s[None, :, None] * (x1 - x0)[:, None, :]
+    return out
+
+
+def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
+    return [(round(float(a), 12), round(float(b), 12)) for a, b in xy]
+
+
+def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step: int, t: float,
+                    dt: float, hist: np.ndarray, probes: Any) -> None:
+    """Write outdir/checkpoint.npz (collective; rank 0 writes)."""
+    comm = pb.comm
+    nc = pb.num_cells_owned
+    orig = np.asarray(pb.msh.topology.original_cell_index[:nc], dtype=np.int64)
+    ycells = y[pb.W.dofmap.list[:nc]]
+    parts = comm.gather((orig, ycells), root=0)
+    fields: dict[str, Any] = {}
+    itf = pb.interfaces
+    if itf is not None:
+        n = itf.n_owned
+        xy = interface_point_coordinates(itf)[:n]
+        fparts = comm.gather((xy, itf.D.x.array[:n], itf.eta.x.array[:n], itf.gap.x.array[:n],
+                              itf.s_bar.x.array[:n]), root=0)
+        if comm.rank == 0:
+            for k, name in enumerate(("xy", "D", "eta", "gap", "s_bar")):
+                fields[f"itf_{name}"] = np.concatenate([p[k] for p in fparts])
+            fields["itf_history"] = np.array(itf.history).reshape(len(itf.history), -1)
+    if comm.rank != 0:
+        return
+    orig_all = np.concatenate([p[0] for p in parts])
+    order = np.argsort(orig_all)
+    header, prob = probes.table()
+    meta = {"step": step, "t": t, "dt": dt, "integrals": dict(integrator.integrals),
+            "probe_header": header}
+    arrays = {"cells": orig_all[order], "state": np.concatenate([p[1] for p in parts])[order],
+              "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
+    outdir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=outdir, prefix=".checkpoint.", suffix=".npz")
+    with os.fdopen(fd, "wb") as f:
+        np.savez(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, outdir / NAME)
+
+
+def load_checkpoint(outdir: Path) -> dict[str, Any]:
+    """Read outdir/checkpoint.npz (every rank)."""
+    path = Path(outdir) / NAME
+    if not path.is_file():
+        from fenics_rockfrac.scene import SceneError
+
+        raise SceneError(f"--resume {outdir}: no {NAME} there to resume from")
+    with np.load(path) as z:
+        data = {k: z[k] for k in z.files}
+    data["meta"] = json.loads(str(data["meta"]))
+    return data
+
+
+def restore(data: dict[str, Any], pb: Any, y: np.ndarray) -> None:
+    """Put a checkpoint's state into y (owned and ghost cells) and the facet fields."""
+    cells = data["cells"]
+    nc_all = pb.msh.topology.index_map(2).size_local + pb.msh.topology.index_map(2).num_ghosts
+    orig = np.asarray(pb.msh.topology.original_cell_index[:nc_all], dtype=np.int64)
+    pos = np.searchsorted(cells, orig)
+    if np.any(pos >= cells.size) or np.any(cells[np.minimum(pos, cells.size - 1)] != orig):
+        raise ValueError("checkpoint: its cells do not match this scene's mesh")
+    y[pb.W.dofmap.list[:nc_all]] = data["state"][pos]
+    itf = pb.interfaces
+    if itf is not None:
+        index = {k: i for i, k in enumerate(_keys(data["itf_xy"]))}
+        mine = _keys(interface_point_coordinates(itf))
+        try:
+            j = np.array([index[k] for k in mine], dtype=np.int64)
+        except KeyError:
+            raise ValueError("checkpoint: interface points do not match this mesh") from None
+        for name, f in (("D", itf.D), ("eta", itf.eta), ("gap", itf.gap), ("s_bar", itf.s_bar)):
+            f.x.array[:] = data[f"itf_{name}"][j]
+        itf.history = [list(r) for r in data["itf_history"]]

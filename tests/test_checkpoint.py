@@ -1,0 +1,89 @@
+"""Checkpoints: a run killed at a random step and resumed gives the uninterrupted results."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from conftest import BIN, ROOT, rockfrac
+
+ARGS = ["--set", "scene.t_end=4e-5", "--set", "output.fields=false",
+        "--set", "output.png=false", "--no-progress"]
+
+
+def _summary(d):
+    s = json.loads((d / "summary.json").read_text())
+    s.pop("wall_s")
+    return s
+
+
+def _killed_run(out, every, nproc=1):
+    """Start a run, SIGKILL it once a checkpoint exists, return the checkpoint's step."""
+    cmd = [str(BIN / "rockfrac"), "run", "bar-impact", "--out", str(out),
+           "--set", f"output.checkpoint_every={every}", *ARGS]
+    if nproc > 1:
+        cmd = [str(BIN / "mpiexec"), "-n", str(nproc), *cmd]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    ck = out / "checkpoint.npz"
+    t0 = time.time()
+    while not ck.exists() and proc.poll() is None and time.time() - t0 < 300:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ck.exists(), "the run ended before its first checkpoint"
+    assert not (out / "summary.json").exists() or json.loads(
+        (out / "summary.json").read_text())["status"] != "completed"
+    with np.load(ck) as z:
+        return json.loads(str(z["meta"]))["step"]
+
+
+def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path):
+    ref = tmp_path / "ref"
+    r = rockfrac("run", "bar-impact", "--out", str(ref), *ARGS)
+    assert r.returncode == 0, r.stderr
+    every = int(np.random.default_rng().integers(40, 300))
+    out = tmp_path / "killed"
+    step = _killed_run(out, every)
+    assert step % every == 0
+    r = rockfrac("run", "--resume", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert _summary(out) == _summary(ref)  # bitwise in serial, interface statistics included
+    for name in ("probes.csv", "energy.csv", "interfaces.csv"):
+        assert (out / name).read_text() == (ref / name).read_text(), name
+
+
+@pytest.mark.mpi
+def test_checkpoint_on_two_ranks_resumes_on_one(tmp_path):
+    ref = tmp_path / "ref"
+    assert rockfrac("run", "bar-impact", "--out", str(ref), *ARGS).returncode == 0
+    out = tmp_path / "n2"
+    _killed_run(out, 150, nproc=2)
+    r = rockfrac("run", "--resume", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    a, b = _summary(ref), _summary(out)
+    for key, v in a["energies"].items():
+        if key != "balance_residual":
+            assert b["energies"][key] == pytest.approx(v, rel=1e-10, abs=1e-14)
+    for key, v in a["interfaces"][0].items():
+        if isinstance(v, float):
+            assert b["interfaces"][0][key] == pytest.approx(v, rel=1e-9, abs=1e-15)
+
+
+def test_refuses_a_folder_of_another_scene(tmp_path):
+    out = tmp_path / "o"
+    assert rockfrac("run", "bar-impact", "--out", str(out), *ARGS).returncode == 0
+    before = (out / "summary.json").read_text()
+    r = rockfrac("run", "plane-wave", "--out", str(out), "--set", "scene.t_end=1e-6",
+                 "--no-progress")
+    assert r.returncode == 2
+    assert "holds results of scene 'bar-impact'" in r.stderr
+    assert (out / "summary.json").read_text() == before
+    r = rockfrac("run", "plane-wave", "--out", str(out), "--set", "scene.t_end=1e-6",
+                 "--overwrite", "--no-progress")
+    assert r.returncode == 0
+    r = rockfrac("run", "--resume", str(tmp_path / "nothing"))
+    assert r.returncode == 2 and "no scene.toml there" in r.stderr
