@@ -211,6 +211,12 @@ def main(argv: list[str] | None = None) -> int:
     except (SceneError, MaterialError, ValueError) as e:
         print(f"rockfrac: error: {e}", file=sys.stderr)
         return 2
+    except FloatingPointError as e:
+        print(f"rockfrac: run stopped: {e}", file=sys.stderr)
+        return 3
+    except OSError as e:
+        print(f"rockfrac: error: cannot write outputs: {e}", file=sys.stderr)
+        return 4
 
 
 if __name__ == "__main__":

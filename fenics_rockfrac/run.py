@@ -128,8 +128,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                 pb.set_time(t)
                 itf.after_step(dt, rk.aux_increment)
             kin, strain = pb.energies(y)
-            if not math.isfinite(kin + strain):
-                raise FloatingPointError(f"non-finite energy at step {step}, t = {t:.6g} s")
+            _check_health(pb, y, kin + strain, kin0 + str0, rk, step, t)
             hist.record(t, kin, strain, rk)
             if step % outcfg["probe_every"] == 0 or step == nsteps:
                 views.update(y)
@@ -215,6 +214,38 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     summary["_problem"] = pb
     summary["_state"] = y
     return summary
+
+
+def _check_health(pb: Elastodynamics, y: np.ndarray, energy: float, energy0: float, rk: Any,
+                  step: int, t: float) -> None:
+    """Stop at once on a non-finite state or on energy growing beyond the work supplied.
+
+    The bound allows 0.1 % of (initial energy + |work| + |radiated|) for the time scheme's own
+    balance residual (orders of magnitude below that in a healthy run); an unstable run grows
+    exponentially past it within a few steps. Names the step, the time and the worst cell.
+    """
+    supplied = energy0 + rk.work + rk.radiated
+    scale = energy0 + abs(rk.work) + abs(rk.radiated)
+    bad = not math.isfinite(energy)
+    if not bad and energy <= supplied + 1e-3 * scale + 1e-300:
+        return
+    nc = pb.num_cells_owned
+    yc = np.abs(y[pb.W.dofmap.list[:nc]])
+    worst = np.where(np.isfinite(yc), yc, np.inf).max(axis=1) if nc else np.zeros(0)
+    local = (float(worst.max()), pb.comm.rank) if nc else (-1.0, pb.comm.rank)
+    val, rank = pb.comm.allreduce(local, op=MPI.MAXLOC)
+    where = None
+    if pb.comm.rank == rank and nc:
+        from dolfinx import mesh as dmesh
+
+        c = int(np.argmax(worst))
+        mid = dmesh.compute_midpoints(pb.msh, 2, np.array([c], dtype=np.int32))[0]
+        where = (int(pb.msh.topology.original_cell_index[c]), float(mid[0]), float(mid[1]))
+    where = pb.comm.bcast(where, root=rank)
+    what = ("non-finite state" if bad else
+            f"energy {energy:.6g} above initial energy + work {supplied:.6g}")
+    raise FloatingPointError(f"{what} at step {step}, t = {t:.6g} s, largest in cell {where[0]} "
+                             f"at ({where[1]:.4g}, {where[2]:.4g}); the last checkpoint is kept")
 
 
 def _checkpoint_due(outcfg: dict[str, Any], step: int, last: float, comm: MPI.Comm) -> bool:

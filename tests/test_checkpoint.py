@@ -87,3 +87,29 @@ def test_refuses_a_folder_of_another_scene(tmp_path):
     assert r.returncode == 0
     r = rockfrac("run", "--resume", str(tmp_path / "nothing"))
     assert r.returncode == 2 and "no scene.toml there" in r.stderr
+
+
+def test_blow_up_stops_at_once_naming_step_time_cell_and_keeps_checkpoint(tmp_path,
+                                                                          monkeypatch):
+    import fenics_rockfrac.run as run_mod
+    from fenics_rockfrac.checkpoint import load_checkpoint
+    from fenics_rockfrac.scene import load_scene
+
+    real = run_mod.choose_dt
+
+    def unstable(pb, t_end):  # bypass the refusal: 3x the stability limit
+        dt, n = real(pb, t_end)
+        n3 = max(1, n // 6)
+        return t_end / n3, n3
+
+    monkeypatch.setattr(run_mod, "choose_dt", unstable)
+    sc = load_scene("plane-wave", ["scene.t_end=4e-4", "output.checkpoint_every=1",
+                                   "output.fields=false", "output.png=false"])
+    out = tmp_path / "o"
+    with pytest.raises(FloatingPointError, match=r"at step \d+, t = .* s, largest in cell \d+"):
+        run_mod.run_scene(sc, out, progress=False)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"].startswith("failed: energy")
+    ck = load_checkpoint(out)
+    assert 0 < ck["meta"]["step"] < s["steps"]  # the last good step, readable
+    assert np.all(np.isfinite(ck["state"]))
