@@ -1,6 +1,7 @@
 """Pre-existing interfaces in a run: facet fields, their forms and their evolution.
 
-Interface facets (straight segments meshed conformingly) form one facet submesh Gamma. On it a
+Interface facets (straight segments or polylines, meshed conformingly) form one facet submesh
+Gamma. On it a
 quadrature space Q (points = the facet Gauss points of the interface integrals) holds the
 facet fields D (damage), eta (contact fraction), gap (normal displacement jump, the only
 displacement the model needs) and s_bar (strength). The interface term of the right-hand side
@@ -45,6 +46,19 @@ BONDED_TAG = 2000
 IFACE_TAG0 = 3000
 
 
+def tag_of(i: int, j: int) -> int:
+    """Facet tag of piece j of interface i."""
+    return IFACE_TAG0 + 1000 * i + j
+
+
+def pieces_of(spec: dict[str, Any]) -> list[list[float]]:
+    """The straight pieces [x0, y0, x1, y1] of an interface (a segment or a polyline)."""
+    if spec.get("polyline"):
+        pts = spec["polyline"]
+        return [[*pts[k], *pts[k + 1]] for k in range(len(pts) - 1)]
+    return [list(spec["segment"])]
+
+
 def locate_segment_facets(msh: dmesh.Mesh, seg: list[float]) -> np.ndarray:
     """Local facets (owned and ghost) whose both vertices lie on the segment."""
     x0, y0, x1, y1 = seg
@@ -74,16 +88,24 @@ class InterfaceSet:
     def __init__(self, msh: dmesh.Mesh, specs: list[dict[str, Any]], degree: int) -> None:
         self.msh, self.specs, self.comm = msh, specs, msh.comm
         self.facets: list[np.ndarray] = []
+        self.pieces = [pieces_of(s) for s in specs]
+        self.piece_facets: list[list[np.ndarray]] = []
         fmap = msh.topology.index_map(1)
         for i, spec in enumerate(specs):
-            f = locate_segment_facets(msh, spec["segment"])
+            pf = [locate_segment_facets(msh, seg) for seg in self.pieces[i]]
+            taken: set[int] = set()
+            for j in range(len(pf)):  # a facet belongs to one piece only
+                pf[j] = np.array([f for f in pf[j] if f not in taken], dtype=np.int32)
+                taken.update(int(f) for f in pf[j])
+            self.piece_facets.append(pf)
+            f = np.concatenate(pf) if pf else np.zeros(0, dtype=np.int32)
             self.facets.append(f)
             owned = f[f < fmap.size_local]
             length = self.comm.allreduce(float(self._lengths(owned).sum()), op=MPI.SUM)
-            seg = spec["segment"]
-            want = math.hypot(seg[2] - seg[0], seg[3] - seg[1])
+            want = sum(math.hypot(s[2] - s[0], s[3] - s[1]) for s in self.pieces[i])
+            key = "polyline" if spec.get("polyline") else "segment"
             if abs(length - want) > 1e-8 * want:
-                raise SceneError(f"interface[{i}].segment: the mesh resolves {length:.6g} m of "
+                raise SceneError(f"interface[{i}].{key}: the mesh resolves {length:.6g} m of "
                                  f"its {want:.6g} m; use an unstructured mesh or put it on grid "
                                  "lines")
         allf = np.unique(np.concatenate(self.facets)).astype(np.int32)
@@ -134,14 +156,23 @@ class InterfaceSet:
     # --- forms ------------------------------------------------------------------------------
     def tag_values(self) -> list[tuple[np.ndarray, int]]:
         """(facets, tag) pairs for the facet meshtags."""
-        return [(f, IFACE_TAG0 + i) for i, f in enumerate(self.facets)]
+        return [(f, tag_of(i, j)) for i, pf in enumerate(self.piece_facets)
+                for j, f in enumerate(pf)]
+
+    def dS_of(self, i: int) -> Any:
+        """The measure of interface i (the sum over its pieces)."""
+        ms = [self.dS(tag_of(i, j)) for j in range(len(self.pieces[i]))]
+        total = ms[0]
+        for m in ms[1:]:
+            total = total + m
+        return total
 
     def integration_data(self) -> list[tuple[int, np.ndarray]]:
         """Interior-facet integration entities (cell+, lf+, cell-, lf-) of each interface.
 
-        The '+' cell is the one on the side opposite to the segment's fixed normal
-        e_n = (-dy, dx)/L, so n('+') = e_n on every facet: the '+' side, the sign of n and so
-        the slip direction and gap of every point do not depend on mesh numbering or ranks.
+        The '+' cell is the one on the side opposite to the fixed normal e_n = (-dy, dx)/L of the
+        facet's straight piece, so n('+') = e_n on every facet: the '+' side, the sign of n and
+        so the slip direction and gap of every point do not depend on mesh numbering or ranks.
         """
         msh = self.msh
         tdim = 2
@@ -149,16 +180,17 @@ class InterfaceSet:
         x = msh.geometry.x
         g = msh.geometry.dofmaps[0]
         out = []
-        for i, (spec, f) in enumerate(zip(self.specs, self.facets, strict=True)):
-            ent = fem.compute_integration_domains(fem.IntegralType.interior_facet,
-                                                  msh.topology, f.astype(np.int32))
-            ent = np.asarray(ent).reshape(-1, 4).copy()
-            x0, y0, x1, y1 = spec["segment"]
-            e_n = np.array([-(y1 - y0), x1 - x0])
-            cen = x[g[ent[:, 0]]].mean(axis=1)[:, :2]
-            swap = (cen - np.array([x0, y0])) @ e_n > 0
-            ent[swap] = ent[swap][:, [2, 3, 0, 1]]
-            out.append((IFACE_TAG0 + i, ent.ravel().astype(np.int32)))
+        for i, pf in enumerate(self.piece_facets):
+            for j, f in enumerate(pf):
+                ent = fem.compute_integration_domains(fem.IntegralType.interior_facet,
+                                                      msh.topology, f.astype(np.int32))
+                ent = np.asarray(ent).reshape(-1, 4).copy()
+                x0, y0, x1, y1 = self.pieces[i][j]
+                e_n = np.array([-(y1 - y0), x1 - x0])
+                cen = x[g[ent[:, 0]]].mean(axis=1)[:, :2]
+                swap = (cen - np.array([x0, y0])) @ e_n > 0
+                ent[swap] = ent[swap][:, [2, 3, 0, 1]]
+                out.append((tag_of(i, j), ent.ravel().astype(np.int32)))
         return out
 
     def set_measure(self, subdomain_data: list[tuple[int, np.ndarray]]) -> None:
@@ -173,7 +205,7 @@ class InterfaceSet:
         for i in range(len(self.specs)):
             S = -self.p_const[i] * n("+")
             out[f"interface[{i}]:targets"] = F.interface_flux_term(
-                v, sigma, w, tau, mat, n, self.dS(IFACE_TAG0 + i), self.D("+"), self.eta("+"),
+                v, sigma, w, tau, mat, n, self.dS_of(i), self.D("+"), self.eta("+"),
                 self.gap("+"), self.k_const[i], S)
         return out
 
@@ -188,8 +220,9 @@ class InterfaceSet:
         sB_t = B.s - sB_n * nn
         tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
         em = [self.emap]
-        dS_all = sum((self.dS(IFACE_TAG0 + i) for i in range(1, len(self.specs))),
-                     self.dS(IFACE_TAG0))
+        dS_all = self.dS_of(0)
+        for i in range(1, len(self.specs)):
+            dS_all = dS_all + self.dS_of(i)
         self._w_form = fem.form(q("+") * dS_all, entity_maps=em)
         self._sn_form = fem.form(sB_n * q("+") * dS_all, entity_maps=em)
         self._tb_form = fem.form(tau_B * q("+") * dS_all, entity_maps=em)
@@ -204,7 +237,7 @@ class InterfaceSet:
         press = []
         idis = []
         for i in range(len(self.specs)):
-            dSi = self.dS(IFACE_TAG0 + i)
+            dSi = self.dS_of(i)
             k = self.k_const[i]
             S = -self.p_const[i] * nn
             eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.gap("+")))
@@ -212,13 +245,16 @@ class InterfaceSet:
             T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
                               nn, self.D("+"), eta_eff, gam, k, S)
             gap_rate.append(ufl.dot(T.v_minus - T.v_plus, nn) * q("+") * dSi)
-            x0, y0, x1, y1 = self.specs[i]["segment"]
-            L = math.hypot(x1 - x0, y1 - y0)
-            e = ufl.as_vector([(x1 - x0) / L, (y1 - y0) / L])
-            e_n = ufl.as_vector([-(y1 - y0) / L, (x1 - x0) / L])
-            sgn = ufl.sign(ufl.dot(nn, e_n))
-            st_forms.append(fem.form(sgn * ufl.dot(T.s, e) * dSi, entity_maps=em))
-            sn_forms.append(fem.form(sgn * ufl.dot(T.s, e_n) * dSi, entity_maps=em))
+            st_i, sn_i = 0, 0
+            for j, (x0, y0, x1, y1) in enumerate(self.pieces[i]):
+                L = math.hypot(x1 - x0, y1 - y0)
+                e = ufl.as_vector([(x1 - x0) / L, (y1 - y0) / L])
+                e_n = ufl.as_vector([-(y1 - y0) / L, (x1 - x0) / L])
+                sgn = ufl.sign(ufl.dot(nn, e_n))
+                st_i = st_i + sgn * ufl.dot(T.s, e) * self.dS(tag_of(i, j))
+                sn_i = sn_i + sgn * ufl.dot(T.s, e_n) * self.dS(tag_of(i, j))
+            st_forms.append(fem.form(st_i, entity_maps=em))
+            sn_forms.append(fem.form(sn_i, entity_maps=em))
             from fenics_rockfrac.interface.riemann import separation, slip
 
             SL = slip(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), k, nn)

@@ -129,7 +129,9 @@ class Elastodynamics:
                 pt = {"left": (x0, c), "right": (x0 + g["width"], c), "bottom": (c, y0),
                       "top": (c, y0 + g["height"])}[side]
                 bps.append(pt)
-        segments = [itf["segment"] for itf in self.scene["interface"]]
+        from fenics_rockfrac.interfaces import pieces_of
+
+        segments = [seg for itf in self.scene["interface"] for seg in pieces_of(itf)]
         self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
                                   kind=g["mesh"], diagonal=g["diagonal"],
                                   splits_x=g["splits_x"], splits_y=g["splits_y"], breakpoints=bps,

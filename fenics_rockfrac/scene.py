@@ -34,8 +34,9 @@ Keys (units SI):
   solver = direct | iterative) | "cg-newmark" (CG P1/P2 displacement, time_scheme = newmark |
   generalized-alpha with rho_inf, mass = consistent | lumped); cfl may exceed 1 for the
   implicit methods (it stays a multiple of the explicit DG limit)
-- ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1]
-  (meshed conformingly), D (initial damage), eta (initial contact fraction), k (friction),
+- ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1] or
+  polyline = [[x, y], ...] (meshed conformingly), D (initial damage), eta (initial contact
+  fraction), k (friction),
   model (effective stress: l2 | mc | mc-cutoff | a registered name), strength (s_bar, Pa), c0
   (s_lo / s_bar), tau (s), a, beta (l2; 0 = 1/k), t_cut (mc-cutoff; 0 = strength / k),
   t_contact (contact relaxation time, s), pressure (crack-face pressure on the separated part,
@@ -206,7 +207,8 @@ SCHEMA: dict[str, Any] = {
     "interface": [
         {
             "name": _f(str, ""),
-            "segment": _f(list, REQUIRED),
+            "segment": _f(list, None),
+            "polyline": _f(list, None),
             "D": _f(Num, 0.0, lambda x: 0 <= x <= 1, "0 <= D <= 1"),
             "eta": _f(Num, 1.0, lambda x: 0 <= x <= 1, "0 <= eta <= 1"),
             "k": _f(Num, 0.3, lambda x: 0 <= x <= 10, "0 <= k <= 10"),
@@ -369,14 +371,26 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
 
     for i, itf in enumerate(sc["interface"]):
         key = f"interface[{i}]"
-        seg = itf["segment"]
-        if not (len(seg) == 4 and all(_isnum(c) for c in seg)):
-            raise SceneError(f"{key}.segment = {seg!r}: expected [x0, y0, x1, y1]")
-        inside = all(x0 - 1e-12 <= seg[j] <= x0 + W + 1e-12 for j in (0, 2)) and all(
-            y0 - 1e-12 <= seg[j] <= y0 + H + 1e-12 for j in (1, 3))
-        if not inside or math.hypot(seg[2] - seg[0], seg[3] - seg[1]) <= 0:
-            raise SceneError(f"{key}.segment = {seg!r}: must be a segment of positive length "
-                             "inside the rectangle")
+        if (itf["segment"] is None) == (itf["polyline"] is None):
+            raise SceneError(f"{key}: give either segment = [x0, y0, x1, y1] or polyline = "
+                             "[[x, y], ...]")
+        if itf["segment"] is not None:
+            seg = itf["segment"]
+            if not (len(seg) == 4 and all(_isnum(c) for c in seg)):
+                raise SceneError(f"{key}.segment = {seg!r}: expected [x0, y0, x1, y1]")
+            pts = [seg[:2], seg[2:]]
+            what = f"{key}.segment = {seg!r}"
+        else:
+            pts = itf["polyline"]
+            if not (len(pts) >= 2 and all(_vec2(p) for p in pts)):
+                raise SceneError(f"{key}.polyline = {pts!r}: expected >= 2 points [x, y]")
+            what = f"{key}.polyline = {pts!r}"
+        inside = all(x0 - 1e-12 <= p[0] <= x0 + W + 1e-12 and y0 - 1e-12 <= p[1] <= y0 + H + 1e-12
+                     for p in pts)
+        lengths = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:],
+                                                                            strict=False)]
+        if not inside or min(lengths) <= 0:
+            raise SceneError(f"{what}: pieces of positive length inside the rectangle, please")
         if itf["model"] not in EFFECTIVE_STRESSES:
             raise SceneError(f"{key}.model = {itf['model']!r}: allowed one of "
                              + ", ".join(repr(m) for m in EFFECTIVE_STRESSES))

@@ -132,3 +132,24 @@ def test_plus_side_is_fixed_by_the_segment_normal():
     total = pb.comm.allreduce(length)
     assert total == pytest.approx(np.hypot(0.16, 0.08), rel=1e-12)
     assert pb.comm.allreduce(aligned) == pytest.approx(total, rel=1e-12)
+
+
+def test_polyline_interface_equals_its_segments_and_a_bonded_one_is_invisible():
+    """A D = 0 interface never damaged (huge strength) is the bonded flux: the run equals the
+    run without it; a kinked polyline is measured piece by piece."""
+    base = deep_update(BAR, {"geometry": {"mesh": "structured", "h": 0.005, "height": 0.02},
+                             "scene": {"t_end": 4e-5}})
+    none = deep_update(base, {})
+    none["interface"] = []
+    ref = run_scene(validate(none), None, progress=False)
+    spec = {k: v for k, v in BAR["interface"][0].items() if k != "segment"}
+    poly = deep_update(base, {"interface": [{**spec, "strength": 1e12,
+                                             "polyline": [[0.1, 0.0], [0.1, 0.01],
+                                                          [0.12, 0.01], [0.12, 0.02]]}]})
+    res = run_scene(validate(poly), None, progress=False)
+    assert res["interfaces"][0]["length"] == pytest.approx(0.04, rel=1e-12)
+    assert res["interfaces"][0]["mean_D"] == 0.0
+    for key in ("kinetic", "strain", "total", "work"):
+        assert res["energies"][key] == pytest.approx(ref["energies"][key], rel=1e-10, abs=1e-12)
+    a, b = ref["_state"], res["_state"]
+    assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a))
