@@ -175,6 +175,21 @@ class Elastodynamics:
             fields.append(f)
         self.mat = F.MaterialFields(*fields)
 
+    def refresh_geometry(self) -> None:
+        """Rebuild what caches the geometry (kernels, mass, step limit) after vertices moved."""
+        if self.kernel == "ufl":
+            self.mass = BlockMass(self.W, self._mass_form())
+        else:
+            rho, lam, mu = self._cell_material()
+            exclude = self.interfaces.all_facets if self.interfaces is not None else None
+            self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu),
+                                     backend=self.kernel, exclude=exclude)
+            self.mass = ReferenceMass(self.bulk.ref, self.bulk.dofs, self.bulk.geo.nc_owned,
+                                      self.bulk.geo.detJ, rho, lam, mu, self.comm,
+                                      backend=self.kernel)
+        self.h_min = self._min_size()
+        self.dt_limit = stability_limit(self.h_min, self.c_max, self.degree, self.rk_order)
+
     def _cell_material(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """rho, effective lambda and mu per local cell (owned then ghost)."""
         tdim = 2

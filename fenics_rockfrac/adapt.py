@@ -1,0 +1,194 @@
+"""Mesh modification between solves, with a conservative transfer of the DG solution.
+
+The first primitive is moving one vertex (how a crack ray gets an element edge along it): the
+topology is unchanged, the cells of the vertex's patch change shape, and the DG state on them
+is replaced by its projection, in the energy inner product of each new cell, integrated exactly
+over the intersections of old and new cells (convex polygons, Sutherland-Hodgman clipping,
+Gauss quadrature on a fan of triangles). Cells off the patch are copied. The projection
+reproduces any polynomial of degree p (so a uniform state exactly) and, weighted by rho, keeps
+the momentum int rho v exactly; the energy change is reported.
+
+Serial for now: a patch that touches ghost cells is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import basix
+import numpy as np
+
+__all__ = ["clip", "min_angles", "move_vertex", "polygon_area", "polygon_quadrature"]
+
+
+def polygon_area(P: np.ndarray) -> float:
+    """Signed area of a polygon (n, 2), counter-clockwise positive."""
+    x, y = P[:, 0], P[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _ccw(T: np.ndarray) -> np.ndarray:
+    return T if polygon_area(T) > 0 else T[::-1]
+
+
+def clip(subject: np.ndarray, clipper: np.ndarray) -> np.ndarray:
+    """Intersection of a convex polygon with a convex polygon (Sutherland-Hodgman)."""
+    out = _ccw(np.asarray(subject, dtype=float))
+    C = _ccw(np.asarray(clipper, dtype=float))
+    for k in range(len(C)):
+        a, b = C[k], C[(k + 1) % len(C)]
+        if len(out) == 0:
+            break
+        inp, out = out, []
+        e = b - a
+
+        def side(p: np.ndarray, a: np.ndarray = a, e: np.ndarray = e) -> float:
+            return e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0])
+
+        for i in range(len(inp)):
+            p, q = inp[i], inp[(i + 1) % len(inp)]
+            sp, sq = side(p), side(q)
+            if sq >= 0:
+                if sp < 0:
+                    out.append(p + (q - p) * (sp / (sp - sq)))
+                out.append(q)
+            elif sp >= 0:
+                out.append(p + (q - p) * (sp / (sp - sq)))
+        out = np.array(out) if out else np.zeros((0, 2))
+    return out
+
+
+def polygon_quadrature(P: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points and weights exact to ``degree`` on a convex polygon (fan triangulation)."""
+    if len(P) < 3:
+        return np.zeros((0, 2)), np.zeros(0)
+    pts, wts = basix.make_quadrature(basix.CellType.triangle, degree)
+    X, W = [], []
+    for k in range(1, len(P) - 1):
+        a, b, c = P[0], P[k], P[k + 1]
+        J = np.column_stack([b - a, c - a])
+        det = abs(np.linalg.det(J))
+        if det == 0:
+            continue
+        X.append(a + pts @ J.T)
+        W.append(wts * det)
+    if not X:
+        return np.zeros((0, 2)), np.zeros(0)
+    return np.concatenate(X), np.concatenate(W)
+
+
+def min_angles(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Smallest interior angle (degrees) of each triangle."""
+    P = x[cells][:, :, :2]
+    out = np.full(len(cells), 180.0)
+    for i in range(3):
+        a, b, c = P[:, i], P[:, (i + 1) % 3], P[:, (i + 2) % 3]
+        u, v = b - a, c - a
+        cosang = np.sum(u * v, axis=1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+        out = np.minimum(out, np.degrees(np.arccos(np.clip(cosang, -1, 1))))
+    return out
+
+
+def _basis_at(el: Any, Xref: np.ndarray) -> np.ndarray:
+    return el.tabulate(0, Xref)[0, :, :, 0]
+
+
+def _to_ref(T: np.ndarray, X: np.ndarray) -> np.ndarray:
+    J = np.column_stack([T[1] - T[0], T[2] - T[0]])
+    return np.linalg.solve(J, (X - T[0]).T).T
+
+
+def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float],
+                min_angle_floor: float = 10.0) -> dict[str, Any]:
+    """Move geometry node ``vertex`` of ``pb.msh`` to ``new_xy`` and transfer y on its patch.
+
+    y is changed in place; the problem's cached geometry (kernels, mass, step limit) is
+    rebuilt. Raises ValueError (nothing changed) if a patch cell would invert or fall below the
+    minimum-angle floor, or if the patch touches ghost cells.
+
+    Returns:
+        energy before/after on the patch, momentum before/after, the patch's min angle.
+    """
+    msh = pb.msh
+    x = msh.geometry.x
+    g = msh.geometry.dofmaps[0]
+    nc_owned = msh.topology.index_map(2).size_local
+    nc_all = nc_owned + msh.topology.index_map(2).num_ghosts
+    patch = np.flatnonzero(np.any(g[:nc_all] == vertex, axis=1))
+    if np.any(patch >= nc_owned) or pb.comm.size > 1:
+        raise ValueError("move_vertex: the patch touches ghost cells (serial only for now)")
+    old = x[g[patch]][:, :, :2].copy()
+    new = old.copy()
+    for k, c in enumerate(patch):
+        new[k][g[c] == vertex] = new_xy
+    areas = np.array([polygon_area(T) for T in new])
+    if np.any(areas * np.array([polygon_area(T) for T in old]) <= 0):
+        raise ValueError("move_vertex: a patch cell would invert")
+    xt = x.copy()
+    xt[vertex, :2] = new_xy
+    qmin = float(min_angles(xt, g[patch]).min())
+    if qmin < min_angle_floor:
+        raise ValueError(f"move_vertex: minimum angle {qmin:.2f} deg would fall below the floor "
+                         f"{min_angle_floor} deg")
+    p = pb.degree
+    el = basix.ufl.element("DG", "triangle", p).basix_element
+    nb = el.dim
+    dofs = pb.W.dofmap.list
+    if pb.interfaces is not None:
+        from dolfinx import mesh as dmesh
+
+        fv = dmesh.entities_to_geometry(msh, 1, pb.interfaces.all_facets)
+        on = bool(np.any(fv == vertex))
+        if on:
+            raise ValueError("move_vertex: the vertex lies on an interface")
+    e_before = sum(pb.energies(y))
+    mom_before = _momentum(pb, y)
+    old_coef = y[dofs[patch]].copy()
+    newvals = np.zeros_like(old_coef)
+    for j, Tn in enumerate(new):
+        M = np.zeros((nb, nb))
+        rhs_v = np.zeros((nb, 2))
+        rhs_s = np.zeros((nb, 3))
+        for i, To in enumerate(old):
+            P = clip(To, Tn)
+            if len(P) < 3 or abs(polygon_area(P)) < 1e-14 * abs(areas[j]):
+                continue
+            X, w = polygon_quadrature(P, 2 * p)
+            phin = _basis_at(el, _to_ref(Tn, X))  # (nq, nb) new basis
+            phio = _basis_at(el, _to_ref(To, X))
+            co = old_coef[i]
+            vo = phio @ co[: 2 * nb].reshape(nb, 2)
+            so = phio @ co[2 * nb:].reshape(nb, 3)
+            M += phin.T @ (w[:, None] * phin)
+            rhs_v += phin.T @ (w[:, None] * vo)
+            rhs_s += phin.T @ (w[:, None] * so)
+        # the energy inner product weights v by rho and sigma by the compliance, both constant
+        # on the new cell: the weights cancel and the projection is L2, component by component
+        cv = np.linalg.solve(M, rhs_v)
+        cs = np.linalg.solve(M, rhs_s)
+        newvals[j] = np.concatenate([cv.ravel(), cs.ravel()])
+    x[vertex, :2] = new_xy
+    y[dofs[patch]] = newvals
+    pb.refresh_geometry()
+    return {"patch": patch, "energy_before": e_before, "energy_after": sum(pb.energies(y)),
+            "momentum_before": mom_before, "momentum_after": _momentum(pb, y),
+            "min_angle": qmin}
+
+
+def _momentum(pb: Any, y: np.ndarray) -> np.ndarray:
+    """Int rho v over owned cells (reduced)."""
+    import ufl
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    pb.q.x.array[:] = y
+    v, _ = ufl.split(pb.q)
+    out = []
+    for k in range(2):
+        f = fem.form(pb.mat.rho * v[k] * ufl.dx(domain=pb.msh))
+        out.append(pb.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM))
+    return np.array(out)
+
+
+_ = math
