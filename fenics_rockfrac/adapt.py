@@ -192,3 +192,45 @@ def _momentum(pb: Any, y: np.ndarray) -> np.ndarray:
 
 
 _ = math
+
+
+def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
+               min_angle_floor: float = 10.0) -> dict[str, Any]:
+    """Make an edge from geometry node ``node`` lie along direction theta (or theta + pi).
+
+    The neighbours are tried in order of how little they must move: the chosen one is rotated
+    about ``node`` onto the ray (its distance kept) with :func:`move_vertex` (quality floor,
+    conservative transfer). Returns the facet, its achieved direction and the move's report.
+    """
+    from dolfinx import mesh as dmesh
+
+    msh = pb.msh
+    msh.topology.create_connectivity(1, 0)
+    nf = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
+    fg = dmesh.entities_to_geometry(msh, 1, np.arange(nf, dtype=np.int32))
+    mine = np.flatnonzero(np.any(fg == node, axis=1))
+    x = msh.geometry.x
+    cands = []
+    for f in mine:
+        other = int(fg[f][fg[f] != node][0])
+        d = x[other, :2] - x[node, :2]
+        ang = math.atan2(d[1], d[0])
+        for target in (theta, theta + math.pi):
+            diff = (ang - target + math.pi) % (2 * math.pi) - math.pi
+            cands.append((abs(diff), f, other, target))
+    cands.sort()
+    last: Exception | None = None
+    for diff, f, other, target in cands:
+        r = float(np.linalg.norm(x[other, :2] - x[node, :2]))
+        new = (x[node, 0] + r * math.cos(target), x[node, 1] + r * math.sin(target))
+        if diff < 1e-12:
+            return {"facet": int(f), "direction": target % math.pi, "moved": None}
+        try:
+            info = move_vertex(pb, y, other, new, min_angle_floor)
+        except ValueError as e:
+            last = e
+            continue
+        d = x[other, :2] - x[node, :2]
+        return {"facet": int(f), "direction": math.atan2(d[1], d[0]) % math.pi, "moved": info}
+    raise ValueError(f"align_edge: no neighbour of node {node} can be moved onto the ray "
+                     f"({last})")

@@ -80,3 +80,28 @@ def test_refuses_a_move_below_the_quality_floor_and_changes_nothing():
         move_vertex(pb, y, v, far, min_angle_floor=20.0)
     np.testing.assert_array_equal(y, y0)
     np.testing.assert_array_equal(pb.msh.geometry.x, x0)
+
+
+@pytest.mark.parametrize("model, want_deg", [("l2", 45.0), ("mc", 36.65)])
+def test_nucleation_plane_under_uniaxial_compression_gets_an_aligned_edge(model, want_deg):
+    """Uniform compression along y: the critical plane from the vertex stress, then an edge
+    moved onto it; the edge's direction matches within 2 deg (here: to round-off)."""
+    import math
+
+    from fenics_rockfrac.adapt import align_edge
+    from fenics_rockfrac.interface.strength import model_parameters
+    from fenics_rockfrac.nucleation import critical_planes, vertex_stresses
+
+    pb = _problem({"kind": "uniform", "sigma": [0.0, -1.0, 0.0]})
+    y = pb.initial_state()
+    ids, s = vertex_stresses(pb, y)
+    th, _, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model, model_parameters(model, 0.3))
+    node = _interior_vertex(pb)  # uniform state: every vertex has the same critical plane
+    from_axis = math.degrees(abs(th[0] - math.pi / 2))
+    assert from_axis == pytest.approx(want_deg, abs=0.1)
+    res = align_edge(pb, y, node, float(th[0]), min_angle_floor=10.0)
+    err = abs((res["direction"] - th[0] + math.pi / 2) % math.pi - math.pi / 2)
+    assert math.degrees(err) < 2.0
+    assert math.degrees(err) < 1e-9
+    np.testing.assert_allclose(y, pb.initial_state(), atol=1e-12)  # uniform: exactly kept
+    assert float(min_angles(pb.msh.geometry.x, pb.msh.geometry.dofmaps[0]).min()) >= 10.0 - 1e-9
