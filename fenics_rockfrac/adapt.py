@@ -135,9 +135,12 @@ def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float]
     el = basix.ufl.element("DG", "triangle", p).basix_element
     nb = el.dim
     dofs = pb.W.dofmap.list
-    if pb.interfaces is not None:
-        from dolfinx import mesh as dmesh
+    from dolfinx import mesh as dmesh
 
+    bf = dmesh.exterior_facet_indices(msh.topology)
+    if bf.size and np.any(dmesh.entities_to_geometry(msh, 1, bf) == vertex):
+        raise ValueError("move_vertex: the vertex lies on the boundary")
+    if pb.interfaces is not None:
         fv = dmesh.entities_to_geometry(msh, 1, pb.interfaces.all_facets)
         on = bool(np.any(fv == vertex))
         if on:
@@ -195,12 +198,13 @@ _ = math
 
 
 def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
-               min_angle_floor: float = 10.0) -> dict[str, Any]:
-    """Make an edge from geometry node ``node`` lie along direction theta (or theta + pi).
+               min_angle_floor: float = 10.0, frozen: set[int] | None = None) -> dict[str, Any]:
+    """Make an edge from geometry node ``node`` point along direction theta (a ray).
 
     The neighbours are tried in order of how little they must move: the chosen one is rotated
     about ``node`` onto the ray (its distance kept) with :func:`move_vertex` (quality floor,
-    conservative transfer). Returns the facet, its achieved direction and the move's report.
+    conservative transfer). Nodes in ``frozen`` (e.g. on cracks) are never moved. Returns the
+    facet, its achieved direction and the move's report.
     """
     from dolfinx import mesh as dmesh
 
@@ -215,22 +219,25 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
         other = int(fg[f][fg[f] != node][0])
         d = x[other, :2] - x[node, :2]
         ang = math.atan2(d[1], d[0])
-        for target in (theta, theta + math.pi):
-            diff = (ang - target + math.pi) % (2 * math.pi) - math.pi
-            cands.append((abs(diff), f, other, target))
+        diff = (ang - theta + math.pi) % (2 * math.pi) - math.pi
+        if abs(diff) < math.pi / 2:  # only edges on the ray's side
+            cands.append((abs(diff), f, other, theta))
     cands.sort()
     last: Exception | None = None
     for diff, f, other, target in cands:
         r = float(np.linalg.norm(x[other, :2] - x[node, :2]))
         new = (x[node, 0] + r * math.cos(target), x[node, 1] + r * math.sin(target))
         if diff < 1e-12:
-            return {"facet": int(f), "direction": target % math.pi, "moved": None}
+            return {"facet": int(f), "direction": target % (2 * math.pi), "moved": None}
+        if frozen is not None and other in frozen:
+            continue
         try:
             info = move_vertex(pb, y, other, new, min_angle_floor)
         except ValueError as e:
             last = e
             continue
         d = x[other, :2] - x[node, :2]
-        return {"facet": int(f), "direction": math.atan2(d[1], d[0]) % math.pi, "moved": info}
+        return {"facet": int(f), "direction": math.atan2(d[1], d[0]) % (2 * math.pi),
+                "moved": info}
     raise ValueError(f"align_edge: no neighbour of node {node} can be moved onto the ray "
                      f"({last})")

@@ -57,7 +57,7 @@ class CGNewmark:
         if p > 2:
             raise SceneError(f"numerics.degree = {p}: cg-newmark supports P1 and P2")
         geo = Elastodynamics.__new__(Elastodynamics)  # reuse the scene's mesh/material/tags
-        geo.scene, geo.comm, geo.degree = scene, comm, p
+        geo.scene, geo.comm, geo.degree, geo._given_mesh = scene, comm, p, None
         Elastodynamics._build_mesh(geo)
         Elastodynamics._build_material(geo)
         Elastodynamics._tag_boundary(geo)

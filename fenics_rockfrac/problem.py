@@ -82,9 +82,11 @@ class Elastodynamics:
         comm: MPI communicator.
     """
 
-    def __init__(self, scene: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    def __init__(self, scene: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD,
+                 mesh: dmesh.Mesh | None = None) -> None:
         self.scene = scene
         self.comm = comm
+        self._given_mesh = mesh  # reuse (e.g. after cracks were inserted or vertices moved)
         num = scene["numerics"]
         self.degree = p = int(num["degree"])
         self.rk_order = int(num["rk_order"])
@@ -132,10 +134,13 @@ class Elastodynamics:
         from fenics_rockfrac.interfaces import pieces_of
 
         segments = [seg for itf in self.scene["interface"] for seg in pieces_of(itf)]
-        self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
-                                  kind=g["mesh"], diagonal=g["diagonal"],
-                                  splits_x=g["splits_x"], splits_y=g["splits_y"], breakpoints=bps,
-                                  segments=segments)
+        if self._given_mesh is not None:
+            self.msh = self._given_mesh
+        else:
+            self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
+                                      kind=g["mesh"], diagonal=g["diagonal"],
+                                      splits_x=g["splits_x"], splits_y=g["splits_y"],
+                                      breakpoints=bps, segments=segments)
         tdim = self.msh.topology.dim
         self.msh.topology.create_entities(tdim - 1)
         self.msh.topology.create_connectivity(tdim - 1, tdim)

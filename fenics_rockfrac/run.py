@@ -106,8 +106,15 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         probes.rows = [np.array(r[1:]) for r in resume["probes"]]
         step0, t = int(meta["step"]), float(meta["t"])
         views.update(y)
+    nuc = None
+    if scene["nucleation"]["enabled"]:
+        from fenics_rockfrac.cracks import Nucleation
+
+        if resume is not None:
+            raise SceneError("--resume: runs with nucleation cannot be resumed yet")
+        nuc = Nucleation(pb, scene["nucleation"])
     writer = None
-    if outdir is not None and outcfg["fields"]:
+    if outdir is not None and outcfg["fields"] and nuc is None:  # nucleation: fields at the end
         writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
         writer.write(t)
     status = "running"
@@ -127,6 +134,12 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                 pb.q.x.array[:] = y
                 pb.set_time(t)
                 itf.after_step(dt, rk.aux_increment)
+            if nuc is not None and step % scene["nucleation"]["every"] == 0 and step < nsteps:
+                new = nuc.check(pb, y, t)
+                if new:  # same mesh (vertices moved), new interfaces: rebuild, keep the state
+                    pb, rk, views, probes = _rebuild(pb, rk, probes, scene, new)
+                    itf = pb.interfaces
+                    scene = pb.scene
             kin, strain = pb.energies(y)
             _check_health(pb, y, kin + strain, kin0 + str0, rk, step, t)
             hist.record(t, kin, strain, rk)
@@ -183,6 +196,22 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             },
             "model": pb.model_terms(),
         }
+        if nuc is not None:
+            summary["nucleations"] = len(nuc.events)
+            summary["crack_segments"] = 2 * len(nuc.events)
+            summary["crack_length"] = float(sum(
+                math.dist(e["interface"]["polyline"][0], e["interface"]["polyline"][1])
+                + math.dist(e["interface"]["polyline"][1], e["interface"]["polyline"][2])
+                for e in nuc.events))
+            summary["seed"] = scene["nucleation"]["seed"]
+            summary["A0"] = scene["nucleation"]["A0"]
+            summary["effective_stress"] = scene["nucleation"]["model"]
+            if outdir is not None and comm.rank == 0:
+                rows = [[e["t"], e["vertex"], e["theta_deg"], e["s_eff"], e["strength"],
+                         *np.ravel(e["interface"]["polyline"])] for e in nuc.events]
+                write_csv(outdir / "cracks.csv", ["t", "vertex", "theta_deg", "s_eff", "strength",
+                                                  "x0", "y0", "x1", "y1", "x2", "y2"],
+                          np.array(rows).reshape(-1, 11), MPI.COMM_SELF)
         if itf is not None:
             summary["energies"]["friction"] = rk.integrals.get("friction", 0.0)
             summary["energies"]["interface_dissipated"] = rk.integrals.get(
@@ -194,6 +223,8 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             summary["error_velocity_rel"] = pb.error(y, t, "velocity")
         summary["wall_s"] = comm.allreduce(time.perf_counter() - wall0, op=MPI.MAX)
         if outdir is not None:
+            if writer is None and outcfg["fields"] and nuc is not None:
+                writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
             if writer is not None:
                 if outcfg["every"] == 0 or nsteps % outcfg["every"] != 0:
                     writer.write(t)
@@ -246,6 +277,39 @@ def _check_health(pb: Elastodynamics, y: np.ndarray, energy: float, energy0: flo
             f"energy {energy:.6g} above initial energy + work {supplied:.6g}")
     raise FloatingPointError(f"{what} at step {step}, t = {t:.6g} s, largest in cell {where[0]} "
                              f"at ({where[1]:.4g}, {where[2]:.4g}); the last checkpoint is kept")
+
+
+def _rebuild(pb: Elastodynamics, rk: Any, probes: Probes, scene: dict[str, Any],
+             new: list[dict[str, Any]]) -> tuple[Any, Any, Any, Any]:
+    """The problem with the new interfaces on the same mesh; fields and integrals carried."""
+    from fenics_rockfrac.checkpoint import interface_point_coordinates
+    from fenics_rockfrac.scene import validate
+
+    raw = dict(scene)
+    raw["interface"] = [*scene["interface"], *new]
+    pb2 = Elastodynamics(validate(raw), pb.comm, mesh=pb.msh)
+    if pb2.W.dofmap.index_map.size_local != pb.W.dofmap.index_map.size_local:
+        raise RuntimeError("rebuild changed the dof layout")
+    old, itf = pb.interfaces, pb2.interfaces
+    if old is not None and itf is not None:
+        index = {(round(a, 12), round(b, 12)): i
+                 for i, (a, b) in enumerate(interface_point_coordinates(old))}
+        for j, (a, b) in enumerate(interface_point_coordinates(itf)):
+            i = index.get((round(a, 12), round(b, 12)))
+            if i is not None:
+                for name in ("D", "eta", "gap", "s_bar"):
+                    getattr(itf, name).x.array[j] = getattr(old, name).x.array[i]
+        itf.history = [list(r) + [np.nan] * (len(itf.history_header()) - len(r))
+                       for r in old.history]
+    elif itf is not None:
+        itf.history = []
+    rk2 = ExplicitRK(pb2.rk_order, pb2.new_vector, pb2.rhs, pb2.rates, stage=pb2.q.x,
+                     aux=pb2.aux_rate if itf is not None else None)
+    rk2.integrals = dict(rk.integrals)
+    views = StateViews(pb2.W)
+    probes2 = Probes(views, probes.names, probes.points[:, :2])
+    probes2.times, probes2.rows = probes.times, probes.rows
+    return pb2, rk2, views, probes2
 
 
 def _checkpoint_due(outcfg: dict[str, Any], step: int, last: float, comm: MPI.Comm) -> bool:

@@ -41,6 +41,9 @@ Keys (units SI):
   (s_lo / s_bar), tau (s), a, beta (l2; 0 = 1/k), t_cut (mc-cutoff; 0 = strength / k),
   t_contact (contact relaxation time, s), pressure (crack-face pressure on the separated part,
   Pa) with time = {...}
+- ``[nucleation]`` enabled, every (steps between checks), Weibull m, s0, s_min, A0, seed,
+  model (effective stress), k, c0, tau, a (the damage law of nucleated cracks), min_angle
+  (mesh-quality floor of the edge alignment, deg), max_per_check (serial only for now)
 - ``[[probes]]`` name, x = [x, y]
 - ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
   png, probe_every (steps), checkpoint_every (steps) and checkpoint_seconds (wall time): a
@@ -224,6 +227,22 @@ SCHEMA: dict[str, Any] = {
             "time": TIME,
         }
     ],
+    "nucleation": {
+        "enabled": _f(bool, False),
+        "every": _f(int, 10, _pos, ">= 1 steps"),
+        "m": _f(Num, 4.0, _pos, "> 0"),
+        "s0": _f(Num, 4.0e6, _pos, "> 0 (Pa)"),
+        "s_min": _f(Num, 1.1e6, _nonneg, ">= 0 (Pa)"),
+        "A0": _f(Num, 0.1, _pos, "> 0 (m^2)"),
+        "seed": _f(int, 0, _nonneg, ">= 0"),
+        "model": _f(str, "mc"),
+        "k": _f(Num, 0.3, lambda x: 0 <= x <= 10, "0 <= k <= 10"),
+        "c0": _f(Num, 0.5, lambda x: 0 <= x < 1, "0 <= c0 < 1"),
+        "tau": _f(Num, 1.0e-6, _pos, "> 0 (s)"),
+        "a": _f(Num, 10.0, _pos, "> 0"),
+        "min_angle": _f(Num, 15.0, lambda x: 0 < x < 60, "0 < min_angle < 60 (deg)"),
+        "max_per_check": _f(int, 5, _pos, ">= 1"),
+    },
     "probes": [{"name": _f(str, REQUIRED), "x": _f(list, REQUIRED, _vec2, "[x, y]")}],
     "output": {
         "fields": _f(bool, True),
@@ -280,7 +299,7 @@ def _validate_table(prefix: str, data: Any, schema: Mapping[str, Any]) -> dict[s
             if not isinstance(items, list):
                 raise SceneError(f"{key}: expected a list of tables ([[{key}]])")
             out[k] = [_validate_table(f"{key}[{i}]", it, spec[0]) for i, it in enumerate(items)]
-        elif k in data:
+        elif k in data and data[k] is not None:  # None: absent (validation is idempotent)
             out[k] = _check_field(key, data[k], spec)
         elif spec[1] is REQUIRED:
             raise SceneError(f"missing key {key} ({_typename(spec[0])}"

@@ -1,0 +1,75 @@
+"""Nucleation in a run: cracks on the critical planes, edges aligned by mesh modification."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.scene import SceneError, validate
+
+P = 2.5e6
+
+
+def _scene(model, **nuc):
+    return validate({
+        "scene": {"t_end": 2e-6},
+        "geometry": {"width": 0.08, "height": 0.16, "h": 0.02},
+        "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
+        # the compressed rectangle of the paper, started in its uniform loaded state
+        "initial": {"kind": "uniform", "sigma": [0.0, -P, 0.0]},
+        "boundary": [{"side": "top", "kind": "pressure", "pressure": P},
+                     {"side": "bottom", "kind": "pressure", "pressure": P}],
+        "nucleation": {"enabled": True, "every": 2, "m": 4, "s0": 1e5, "s_min": 1e3,
+                       "A0": 1.0, "model": model, "k": 0.3, "max_per_check": 3, **nuc},
+        "numerics": {"degree": 1},
+        "output": {"fields": False, "png": False},
+    })
+
+
+def _segment_angles(pb):
+    out = []
+    for itf in pb.scene["interface"]:
+        pts = np.array(itf["polyline"])
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
+            d = b - a
+            out.append(abs(90.0 - math.degrees(math.atan2(d[1], d[0])) % 180.0))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("model, want", [("l2", 45.0), ("mc", 36.65)])
+def test_cracks_follow_the_predicted_angle(model, want):
+    res = run_scene(_scene(model), None, progress=False)
+    assert res["nucleations"] >= 3
+    ang = _segment_angles(res["_problem"])
+    # the first nucleations see the uniform state: exactly the closed-form angle
+    assert np.all(np.abs(ang[:6] - want) < 0.01)
+    assert abs(np.median(ang) - want) < 2.0
+    e = res["energies"]
+    assert e["total"] <= e["initial"] + e["work"] + 1e-9 * e["initial"]
+    assert res["crack_segments"] == 2 * res["nucleations"]
+    assert all(0.0 <= s["mean_D"] <= 1.0 for s in res["interfaces"])
+
+
+def test_strong_rock_does_not_nucleate():
+    res = run_scene(_scene("mc", s_min=1e9), None, progress=False)
+    assert res["nucleations"] == 0
+
+
+def test_same_seed_same_cracks_and_another_seed_differs():
+    a = run_scene(_scene("mc", seed=1), None, progress=False)
+    b = run_scene(_scene("mc", seed=1), None, progress=False)
+    c = run_scene(_scene("mc", seed=2), None, progress=False)
+    pa = [i["polyline"] for i in a["_problem"].scene["interface"]]
+    assert pa == [i["polyline"] for i in b["_problem"].scene["interface"]]
+    assert pa != [i["polyline"] for i in c["_problem"].scene["interface"]]
+
+
+def test_nucleation_refuses_parallel_runs_clearly():
+    from conftest import rockfrac
+
+    r = rockfrac("run", "plane-wave", "--set", "nucleation.enabled=true", "--set",
+                 "scene.t_end=1e-6", "--no-progress", nproc=2)
+    assert r.returncode == 2
+    assert "nucleation.enabled: crack nucleation runs in serial only" in r.stderr
+    _ = SceneError
