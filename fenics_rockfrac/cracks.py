@@ -9,7 +9,9 @@ it reaches the vertex's Weibull strength a crack nucleates on that plane (one of
 conjugate planes, picked by the seed). Edges from the vertex are made to lie along the plane
 on both sides (:func:`fenics_rockfrac.adapt.align_edge`: a neighbour moved onto the ray, with a
 conservative transfer), and the two edges become an interface with D = 0 whose damage then
-follows (11)-(13) with the vertex's strength. Growth from crack tips is not implemented yet.
+follows (11)-(13) with the vertex's strength. At later checks each crack tip runs the same test
+on its own critical plane with the crack's own strength (paper §4) and, where it passes, the
+crack grows by one edge along that plane, forward; a tip on the boundary stops.
 
 Serial only for now (vertex moves are).
 """
@@ -53,25 +55,30 @@ class Nucleation:
         self.strength = dict(zip(ids.tolist(), s.tolist(), strict=True))
         self.on_crack: set[int] = set()
         self.events: list[dict[str, Any]] = []
+        self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
+        self.tips: list[list[int]] = []  # per crack: input ids of its two tips (or -1: stopped)
+        self.growths = 0
 
-    def check(self, pb: Any, y: np.ndarray, t: float) -> list[dict[str, Any]]:
-        """Nucleate where the critical effective stress reaches the strength.
+    def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
+        """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
 
-        Modifies the mesh and y; returns the new interface tables.
+        Modifies the mesh and y; the crack tables are in :attr:`cracks`.
         """
         spec = self.spec
         ids, s = vertex_stresses(pb, y)
         model = spec["model"]
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
                                          model_parameters(model, spec["k"]))
+        inp = np.asarray(pb.msh.geometry.input_global_indices)
+        node_of = {int(v): k for k, v in enumerate(inp)}
+        row_of = {int(v): k for k, v in enumerate(ids)}
+        grew = self._grow(pb, y, th, smax, row_of, node_of, inp)
         strength = np.array([self.strength[int(i)] for i in ids])
         free = np.array([int(i) not in self.on_crack for i in ids])
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
-            return []
+            return grew
         plane = choose_plane(th, conj, spec["seed"], ids)
-        inp = np.asarray(pb.msh.geometry.input_global_indices)
-        node_of = {int(v): k for k, v in enumerate(inp)}
         order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
         new: list[dict[str, Any]] = []
         for k in order:
@@ -103,8 +110,53 @@ class Nucleation:
                      "s_eff": float(smax[k]), "strength": float(strength[k]),
                      "interface": itf}
             self.events.append(event)
+            self.cracks.append(itf)
+            self.tips.append([int(inp[other_b]), int(inp[other_a])])
             new.append(itf)
-        return new
+        return grew or bool(new)
+
+    def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
+              row_of: dict[int, int], node_of: dict[int, int], inp: np.ndarray) -> bool:
+        """Extend each active tip by one edge where its critical plane fails (crack strength)."""
+        from dolfinx import mesh as dmesh
+
+        bf = dmesh.exterior_facet_indices(pb.msh.topology)
+        on_boundary = set(np.unique(dmesh.entities_to_geometry(pb.msh, 1, bf)).tolist())
+        grew = False
+        x = pb.msh.geometry.x
+        for c, itf in enumerate(self.cracks):
+            for end in (0, 1):
+                tip = self.tips[c][end]
+                if tip < 0 or tip not in row_of:
+                    continue
+                node = node_of[tip]
+                if node in on_boundary:
+                    self.tips[c][end] = -1
+                    continue
+                k = row_of[tip]
+                if smax[k] < itf["strength"]:
+                    continue
+                pts = itf["polyline"]
+                prev = np.array(pts[1] if end == 0 else pts[-2])
+                fwd = x[node, :2] - prev
+                theta = float(th[k])
+                if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
+                    theta += math.pi
+                frozen = {node_of[v] for v in self.on_crack if v in node_of}
+                try:
+                    r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen)
+                except ValueError:
+                    continue
+                new_tip = self._other_end(pb, r["facet"], node)
+                if int(inp[new_tip]) in self.on_crack:
+                    continue  # coalescence with another crack is not handled yet
+                p = x[new_tip, :2].tolist()
+                itf["polyline"] = [p, *pts] if end == 0 else [*pts, p]
+                self.tips[c][end] = int(inp[new_tip])
+                self.on_crack.add(int(inp[new_tip]))
+                self.growths += 1
+                grew = True
+        return grew
 
     @staticmethod
     def _other_end(pb: Any, facet: int, node: int) -> int:

@@ -113,6 +113,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         if resume is not None:
             raise SceneError("--resume: runs with nucleation cannot be resumed yet")
         nuc = Nucleation(pb, scene["nucleation"])
+    base_scene = scene
     writer = None
     if outdir is not None and outcfg["fields"] and nuc is None:  # nucleation: fields at the end
         writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
@@ -135,11 +136,9 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                 pb.set_time(t)
                 itf.after_step(dt, rk.aux_increment)
             if nuc is not None and step % scene["nucleation"]["every"] == 0 and step < nsteps:
-                new = nuc.check(pb, y, t)
-                if new:  # same mesh (vertices moved), new interfaces: rebuild, keep the state
-                    pb, rk, views, probes = _rebuild(pb, rk, probes, scene, new)
+                if nuc.check(pb, y, t):  # same mesh (vertices moved), new cracks: rebuild
+                    pb, rk, views, probes = _rebuild(pb, rk, probes, base_scene, nuc.cracks)
                     itf = pb.interfaces
-                    scene = pb.scene
             kin, strain = pb.energies(y)
             _check_health(pb, y, kin + strain, kin0 + str0, rk, step, t)
             hist.record(t, kin, strain, rk)
@@ -198,20 +197,23 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         }
         if nuc is not None:
             summary["nucleations"] = len(nuc.events)
-            summary["crack_segments"] = 2 * len(nuc.events)
+            summary["crack_growths"] = nuc.growths
+            summary["crack_segments"] = sum(len(c["polyline"]) - 1 for c in nuc.cracks)
             summary["crack_length"] = float(sum(
-                math.dist(e["interface"]["polyline"][0], e["interface"]["polyline"][1])
-                + math.dist(e["interface"]["polyline"][1], e["interface"]["polyline"][2])
-                for e in nuc.events))
+                math.dist(a, b) for c in nuc.cracks
+                for a, b in zip(c["polyline"][:-1], c["polyline"][1:], strict=True)))
             summary["seed"] = scene["nucleation"]["seed"]
             summary["A0"] = scene["nucleation"]["A0"]
             summary["effective_stress"] = scene["nucleation"]["model"]
             if outdir is not None and comm.rank == 0:
-                rows = [[e["t"], e["vertex"], e["theta_deg"], e["s_eff"], e["strength"],
-                         *np.ravel(e["interface"]["polyline"])] for e in nuc.events]
-                write_csv(outdir / "cracks.csv", ["t", "vertex", "theta_deg", "s_eff", "strength",
-                                                  "x0", "y0", "x1", "y1", "x2", "y2"],
-                          np.array(rows).reshape(-1, 11), MPI.COMM_SELF)
+                rows = [[i, e["t"], e["vertex"], e["theta_deg"], e["strength"], *a, *b]
+                        for i, e in enumerate(nuc.events)
+                        for a, b in zip(e["interface"]["polyline"][:-1],
+                                        e["interface"]["polyline"][1:], strict=True)]
+                write_csv(outdir / "cracks.csv", ["crack", "t_nucleation", "vertex",
+                                                  "theta_deg", "strength", "x0", "y0", "x1",
+                                                  "y1"], np.array(rows).reshape(-1, 9),
+                          MPI.COMM_SELF)
         if itf is not None:
             summary["energies"]["friction"] = rk.integrals.get("friction", 0.0)
             summary["energies"]["interface_dissipated"] = rk.integrals.get(
@@ -280,13 +282,17 @@ def _check_health(pb: Elastodynamics, y: np.ndarray, energy: float, energy0: flo
 
 
 def _rebuild(pb: Elastodynamics, rk: Any, probes: Probes, scene: dict[str, Any],
-             new: list[dict[str, Any]]) -> tuple[Any, Any, Any, Any]:
-    """The problem with the new interfaces on the same mesh; fields and integrals carried."""
+             cracks: list[dict[str, Any]]) -> tuple[Any, Any, Any, Any]:
+    """The problem with the scene's interfaces and the cracks, on the same mesh.
+
+    The state, the facet fields at every point that existed before and the integrals carry
+    over.
+    """
     from fenics_rockfrac.checkpoint import interface_point_coordinates
     from fenics_rockfrac.scene import validate
 
     raw = dict(scene)
-    raw["interface"] = [*scene["interface"], *new]
+    raw["interface"] = [*scene["interface"], *cracks]
     pb2 = Elastodynamics(validate(raw), pb.comm, mesh=pb.msh)
     if pb2.W.dofmap.index_map.size_local != pb.W.dofmap.index_map.size_local:
         raise RuntimeError("rebuild changed the dof layout")

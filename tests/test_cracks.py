@@ -73,3 +73,17 @@ def test_nucleation_refuses_parallel_runs_clearly():
     assert r.returncode == 2
     assert "nucleation.enabled: crack nucleation runs in serial only" in r.stderr
     _ = SceneError
+
+
+def test_cracks_grow_from_their_tips_along_the_critical_plane():
+    sc = _scene("mc", max_per_check=1)
+    sc["scene"]["t_end"] = 3e-6
+    res = run_scene(sc, None, progress=False)
+    assert res["crack_growths"] >= 1
+    ang = _segment_angles(res["_problem"])
+    # grown segments follow the local critical plane: near 36.65 deg while the state is nearly
+    # the uniform one
+    assert abs(np.median(ang) - 36.65) < 2.0
+    assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
+    pts = [np.array(i["polyline"]) for i in res["_problem"].scene["interface"]]
+    assert all(len(p) >= 3 for p in pts)
