@@ -246,6 +246,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     summary["_history"] = hist.array()
     summary["_problem"] = pb
     summary["_state"] = y
+    summary["_nucleation"] = nuc
     return summary
 
 

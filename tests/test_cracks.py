@@ -11,9 +11,9 @@ from fenics_rockfrac.scene import SceneError, validate
 P = 2.5e6
 
 
-def _scene(model, **nuc):
+def _scene(model, t_end=1e-6, **nuc):
     return validate({
-        "scene": {"t_end": 2e-6},
+        "scene": {"t_end": t_end},  # 1e-6: four steps, one nucleation check (step 2)
         "geometry": {"width": 0.08, "height": 0.16, "h": 0.02},
         "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
         # the compressed rectangle of the paper, started in its uniform loaded state
@@ -42,12 +42,25 @@ def test_cracks_follow_the_predicted_angle(model, want):
     res = run_scene(_scene(model), None, progress=False)
     assert res["nucleations"] >= 3
     ang = _segment_angles(res["_problem"])
-    # the first nucleations see the uniform state: exactly the closed-form angle
-    assert np.all(np.abs(ang[:6] - want) < 0.01)
     assert abs(np.median(ang) - want) < 2.0
+    # the first check sees the uniform state: both edges at its nucleation vertices lie
+    # exactly on the closed-form plane
+    pb = res["_problem"]
+    x = pb.msh.geometry.x
+    inp = list(np.asarray(pb.msh.geometry.input_global_indices))
+    events = res["_nucleation"].events
+    t_first = min(e["t"] for e in events)
+    for e in (e for e in events if e["t"] == t_first):
+        node_id = inp.index(e["vertex"])
+        pts = np.array(e["interface"]["polyline"])
+        k = int(np.argmin(np.linalg.norm(pts - x[node_id, :2], axis=1)))
+        for a, b in ((pts[k - 1], pts[k]), (pts[k], pts[k + 1])):
+            d = b - a
+            got = abs(90.0 - math.degrees(math.atan2(d[1], d[0])) % 180.0)
+            assert got == pytest.approx(want, abs=0.01)
     e = res["energies"]
     assert e["total"] <= e["initial"] + e["work"] + 1e-9 * e["initial"]
-    assert res["crack_segments"] == 2 * res["nucleations"]
+    assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
     assert all(0.0 <= s["mean_D"] <= 1.0 for s in res["interfaces"])
 
 
@@ -76,8 +89,7 @@ def test_nucleation_refuses_parallel_runs_clearly():
 
 
 def test_cracks_grow_from_their_tips_along_the_critical_plane():
-    sc = _scene("mc", max_per_check=1)
-    sc["scene"]["t_end"] = 3e-6
+    sc = _scene("mc", t_end=3e-6, max_per_check=1)
     res = run_scene(sc, None, progress=False)
     assert res["crack_growths"] >= 1
     ang = _segment_angles(res["_problem"])
