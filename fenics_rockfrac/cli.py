@@ -209,14 +209,22 @@ def main(argv: list[str] | None = None) -> int:
             print(f"outputs in {out}/")
         return 0
     except (SceneError, MaterialError, ValueError) as e:
-        print(f"rockfrac: error: {e}", file=sys.stderr)
+        _say(f"rockfrac: error: {e}")
         return 2
     except FloatingPointError as e:
-        print(f"rockfrac: run stopped: {e}", file=sys.stderr)
+        _say(f"rockfrac: run stopped: {e}")
         return 3
     except OSError as e:
-        print(f"rockfrac: error: cannot write outputs: {e}", file=sys.stderr)
+        _say(f"rockfrac: error: cannot write outputs: {e}")
         return 4
+
+
+def _say(msg: str) -> None:
+    """Print an error once per run: on rank 0 only under mpiexec (every rank fails alike)."""
+    import os
+
+    if os.environ.get("PMI_RANK", os.environ.get("OMPI_COMM_WORLD_RANK", "0")) == "0":
+        print(msg, file=sys.stderr)
 
 
 if __name__ == "__main__":

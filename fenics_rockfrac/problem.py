@@ -104,19 +104,8 @@ class Elastodynamics:
         self.kernel = num["kernel"]
         self._build_forms()
         self._b = la.vector(self.W.dofmap.index_map, self.W.dofmap.index_map_bs)
-        self.bulk: BulkOperator | None = None
-        if self.kernel == "ufl":
-            self.mass: BlockMass | ReferenceMass = BlockMass(self.W, self._mass_form())
-        else:
-            rho, lam, mu = self._cell_material()
-            exclude = self.interfaces.all_facets if self.interfaces is not None else None
-            self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu),
-                                     backend=self.kernel, exclude=exclude)
-            self.mass = ReferenceMass(self.bulk.ref, self.bulk.dofs, self.bulk.geo.nc_owned,
-                                      self.bulk.geo.detJ, rho, lam, mu, self.comm,
-                                      backend=self.kernel)
-        self.h_min, self.c_max = self._min_size(), self._c_max
-        self.dt_limit = stability_limit(self.h_min, self.c_max, p, self.rk_order)
+        self.c_max = self._c_max
+        self.refresh_geometry()
 
     # --- set-up -------------------------------------------------------------------------
     def _build_mesh(self) -> None:
@@ -181,7 +170,12 @@ class Elastodynamics:
         self.mat = F.MaterialFields(*fields)
 
     def refresh_geometry(self) -> None:
-        """Rebuild what caches the geometry (kernels, mass, step limit) after vertices moved."""
+        """(Re)build what caches the geometry: kernels, mass, smallest cell, step limit.
+
+        Called at set-up and after vertices moved.
+        """
+        self.bulk: BulkOperator | None = None
+        self.mass: BlockMass | ReferenceMass
         if self.kernel == "ufl":
             self.mass = BlockMass(self.W, self._mass_form())
         else:

@@ -69,16 +69,21 @@ def test_sample_means_and_size_effect_within_sampling_error():
                                                 AREA / 10, *par), s[:50], rtol=1e-10)
 
 
-@pytest.mark.mpi
-def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
+def _on_1_and_2_ranks(script, tmp_path):
     res = {}
     for n in (1, 2):
-        f = tmp_path / f"s{n}.npz"
+        f = tmp_path / f"r{n}.npz"
         cmd = [str(BIN / "mpiexec"), "-n", str(n), sys.executable,
-               str(ROOT / "tests" / "_mpi_weibull.py"), str(f)]
+               str(ROOT / "tests" / script), str(f)]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         res[n] = np.load(f)
+    return res
+
+
+@pytest.mark.mpi
+def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
+    res = _on_1_and_2_ranks("_mpi_weibull.py", tmp_path)
     np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
     np.testing.assert_allclose(res[2]["A"], res[1]["A"], rtol=1e-13)
     np.testing.assert_allclose(res[2]["s"], res[1]["s"], rtol=1e-13)
@@ -138,14 +143,7 @@ def test_vertex_stress_of_a_uniform_state_is_exact():
 
 @pytest.mark.mpi
 def test_vertex_stresses_identical_on_one_and_two_ranks(tmp_path):
-    res = {}
-    for n in (1, 2):
-        f = tmp_path / f"v{n}.npz"
-        cmd = [str(BIN / "mpiexec"), "-n", str(n), sys.executable,
-               str(ROOT / "tests" / "_mpi_vertex_stress.py"), str(f)]
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        assert r.returncode == 0, r.stderr
-        res[n] = np.load(f)
+    res = _on_1_and_2_ranks("_mpi_vertex_stress.py", tmp_path)
     np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
     scale = np.abs(res[1]["s"]).max()
     np.testing.assert_allclose(res[2]["s"], res[1]["s"], atol=1e-12 * scale)
