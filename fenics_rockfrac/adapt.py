@@ -14,6 +14,7 @@ Serial for now: a patch that touches ghost cells is refused.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import Any
 
 import basix
@@ -138,11 +139,10 @@ def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float]
     from dolfinx import mesh as dmesh
 
     bf = dmesh.exterior_facet_indices(msh.topology)
-    if bf.size and np.any(dmesh.entities_to_geometry(msh, 1, bf) == vertex):
+    if bf.size and np.any(_facet_nodes(msh)[bf] == vertex):
         raise ValueError("move_vertex: the vertex lies on the boundary")
     if pb.interfaces is not None:
-        fv = dmesh.entities_to_geometry(msh, 1, pb.interfaces.all_facets)
-        on = bool(np.any(fv == vertex))
+        on = bool(np.any(_facet_nodes(msh)[pb.interfaces.all_facets] == vertex))
         if on:
             raise ValueError("move_vertex: the vertex lies on an interface")
     e_before = sum(pb.energies(y))
@@ -194,7 +194,18 @@ def _momentum(pb: Any, y: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-_ = math
+
+_FACET_NODES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _facet_nodes(msh: Any) -> np.ndarray:
+    """Geometry nodes of every local facet; vertex moves keep the topology, so cached."""
+    if msh not in _FACET_NODES:
+        from dolfinx import mesh as dmesh
+
+        nf = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
+        _FACET_NODES[msh] = dmesh.entities_to_geometry(msh, 1, np.arange(nf, dtype=np.int32))
+    return _FACET_NODES[msh]
 
 
 def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
@@ -206,12 +217,8 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
     conservative transfer). Nodes in ``frozen`` (e.g. on cracks) are never moved. Returns the
     facet, its achieved direction and the move's report.
     """
-    from dolfinx import mesh as dmesh
-
     msh = pb.msh
-    msh.topology.create_connectivity(1, 0)
-    nf = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
-    fg = dmesh.entities_to_geometry(msh, 1, np.arange(nf, dtype=np.int32))
+    fg = _facet_nodes(msh)
     mine = np.flatnonzero(np.any(fg == node, axis=1))
     x = msh.geometry.x
     cands = []

@@ -92,7 +92,6 @@ class CGNewmark:
         self.K.assemble()
         damp = []
         loads = []
-        bcs_dofs = []
         self.dirichlet: list[tuple[Any, Any, Any]] = []  # (bc, function, expression)
         hi = {"quadrature_degree": 2 * self.degree + 4}
         for part, count in zip(geo.parts, geo._part_counts[:-1], strict=True):
@@ -127,7 +126,6 @@ class CGNewmark:
                 e = fem.Expression(expr, V.element.interpolation_points)
                 dofs = fem.locate_dofs_topological(V, 1, facets)
                 self.dirichlet.append((fem.dirichletbc(ud, dofs), ud, e))
-                bcs_dofs.append(dofs)
             self.terms.append(f"cg:boundary:{part.name}")
         for i, src in enumerate(self.scene["source"]):
             from fenics_rockfrac.timefunctions import from_spec
@@ -202,15 +200,27 @@ class CGNewmark:
         self._rhs = A.createVecLeft()
         self._tmp = A.createVecLeft()
         self._tmp2 = A.createVecLeft()
+        self._anew = A.createVecLeft()
+        # the loads at the two latest times (a step needs t + dt, generalised-alpha also t)
+        self._Fc: list[tuple[float, PETSc.Vec]] = [(math.nan, A.createVecLeft()),
+                                                   (math.nan, A.createVecLeft())]
 
     def _loads(self, t: float) -> PETSc.Vec:
+        """The load vector F(t), assembled once per time into one of two kept vectors.
+
+        Callers only read it.
+        """
+        for tt, vec in self._Fc:
+            if tt == t:
+                return vec
+        _, vec = self._Fc.pop(0)
         self.geo.set_time(t)
         self.t.value = t
-        vec = self.A.createVecLeft()
         vec.set(0.0)
         if self.load_form is not None:
             fpetsc.assemble_vector(vec, self.load_form)
             vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self._Fc.append((t, vec))
         return vec
 
     def _update_dirichlet(self, t: float) -> None:
@@ -259,8 +269,8 @@ class CGNewmark:
         self.a.x.scatter_forward()
         ksp.destroy()
 
-    def step(self, t: float) -> tuple[float, float]:
-        """Advance from t to t + dt; returns (load power at t, at t + dt) for the work integral."""
+    def step(self, t: float) -> None:
+        """Advance from t to t + dt."""
         dt, b, g, am, af = self.dt, self.beta, self.gamma, self.am, self.af
         u, v, a = self.u.x.petsc_vec, self.v.x.petsc_vec, self.a.x.petsc_vec
         F1 = self._loads(t + dt)
@@ -294,7 +304,8 @@ class CGNewmark:
         fpetsc.set_bc(rhs, self.bcs)
         self.ksp.solve(rhs, u_new)
         # a_{n+1}, v_{n+1} from the Newmark relations
-        a_new = u_new.copy()
+        a_new = self._anew
+        u_new.copy(a_new)
         a_new.axpy(-1.0, u)
         a_new.axpy(-dt, v)
         a_new.scale(1.0 / (b * dt * dt))
@@ -303,10 +314,8 @@ class CGNewmark:
         v.axpy(dt * g, a_new)
         u_new.copy(u)
         a_new.copy(a)
-        a_new.destroy()
         for f in (self.u, self.v, self.a):
             f.x.scatter_forward()
-        return 0.0, 0.0
 
     def energies(self) -> tuple[float, float]:
         """Kinetic 1/2 v.Mv and strain 1/2 u.Ku (reduced)."""
@@ -318,13 +327,11 @@ class CGNewmark:
 
     def power(self, t: float) -> tuple[float, float]:
         """Load power F(t).v and dashpot power -v.Cv at the current state (reduced)."""
-        F = self._loads(t)
-        w = F.dot(self.v.x.petsc_vec)
+        w = self._loads(t).dot(self.v.x.petsc_vec)
         r = 0.0
         if self.C is not None:
             self.C.mult(self.v.x.petsc_vec, self._tmp)
             r = -self._tmp.dot(self.v.x.petsc_vec)
-        F.destroy()
         return float(w), float(r)
 
     def error(self, t: float, norm: str = "energy") -> float:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.adapt import align_edge
+from fenics_rockfrac.adapt import _facet_nodes, align_edge
 from fenics_rockfrac.interface.strength import model_parameters
 from fenics_rockfrac.nucleation import (
     choose_plane,
@@ -52,7 +52,7 @@ class Nucleation:
         self.spec = spec
         ids, A, s = vertex_strengths(pb.msh, spec["m"], spec["s0"], spec["s_min"], spec["A0"],
                                      spec["seed"])
-        self.strength = dict(zip(ids.tolist(), s.tolist(), strict=True))
+        self._strength_of = _lookup(ids, s)
         self.on_crack: set[int] = set()
         self.events: list[dict[str, Any]] = []
         self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
@@ -70,11 +70,11 @@ class Nucleation:
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
                                          model_parameters(model, spec["k"]))
         inp = np.asarray(pb.msh.geometry.input_global_indices)
-        node_of = {int(v): k for k, v in enumerate(inp)}
-        row_of = {int(v): k for k, v in enumerate(ids)}
+        node_of = _lookup(inp, np.arange(inp.size))
+        row_of = _lookup(ids, np.arange(ids.size))
         grew = self._grow(pb, y, th, smax, row_of, node_of, inp)
-        strength = np.array([self.strength[int(i)] for i in ids])
-        free = np.array([int(i) not in self.on_crack for i in ids])
+        strength = self._strength_of(ids)
+        free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
             return grew
@@ -87,10 +87,10 @@ class Nucleation:
             vid = int(ids[k])
             if vid in self.on_crack:
                 continue
-            node = node_of[vid]
+            node = int(node_of(vid))
             theta = float(plane[k])
             x = pb.msh.geometry.x
-            frozen = {node_of[v] for v in self.on_crack if v in node_of}
+            frozen = {int(node_of(v)) for v in self.on_crack}
             try:
                 a = align_edge(pb, y, node, theta, spec["min_angle"], frozen)
                 other_a = self._other_end(pb, a["facet"], node)
@@ -116,24 +116,24 @@ class Nucleation:
         return grew or bool(new)
 
     def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
-              row_of: dict[int, int], node_of: dict[int, int], inp: np.ndarray) -> bool:
+              row_of: Any, node_of: Any, inp: np.ndarray) -> bool:
         """Extend each active tip by one edge where its critical plane fails (crack strength)."""
         from dolfinx import mesh as dmesh
 
         bf = dmesh.exterior_facet_indices(pb.msh.topology)
-        on_boundary = set(np.unique(dmesh.entities_to_geometry(pb.msh, 1, bf)).tolist())
+        on_boundary = set(np.unique(_facet_nodes(pb.msh)[bf]).tolist())
         grew = False
         x = pb.msh.geometry.x
         for c, itf in enumerate(self.cracks):
             for end in (0, 1):
                 tip = self.tips[c][end]
-                if tip < 0 or tip not in row_of:
+                if tip < 0:
                     continue
-                node = node_of[tip]
+                node = int(node_of(tip))
                 if node in on_boundary:
                     self.tips[c][end] = -1
                     continue
-                k = row_of[tip]
+                k = int(row_of(tip))
                 if smax[k] < itf["strength"]:
                     continue
                 pts = itf["polyline"]
@@ -142,7 +142,7 @@ class Nucleation:
                 theta = float(th[k])
                 if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
                     theta += math.pi
-                frozen = {node_of[v] for v in self.on_crack if v in node_of}
+                frozen = {int(node_of(v)) for v in self.on_crack}
                 try:
                     r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen)
                 except ValueError:
@@ -160,7 +160,12 @@ class Nucleation:
 
     @staticmethod
     def _other_end(pb: Any, facet: int, node: int) -> int:
-        from dolfinx import mesh as dmesh
-
-        fg = dmesh.entities_to_geometry(pb.msh, 1, np.array([facet], dtype=np.int32))[0]
+        fg = _facet_nodes(pb.msh)[facet]
         return int(fg[fg != node][0])
+
+
+def _lookup(keys: np.ndarray, values: np.ndarray) -> Any:
+    """A vectorised map keys -> values (every key asked for is present)."""
+    order = np.argsort(keys)
+    skeys, svals = keys[order], values[order]
+    return lambda k: svals[np.searchsorted(skeys, k)]

@@ -145,6 +145,7 @@ class InterfaceSet:
                         for s, g in zip(specs, self.pressure_g, strict=True)]
         self._weights: np.ndarray | None = None
         self.history: list[list[float]] = []
+        self._models = [self._model_of(s) for s in specs]
 
     def _lengths(self, facets: np.ndarray) -> np.ndarray:
         if facets.size == 0:
@@ -313,15 +314,20 @@ class InterfaceSet:
         """Bonded normal traction and tangential magnitude at the points (current state)."""
         return self._point_values(self._sn_form), np.abs(self._point_values(self._tb_form))
 
-    def _effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
-        spec = self.specs[i]
+    @staticmethod
+    def _model_of(spec: dict[str, Any]) -> tuple[Any, dict[str, float]]:
+        """The effective-stress function of an interface and the parameters it takes."""
         f = EFFECTIVE_STRESSES[spec["model"]]
         k = float(spec["k"])
         avail = {"k": k, "beta": spec["beta"] or (1.0 / k if k > 0 else 1.0),
                  "s_bar": float(spec["strength"]),
                  "t_cut": spec["t_cut"] or (float(spec["strength"]) / k if k > 0 else math.inf)}
         names = inspect.signature(f).parameters
-        return np.asarray(f(s1, tb, **{n: v for n, v in avail.items() if n in names}))
+        return f, {n: v for n, v in avail.items() if n in names}
+
+    def _effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        f, params = self._models[i]
+        return np.asarray(f(s1, tb, **params))
 
     def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
         """Advance gap, eta and D over a completed step (the state is the step's end)."""

@@ -14,10 +14,9 @@ import math
 from typing import Any
 
 import numpy as np
-from mpi4py import MPI
 
 __all__ = ["choose_plane", "critical_planes", "uniform_hash", "vertex_patch_areas",
-           "vertex_strengths", "vertex_stresses", "weibull_cdf", "weibull_mean",
+           "vertex_strengths", "vertex_stresses", "vertex_sums", "weibull_cdf", "weibull_mean",
            "weibull_quantile", "weibull_sample"]
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -63,30 +62,49 @@ def weibull_sample(u: Any, A: Any, m: float, s0: float, s_min: float, A0: float)
     return weibull_quantile(u, A, m, s0, s_min, A0)
 
 
-def vertex_patch_areas(msh: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(input index, patch area) of every owned vertex.
+def _owned_cell_areas(msh: Any) -> np.ndarray:
+    nc = msh.topology.index_map(2).size_local
+    x = msh.geometry.x
+    g = msh.geometry.dofmaps[0][:nc]
+    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
+    return 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
 
-    The patch area sums the areas of all triangles around the vertex, across ranks.
+
+def vertex_sums(msh: Any, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sum per-(owned cell, local vertex) values (nc, 3, k) onto the vertices, across ranks.
+
+    Returns:
+        (input index, sums (n, k)) of every owned vertex.
     """
     from dolfinx import fem, la
 
     V = fem.functionspace(msh, ("Lagrange", 1))
     nc = msh.topology.index_map(2).size_local
-    x = msh.geometry.x
-    g = msh.geometry.dofmaps[0][:nc]
-    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
-    area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
-    vec = la.vector(V.dofmap.index_map, 1)
+    im = V.dofmap.index_map
     dofs = V.dofmap.list[:nc]
-    np.add.at(vec.array, dofs.ravel(), np.repeat(area, 3))
-    vec.scatter_reverse(la.InsertMode.add)
-    n_owned = V.dofmap.index_map.size_local
+    n = im.size_local
+    out = np.zeros((n, values.shape[2]))
+    vec = la.vector(im, 1)
+    for k in range(values.shape[2]):
+        vec.array[:] = 0.0
+        np.add.at(vec.array, dofs.ravel(), values[:, :, k].ravel())
+        vec.scatter_reverse(la.InsertMode.add)
+        out[:, k] = vec.array[:n]
     # input (original) index of each P1 dof: through the geometry node it sits on
     inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
-    dof_node = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
-                        dtype=np.int64)
-    dof_node[dofs.ravel()] = g.ravel()
-    return inp[dof_node[:n_owned]], vec.array[:n_owned].copy()
+    dof_node = np.empty(n + im.num_ghosts, dtype=np.int64)
+    dof_node[dofs.ravel()] = msh.geometry.dofmaps[0][:nc].ravel()
+    return inp[dof_node[:n]], out
+
+
+def vertex_patch_areas(msh: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(input index, patch area) of every owned vertex.
+
+    The patch area sums the areas of all triangles around the vertex, across ranks.
+    """
+    area = _owned_cell_areas(msh)
+    ids, A = vertex_sums(msh, np.repeat(area, 3).reshape(-1, 3, 1))
+    return ids, A[:, 0]
 
 
 def vertex_strengths(msh: Any, m: float, s0: float, s_min: float, A0: float,
@@ -96,8 +114,6 @@ def vertex_strengths(msh: Any, m: float, s0: float, s_min: float, A0: float,
     u = uniform_hash(seed, ids)
     return ids, A, weibull_sample(u, A, m, s0, s_min, A0)
 
-
-_ = MPI
 
 
 # --- the critical-plane test at vertices (MODEL.md §7) --------------------------------------
@@ -155,34 +171,17 @@ def vertex_stresses(pb: Any, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     summed across ranks (so a vertex on a partition boundary sees its whole patch).
     """
     import basix
-    from dolfinx import fem, la
 
     msh = pb.msh
-    V1 = fem.functionspace(msh, ("Lagrange", 1))
     nc = msh.topology.index_map(2).size_local
-    x = msh.geometry.x
-    g = msh.geometry.dofmaps[0][:nc]
-    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
-    area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    area = _owned_cell_areas(msh)
     # DG stress at the reference vertices of every owned cell
     el = basix.ufl.element("DG", "triangle", pb.degree).basix_element
     phi = el.tabulate(0, np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))[0, :, :, 0]  # (3, nb)
     nb = phi.shape[1]
-    cd = pb.W.dofmap.list[:nc]
-    sig = y[cd[:, 2 * nb:]].reshape(nc, nb, 3)  # xx, xy, yy
-    at_v = np.einsum("vi,cik->cvk", phi, sig)  # (nc, 3 vertices, 3)
-    dofs = V1.dofmap.list[:nc]
-    im = V1.dofmap.index_map
-    acc = [la.vector(im, 1) for _ in range(4)]
-    for k in range(3):
-        np.add.at(acc[k].array, dofs.ravel(), (at_v[:, :, k] * area[:, None]).ravel())
-    np.add.at(acc[3].array, dofs.ravel(), np.repeat(area, 3))
-    for v in acc:
-        v.scatter_reverse(la.InsertMode.add)
-    n = im.size_local
-    w = acc[3].array[:n]
-    sxx, sxy, syy = (acc[k].array[:n] / w for k in range(3))
-    inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
-    dof_node = np.empty(im.size_local + im.num_ghosts, dtype=np.int64)
-    dof_node[dofs.ravel()] = g.ravel()
-    return inp[dof_node[:n]], np.column_stack([sxx, syy, sxy])
+    sig = y[pb.W.dofmap.list[:nc, 2 * nb:]].reshape(nc, nb, 3)  # xx, xy, yy
+    at_v = np.einsum("vi,cik->cvk", phi, sig) * area[:, None, None]  # (nc, 3 vertices, 3)
+    weighted = np.concatenate([at_v, np.repeat(area, 3).reshape(nc, 3, 1)], axis=2)
+    ids, sums = vertex_sums(msh, weighted)
+    sxx, sxy, syy = (sums[:, k] / sums[:, 3] for k in range(3))
+    return ids, np.column_stack([sxx, syy, sxy])

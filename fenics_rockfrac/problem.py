@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import basix.ufl
-import dolfinx
 import numpy as np
 import ufl
 from dolfinx import fem, la
@@ -533,5 +532,3 @@ class Elastodynamics:
             out += [f"damage-ode[{i}]" for i, e in enumerate(self.interfaces.evolving) if e]
         return out
 
-
-_ = dolfinx  # imported for its side effects on the dolfinx namespace

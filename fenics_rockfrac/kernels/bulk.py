@@ -11,8 +11,6 @@ Local layout of a cell's dofs: v (nb nodes x 2) then sigma (nb nodes x 3: xx, xy
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from dolfinx import fem
 
@@ -48,10 +46,8 @@ class BulkOperator:
 
     def __init__(self, W: fem.FunctionSpace, Z1: np.ndarray, Z2: np.ndarray,
                  backend: str = "c", exclude: np.ndarray | None = None) -> None:
-        p = W.sub(0).element.basix_element.degree if hasattr(W.sub(0).element, "basix_element") \
-            else None
         msh = W.mesh
-        self.ref = ReferenceOperators(int(p) if p is not None else _degree(W))
+        self.ref = ReferenceOperators(int(W.sub(0).collapse()[0].element.basix_element.degree))
         self.geo = MeshGeometry(msh, exclude=exclude)
         nb = self.ref.nb
         check_layout(W, nb)
@@ -124,9 +120,3 @@ class BulkOperator:
         R = np.concatenate([Rv.reshape(-1, 2 * nb), Rs.reshape(-1, 3 * nb)], axis=1)
         b[self.dofs[:no]] += R[:no]
 
-
-def _degree(W: fem.FunctionSpace) -> int:
-    return int(W.sub(0).collapse()[0].element.basix_element.degree)
-
-
-_ = Any

@@ -101,7 +101,6 @@ class DGSlab(EnergyIntegrals):
         self.dt: float | None = None
         self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}  # power: E_end - E_0
         self.aux_increment = None
-        self._zero = pb.new_vector()
 
     def _setup(self, dt: float) -> None:
         n = self.q + 1
@@ -137,11 +136,15 @@ class DGSlab(EnergyIntegrals):
         im = self.pb.W.dofmap.index_map
         nloc = im.size_local * self.pb.W.dofmap.index_map_bs
         self.nloc = nloc
+        # work vectors of the step, allocated once
+        self._yv = self.M.createVecRight()
+        self._My = self.M.createVecLeft()
+        self._state = self.pb.new_vector()
+        self._loads = np.zeros((self.tb["tg"].size, nloc))
 
-    def _load(self, t: float) -> np.ndarray:
-        """F(t) = R(t, 0) on owned dofs (the load part of the right-hand side)."""
+    def _load(self, t: float, out: np.ndarray) -> None:
+        """Out = F(t) = R(t, 0) on owned dofs (the load part of the right-hand side)."""
         pb = self.pb
-        self._zero.array[:] = 0.0
         pb.q.x.array[:] = 0.0
         pb.set_time(t)
         b = pb._b
@@ -152,7 +155,7 @@ class DGSlab(EnergyIntegrals):
         else:
             fem.assemble_vector(b.array, pb.L)
         b.scatter_reverse(la.InsertMode.add)
-        return b.array[: self.nloc].copy()
+        out[:] = b.array[: self.nloc]
 
     def step(self, t: float, y: np.ndarray, dt: float) -> None:
         """Advance y (owned+ghost array) over the slab [t, t + dt]."""
@@ -160,24 +163,23 @@ class DGSlab(EnergyIntegrals):
             self._setup(dt)
         pb, tb, n, nl = self.pb, self.tb, self.q + 1, self.nloc
         E0 = sum(pb.energies(y))
-        yv = self.M.createVecRight()
+        yv, My = self._yv, self._My
         yv.array[:] = y[:nl]
-        My = self.M.createVecLeft()
         self.M.mult(yv, My)
-        barr = self.b.array
-        loads = [self._load(t + tg * dt) for tg in tb["tg"]]
-        for i in range(n):
-            blk = tb["psi0"][i] * My.array
-            for g, Fg in enumerate(loads):
-                blk = blk + dt * tb["wg"][g] * tb["Pg"][g, i] * Fg
-            barr[i * nl:(i + 1) * nl] = blk
+        loads = self._loads
+        for g, tg in enumerate(tb["tg"]):
+            self._load(t + tg * dt, loads[g])
+        # block i: psi_i(0) M y + dt sum_g w_g psi_i(tau_g) F(t_g), all blocks in one product
+        blocks = self.b.array.reshape(n, nl)
+        blocks[:] = np.outer(tb["psi0"], My.array)
+        blocks += (dt * (tb["wg"][:, None] * tb["Pg"])).T @ loads
         self.ksp.solve(self.b, self.x)
         if self.ksp.getConvergedReason() < 0:
             raise RuntimeError(f"dg-slab: the slab solve failed ({self.ksp.getConvergedReason()})")
         X = self.x.array.reshape(n, nl)
         # energy rates at the Gauss points of the slab solution (work and radiated power)
         w_acc = r_acc = 0.0
-        state = pb.new_vector()
+        state = self._state
         for g, tg in enumerate(tb["tg"]):
             state.array[:nl] = tb["Pg"][g] @ X
             state.scatter_forward()
@@ -186,8 +188,6 @@ class DGSlab(EnergyIntegrals):
             rates = pb.rates()
             w_acc += tb["wg"][g] * rates["work"]
             r_acc += tb["wg"][g] * rates["radiated"]
-        y[:nl] = X[-1]
-        state.array[:] = 0.0
         state.array[:nl] = X[-1]
         state.scatter_forward()
         y[:] = state.array
