@@ -186,12 +186,12 @@ def _momentum(pb: Any, y: np.ndarray) -> np.ndarray:
     from mpi4py import MPI
 
     pb.q.x.array[:] = y
-    v, _ = ufl.split(pb.q)
-    out = []
-    for k in range(2):
-        f = fem.form(pb.mat.rho * v[k] * ufl.dx(domain=pb.msh))
-        out.append(pb.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM))
-    return np.array(out)
+    forms = getattr(pb, "_momentum_forms", None)
+    if forms is None:  # compiled once per problem (the geometry is read at assembly)
+        v, _ = ufl.split(pb.q)
+        forms = [fem.form(pb.mat.rho * v[k] * ufl.dx(domain=pb.msh)) for k in range(2)]
+        pb._momentum_forms = forms
+    return np.array([pb.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM) for f in forms])
 
 
 
@@ -209,13 +209,15 @@ def _facet_nodes(msh: Any) -> np.ndarray:
 
 
 def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
-               min_angle_floor: float = 10.0, frozen: set[int] | None = None) -> dict[str, Any]:
+               min_angle_floor: float = 10.0, frozen: set[int] | None = None,
+               snap_deg: float = 0.0) -> dict[str, Any]:
     """Make an edge from geometry node ``node`` point along direction theta (a ray).
 
     The neighbours are tried in order of how little they must move: the chosen one is rotated
     about ``node`` onto the ray (its distance kept) with :func:`move_vertex` (quality floor,
-    conservative transfer). Nodes in ``frozen`` (e.g. on cracks) are never moved. Returns the
-    facet, its achieved direction and the move's report.
+    conservative transfer). Nodes in ``frozen`` (e.g. on cracks) are never moved; one within
+    ``snap_deg`` of the ray is taken as it is (a crack reaching another). Returns the facet,
+    its achieved direction and the move's report.
     """
     msh = pb.msh
     fg = _facet_nodes(msh)
@@ -237,6 +239,10 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
         if diff < 1e-12:
             return {"facet": int(f), "direction": target % (2 * math.pi), "moved": None}
         if frozen is not None and other in frozen:
+            if diff <= math.radians(snap_deg):
+                d = x[other, :2] - x[node, :2]
+                return {"facet": int(f), "direction": math.atan2(d[1], d[0]) % (2 * math.pi),
+                        "moved": None}
             continue
         try:
             info = move_vertex(pb, y, other, new, min_angle_floor)

@@ -6,12 +6,17 @@ interface on the same (modified) mesh.
 Between solves, every ``nucleation.every`` steps: the stress at every vertex not on a crack
 (from the DG traces around it) gives the largest effective stress over all orientations; where
 it reaches the vertex's Weibull strength a crack nucleates on that plane (one of the two
-conjugate planes, picked by the seed). Edges from the vertex are made to lie along the plane
-on both sides (:func:`fenics_rockfrac.adapt.align_edge`: a neighbour moved onto the ray, with a
-conservative transfer), and the two edges become an interface with D = 0 whose damage then
-follows (11)-(13) with the vertex's strength. At later checks each crack tip runs the same test
+conjugate planes, picked by the seed). The Weibull draw is the tensile strength sigma_bar;
+each model compares its s_eff with the matched s_bar of (19)
+(:func:`~fenics_rockfrac.interface.strength.model_strength`: sigma_bar for l2, k sigma_bar for
+MC), so the uniaxial compressive strengths are the paper's 0.6 and 0.8064 sigma_bar (k = 0.3).
+Edges from the vertex are made to lie along the plane on both sides
+(:func:`fenics_rockfrac.adapt.align_edge`: a neighbour moved onto the ray, with a conservative
+transfer), and the two edges become an interface with D = 0 whose damage then follows
+(11)-(13) with the vertex's strength. At later checks each crack tip runs the same test
 on its own critical plane with the crack's own strength (paper §4) and, where it passes, the
-crack grows by one edge along that plane, forward; a tip on the boundary stops.
+crack grows by one edge along that plane, forward; a tip on the boundary stops, and a tip
+that reaches a vertex of a crack joins it there (coalescence) and stops.
 
 Serial only for now (vertex moves are).
 """
@@ -24,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from fenics_rockfrac.adapt import _facet_nodes, align_edge
-from fenics_rockfrac.interface.strength import model_parameters
+from fenics_rockfrac.interface.strength import model_parameters, model_strength
 from fenics_rockfrac.nucleation import (
     choose_plane,
     critical_planes,
@@ -32,7 +37,9 @@ from fenics_rockfrac.nucleation import (
     vertex_stresses,
 )
 
-__all__ = ["Nucleation"]
+__all__ = ["SNAP_DEG", "Nucleation"]
+
+SNAP_DEG = 2.0  # a crack vertex this close to a tip's ray is joined as it is (coalescence)
 
 
 class Nucleation:
@@ -53,11 +60,31 @@ class Nucleation:
         ids, A, s = vertex_strengths(pb.msh, spec["m"], spec["s0"], spec["s_min"], spec["A0"],
                                      spec["seed"])
         self._strength_of = _lookup(ids, s)
-        self.on_crack: set[int] = set()
+        self.on_crack: set[int] = set()  # input (global) ids of crack vertices
+        self._frozen: set[int] = set()  # their geometry nodes (moves keep the node numbering)
+        self.edges: set[frozenset[int]] = set()  # crack segments as pairs of input ids
         self.events: list[dict[str, Any]] = []
         self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
         self.tips: list[list[int]] = []  # per crack: input ids of its two tips (or -1: stopped)
         self.growths = 0
+        self.coalescences = 0
+        self.moves = 0
+        self.remesh_energy = 0.0  # energy changed by the conservative transfers (<= 0)
+        self.min_angle = math.inf  # smallest angle of any modified patch (deg)
+
+    def _align(self, pb: Any, y: np.ndarray, node: int, theta: float,
+               frozen: set[int]) -> dict[str, Any]:
+        """:func:`align_edge` with the move's energy change and quality recorded."""
+        r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen, snap_deg=SNAP_DEG)
+        if r["moved"] is not None:
+            self.moves += 1
+            self.remesh_energy += r["moved"]["energy_after"] - r["moved"]["energy_before"]
+            self.min_angle = min(self.min_angle, r["moved"]["min_angle"])
+        return r
+
+    def _mark(self, vid: int, node: int) -> None:
+        self.on_crack.add(vid)
+        self._frozen.add(node)
 
     def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
         """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
@@ -73,45 +100,51 @@ class Nucleation:
         node_of = _lookup(inp, np.arange(inp.size))
         row_of = _lookup(ids, np.arange(ids.size))
         grew = self._grow(pb, y, th, smax, row_of, node_of, inp)
-        strength = self._strength_of(ids)
+        sigma_bar = self._strength_of(ids)  # the sampled (tensile) strength
+        strength = model_strength(model, spec["k"], sigma_bar)  # what s_eff is compared with
         free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
             return grew
         plane = choose_plane(th, conj, spec["seed"], ids)
         order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
+        nodes = node_of(ids[order])
         new: list[dict[str, Any]] = []
-        for k in order:
+        for k, nd in zip(order, nodes, strict=True):
             if len(new) >= spec["max_per_check"]:
                 break
             vid = int(ids[k])
             if vid in self.on_crack:
                 continue
-            node = int(node_of(vid))
+            node = int(nd)
             theta = float(plane[k])
             x = pb.msh.geometry.x
-            frozen = {int(node_of(v)) for v in self.on_crack}
             try:
-                a = align_edge(pb, y, node, theta, spec["min_angle"], frozen)
+                a = self._align(pb, y, node, theta, self._frozen)
                 other_a = self._other_end(pb, a["facet"], node)
-                b = align_edge(pb, y, node, theta + math.pi, spec["min_angle"],
-                               frozen | {other_a})
+                b = self._align(pb, y, node, theta + math.pi, self._frozen | {other_a})
                 other_b = self._other_end(pb, b["facet"], node)
             except ValueError:
                 continue
             if other_a == other_b:
                 continue
             pts = [x[other_b, :2].tolist(), x[node, :2].tolist(), x[other_a, :2].tolist()]
-            self.on_crack.update({vid, int(inp[other_a]), int(inp[other_b])})
+            ends = [int(inp[other_b]), int(inp[other_a])]
+            # an end on an existing crack joins it there (coalescence): that tip is closed
+            tips = [-1 if e in self.on_crack else e for e in ends]
+            self.coalescences += sum(tp < 0 for tp in tips)
+            for n_ in (node, other_a, other_b):
+                self._mark(int(inp[n_]), n_)
+            self.edges.update({frozenset((ends[0], vid)), frozenset((vid, ends[1]))})
             itf = {"name": f"crack{len(self.events)}", "polyline": pts, "D": 0.0, "eta": 1.0,
                    "k": spec["k"], "model": model, "strength": float(strength[k]),
                    "c0": spec["c0"], "tau": spec["tau"], "a": spec["a"]}
             event = {"t": t, "vertex": vid, "theta_deg": math.degrees(theta % math.pi),
                      "s_eff": float(smax[k]), "strength": float(strength[k]),
-                     "interface": itf}
+                     "sigma_bar": float(sigma_bar[k]), "interface": itf}
             self.events.append(event)
             self.cracks.append(itf)
-            self.tips.append([int(inp[other_b]), int(inp[other_a])])
+            self.tips.append(tips)
             new.append(itf)
         return grew or bool(new)
 
@@ -142,20 +175,26 @@ class Nucleation:
                 theta = float(th[k])
                 if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
                     theta += math.pi
-                frozen = {int(node_of(v)) for v in self.on_crack}
                 try:
-                    r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen)
+                    r = self._align(pb, y, node, theta, self._frozen)
                 except ValueError:
                     continue
                 new_tip = self._other_end(pb, r["facet"], node)
-                if int(inp[new_tip]) in self.on_crack:
-                    continue  # coalescence with another crack is not handled yet
+                nid = int(inp[new_tip])
+                edge = frozenset((tip, nid))
+                if edge in self.edges:  # already a crack segment
+                    continue
                 p = x[new_tip, :2].tolist()
                 itf["polyline"] = [p, *pts] if end == 0 else [*pts, p]
-                self.tips[c][end] = int(inp[new_tip])
-                self.on_crack.add(int(inp[new_tip]))
+                self.edges.add(edge)
                 self.growths += 1
                 grew = True
+                if nid in self.on_crack:  # reached a crack: coalescence, the tip closes
+                    self.coalescences += 1
+                    self.tips[c][end] = -1
+                    continue
+                self.tips[c][end] = nid
+                self._mark(nid, new_tip)
         return grew
 
     @staticmethod

@@ -46,11 +46,6 @@ BONDED_TAG = 2000
 IFACE_TAG0 = 3000
 
 
-def tag_of(i: int, j: int) -> int:
-    """Facet tag of piece j of interface i."""
-    return IFACE_TAG0 + 1000 * i + j
-
-
 def pieces_of(spec: dict[str, Any]) -> list[list[float]]:
     """The straight pieces [x0, y0, x1, y1] of an interface (a segment or a polyline)."""
     if spec.get("polyline"):
@@ -91,10 +86,10 @@ class InterfaceSet:
         self.pieces = [pieces_of(s) for s in specs]
         self.piece_facets: list[list[np.ndarray]] = []
         fmap = msh.topology.index_map(1)
+        taken: set[int] = set()
         for i, spec in enumerate(specs):
             pf = [locate_segment_facets(msh, seg) for seg in self.pieces[i]]
-            taken: set[int] = set()
-            for j in range(len(pf)):  # a facet belongs to one piece only
+            for j in range(len(pf)):  # a facet belongs to one piece of one interface only
                 pf[j] = np.array([f for f in pf[j] if f not in taken], dtype=np.int32)
                 taken.update(int(f) for f in pf[j])
             self.piece_facets.append(pf)
@@ -140,9 +135,13 @@ class InterfaceSet:
         self.s_bar.x.array[:] = self.par["strength"]
         self.evolving = [s["D"] < 1.0 for s in specs]
         self.pressure_g = [from_spec(s["time"]) for s in specs]
-        self.k_const = [fem.Constant(msh, float(s["k"])) for s in specs]
-        self.p_const = [fem.Constant(msh, float(s["pressure"]) * g(0.0))
-                        for s, g in zip(specs, self.pressure_g, strict=True)]
+        # k and the crack-face pressure are point fields too, so the compiled forms are the
+        # same for any number of interfaces and pieces (a crack added in a run reuses them)
+        self.k = fem.Function(Q, name="k")
+        self.k.x.array[:] = self.par["k"]
+        self.pressure = fem.Function(Q, name="pressure")
+        self._p0 = np.array([float(s["pressure"]) for s in specs])[self.iface]
+        self.set_time(0.0)
         self._weights: np.ndarray | None = None
         self.history: list[list[float]] = []
         self._models = [self._model_of(s) for s in specs]
@@ -156,17 +155,13 @@ class InterfaceSet:
 
     # --- forms ------------------------------------------------------------------------------
     def tag_values(self) -> list[tuple[np.ndarray, int]]:
-        """(facets, tag) pairs for the facet meshtags."""
-        return [(f, tag_of(i, j)) for i, pf in enumerate(self.piece_facets)
-                for j, f in enumerate(pf)]
+        """(facets, tag) pairs for the facet meshtags: one tag for every interface facet."""
+        return [(self.all_facets, IFACE_TAG0)]
 
-    def dS_of(self, i: int) -> Any:
-        """The measure of interface i (the sum over its pieces)."""
-        ms = [self.dS(tag_of(i, j)) for j in range(len(self.pieces[i]))]
-        total = ms[0]
-        for m in ms[1:]:
-            total = total + m
-        return total
+    @property
+    def dS_all(self) -> Any:
+        """The measure of all interface facets."""
+        return self.dS(IFACE_TAG0)
 
     def integration_data(self) -> list[tuple[int, np.ndarray]]:
         """Interior-facet integration entities (cell+, lf+, cell-, lf-) of each interface.
@@ -191,8 +186,9 @@ class InterfaceSet:
                 cen = x[g[ent[:, 0]]].mean(axis=1)[:, :2]
                 swap = (cen - np.array([x0, y0])) @ e_n > 0
                 ent[swap] = ent[swap][:, [2, 3, 0, 1]]
-                out.append((tag_of(i, j), ent.ravel().astype(np.int32)))
-        return out
+                out.append(ent)
+        data = np.concatenate(out) if out else np.zeros((0, 4), dtype=np.int32)
+        return [(IFACE_TAG0, data.ravel().astype(np.int32))]
 
     def set_measure(self, subdomain_data: list[tuple[int, np.ndarray]]) -> None:
         """The interface measure (quadrature degree of Q) on the problem's dS data."""
@@ -201,14 +197,11 @@ class InterfaceSet:
 
     def terms(self, v: Any, sigma: Any, w: Any, tau: Any, mat: F.MaterialFields,
               n: Any) -> dict[str, Any]:
-        """The interface terms of the right-hand side, one per interface."""
-        out = {}
-        for i in range(len(self.specs)):
-            S = -self.p_const[i] * n("+")
-            out[f"interface[{i}]:targets"] = F.interface_flux_term(
-                v, sigma, w, tau, mat, n, self.dS_of(i), self.D("+"), self.eta("+"),
-                self.gap("+"), self.k_const[i], S)
-        return out
+        """The interface term of the right-hand side (every interface, point fields)."""
+        S = -self.pressure("+") * n("+")
+        return {"interface:targets": F.interface_flux_term(
+            v, sigma, w, tau, mat, n, self.dS_all, self.D("+"), self.eta("+"), self.gap("+"),
+            self.k("+"), S)}
 
     def build(self, v: Any, sigma: Any, mat: F.MaterialFields, n: Any) -> None:
         """Compile the point-value and energy forms (after :meth:`measure`)."""
@@ -221,58 +214,39 @@ class InterfaceSet:
         sB_t = B.s - sB_n * nn
         tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
         em = [self.emap]
-        dS_all = self.dS_of(0)
-        for i in range(1, len(self.specs)):
-            dS_all = dS_all + self.dS_of(i)
-        self._w_form = fem.form(q("+") * dS_all, entity_maps=em)
-        self._sn_form = fem.form(sB_n * q("+") * dS_all, entity_maps=em)
-        self._tb_form = fem.form(tau_B * q("+") * dS_all, entity_maps=em)
-        # target velocities, as the right-hand side sees them, for the gap rate and the energy
+        dS = self.dS_all
+        self._w_form = fem.form(q("+") * dS, entity_maps=em)
+        self._sn_form = fem.form(sB_n * q("+") * dS, entity_maps=em)
+        self._tb_form = fem.form(tau_B * q("+") * dS, entity_maps=em)
         from fenics_rockfrac.interface.modes import is_separating, stick_indicator, target_values
+        from fenics_rockfrac.interface.riemann import separation, slip
 
-        # target traction on the side whose outward normal is the segment's fixed normal e_n
-        # (e along the segment): signed normal and shear tractions, independent of '+'
-        st_forms, sn_forms = [], []
-        gap_rate = []
-        fric = []
-        press = []
-        idis = []
-        for i in range(len(self.specs)):
-            dSi = self.dS_of(i)
-            k = self.k_const[i]
-            S = -self.p_const[i] * nn
-            eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.gap("+")))
-            gam = stick_indicator(sB_n, tau_B, k)
-            T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
-                              nn, self.D("+"), eta_eff, gam, k, S)
-            gap_rate.append(ufl.dot(T.v_minus - T.v_plus, nn) * q("+") * dSi)
-            st_i, sn_i = 0, 0
-            for j, (x0, y0, x1, y1) in enumerate(self.pieces[i]):
-                L = math.hypot(x1 - x0, y1 - y0)
-                e = ufl.as_vector([(x1 - x0) / L, (y1 - y0) / L])
-                e_n = ufl.as_vector([-(y1 - y0) / L, (x1 - x0) / L])
-                sgn = ufl.sign(ufl.dot(nn, e_n))
-                st_i = st_i + sgn * ufl.dot(T.s, e) * self.dS(tag_of(i, j))
-                sn_i = sn_i + sgn * ufl.dot(T.s, e_n) * self.dS(tag_of(i, j))
-            st_forms.append(fem.form(st_i, entity_maps=em))
-            sn_forms.append(fem.form(sn_i, entity_maps=em))
-            from fenics_rockfrac.interface.riemann import separation, slip
-
-            SL = slip(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), k, nn)
-            SE = separation(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), S, nn)
-            _, a_SL, a_S = mode_weights(self.D("+"), eta_eff, gam)
-            fric.append(-a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus) * dSi)
-            press.append(a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dSi)
-            # all energy lost on the interface facet: interface work minus its power change
-            lost = (-ufl.dot(T.s, T.v_plus - T.v_minus)
-                    + ufl.dot(T.s - s_p, T.v_plus - v("+"))
-                    - ufl.dot(T.s - s_m, T.v_minus - v("-")))
-            idis.append(lost * dSi)
-        self._st_forms, self._sn_forms = st_forms, sn_forms
-        self._gap_rate_form = fem.form(sum(gap_rate), entity_maps=em)
-        self._friction_form = fem.form(sum(fric), entity_maps=em)
-        self._pressure_form = fem.form(sum(press), entity_maps=em)
-        self._idis_form = fem.form(sum(idis), entity_maps=em)
+        k = self.k("+")
+        S = -self.pressure("+") * nn
+        eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.gap("+")))
+        gam = stick_indicator(sB_n, tau_B, k)
+        T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
+                          nn, self.D("+"), eta_eff, gam, k, S)
+        # the gap rate, as the right-hand side sees it; target tractions on the side whose
+        # outward normal is the piece's fixed normal e_n = n('+') (integration_data), with
+        # e = (e_n,y, -e_n,x) along the piece: signed normal and shear tractions
+        self._gap_rate_form = fem.form(ufl.dot(T.v_minus - T.v_plus, nn) * q("+") * dS,
+                                       entity_maps=em)
+        e = ufl.as_vector([nn[1], -nn[0]])
+        self._tsn_form = fem.form(ufl.dot(T.s, nn) * q("+") * dS, entity_maps=em)
+        self._tst_form = fem.form(ufl.dot(T.s, e) * q("+") * dS, entity_maps=em)
+        SL = slip(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), k, nn)
+        SE = separation(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), S, nn)
+        _, a_SL, a_S = mode_weights(self.D("+"), eta_eff, gam)
+        fric = -a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus) * dS
+        press = a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dS
+        # all energy lost on the interface facet: interface work minus its power change
+        lost = (-ufl.dot(T.s, T.v_plus - T.v_minus)
+                + ufl.dot(T.s - s_p, T.v_plus - v("+"))
+                - ufl.dot(T.s - s_m, T.v_minus - v("-")))
+        self._friction_form = fem.form(fric, entity_maps=em)
+        self._pressure_form = fem.form(press, entity_maps=em)
+        self._idis_form = fem.form(lost * dS, entity_maps=em)
         self._vec = la.vector(self.Q.dofmap.index_map, 1)
         self._weights = self._point_values(self._w_form, divide=False)
 
@@ -295,8 +269,8 @@ class InterfaceSet:
 
     def set_time(self, t: float) -> None:
         """Update the crack-face pressures."""
-        for s, g, c in zip(self.specs, self.pressure_g, self.p_const, strict=True):
-            c.value = float(s["pressure"]) * g(t)
+        g = np.array([gi(t) for gi in self.pressure_g])
+        self.pressure.x.array[:] = self._p0 * g[self.iface]
 
     def aux_rate(self) -> np.ndarray:
         """Gap rate at the points for the current stage state."""
@@ -361,6 +335,8 @@ class InterfaceSet:
     def _record(self, s1: np.ndarray) -> None:
         assert self._weights is not None
         n = self.n_owned
+        tsn = self._point_values(self._tsn_form, divide=False)  # weight x value
+        tst = self._point_values(self._tst_form, divide=False)
         row: list[float] = []
         for i in range(len(self.specs)):
             m = self.iface[:n] == i
@@ -370,22 +346,32 @@ class InterfaceSet:
                                                  (w * s1[:n][m]).sum()]), op=MPI.SUM)
             gmin = self.comm.allreduce(float(g.min()) if g.size else math.inf, op=MPI.MIN)
             gmax = self.comm.allreduce(float(g.max()) if g.size else -math.inf, op=MPI.MAX)
-            tr = self.comm.allreduce(np.array([fem.assemble_scalar(self._sn_forms[i]),
-                                               fem.assemble_scalar(self._st_forms[i])]),
+            tr = self.comm.allreduce(np.array([tsn[:n][m].sum(), tst[:n][m].sum()]),
                                      op=MPI.SUM)
             row += [sums[1] / sums[0], gmin, gmax, sums[2] / sums[0], tr[0] / sums[0],
                     tr[1] / sums[0]]
         self.history.append(row)
 
-    def stats(self) -> list[dict[str, Any]]:
-        """Per interface: length, mean D, length fractions sliding, separated, with D = 1."""
+    def point_state(self) -> dict[str, np.ndarray]:
+        """Mode state at every local point for the current traces (pb.q).
+
+        D, eta (effective: 0 where separating), gamma (1 = stick), the weights a_B, a_SL, a_S,
+        the quadrature weights w and the interface index.
+        """
         assert self._weights is not None
         s1, tb = self.bonded_tractions()
-        k = self.par["k"]
-        gamma = np.where(tb > k * np.maximum(-s1, 0.0), 0.0, 1.0)
+        gamma = np.where(tb > self.par["k"] * np.maximum(-s1, 0.0), 0.0, 1.0)
         sep = (s1 > 0) | (self.gap.x.array > 0)
         eta_eff = self.eta.x.array * (~sep)
         a_B, a_SL, a_S = mode_weights(self.D.x.array, eta_eff, gamma)
+        return {"D": self.D.x.array.copy(), "eta": eta_eff, "gamma": gamma, "a_B": a_B,
+                "a_SL": a_SL, "a_S": a_S, "w": self._weights.copy(), "iface": self.iface}
+
+    def stats(self) -> list[dict[str, Any]]:
+        """Per interface: length, mean D, length fractions sliding, separated, with D = 1."""
+        ps = self.point_state()
+        a_SL, a_S = ps["a_SL"], ps["a_S"]
+        assert self._weights is not None
         n = self.n_owned
         out = []
         one = 1.0 - 1e-9

@@ -173,15 +173,19 @@ class Elastodynamics:
 
         Called at set-up and after vertices moved.
         """
-        self.bulk: BulkOperator | None = None
         self.mass: BlockMass | ReferenceMass
         if self.kernel == "ufl":
+            self.bulk: BulkOperator | None = None
             self.mass = BlockMass(self.W, self._mass_form())
         else:
             rho, lam, mu = self._cell_material()
-            exclude = self.interfaces.all_facets if self.interfaces is not None else None
-            self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu),
-                                     backend=self.kernel, exclude=exclude)
+            if getattr(self, "bulk", None) is not None:  # moved vertices: same facets and dofs
+                self.bulk.update_geometry()
+            else:
+                exclude = self.interfaces.all_facets if self.interfaces is not None else None
+                self.bulk = BulkOperator(self.W, np.sqrt(rho * (lam + 2 * mu)),
+                                         np.sqrt(rho * mu), backend=self.kernel,
+                                         exclude=exclude)
             self.mass = ReferenceMass(self.bulk.ref, self.bulk.dofs, self.bulk.geo.nc_owned,
                                       self.bulk.geo.detJ, rho, lam, mu, self.comm,
                                       backend=self.kernel)

@@ -46,6 +46,16 @@ def choose_dt(pb: Elastodynamics, t_end: float) -> tuple[float, int]:
     return t_end / n, n
 
 
+def _step_target(pb: Elastodynamics) -> float:
+    """The step the scene asks for on the current mesh.
+
+    cfl * limit, or numerics.dt capped at the limit (a modified mesh can lower the limit below
+    a fixed dt).
+    """
+    num = pb.scene["numerics"]
+    return num["cfl"] * pb.dt_limit if num["dt"] <= 0 else min(num["dt"], pb.dt_limit)
+
+
 def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
@@ -127,18 +137,32 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
 
         bar = tqdm(total=nsteps, initial=step0, desc=scene["scene"]["name"], unit="step",
                    leave=False)
+    # t = t_base + (step - step_base) dt; a mesh modification that lowers the stable step
+    # re-divides the rest of the run (t_base, step_base move there)
+    t_base, step_base = (t, step0) if resume is not None else (0.0, 0)
     try:
-        for step in range(step0 + 1, nsteps + 1):
+        step = step0
+        while step < nsteps:
+            step += 1
             rk.step(t, y, dt)
-            t = step * dt
+            t = t_base + (step - step_base) * dt
             if itf is not None:
                 pb.q.x.array[:] = y
                 pb.set_time(t)
                 itf.after_step(dt, rk.aux_increment)
             if nuc is not None and step % scene["nucleation"]["every"] == 0 and step < nsteps:
-                if nuc.check(pb, y, t):  # same mesh (vertices moved), new cracks: rebuild
+                moved = nuc.check(pb, y, t)
+                if moved:  # same mesh (vertices moved), new cracks: rebuild
                     pb, rk, views, probes = _rebuild(pb, rk, probes, base_scene, nuc.cracks)
                     itf = pb.interfaces
+                target = _step_target(pb)
+                if moved and dt > target:
+                    n2 = max(1, math.ceil((t_end - t) / target - 1e-12))
+                    t_base, step_base, dt = t, step, (t_end - t) / n2
+                    nsteps = step + n2
+                    if bar is not None:
+                        bar.total = nsteps
+                rk.integrals["remesh"] = nuc.remesh_energy
             kin, strain = pb.energies(y)
             _check_health(pb, y, kin + strain, kin0 + str0, rk, step, t)
             hist.record(t, kin, strain, rk)
@@ -173,7 +197,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             "status": status,
             "t_end": t_end,
             "t": t,
-            "steps": step if status != "completed" else nsteps,
+            "steps": step,
             "dt": dt,
             "dt_limit": pb.dt_limit,
             "cells": pb.num_cells,
@@ -190,8 +214,9 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                 "work": rk.work,
                 "radiated": rk.radiated,
                 "dissipated": rk.dissipated,
+                "remesh": rk.integrals.get("remesh", 0.0),
                 "balance_residual": (kin + strain) - (kin0 + str0) - rk.work - rk.radiated
-                + rk.dissipated,
+                + rk.dissipated - rk.integrals.get("remesh", 0.0),
             },
             "model": pb.model_terms(),
         }

@@ -35,6 +35,7 @@ __all__ = [
     "mohr_coulomb",
     "mohr_coulomb_cutoff",
     "model_parameters",
+    "model_strength",
     "register_effective_stress",
     "strength_table",
     "traction_on_plane",
@@ -150,6 +151,18 @@ def model_parameters(model: str, k: float, sigma_bar: float = 1.0,
     if model == "mc-cutoff":
         return {"k": k, "s_bar": k * sigma_bar, "t_cut": sigma_bar if t_cut is None else t_cut}
     raise ValueError(f"model {model!r}; built-ins: {', '.join(EFFECTIVE_STRESSES)}")
+
+
+def model_strength(model: str, k: float, sigma_bar: Any) -> Any:
+    """The strength s_bar a model's effective stress is compared with (19).
+
+    For tensile strength sigma_bar and shear strength k sigma_bar: sigma_bar for l2 (and user
+    models), k sigma_bar for mc and mc-cutoff (their s_eff = tau + k s1 is a shear measure).
+
+    The paper samples sigma_bar (Weibull, (22)) and reads the compressive strengths
+    p_bar_l2 = 0.6 sigma_bar and p_bar_MC = 0.8064 sigma_bar at k = 0.3 off it.
+    """
+    return k * sigma_bar if model in ("mc", "mc-cutoff") else sigma_bar
 
 
 def strength_table(k: float, sigma_bar: float = 1.0) -> list[dict[str, float | str]]:

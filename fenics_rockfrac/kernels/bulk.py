@@ -47,6 +47,7 @@ class BulkOperator:
     def __init__(self, W: fem.FunctionSpace, Z1: np.ndarray, Z2: np.ndarray,
                  backend: str = "c", exclude: np.ndarray | None = None) -> None:
         msh = W.mesh
+        self.W, self.exclude = W, exclude
         self.ref = ReferenceOperators(int(W.sub(0).collapse()[0].element.basix_element.degree))
         self.geo = MeshGeometry(msh, exclude=exclude)
         nb = self.ref.nb
@@ -62,6 +63,14 @@ class BulkOperator:
             self._c = CBulk(self)
         elif backend != "numpy":
             raise ValueError(f"bulk kernel backend {backend!r}; allowed: 'numpy', 'c'")
+
+    def update_geometry(self) -> None:
+        """Re-read the cell geometry after vertices moved (same topology and dofs)."""
+        self.geo = MeshGeometry(self.W.mesh, exclude=self.exclude)
+        if self.backend == "c":
+            from fenics_rockfrac.kernels._cbulk import CBulk
+
+            self._c = CBulk(self)
 
     def apply(self, y: np.ndarray, b: np.ndarray) -> None:
         """b[owned-cell dofs] += bulk residual of state y (full local array, ghosts current)."""
