@@ -66,6 +66,8 @@ class Nucleation:
         self.events: list[dict[str, Any]] = []
         self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
         self.tips: list[list[int]] = []  # per crack: input ids of its two tips (or -1: stopped)
+        self.tip_time: list[list[float]] = []  # per crack: when each tip got where it is
+        self.v_max = spec["max_speed"] or max(m.c_R for m in pb.materials)
         self.growths = 0
         self.coalescences = 0
         self.moves = 0
@@ -99,7 +101,7 @@ class Nucleation:
         inp = np.asarray(pb.msh.geometry.input_global_indices)
         node_of = _lookup(inp, np.arange(inp.size))
         row_of = _lookup(ids, np.arange(ids.size))
-        grew = self._grow(pb, y, th, smax, row_of, node_of, inp)
+        grew = self._grow(pb, y, th, smax, row_of, node_of, inp, t)
         sigma_bar = self._strength_of(ids)  # the sampled (tensile) strength
         strength = model_strength(model, spec["k"], sigma_bar)  # what s_eff is compared with
         free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
@@ -145,12 +147,18 @@ class Nucleation:
             self.events.append(event)
             self.cracks.append(itf)
             self.tips.append(tips)
+            self.tip_time.append([t, t])
             new.append(itf)
         return grew or bool(new)
 
     def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
-              row_of: Any, node_of: Any, inp: np.ndarray) -> bool:
-        """Extend each active tip by one edge where its critical plane fails (crack strength)."""
+              row_of: Any, node_of: Any, inp: np.ndarray, t: float) -> bool:
+        """Extend each active tip by one edge where its critical plane fails (crack strength).
+
+        A tip advances no faster than ``v_max`` (nucleation.max_speed, default the Rayleigh
+        speed, the limit of a running crack): it waits until v_max (t - t_tip) reaches the mean
+        length of its edges.
+        """
         from dolfinx import mesh as dmesh
 
         bf = dmesh.exterior_facet_indices(pb.msh.topology)
@@ -168,6 +176,12 @@ class Nucleation:
                     continue
                 k = int(row_of(tip))
                 if smax[k] < itf["strength"]:
+                    continue
+                fg = _facet_nodes(pb.msh)
+                ring = fg[np.any(fg == node, axis=1)].ravel()
+                h_tip = float(np.linalg.norm(x[ring[ring != node], :2] - x[node, :2],
+                                             axis=1).mean())
+                if self.v_max * (t - self.tip_time[c][end]) < h_tip * (1 - 1e-12):
                     continue
                 pts = itf["polyline"]
                 prev = np.array(pts[1] if end == 0 else pts[-2])
@@ -194,6 +208,7 @@ class Nucleation:
                     self.tips[c][end] = -1
                     continue
                 self.tips[c][end] = nid
+                self.tip_time[c][end] = t
                 self._mark(nid, new_tip)
         return grew
 

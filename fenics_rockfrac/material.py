@@ -100,6 +100,25 @@ class Material:
         return math.sqrt(self.mu / self.rho)
 
     @property
+    def c_R(self) -> float:
+        """Rayleigh wave speed, by bisection.
+
+        The root xi = c/c_s in (0, 1) of (2 - xi^2)^2 = 4 sqrt(1 - xi^2 c_s^2/c_d^2)
+        sqrt(1 - xi^2).
+        """
+        k2 = (self.c_s / self.c_d) ** 2
+
+        def f(xi: float) -> float:
+            x2 = xi * xi
+            return (2.0 - x2) ** 2 - 4.0 * math.sqrt(1.0 - x2 * k2) * math.sqrt(1.0 - x2)
+
+        lo, hi = 1e-6, 1.0 - 1e-15  # f(lo) < 0 < f(1)
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if f(mid) < 0 else (lo, mid)
+        return 0.5 * (lo + hi) * self.c_s
+
+    @property
     def Z_1(self) -> float:
         """Normal impedance rho c_d, eq. (2)."""
         return self.rho * self.c_d

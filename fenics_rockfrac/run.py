@@ -221,24 +221,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
             "model": pb.model_terms(),
         }
         if nuc is not None:
-            summary["nucleations"] = len(nuc.events)
-            summary["crack_growths"] = nuc.growths
-            summary["crack_segments"] = sum(len(c["polyline"]) - 1 for c in nuc.cracks)
-            summary["crack_length"] = float(sum(
-                math.dist(a, b) for c in nuc.cracks
-                for a, b in zip(c["polyline"][:-1], c["polyline"][1:], strict=True)))
-            summary["seed"] = scene["nucleation"]["seed"]
-            summary["A0"] = scene["nucleation"]["A0"]
-            summary["effective_stress"] = scene["nucleation"]["model"]
-            if outdir is not None and comm.rank == 0:
-                rows = [[i, e["t"], e["vertex"], e["theta_deg"], e["strength"], *a, *b]
-                        for i, e in enumerate(nuc.events)
-                        for a, b in zip(e["interface"]["polyline"][:-1],
-                                        e["interface"]["polyline"][1:], strict=True)]
-                write_csv(outdir / "cracks.csv", ["crack", "t_nucleation", "vertex",
-                                                  "theta_deg", "strength", "x0", "y0", "x1",
-                                                  "y1"], np.array(rows).reshape(-1, 9),
-                          MPI.COMM_SELF)
+            crack_table = _crack_outputs(summary, nuc, pb, y, scene, outdir, t)
         if itf is not None:
             summary["energies"]["friction"] = rk.integrals.get("friction", 0.0)
             summary["energies"]["interface_dissipated"] = rk.integrals.get(
@@ -272,7 +255,66 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     summary["_problem"] = pb
     summary["_state"] = y
     summary["_nucleation"] = nuc
+    if nuc is not None:
+        summary["_cracks"] = crack_table
     return summary
+
+
+def _crack_outputs(summary: dict[str, Any], nuc: Any, pb: Elastodynamics, y: np.ndarray,
+                   scene: dict[str, Any], outdir: Path | None, t: float) -> dict[str, Any]:
+    """Crack statistics into the summary; cracks.csv, nucleations.csv and the crack figures."""
+    from fenics_rockfrac import crackstats
+    from fenics_rockfrac.interface.strength import fracture_angle
+
+    spec = scene["nucleation"]
+    ref, center = spec["angle_from"], _angle_center(scene)
+    summary.update({"effective_stress": spec["model"], "A0": spec["A0"], "seed": spec["seed"],
+                    "nucleations": len(nuc.events), "crack_growths": nuc.growths,
+                    "coalescences": nuc.coalescences, "mesh_moves": nuc.moves,
+                    "min_angle_deg": nuc.min_angle if nuc.moves else None,
+                    "min_angle_floor_deg": spec["min_angle"]})
+    table: dict[str, Any] = {"length": np.zeros(0)}
+    itf = pb.interfaces
+    first = len(scene["interface"])
+    if itf is not None and len(itf.specs) > first:
+        pb.q.x.array[:] = y
+        table = crackstats.segment_table(itf, first)
+        summary.update(crackstats.crack_summary(table, ref, center))
+    else:
+        summary.update({"crack_segments": 0, "crack_length": 0.0,
+                        "fully_damaged_fraction": 0.0, "sliding_fraction": 0.0,
+                        "crack_angle_deg": {"reference": ref, "mean_abs": None,
+                                            "median_abs": None, "std": None}})
+    try:
+        predicted = math.degrees(fracture_angle(spec["model"], spec["k"]))
+    except ValueError:  # a user-registered model: no closed form
+        predicted = None
+    summary["predicted_angle_deg"] = predicted
+    if outdir is None:
+        return table
+    if pb.comm.rank == 0:
+        rows = [[i, e["t"], e["vertex"], e["theta_deg"], e["s_eff"], e["sigma_bar"],
+                 e["strength"]] for i, e in enumerate(nuc.events)]
+        write_csv(outdir / "nucleations.csv", ["crack", "t", "vertex", "theta_deg", "s_eff",
+                                               "sigma_bar", "strength"],
+                  np.array(rows).reshape(-1, 7), MPI.COMM_SELF)
+        if table["length"].size:
+            crackstats.write_table(outdir / "cracks.csv", table, ref, center)
+    if scene["output"]["png"] and table["length"].size:
+        crackstats.plot_cracks(outdir, pb, table, f"{scene['scene']['name']}  t = {t:.4g} s",
+                               ref, center, predicted)
+    return table
+
+
+def _angle_center(scene: dict[str, Any]) -> tuple[float, float]:
+    """Centre of the radial angle reference: nucleation.center, else the geometry's centre."""
+    c = scene["nucleation"]["center"]
+    if c is not None:
+        return float(c[0]), float(c[1])
+    g = scene["geometry"]
+    if g["kind"] == "rectangle":
+        return g["origin"][0] + 0.5 * g["width"], g["origin"][1] + 0.5 * g["height"]
+    return float(g["origin"][0]), float(g["origin"][1])
 
 
 def _check_health(pb: Elastodynamics, y: np.ndarray, energy: float, energy0: float, rk: Any,

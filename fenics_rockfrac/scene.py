@@ -43,7 +43,9 @@ Keys (units SI):
   Pa) with time = {...}
 - ``[nucleation]`` enabled, every (steps between checks), Weibull m, s0, s_min, A0, seed,
   model (effective stress), k, c0, tau, a (the damage law of nucleated cracks), min_angle
-  (mesh-quality floor of the edge alignment, deg), max_per_check (serial only for now)
+  (mesh-quality floor of the edge alignment, deg), max_per_check, max_speed (crack-tip speed
+  limit, m/s; 0 = Rayleigh speed), angle_from (vertical | horizontal | radial: the reference
+  of the reported crack angles) and center (of the radial reference); serial only for now
 - ``[[probes]]`` name, x = [x, y]
 - ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
   png, probe_every (steps), checkpoint_every (steps) and checkpoint_seconds (wall time): a
@@ -242,6 +244,9 @@ SCHEMA: dict[str, Any] = {
         "a": _f(Num, 10.0, _pos, "> 0"),
         "min_angle": _f(Num, 15.0, lambda x: 0 < x < 60, "0 < min_angle < 60 (deg)"),
         "max_per_check": _f(int, 5, _pos, ">= 1"),
+        "max_speed": _f(Num, 0.0, _nonneg, ">= 0 (m/s; 0: the Rayleigh speed)"),
+        "angle_from": _f(str, "vertical", _choice("vertical", "horizontal", "radial")),
+        "center": _f(list, None, _vec2, "[x, y]"),
     },
     "probes": [{"name": _f(str, REQUIRED), "x": _f(list, REQUIRED, _vec2, "[x, y]")}],
     "output": {

@@ -1,0 +1,214 @@
+"""The crack network of a run: per-segment table, statistics and figures (paper Figs. 7-9).
+
+Every crack segment is one mesh edge (one facet of the interface submesh). Its values are the
+quadrature-weighted means over the facet's points of D, the effective contact fraction eta
+(0 where separating), the stick indicator gamma and the slip weight a_SL, for the state at the
+end of the run. Length fractions (fully damaged, sliding) are integrated point by point with
+the same weights, so they are fractions of crack length, not of segment counts.
+
+Angles are those of each segment against a reference direction, folded into [0, 90] degrees:
+``vertical`` (the loading axis of the compressed rectangle), ``horizontal``, or ``radial``
+(from a centre, for the wellbore), and signed in [-90, 90] for the histogram.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+__all__ = ["crack_summary", "plot_cracks", "segment_angles", "segment_table"]
+
+ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
+COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
+
+
+def segment_table(itf: Any, first: int = 0) -> dict[str, np.ndarray]:
+    """Per-segment crack data of interfaces ``first, first + 1, ...`` (the same on all ranks).
+
+    Args:
+        itf: The problem's :class:`~fenics_rockfrac.interfaces.InterfaceSet` (its traces are
+            those of the problem's current state ``pb.q``).
+        first: Index of the first interface counted as a crack (the scene's own interfaces
+            come before the nucleated ones).
+
+    Returns:
+        Arrays ``crack`` (interface index - first), ``x0, y0, x1, y1``, ``length`` and the
+        weighted means ``D, eta, gamma, a_SL`` per segment, plus the point-level totals
+        ``L_total``, ``L_D1`` and ``L_slide`` (length with D = 1 and with a_SL = 1).
+    """
+    ps = itf.point_state()
+    gam = itf.gamma
+    nloc = gam.topology.index_map(1).size_local
+    dofs = itf.Q.dofmap.list[:nloc]
+    g = gam.geometry.dofmaps[0][:nloc]
+    x = gam.geometry.x[:, :2]
+    w = ps["w"][dofs]
+    W = w.sum(axis=1)
+    cols = {"crack": ps["iface"][dofs[:, 0]] - first}
+    keep = cols["crack"] >= 0
+    cols.update({"x0": x[g[:, 0], 0], "y0": x[g[:, 0], 1], "x1": x[g[:, 1], 0],
+                 "y1": x[g[:, 1], 1]})
+    for name in ("D", "eta", "gamma", "a_SL"):
+        cols[name] = (w * ps[name][dofs]).sum(axis=1) / np.where(W > 0, W, 1.0)
+    local = {k: v[keep] for k, v in cols.items()}
+    wk, Dk, sk = w[keep], ps["D"][dofs][keep], ps["a_SL"][dofs][keep]
+    totals = np.array([wk.sum(), (wk * (Dk >= ONE)).sum(), (wk * (sk >= ONE)).sum()])
+    comm = itf.comm
+    parts = comm.allgather(local)
+    out = {k: np.concatenate([p[k] for p in parts]) for k in local}
+    order = np.lexsort((out["y0"], out["x0"], out["crack"]))  # independent of partition
+    out = {k: v[order] for k, v in out.items()}
+    out["length"] = np.hypot(out["x1"] - out["x0"], out["y1"] - out["y0"])
+    L, L1, Ls = comm.allreduce(totals, op=MPI.SUM)
+    out["L_total"], out["L_D1"], out["L_slide"] = (np.array(L), np.array(L1), np.array(Ls))
+    return out
+
+
+def segment_angles(x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray,
+                   reference: str = "vertical",
+                   center: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Signed angle (deg, in [-90, 90)) of each segment from the reference direction.
+
+    ``vertical``: from +y, positive clockwise toward +x; ``horizontal``: from +x; ``radial``:
+    from the direction centre -> segment midpoint, positive counter-clockwise.
+    """
+    ang = np.arctan2(y1 - y0, x1 - x0)
+    if reference == "vertical":
+        ref = np.full_like(ang, math.pi / 2)
+    elif reference == "horizontal":
+        ref = np.zeros_like(ang)
+    elif reference == "radial":
+        mx, my = 0.5 * (x0 + x1) - center[0], 0.5 * (y0 + y1) - center[1]
+        ref = np.arctan2(my, mx)
+    else:
+        raise ValueError(f"angle reference {reference!r}; allowed: vertical, horizontal, radial")
+    d = np.degrees(ang - ref)
+    return (d + 90.0) % 180.0 - 90.0
+
+
+def crack_summary(table: dict[str, np.ndarray], reference: str = "vertical",
+                  center: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
+    """The summary.json crack statistics of a :func:`segment_table`."""
+    L = float(table["L_total"])
+    ang = np.abs(segment_angles(table["x0"], table["y0"], table["x1"], table["y1"], reference,
+                                center))
+    return {
+        "crack_segments": int(table["length"].size),
+        "crack_length": float(table["length"].sum()),
+        "fully_damaged_fraction": float(table["L_D1"]) / L if L > 0 else 0.0,
+        "sliding_fraction": float(table["L_slide"]) / L if L > 0 else 0.0,
+        "crack_angle_deg": {
+            "reference": reference,
+            "mean_abs": float(ang.mean()) if ang.size else None,
+            "median_abs": float(np.median(ang)) if ang.size else None,
+            "std": float(ang.std()) if ang.size else None,
+        },
+    }
+
+
+def write_table(path: Path, table: dict[str, np.ndarray], reference: str,
+                center: tuple[float, float]) -> None:
+    """cracks.csv: one row per segment (call on one rank)."""
+    from fenics_rockfrac.io import write_csv
+
+    ang = segment_angles(table["x0"], table["y0"], table["x1"], table["y1"], reference, center)
+    data = np.column_stack([table["crack"], table["x0"], table["y0"], table["x1"], table["y1"],
+                            table["length"], ang, table["D"], table["eta"], table["gamma"],
+                            table["a_SL"]]) if table["length"].size else np.zeros((0, 11))
+    write_csv(path, list(COLUMNS), data, MPI.COMM_SELF)
+
+
+def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
+                reference: str, center: tuple[float, float],
+                predicted_deg: float | None) -> list[Path]:
+    """The crack figures; collective (gathers the mesh), written on rank 0.
+
+    cracks_D.png, cracks_aSL.png, cracks_eta.png (the crack network over the mesh coloured by
+    each value), strain_energy.png (the density, cracks on top) and crack_angles.png (a
+    length-weighted histogram with the predicted angles marked).
+    """
+    tri_pts, energy = _strain_energy_nodes(pb)
+    if pb.comm.rank != 0:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+    from matplotlib.collections import LineCollection
+
+    tri = mtri.Triangulation(tri_pts[:, 0], tri_pts[:, 1],
+                             np.arange(tri_pts.shape[0]).reshape(-1, 3))
+    segs = np.stack([np.column_stack([table["x0"], table["y0"]]),
+                     np.column_stack([table["x1"], table["y1"]])], axis=1)
+    out = []
+    for key, label, fname in (("D", "damage D", "cracks_D.png"),
+                              ("a_SL", "slip weight a_SL", "cracks_aSL.png"),
+                              ("eta", "contact fraction eta", "cracks_eta.png")):
+        fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
+        ax.triplot(tri, color="0.82", lw=0.25)
+        lc = LineCollection(segs, array=table[key], cmap="plasma", linewidths=1.8)
+        lc.set_clim(0.0, 1.0)
+        ax.add_collection(lc)
+        fig.colorbar(lc, ax=ax, label=label, shrink=0.8)
+        ax.set_aspect("equal")
+        ax.set_title(f"{title}\n{key} on {segs.shape[0]} crack segments", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.savefig(outdir / fname, dpi=140)
+        plt.close(fig)
+        out.append(outdir / fname)
+    fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
+    im = ax.tripcolor(tri, energy, shading="gouraud", cmap="jet")
+    ax.add_collection(LineCollection(segs, colors="k", linewidths=1.0))
+    fig.colorbar(im, ax=ax, label="strain energy density (J/m^3)", shrink=0.8)
+    ax.set_aspect("equal")
+    ax.set_title(f"{title}\nstrain energy density", fontsize=9)
+    fig.savefig(outdir / "strain_energy.png", dpi=140)
+    plt.close(fig)
+    out.append(outdir / "strain_energy.png")
+    ang = segment_angles(table["x0"], table["y0"], table["x1"], table["y1"], reference, center)
+    fig, ax = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
+    ax.hist(ang, bins=np.arange(-90, 91, 5), weights=table["length"], color="0.45")
+    if predicted_deg is not None:
+        for s in (-1, 1):
+            ax.axvline(s * predicted_deg, color="r", ls="--", lw=1.2)
+        ax.text(predicted_deg, ax.get_ylim()[1] * 0.92, f" +-{predicted_deg:.2f} deg predicted",
+                color="r", fontsize=8)
+    ax.set_xlabel(f"segment angle from the {reference} direction (deg)")
+    ax.set_ylabel("crack length (m)")
+    ax.set_title(title, fontsize=9)
+    fig.savefig(outdir / "crack_angles.png", dpi=140)
+    plt.close(fig)
+    out.append(outdir / "crack_angles.png")
+    return out
+
+
+def _strain_energy_nodes(pb: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle-corner points and the strain energy density there (gathered on rank 0)."""
+    import basix.ufl
+    from dolfinx import fem
+
+    msh = pb.msh
+    S1 = fem.functionspace(msh, basix.ufl.element("DG", "triangle", 1, shape=(2, 2)))
+    s1 = fem.Function(S1)
+    sigma = pb.q.sub(1)
+    s1.interpolate(fem.Expression(sigma, S1.element.interpolation_points))
+    nc = msh.topology.index_map(2).size_local
+    dofs = S1.dofmap.list[:nc]
+    xy = S1.tabulate_dof_coordinates()[:, :2][dofs.ravel()]
+    sa = s1.x.array.reshape(-1, 4)[dofs.ravel()]
+    _, lam, mu = pb._cell_material()
+    lam_n, mu_n = np.repeat(lam[:nc], 3), np.repeat(mu[:nc], 3)
+    sxx, sxy, syy = sa[:, 0], sa[:, 1], sa[:, 3]
+    tr = sxx + syy
+    # 1/2 sigma : C^-1 sigma with C^-1 s = (s - lam/(2 lam + 2 mu) tr(s) I) / (2 mu)
+    w = (sxx**2 + syy**2 + 2 * sxy**2 - lam_n / (2 * lam_n + 2 * mu_n) * tr**2) / (4 * mu_n)
+    parts = msh.comm.gather((xy, w), root=0)
+    if msh.comm.rank != 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
