@@ -124,6 +124,11 @@ class Elastodynamics:
         segments = [seg for itf in self.scene["interface"] for seg in pieces_of(itf)]
         if self._given_mesh is not None:
             self.msh = self._given_mesh
+        elif g["kind"] == "wellbore":
+            from fenics_rockfrac.meshes import wellbore_mesh
+
+            self.msh = wellbore_mesh(self.comm, g["origin"], g["radius"], self.outer_radius,
+                                     g["h"], g["h_bore"] or g["h"])
         else:
             self.msh = rectangle_mesh(self.comm, g["origin"], g["width"], g["height"], g["h"],
                                       kind=g["mesh"], diagonal=g["diagonal"],
@@ -138,6 +143,20 @@ class Elastodynamics:
         if self.scene["interface"]:
             self.interfaces = InterfaceSet(self.msh, self.scene["interface"],
                                            int(self.scene["numerics"]["degree"]))
+
+    @property
+    def outer_radius(self) -> float:
+        """A wellbore's outer radius.
+
+        geometry.outer_radius, or where the fastest wave gets by t_end plus 2 h (nothing
+        reflected from there returns within the run).
+        """
+        g = self.scene["geometry"]
+        if g["outer_radius"] > 0:
+            return float(g["outer_radius"])
+        ms = self.scene["material"]
+        c = max(material_of(m, ms["plane"]).c_d for m in [ms, *ms["regions"]])
+        return float(g["radius"] + c * self.scene["scene"]["t_end"] + 2 * g["h"])
 
     def _build_material(self) -> None:
         ms = self.scene["material"]
@@ -225,12 +244,17 @@ class Elastodynamics:
         tdim = 2
         bfacets = dmesh.exterior_facet_indices(self.msh.topology)
         mid = dmesh.compute_midpoints(self.msh, tdim - 1, bfacets)
-        on_side = {
-            "left": (np.abs(mid[:, 0] - x0) < tol, mid[:, 1]),
-            "right": (np.abs(mid[:, 0] - x1) < tol, mid[:, 1]),
-            "bottom": (np.abs(mid[:, 1] - y0) < tol, mid[:, 0]),
-            "top": (np.abs(mid[:, 1] - y1) < tol, mid[:, 0]),
-        }
+        if g["kind"] == "wellbore":  # chords of the circles: split at the mean radius
+            r = np.hypot(mid[:, 0] - x0, mid[:, 1] - y0)
+            inner = r < 0.5 * (g["radius"] + self.outer_radius)
+            on_side = {"bore": (inner, r), "outer": (~inner, r)}
+        else:
+            on_side = {
+                "left": (np.abs(mid[:, 0] - x0) < tol, mid[:, 1]),
+                "right": (np.abs(mid[:, 0] - x1) < tol, mid[:, 1]),
+                "bottom": (np.abs(mid[:, 1] - y0) < tol, mid[:, 0]),
+                "top": (np.abs(mid[:, 1] - y1) < tol, mid[:, 0]),
+            }
         tags = np.full(bfacets.size, FREE_TAG, dtype=np.int32)
         self.parts: list[BoundaryPart] = []
         for i, b in enumerate(self.scene["boundary"]):
@@ -336,6 +360,12 @@ class Elastodynamics:
                 V = part.g_const * ufl.as_vector([float(c) for c in b["value"]])
                 flux = riemann.velocity(s, v, Z1, Z2, V, n)
                 work.append(ufl.dot(flux.s, flux.v_plus) * dsi)
+            elif part.kind == "absorbing" and any(b["far_stress"]):
+                sxx, syy, sxy = (float(c) for c in b["far_stress"])
+                s_far = ufl.dot(ufl.as_matrix([[sxx, sxy], [sxy, syy]]), n)
+                flux = riemann.exterior_state(s, v, Z1, Z2, s_far, ufl.as_vector([0.0, 0.0]),
+                                              n)
+                radiated.append(ufl.dot(flux.s, flux.v_plus) * dsi)
             elif part.kind == "absorbing":
                 flux = riemann.absorbing(s, v, Z1, Z2, n)
                 radiated.append(ufl.dot(flux.s, flux.v_plus) * dsi)

@@ -156,7 +156,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                     pb, rk, views, probes = _rebuild(pb, rk, probes, base_scene, nuc.cracks)
                     itf = pb.interfaces
                 target = _step_target(pb)
-                if moved and dt > target:
+                if moved and (dt > target or dt < 0.8 * target):  # unstable, or wasteful
                     n2 = max(1, math.ceil((t_end - t) / target - 1e-12))
                     t_base, step_base, dt = t, step, (t_end - t) / n2
                     nsteps = step + n2

@@ -10,16 +10,20 @@ Keys (units SI):
 - ``[scene]`` name, description, t_end (s, > 0)
 - ``[geometry]`` kind = "rectangle"; width, height, origin = [x0, y0]; h (target cell size);
   mesh = "unstructured" (gmsh) | "structured"; diagonal ("right", "left", "crossed") for
-  structured meshes; splits_x, splits_y: lines embedded in the mesh (material boundaries)
+  structured meshes; splits_x, splits_y: lines embedded in the mesh (material boundaries);
+  or kind = "wellbore": a disc with a bore, centre origin, radius (bore), outer_radius (0: as
+  far as the fastest wave gets by t_end, plus 2 h), h (size outside), h_bore (size at the bore)
 - ``[material]`` E, nu, rho or lam, mu, rho; plane = "strain" | "stress";
   ``[[material.regions]]`` box = [x0, y0, x1, y1] with their own E, nu, rho (or lam, mu, rho)
-- ``[[boundary]]`` side = left|right|bottom|top, interval = [a, b] along the side (optional),
+- ``[[boundary]]`` side = left|right|bottom|top (rectangle) or bore|outer (wellbore), interval
+  = [a, b] along the side (optional, rectangles),
   kind = free|traction|pressure|velocity|absorbing|symmetry|exact, value = [x, y]
   (traction or velocity), pressure (Pa, positive pushes inward), time = {kind = constant|ramp|
   smooth|ricker|table, ...} (ramp: t_ramp; smooth: C1 ramp over t_ramp from t0; ricker: f0,
   t0; table: t, value). A traction part may also carry a pressure, scaled by pressure_time
-  (default: the same time function). Sides not listed are free surfaces; where parts overlap
-  the later one wins.
+  (default: the same time function). An absorbing part may carry far_stress = [sxx, syy,
+  sxy], the stress of the undisturbed rock outside (in-situ state). Sides not listed are free
+  surfaces; where parts overlap the later one wins.
 - ``[[source]]`` kind = point-force|explosive, x = [x, y], radius, force = [fx, fy] (N/m) or
   moment (N, isotropic moment M0), time = {...}
 - ``[initial]`` kind = rest|uniform|plane-wave; uniform: v = [vx, vy],
@@ -121,7 +125,11 @@ SCHEMA: dict[str, Any] = {
         "t_end": _f(Num, REQUIRED, _pos, "> 0 (s)"),
     },
     "geometry": {
-        "kind": _f(str, "rectangle", _choice("rectangle")),
+        "kind": _f(str, "rectangle", _choice("rectangle", "wellbore")),
+        "radius": _f(Num, 0.15, _pos, "> 0 (m; wellbore: the bore radius)"),
+        "outer_radius": _f(Num, 0.0, _nonneg, ">= 0 (m; wellbore; 0: as far as the waves "
+                           "get by t_end)"),
+        "h_bore": _f(Num, 0.0, _nonneg, ">= 0 (m; wellbore: size at the bore, 0: h)"),
         "width": _f(Num, 1.0, _pos, "> 0 (m)"),
         "height": _f(Num, 1.0, _pos, "> 0 (m)"),
         "origin": _f(list, [0.0, 0.0], _vec2, "[x0, y0]"),
@@ -151,7 +159,8 @@ SCHEMA: dict[str, Any] = {
     },
     "boundary": [
         {
-            "side": _f(str, REQUIRED, _choice("left", "right", "bottom", "top")),
+            "side": _f(str, REQUIRED, _choice("left", "right", "bottom", "top", "bore",
+                                              "outer")),
             "interval": _f(list, None),
             "kind": _f(
                 str,
@@ -160,6 +169,7 @@ SCHEMA: dict[str, Any] = {
                         "exact"),
             ),
             "value": _f(list, [0.0, 0.0], _vec2, "[x, y]"),
+            "far_stress": _f(list, [0.0, 0.0, 0.0]),
             "pressure": _f(Num, 0.0),
             "time": TIME,
             "pressure_time": {**TIME, "kind": _f(str, "same", _choice(
@@ -358,12 +368,30 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
     g = sc["geometry"]
     x0, y0 = g["origin"]
     W, H = g["width"], g["height"]
+    sides = ("left", "right", "bottom", "top")
+    if g["kind"] == "wellbore":
+        R = g["outer_radius"]
+        if R and R <= g["radius"]:
+            raise SceneError(f"geometry.outer_radius = {R}: must exceed geometry.radius = "
+                             f"{g['radius']} (or 0: from t_end)")
+        R = R or 1e300  # validated in full once the wave speed is known
+        x0, y0, W, H = x0 - R, y0 - R, 2 * R, 2 * R
+        sides = ("bore", "outer")
+    for i, b in enumerate(sc["boundary"]):
+        if b["side"] not in sides:
+            raise SceneError(f"boundary[{i}].side = {b['side']!r}: a {g['kind']} has sides "
+                             + ", ".join(sides))
+        if g["kind"] == "wellbore" and b["interval"] is not None:
+            raise SceneError(f"boundary[{i}].interval: not available on a wellbore's sides")
+        fs = b["far_stress"]
+        if not (isinstance(fs, list) and len(fs) == 3 and all(_isnum(c) for c in fs)):
+            raise SceneError(f"boundary[{i}].far_stress = {fs!r}: expected [sxx, syy, sxy] (Pa)")
     for name, lo, hi in (("splits_x", x0, x0 + W), ("splits_y", y0, y0 + H)):
         for c in g[name]:
             if not _isnum(c) or not lo < c < hi:
                 raise SceneError(f"geometry.{name} entry {c!r}: must lie strictly inside "
                                  f"({lo}, {hi})")
-    if g["h"] > max(W, H):
+    if g["kind"] == "rectangle" and g["h"] > max(W, H):
         raise SceneError(f"geometry.h = {g['h']}: must not exceed the domain size {max(W, H)}")
     _material_check("material", sc["material"])
     for i, r in enumerate(sc["material"]["regions"]):

@@ -1,0 +1,71 @@
+"""A disc with a circular bore (an annulus), meshed by gmsh, finer at the bore.
+
+Sides: ``bore`` (the hole's wall, radius r_b) and ``outer`` (radius R). The element size grows
+linearly from ``h_bore`` at the wall to ``h`` at the outer boundary.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import dolfinx
+import dolfinx.io.gmsh
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
+__all__ = ["WELLBORE_SIDES", "wellbore_mesh"]
+
+WELLBORE_SIDES = ("bore", "outer")
+
+
+def wellbore_mesh(comm: MPI.Comm, origin: Sequence[float], radius: float, outer_radius: float,
+                  h: float, h_bore: float) -> dmesh.Mesh:
+    """Mesh the annulus r_b <= |x - origin| <= R with triangles.
+
+    Args:
+        comm: Communicator; the mesh is built on rank 0 and distributed.
+        origin: The bore's centre.
+        radius: Bore radius r_b.
+        outer_radius: Outer radius R > r_b.
+        h: Element size at the outer boundary.
+        h_bore: Element size at the bore wall.
+
+    Returns:
+        The distributed mesh, ghosted by shared facets.
+    """
+    import gmsh
+
+    x0, y0 = float(origin[0]), float(origin[1])
+    was_init = gmsh.isInitialized()
+    if not was_init:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    model = gmsh.model
+    model.add("wellbore")
+    try:
+        if comm.rank == 0:
+            occ = model.occ
+            outer = occ.addDisk(x0, y0, 0.0, outer_radius, outer_radius)
+            hole = occ.addDisk(x0, y0, 0.0, radius, radius)
+            occ.cut([(2, outer)], [(2, hole)])
+            occ.synchronize()
+            model.addPhysicalGroup(2, [s[1] for s in model.getEntities(2)], tag=1)
+            f = model.mesh.field.add("MathEval")
+            slope = (h - h_bore) / (outer_radius - radius)
+            model.mesh.field.setString(
+                f, "F", f"{h_bore} + {slope} * (Sqrt((x - {x0})^2 + (y - {y0})^2) - {radius})")
+            model.mesh.field.setAsBackgroundMesh(f)
+            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+            gmsh.option.setNumber("Mesh.Algorithm", 6)
+            gmsh.option.setNumber("Mesh.RandomSeed", 1)
+            model.mesh.generate(2)
+        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
+        data = dolfinx.io.gmsh.model_to_mesh(model, comm, 0, gdim=2, partitioner=partitioner)
+    finally:
+        model.remove()
+        if not was_init:
+            gmsh.finalize()
+    return data.mesh
