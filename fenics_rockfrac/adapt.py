@@ -210,14 +210,15 @@ def _facet_nodes(msh: Any) -> np.ndarray:
 
 def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
                min_angle_floor: float = 10.0, frozen: set[int] | None = None,
-               snap_deg: float = 0.0) -> dict[str, Any]:
+               snap_deg: float = 0.0, max_length: float = math.inf) -> dict[str, Any]:
     """Make an edge from geometry node ``node`` point along direction theta (a ray).
 
     The neighbours are tried in order of how little they must move: the chosen one is rotated
     about ``node`` onto the ray (its distance kept) with :func:`move_vertex` (quality floor,
     conservative transfer). Nodes in ``frozen`` (e.g. on cracks) are never moved; one within
-    ``snap_deg`` of the ray is taken as it is (a crack reaching another). Returns the facet,
-    its achieved direction and the move's report.
+    ``snap_deg`` of the ray is taken as it is (a crack reaching another). Edges longer than
+    ``max_length`` are not candidates. Returns the facet, its achieved direction and the
+    move's report.
     """
     msh = pb.msh
     fg = _facet_nodes(msh)
@@ -235,6 +236,8 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
     last: Exception | None = None
     for diff, f, other, target in cands:
         r = float(np.linalg.norm(x[other, :2] - x[node, :2]))
+        if r > max_length:
+            continue
         new = (x[node, 0] + r * math.cos(target), x[node, 1] + r * math.sin(target))
         if diff < 1e-12:
             return {"facet": int(f), "direction": target % (2 * math.pi), "moved": None}

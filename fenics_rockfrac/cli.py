@@ -1,4 +1,4 @@
-"""The ``rockfrac`` command line: run, scenes, show."""
+"""The ``rockfrac`` command line: run, scenes, show, strength, weibull, ensemble, bench."""
 
 from __future__ import annotations
 
@@ -37,6 +37,15 @@ def _parser() -> argparse.ArgumentParser:
     wb.add_argument("--A0", type=float, required=True, help="reference area A0 (m^2)")
     wb.add_argument("--area", type=float, required=True, help="area A of the region (m^2)")
     wb.add_argument("--json", action="store_true")
+    en = sub.add_parser("ensemble", help="run N seeds of a nucleation scene (optionally over a "
+                        "swept key) and write ensemble.json / ensemble.png")
+    en.add_argument("scene")
+    en.add_argument("--seeds", type=int, required=True, help="number of seeds (0..N-1)")
+    en.add_argument("--jobs", type=int, default=1, help="runs at a time (processes)")
+    en.add_argument("--sweep", default=None, metavar="KEY=v1,v2,...",
+                    help="swept scene key, e.g. nucleation.A0=1,0.1,0.01,0.001")
+    en.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    en.add_argument("--out", default=None, help="folder (default: out/<scene>-ensemble)")
     bn = sub.add_parser("bench", help="the speed-accuracy study of every method")
     bn.add_argument("--quick", action="store_true", help="reduced study (fewer mesh sizes)")
     bn.add_argument("--out", default="out/bench", help="folder for study.json/.png/.md")
@@ -158,6 +167,20 @@ def main(argv: list[str] | None = None) -> int:
             return _strength(args)
         if args.cmd == "weibull":
             return _weibull(args)
+        if args.cmd == "ensemble":
+            from fenics_rockfrac.ensemble import run_ensemble
+
+            out = Path(args.out) if args.out else Path("out") / f"{Path(args.scene).stem}-ensemble"
+            t = run_ensemble(args.scene, args.seeds, out, args.jobs, args.set, args.sweep)
+            for val, row in t["values"].items():
+                n = row["nucleations"]
+                ang = row["crack_angle_median_abs"]
+                print(f"{t['sweep_key'] or 'runs'}={val}: {row['runs']} runs, nucleations "
+                      f"{n['mean']}, median |angle| {ang['mean']}")
+            print(f"wrote {out}/ensemble.json, ensemble.png")
+            for f in t["failures"]:
+                print(f"rockfrac: failed member: {f}", file=sys.stderr)
+            return 1 if t["failures"] else 0
         if args.cmd == "bench":
             from mpi4py import MPI
 

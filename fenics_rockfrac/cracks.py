@@ -69,15 +69,17 @@ class Nucleation:
         self.tip_time: list[list[float]] = []  # per crack: when each tip got where it is
         self.v_max = spec["max_speed"] or max(m.c_R for m in pb.materials)
         self.growths = 0
+        self.growth_log: list[tuple[float, int, int, float]] = []  # (t, crack, end, length)
         self.coalescences = 0
         self.moves = 0
         self.remesh_energy = 0.0  # energy changed by the conservative transfers (<= 0)
         self.min_angle = math.inf  # smallest angle of any modified patch (deg)
 
     def _align(self, pb: Any, y: np.ndarray, node: int, theta: float,
-               frozen: set[int]) -> dict[str, Any]:
+               frozen: set[int], max_length: float = math.inf) -> dict[str, Any]:
         """:func:`align_edge` with the move's energy change and quality recorded."""
-        r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen, snap_deg=SNAP_DEG)
+        r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen, snap_deg=SNAP_DEG,
+                       max_length=max_length)
         if r["moved"] is not None:
             self.moves += 1
             self.remesh_energy += r["moved"]["energy_after"] - r["moved"]["energy_before"]
@@ -156,8 +158,8 @@ class Nucleation:
         """Extend each active tip by one edge where its critical plane fails (crack strength).
 
         A tip advances no faster than ``v_max`` (nucleation.max_speed, default the Rayleigh
-        speed, the limit of a running crack): it waits until v_max (t - t_tip) reaches the mean
-        length of its edges.
+        speed, the limit of a running crack): only edges no longer than v_max (t - t_tip) are
+        candidates.
         """
         from dolfinx import mesh as dmesh
 
@@ -177,12 +179,7 @@ class Nucleation:
                 k = int(row_of(tip))
                 if smax[k] < itf["strength"]:
                     continue
-                fg = _facet_nodes(pb.msh)
-                ring = fg[np.any(fg == node, axis=1)].ravel()
-                h_tip = float(np.linalg.norm(x[ring[ring != node], :2] - x[node, :2],
-                                             axis=1).mean())
-                if self.v_max * (t - self.tip_time[c][end]) < h_tip * (1 - 1e-12):
-                    continue
+                reach = self.v_max * (t - self.tip_time[c][end])  # the speed limit
                 pts = itf["polyline"]
                 prev = np.array(pts[1] if end == 0 else pts[-2])
                 fwd = x[node, :2] - prev
@@ -190,7 +187,7 @@ class Nucleation:
                 if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
                     theta += math.pi
                 try:
-                    r = self._align(pb, y, node, theta, self._frozen)
+                    r = self._align(pb, y, node, theta, self._frozen, max_length=reach)
                 except ValueError:
                     continue
                 new_tip = self._other_end(pb, r["facet"], node)
@@ -202,6 +199,7 @@ class Nucleation:
                 itf["polyline"] = [p, *pts] if end == 0 else [*pts, p]
                 self.edges.add(edge)
                 self.growths += 1
+                self.growth_log.append((t, c, end, math.dist(p, x[node, :2].tolist())))
                 grew = True
                 if nid in self.on_crack:  # reached a crack: coalescence, the tip closes
                     self.coalescences += 1

@@ -89,9 +89,17 @@ def test_nucleation_refuses_parallel_runs_clearly():
 
 
 def test_cracks_grow_from_their_tips_along_the_critical_plane():
-    sc = _scene("mc", t_end=3e-6, max_per_check=1)
+    sc = _scene("mc", t_end=1.6e-5, max_per_check=1)
     res = run_scene(sc, None, progress=False)
     assert res["crack_growths"] >= 1
+    # no tip runs faster than the Rayleigh speed: each tip's grown length by time t stays
+    # below c_R (t - t_nucleation) plus one edge (the test is made before each extension)
+    nuc = res["_nucleation"]
+    c_R = res["_problem"].materials[0].c_R
+    grown: dict = {}
+    for t, c, end, length in nuc.growth_log:
+        grown[(c, end)] = grown.get((c, end), 0.0) + length
+        assert grown[(c, end)] <= c_R * (t - nuc.events[c]["t"]) * (1 + 1e-9)
     ang = _segment_angles(res["_problem"])
     # grown segments follow the local critical plane: near 36.65 deg while the state is nearly
     # the uniform one
