@@ -10,6 +10,7 @@ env:
 
 demo: env
 	$(PY) demos/demo_plane_wave.py
+	$(VENV)/bin/rockfrac run compression-rectangle --out out/compression-rectangle --overwrite
 
 test: env
 	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks

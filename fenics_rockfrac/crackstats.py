@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["crack_summary", "plot_cracks", "segment_angles", "segment_table"]
+__all__ = ["crack_summary", "draw_network", "plot_cracks", "segment_angles", "segment_table"]
 
 ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
 COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
@@ -186,6 +186,29 @@ def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
     plt.close(fig)
     out.append(outdir / "crack_angles.png")
     return out
+
+
+def draw_network(ax: Any, pb: Any, table: dict[str, np.ndarray], key: str = "D") -> Any:
+    """Draw the (serial) mesh in grey and the crack segments coloured by ``key`` on ax."""
+    import matplotlib.tri as mtri
+    from matplotlib.collections import LineCollection
+
+    x = pb.msh.geometry.x
+    cells = pb.msh.geometry.dofmaps[0][: pb.num_cells_owned]
+    ax.triplot(mtri.Triangulation(x[:, 0], x[:, 1], cells), color="0.82", lw=0.25)
+    if table["length"].size:
+        segs = np.stack([np.column_stack([table["x0"], table["y0"]]),
+                         np.column_stack([table["x1"], table["y1"]])], axis=1)
+        vals = table[key]
+    else:  # no cracks
+        segs, vals = np.zeros((0, 2, 2)), np.zeros(0)
+    lc = LineCollection(segs, array=vals, cmap="plasma", linewidths=1.6)
+    lc.set_clim(0.0, 1.0)
+    ax.add_collection(lc)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    return lc
 
 
 def _strain_energy_nodes(pb: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -139,7 +139,7 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                    leave=False)
     # t = t_base + (step - step_base) dt; a mesh modification that lowers the stable step
     # re-divides the rest of the run (t_base, step_base move there)
-    t_base, step_base = (t, step0) if resume is not None else (0.0, 0)
+    t_base, step_base = 0.0, 0  # (a resumed run has not re-divided: no nucleation)
     try:
         step = step0
         while step < nsteps:

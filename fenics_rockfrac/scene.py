@@ -88,6 +88,12 @@ def _nonneg(x: float) -> bool:
     return x >= 0
 
 
+def _printable(k: Any) -> str:
+    """A key as typed, or its repr when it holds characters that would break the line."""
+    k = str(k)
+    return k if k.isprintable() else repr(k)
+
+
 def _vec2(x: Any) -> bool:
     return isinstance(x, list) and len(x) == 2 and all(_isnum(c) for c in x)
 
@@ -302,7 +308,8 @@ def _validate_table(prefix: str, data: Any, schema: Mapping[str, Any]) -> dict[s
     if unknown:
         k = unknown[0]
         raise SceneError(
-            f"unknown key {prefix + '.' if prefix else ''}{k}; allowed: {', '.join(schema)}"
+            f"unknown key {prefix + '.' if prefix else ''}{_printable(k)}; allowed: "
+            f"{', '.join(schema)}"
         )
     out: dict[str, Any] = {}
     for k, spec in schema.items():

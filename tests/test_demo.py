@@ -13,7 +13,12 @@ OUTPUTS = {
     "demo_bar_impact": "out/demo_bar_impact/interface.png",
     "demo_strength_curves": "out/demo_strength_curves/fig5.png",
     "demo_custom_effective_stress": None,
+    "demo_compression_rectangle": "out/demo_compression_rectangle/fig7.png",
+    "demo_wellbore_blast": "out/demo_wellbore_blast/l2_vs_mc.png",
 }
+# crack nucleation modifies the mesh in serial only (the run refuses mpiexec with a message,
+# tests/test_cracks.py); these demos run their --quick size in the tests
+SERIAL_ONLY = {"demo_compression_rectangle", "demo_wellbore_blast"}
 
 
 def test_every_demo_is_listed():
@@ -23,7 +28,11 @@ def test_every_demo_is_listed():
 @pytest.mark.parametrize("nproc", [1, 2])
 @pytest.mark.parametrize("demo", DEMOS, ids=[d.stem for d in DEMOS])
 def test_demo_runs(demo, nproc, tmp_path):
+    if nproc > 1 and demo.stem in SERIAL_ONLY:
+        pytest.skip("nucleation runs in serial only in this version")
     cmd = [sys.executable, str(demo)]
+    if demo.stem in SERIAL_ONLY:
+        cmd.append("--quick")
     if nproc > 1:
         cmd = [str(BIN / "mpiexec"), "-n", str(nproc), *cmd]
     r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
