@@ -10,10 +10,12 @@ from fenics_rockfrac.ensemble import summarize
 
 
 def test_summary_statistics_closed_form():
-    """x = 1, 2, 3: mean 2, s = 1, 95 % t interval 2 -+ t(0.975, 2) / sqrt(3), t = 4.302653."""
+    """x = 1, 2, 3: mean 2, s = 1, 95 % t interval 2 -+ t(0.975, 2) / sqrt(3), where for two
+    degrees of freedom t(p, 2) = (2p - 1) / sqrt(2 p (1 - p)) = 4.302653."""
     s = summarize([1.0, 2.0, 3.0, math.nan])
     assert s["n"] == 3 and s["mean"] == 2.0 and s["std"] == pytest.approx(1.0)
-    half = 4.302652729911275 / math.sqrt(3)
+    p = 0.975
+    half = (2 * p - 1) / math.sqrt(2 * p * (1 - p)) / math.sqrt(3)
     assert s["ci95"] == pytest.approx([2 - half, 2 + half], rel=1e-12)
     assert summarize([])["mean"] is None
 
