@@ -59,7 +59,7 @@ class MeshGeometry:
             gc = g[cells[:, side]]  # (nf, 3) geometry nodes of the side cell
             on = (gc[:, :, None] == fg[:, None, :]).any(axis=2)  # which cell vertices are on f
             lf = np.argmin(on, axis=1)  # facet i is opposite vertex i
-            a = np.array([FACET_VERTICES[i][0] for i in lf])
+            a = np.array([FACET_VERTICES[i][0] for i in lf], dtype=np.int64)
             first = gc[np.arange(lf.size), a]
             self.flf[:, side] = lf
             self.fo[:, side] = (first != fg[:, 0]).astype(np.int64)
