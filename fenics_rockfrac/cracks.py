@@ -18,7 +18,11 @@ on its own critical plane with the crack's own strength (paper §4) and, where i
 crack grows by one edge along that plane, forward; a tip on the boundary stops, and a tip
 that reaches a vertex of a crack joins it there (coalescence) and stops.
 
-Serial only for now (vertex moves are).
+Under MPI (:class:`ParallelNucleation`) rank 0 keeps a serial copy of the mesh (the same
+gmsh mesh, cells matched by their original index): at each check it gathers the state, runs
+the serial test and modification there, and every rank applies the moved vertices (by input
+index) and the transferred cells (by original index). The decisions are those of a serial
+run on the same state, so the crack network does not depend on the number of ranks.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from fenics_rockfrac.nucleation import (
     vertex_stresses,
 )
 
-__all__ = ["SNAP_DEG", "Nucleation"]
+__all__ = ["SNAP_DEG", "Nucleation", "ParallelNucleation", "make_nucleation"]
 
 SNAP_DEG = 2.0  # a crack vertex this close to a tip's ray is joined as it is (coalescence)
 
@@ -52,10 +56,7 @@ class Nucleation:
 
     def __init__(self, pb: Any, spec: dict[str, Any]) -> None:
         if pb.comm.size > 1:
-            from fenics_rockfrac.scene import SceneError
-
-            raise SceneError("nucleation.enabled: crack nucleation runs in serial only in this "
-                             "version (mesh modification is serial)")
+            raise ValueError("Nucleation works on a serial problem; use make_nucleation")
         self.spec = spec
         ids, A, s = vertex_strengths(pb.msh, spec["m"], spec["s0"], spec["s_min"], spec["A0"],
                                      spec["seed"])
@@ -214,6 +215,93 @@ class Nucleation:
     def _other_end(pb: Any, facet: int, node: int) -> int:
         fg = _facet_nodes(pb.msh)[facet]
         return int(fg[fg != node][0])
+
+
+PUBLIC = ("events", "cracks", "tips", "growths", "growth_log", "coalescences", "moves",
+          "remesh_energy", "min_angle", "on_crack", "spec")
+
+
+def make_nucleation(pb: Any, scene: dict[str, Any]) -> Nucleation | ParallelNucleation:
+    """The nucleation driver of a run: serial, or through a serial copy on rank 0."""
+    if pb.comm.size == 1:
+        return Nucleation(pb, scene["nucleation"])
+    return ParallelNucleation(pb, scene)
+
+
+class ParallelNucleation:
+    """Nucleation under MPI: the serial test and mesh modification on rank 0's copy.
+
+    Args:
+        pb: The distributed problem.
+        scene: The validated scene (rank 0 rebuilds its mesh serially from it).
+    """
+
+    def __init__(self, pb: Any, scene: dict[str, Any]) -> None:
+        from mpi4py import MPI
+
+        from fenics_rockfrac.problem import Elastodynamics
+
+        self.comm = pb.comm
+        self.inner: Nucleation | None = None
+        self.shadow = None
+        if self.comm.rank == 0:
+            self.shadow = Elastodynamics(scene, MPI.COMM_SELF)
+            self.inner = Nucleation(self.shadow, scene["nucleation"])
+            so = np.asarray(self.shadow.msh.topology.original_cell_index)
+            self._cell_of = np.empty_like(so)
+            self._cell_of[so] = np.arange(so.size)
+        self._sync()
+
+    def _sync(self) -> None:
+        state = {k: getattr(self.inner, k) for k in PUBLIC} if self.inner is not None else None
+        for k, v in self.comm.bcast(state, root=0).items():
+            setattr(self, k, v)
+
+    def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
+        """Gather y, run the serial check on rank 0, apply its changes everywhere."""
+        nc = pb.num_cells_owned
+        dofs = pb.W.dofmap.list[:nc]
+        orig = np.asarray(pb.msh.topology.original_cell_index[:nc])
+        parts = self.comm.gather((orig, y[dofs]), root=0)
+        news = None
+        if self.comm.rank == 0:
+            sh = self.shadow
+            assert sh is not None and self.inner is not None
+            ys = np.zeros(sh.W.dofmap.index_map.size_local)
+            sd = sh.W.dofmap.list
+            for o, vals in parts:
+                ys[sd[self._cell_of[o]]] = vals
+            x0 = sh.msh.geometry.x.copy()
+            before = ys[sd].copy()
+            changed = self.inner.check(sh, ys, t)
+            after = ys[sd]
+            cells = np.flatnonzero(np.any(after != before, axis=1))
+            nodes = np.flatnonzero(np.any(sh.msh.geometry.x != x0, axis=1))
+            inp = np.asarray(sh.msh.geometry.input_global_indices)
+            so = np.asarray(sh.msh.topology.original_cell_index)
+            news = (changed, inp[nodes], sh.msh.geometry.x[nodes].copy(), so[cells],
+                    after[cells].copy())
+        changed, ids, xy, ocells, vals = self.comm.bcast(news, root=0)
+        if ids.size:  # every local copy of a moved node (owned or ghost)
+            inp = np.asarray(pb.msh.geometry.input_global_indices)
+            order = np.argsort(ids)
+            pos = np.searchsorted(ids[order], inp)
+            pos = np.minimum(pos, ids.size - 1)
+            hit = ids[order][pos] == inp
+            pb.msh.geometry.x[hit] = xy[order][pos[hit]]
+        if ocells.size:  # owned cells take the transferred values, then the ghosts
+            allc = (pb.msh.topology.index_map(2).size_local
+                    + pb.msh.topology.index_map(2).num_ghosts)
+            lorig = np.asarray(pb.msh.topology.original_cell_index[:allc])
+            order = np.argsort(ocells)
+            pos = np.minimum(np.searchsorted(ocells[order], lorig), ocells.size - 1)
+            hit = ocells[order][pos] == lorig
+            local = np.flatnonzero(hit)
+            y[pb.W.dofmap.list[local]] = vals[order][pos[hit]]
+        if ids.size or ocells.size:
+            pb.refresh_geometry()
+        self._sync()
+        return bool(changed)
 
 
 def _lookup(keys: np.ndarray, values: np.ndarray) -> Any:

@@ -60,7 +60,12 @@ def segment_table(itf: Any, first: int = 0) -> dict[str, np.ndarray]:
     comm = itf.comm
     parts = comm.allgather(local)
     out = {k: np.concatenate([p[k] for p in parts]) for k in local}
-    order = np.lexsort((out["y0"], out["x0"], out["crack"]))  # independent of partition
+    tol = 1e-9 * np.hypot(out["x1"] - out["x0"], out["y1"] - out["y0"])
+    dx = out["x1"] - out["x0"]
+    flip = (dx < -tol) | ((np.abs(dx) <= tol) & (out["y0"] > out["y1"]))
+    for a, b in (("x0", "x1"), ("y0", "y1")):  # end points in a fixed order
+        out[a][flip], out[b][flip] = out[b][flip], out[a][flip].copy()
+    order = np.lexsort((out["y1"], out["x1"], out["y0"], out["x0"], out["crack"]))  # any ranks
     out = {k: v[order] for k, v in out.items()}
     out["length"] = np.hypot(out["x1"] - out["x0"], out["y1"] - out["y0"])
     L, L1, Ls = comm.allreduce(totals, op=MPI.SUM)

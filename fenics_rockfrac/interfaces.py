@@ -44,6 +44,7 @@ __all__ = ["BONDED_TAG", "IFACE_TAG0", "InterfaceSet", "locate_segment_facets"]
 
 BONDED_TAG = 2000
 IFACE_TAG0 = 3000
+GAP_TOL = 1e-10  # relative to the shortest interface facet
 
 
 def pieces_of(spec: dict[str, Any]) -> list[list[float]]:
@@ -140,6 +141,14 @@ class InterfaceSet:
         self.k = fem.Function(Q, name="k")
         self.k.x.array[:] = self.par["k"]
         self.pressure = fem.Function(Q, name="pressure")
+        # A closed interface has gap 0 exactly, numerically a round-off ~1e-16 |v| dt. Opening
+        # counts from GAP_TOL x the shortest interface facet (round-off is 10^8 below that, any
+        # physical opening far above), so noise never decides contact against separation.
+        own = allf[allf < fmap.size_local]
+        lmin = self.comm.allreduce(float(self._lengths(own).min()) if own.size else math.inf,
+                                   op=MPI.MIN)
+        self.gap_tol = GAP_TOL * lmin
+        self._gap_tol = fem.Constant(msh, self.gap_tol)
         self._p0 = np.array([float(s["pressure"]) for s in specs])[self.iface]
         self.set_time(0.0)
         self._weights: np.ndarray | None = None
@@ -200,8 +209,12 @@ class InterfaceSet:
         """The interface term of the right-hand side (every interface, point fields)."""
         S = -self.pressure("+") * n("+")
         return {"interface:targets": F.interface_flux_term(
-            v, sigma, w, tau, mat, n, self.dS_all, self.D("+"), self.eta("+"), self.gap("+"),
+            v, sigma, w, tau, mat, n, self.dS_all, self.D("+"), self.eta("+"), self.opening(),
             self.k("+"), S)}
+
+    def opening(self) -> Any:
+        """The gap the contact test sees: gap minus the round-off tolerance (UFL)."""
+        return self.gap("+") - self._gap_tol
 
     def build(self, v: Any, sigma: Any, mat: F.MaterialFields, n: Any) -> None:
         """Compile the point-value and energy forms (after :meth:`measure`)."""
@@ -223,7 +236,7 @@ class InterfaceSet:
 
         k = self.k("+")
         S = -self.pressure("+") * nn
-        eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.gap("+")))
+        eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.opening()))
         gam = stick_indicator(sB_n, tau_B, k)
         T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
                           nn, self.D("+"), eta_eff, gam, k, S)
@@ -308,7 +321,7 @@ class InterfaceSet:
         self.gap.x.array[:] += gap_increment
         s1, tb = self.bonded_tractions()
         self._record(s1)
-        sep = (s1 > 0) | (self.gap.x.array > 0)
+        sep = (s1 > 0) | (self.gap.x.array > self.gap_tol)
         tc = self.par["t_contact"]
         decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
         self.eta.x.array[:] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta.x.array) * decay)
@@ -361,7 +374,7 @@ class InterfaceSet:
         assert self._weights is not None
         s1, tb = self.bonded_tractions()
         gamma = np.where(tb > self.par["k"] * np.maximum(-s1, 0.0), 0.0, 1.0)
-        sep = (s1 > 0) | (self.gap.x.array > 0)
+        sep = (s1 > 0) | (self.gap.x.array > self.gap_tol)
         eta_eff = self.eta.x.array * (~sep)
         a_B, a_SL, a_S = mode_weights(self.D.x.array, eta_eff, gamma)
         return {"D": self.D.x.array.copy(), "eta": eta_eff, "gamma": gamma, "a_B": a_B,

@@ -118,11 +118,11 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         views.update(y)
     nuc = None
     if scene["nucleation"]["enabled"]:
-        from fenics_rockfrac.cracks import Nucleation
+        from fenics_rockfrac.cracks import make_nucleation
 
         if resume is not None:
             raise SceneError("--resume: runs with nucleation cannot be resumed yet")
-        nuc = Nucleation(pb, scene["nucleation"])
+        nuc = make_nucleation(pb, scene)
     base_scene = scene
     writer = None
     if outdir is not None and outcfg["fields"] and nuc is None:  # nucleation: fields at the end

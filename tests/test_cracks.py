@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fenics_rockfrac.run import run_scene
-from fenics_rockfrac.scene import SceneError, validate
+from fenics_rockfrac.scene import validate
 
 P = 2.5e6
 
@@ -78,14 +78,33 @@ def test_same_seed_same_cracks_and_another_seed_differs():
     assert pa != [i["polyline"] for i in c["_problem"].scene["interface"]]
 
 
-def test_nucleation_refuses_parallel_runs_clearly():
+def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
+    """Rank 0 runs the serial test and modification on a serial copy of the mesh and every
+    rank applies it: the crack network and its statistics equal the serial run's."""
+    import csv
+    import json
+
     from conftest import rockfrac
 
-    r = rockfrac("run", "plane-wave", "--set", "nucleation.enabled=true", "--set",
-                 "scene.t_end=1e-6", "--no-progress", nproc=2)
-    assert r.returncode == 2
-    assert "nucleation.enabled: crack nucleation runs in serial only" in r.stderr
-    _ = SceneError
+    args = ["--set", "nucleation.A0=0.001", "--set", "geometry.h=0.01", "--set",
+            "scene.t_end=4e-5", "--set", "output.png=false", "--set", "output.fields=false",
+            "--no-progress"]
+    out = {}
+    for n in (1, 2):
+        out[n] = tmp_path / f"n{n}"
+        r = rockfrac("run", "compression-rectangle", "--out", str(out[n]), *args, nproc=n)
+        assert r.returncode == 0, r.stderr
+    a, b = (json.loads((out[n] / "summary.json").read_text()) for n in (1, 2))
+    assert a["nucleations"] >= 10
+    for key in ("nucleations", "crack_growths", "coalescences", "crack_segments", "steps"):
+        assert a[key] == b[key], key
+    for key in ("crack_length", "fully_damaged_fraction", "sliding_fraction"):
+        assert b[key] == pytest.approx(a[key], rel=1e-10, abs=1e-12), key
+    rows = [list(csv.reader((out[n] / "cracks.csv").open()))[1:] for n in (1, 2)]
+    assert len(rows[0]) == len(rows[1])
+    for r1, r2 in zip(*rows, strict=True):
+        assert np.allclose(np.array(r1, float), np.array(r2, float), rtol=1e-9, atol=1e-12)
+    assert b["energies"]["total"] == pytest.approx(a["energies"]["total"], rel=1e-10)
 
 
 def test_cracks_grow_from_their_tips_along_the_critical_plane():

@@ -16,8 +16,8 @@ OUTPUTS = {
     "demo_compression_rectangle": "out/demo_compression_rectangle/fig7.png",
     "demo_wellbore_blast": "out/demo_wellbore_blast/l2_vs_mc.png",
 }
-# crack nucleation modifies the mesh in serial only (the run refuses mpiexec with a message,
-# tests/test_cracks.py); these demos run their --quick size in the tests
+# these demos draw the mesh of a serial run (their sweeps run on one rank each; a parallel run
+# gives the same crack network, tests/test_cracks.py); the tests run their --quick size
 SERIAL_ONLY = {"demo_compression_rectangle", "demo_wellbore_blast"}
 
 
@@ -29,7 +29,7 @@ def test_every_demo_is_listed():
 @pytest.mark.parametrize("demo", DEMOS, ids=[d.stem for d in DEMOS])
 def test_demo_runs(demo, nproc, tmp_path):
     if nproc > 1 and demo.stem in SERIAL_ONLY:
-        pytest.skip("nucleation runs in serial only in this version")
+        pytest.skip("a serial demo (its figures draw the serial mesh)")
     cmd = [sys.executable, str(demo)]
     if demo.stem in SERIAL_ONLY:
         cmd.append("--quick")
