@@ -42,9 +42,21 @@ def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
 
 
 def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step: int, t: float,
-                    dt: float, hist: np.ndarray, probes: Any) -> None:
-    """Write outdir/checkpoint.npz (collective; rank 0 writes)."""
+                    dt: float, hist: np.ndarray, probes: Any,
+                    nucleation: Any = None, extra: dict[str, Any] | None = None) -> None:
+    """Write outdir/checkpoint.npz (collective; rank 0 writes).
+
+    With ``nucleation`` (a run whose mesh and cracks change) it also holds every vertex's
+    coordinates by input index and the crack network's state; ``extra`` goes into the meta.
+    """
     comm = pb.comm
+    nodes = None
+    nuc_state = None
+    if nucleation is not None:
+        from fenics_rockfrac.cracks import node_coordinates
+
+        nodes = node_coordinates(pb)
+        nuc_state = nucleation.state()
     nc = pb.num_cells_owned
     orig = np.asarray(pb.msh.topology.original_cell_index[:nc], dtype=np.int64)
     ycells = y[pb.W.dofmap.list[:nc]]
@@ -66,7 +78,11 @@ def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step:
     order = np.argsort(orig_all)
     header, prob = probes.table()
     meta = {"step": step, "t": t, "dt": dt, "integrals": dict(integrator.integrals),
-            "probe_header": header}
+            "probe_header": header, **(extra or {})}
+    if nuc_state is not None:
+        meta["nucleation"] = nuc_state
+    if nodes is not None:
+        fields["node_ids"], fields["node_xy"] = nodes
     arrays = {"cells": orig_all[order], "state": np.concatenate([p[1] for p in parts])[order],
               "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
     outdir.mkdir(parents=True, exist_ok=True)

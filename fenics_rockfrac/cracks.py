@@ -41,7 +41,8 @@ from fenics_rockfrac.nucleation import (
     vertex_stresses,
 )
 
-__all__ = ["SNAP_DEG", "Nucleation", "ParallelNucleation", "make_nucleation"]
+__all__ = ["SNAP_DEG", "Nucleation", "ParallelNucleation", "make_nucleation",
+           "node_coordinates", "set_node_coordinates"]
 
 SNAP_DEG = 2.0  # a crack vertex this close to a tip's ray is joined as it is (coalescence)
 
@@ -87,16 +88,46 @@ class Nucleation:
             self.min_angle = min(self.min_angle, r["moved"]["min_angle"])
         return r
 
+    def state(self) -> dict[str, Any]:
+        """Everything a resumed run needs to continue exactly (JSON-able)."""
+        return {"events": self.events, "cracks": self.cracks, "tips": self.tips,
+                "tip_time": self.tip_time, "growths": self.growths,
+                "growth_log": self.growth_log, "coalescences": self.coalescences,
+                "moves": self.moves, "remesh_energy": self.remesh_energy,
+                "min_angle": self.min_angle if math.isfinite(self.min_angle) else None,
+                "on_crack": sorted(self.on_crack),
+                "edges": sorted(sorted(e) for e in self.edges)}
+
+    def load_state(self, pb: Any, st: dict[str, Any], node_ids: Any = None,
+                   node_xy: Any = None) -> None:
+        """Continue from :meth:`state` (pb's mesh already holds the checkpoint's vertices)."""
+        self.events = st["events"]
+        self.cracks = st["cracks"]
+        for e, c in zip(self.events, self.cracks, strict=True):
+            e["interface"] = c  # one object, as in the run (growth extends both)
+        self.tips, self.tip_time = st["tips"], st["tip_time"]
+        self.growths, self.coalescences = st["growths"], st["coalescences"]
+        self.growth_log = [tuple(g) for g in st["growth_log"]]
+        self.moves, self.remesh_energy = st["moves"], st["remesh_energy"]
+        self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
+        self.on_crack = set(st["on_crack"])
+        self.edges = {frozenset(e) for e in st["edges"]}
+        inp = np.asarray(pb.msh.geometry.input_global_indices)
+        node_of = _lookup(inp, np.arange(inp.size))
+        ids = np.array(st["on_crack"], dtype=np.int64)
+        self._frozen = {int(n) for n in node_of(ids)} if ids.size else set()
+
     def _mark(self, vid: int, node: int) -> None:
         self.on_crack.add(vid)
         self._frozen.add(node)
 
     def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
-        """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
+        """Grow cracks from their tips, then nucleate new ones; True if cracks or mesh changed.
 
         Modifies the mesh and y; the crack tables are in :attr:`cracks`.
         """
         spec = self.spec
+        moves0 = self.moves
         ids, s = vertex_stresses(pb, y)
         model = spec["model"]
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
@@ -110,7 +141,7 @@ class Nucleation:
         free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
-            return grew
+            return grew or self.moves > moves0
         plane = choose_plane(th, conj, spec["seed"], ids)
         order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
         nodes = node_of(ids[order])
@@ -152,7 +183,7 @@ class Nucleation:
             self.tips.append(tips)
             self.tip_time.append([t, t])
             new.append(itf)
-        return grew or bool(new)
+        return grew or bool(new) or self.moves > moves0
 
     def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
               row_of: Any, node_of: Any, inp: np.ndarray, t: float) -> bool:
@@ -252,6 +283,19 @@ class ParallelNucleation:
             self._cell_of[so] = np.arange(so.size)
         self._sync()
 
+    def state(self) -> dict[str, Any] | None:
+        """The serial driver's state (rank 0; None elsewhere)."""
+        return self.inner.state() if self.inner is not None else None
+
+    def load_state(self, pb: Any, st: dict[str, Any], node_ids: np.ndarray,
+                   node_xy: np.ndarray) -> None:
+        """Continue from a checkpoint: rank 0's copy takes the vertices and the state."""
+        if self.inner is not None:
+            assert self.shadow is not None
+            set_node_coordinates(self.shadow, node_ids, node_xy)
+            self.inner.load_state(self.shadow, st)
+        self._sync()
+
     def _sync(self) -> None:
         state = {k: getattr(self.inner, k) for k in PUBLIC} if self.inner is not None else None
         for k, v in self.comm.bcast(state, root=0).items():
@@ -302,6 +346,26 @@ class ParallelNucleation:
             pb.refresh_geometry()
         self._sync()
         return bool(changed)
+
+
+def node_coordinates(pb: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(input ids, xy) of every vertex, gathered and sorted (the same on all ranks)."""
+    inp = np.asarray(pb.msh.geometry.input_global_indices, dtype=np.int64)
+    parts = pb.comm.allgather((inp, pb.msh.geometry.x[:, :2].copy()))
+    ids = np.concatenate([p[0] for p in parts])
+    xy = np.concatenate([p[1] for p in parts])
+    ids, first = np.unique(ids, return_index=True)
+    return ids, xy[first]
+
+
+def set_node_coordinates(pb: Any, ids: np.ndarray, xy: np.ndarray) -> None:
+    """Move every local vertex to the coordinates stored for its input id."""
+    inp = np.asarray(pb.msh.geometry.input_global_indices, dtype=np.int64)
+    pos = np.searchsorted(ids, inp)
+    if np.any(pos >= ids.size) or np.any(ids[np.minimum(pos, ids.size - 1)] != inp):
+        raise ValueError("checkpoint: its vertices do not match this scene's mesh")
+    pb.msh.geometry.x[:, :2] = xy[pos]
+    pb.refresh_geometry()
 
 
 def _lookup(keys: np.ndarray, values: np.ndarray) -> Any:

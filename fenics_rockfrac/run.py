@@ -98,6 +98,14 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     kin0, str0 = pb.energies(y)
     step0 = 0
     t = 0.0
+    nuc = None
+    if scene["nucleation"]["enabled"]:  # strengths from the patches of the unmodified mesh
+        from fenics_rockfrac.cracks import make_nucleation
+
+        nuc = make_nucleation(pb, scene)
+    # t = t_base + (step - step_base) dt; a mesh modification that lowers the stable step
+    # re-divides the rest of the run (t_base, step_base move there)
+    t_base, step_base = 0.0, 0
     if resume is None:
         hist.record(0.0, kin0, str0, rk)
         probes.record(0.0)
@@ -105,7 +113,20 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         from fenics_rockfrac.checkpoint import restore
 
         meta = resume["meta"]
-        if not math.isclose(meta["dt"], dt, rel_tol=1e-12):
+        if nuc is not None:
+            if "nucleation" not in meta:
+                raise SceneError("--resume: the checkpoint holds no crack network (written "
+                                 "by a run without nucleation?)")
+            from fenics_rockfrac.cracks import set_node_coordinates
+
+            set_node_coordinates(pb, resume["node_ids"], resume["node_xy"])
+            nuc.load_state(pb, meta["nucleation"], resume["node_ids"], resume["node_xy"])
+            if nuc.cracks:
+                pb, rk, views, probes = _rebuild(pb, rk, probes, scene, nuc.cracks)
+                itf = pb.interfaces
+            dt, nsteps = float(meta["dt"]), int(meta["nsteps"])
+            t_base, step_base = float(meta["t_base"]), int(meta["step_base"])
+        elif not math.isclose(meta["dt"], dt, rel_tol=1e-12):
             raise SceneError(f"--resume: the checkpoint's dt {meta['dt']:.6g} s differs from "
                              f"this run's {dt:.6g} s (scene changed?)")
         restore(resume, pb, y)
@@ -116,13 +137,6 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
         probes.rows = [np.array(r[1:]) for r in resume["probes"]]
         step0, t = int(meta["step"]), float(meta["t"])
         views.update(y)
-    nuc = None
-    if scene["nucleation"]["enabled"]:
-        from fenics_rockfrac.cracks import make_nucleation
-
-        if resume is not None:
-            raise SceneError("--resume: runs with nucleation cannot be resumed yet")
-        nuc = make_nucleation(pb, scene)
     base_scene = scene
     writer = None
     if outdir is not None and outcfg["fields"] and nuc is None:  # nucleation: fields at the end
@@ -137,9 +151,6 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
 
         bar = tqdm(total=nsteps, initial=step0, desc=scene["scene"]["name"], unit="step",
                    leave=False)
-    # t = t_base + (step - step_base) dt; a mesh modification that lowers the stable step
-    # re-divides the rest of the run (t_base, step_base move there)
-    t_base, step_base = 0.0, 0  # (a resumed run has not re-divided: no nucleation)
     try:
         step = step0
         while step < nsteps:
@@ -176,7 +187,9 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                                                                         comm):
                 from fenics_rockfrac.checkpoint import save_checkpoint
 
-                save_checkpoint(outdir, pb, y, rk, step, t, dt, hist.array(), probes)
+                save_checkpoint(outdir, pb, y, rk, step, t, dt, hist.array(), probes,
+                                nucleation=nuc, extra={"nsteps": nsteps, "t_base": t_base,
+                                                       "step_base": step_base})
                 last_ckpt = time.perf_counter()
             if bar is not None:
                 bar.update(1)

@@ -20,10 +20,13 @@ def _summary(d):
     return s
 
 
-def _killed_run(out, every, nproc=1):
+CRACKS = ["--set", "nucleation.A0=0.001", "--set", "geometry.h=0.01"]
+
+
+def _killed_run(out, every, nproc=1, scene="bar-impact", extra=()):
     """Start a run, SIGKILL it once a checkpoint exists, return the checkpoint's step."""
-    cmd = [str(BIN / "rockfrac"), "run", "bar-impact", "--out", str(out),
-           "--set", f"output.checkpoint_every={every}", *ARGS]
+    cmd = [str(BIN / "rockfrac"), "run", scene, "--out", str(out),
+           "--set", f"output.checkpoint_every={every}", *ARGS, *extra]
     if nproc > 1:
         cmd = [str(BIN / "mpiexec"), "-n", str(nproc), *cmd]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -53,6 +56,28 @@ def test_killed_and_resumed_run_equals_uninterrupted_run(tmp_path):
     assert r.returncode == 0, r.stderr
     assert _summary(out) == _summary(ref)  # bitwise in serial, interface statistics included
     for name in ("probes.csv", "energy.csv", "interfaces.csv"):
+        assert (out / name).read_text() == (ref / name).read_text(), name
+
+
+def test_killed_and_resumed_run_with_cracks_equals_uninterrupted_run(tmp_path):
+    """The checkpoint of a nucleation run holds the moved vertices, the crack network, the
+    tip clocks and the re-divided steps: the resumed run writes the same files, bitwise."""
+    ref = tmp_path / "ref"
+    r = rockfrac("run", "compression-rectangle", "--out", str(ref), *ARGS, *CRACKS)
+    assert r.returncode == 0, r.stderr
+    ref_sum = _summary(ref)
+    assert ref_sum["nucleations"] >= 5
+    every = int(np.random.default_rng().integers(160, 240))  # after the first nucleations
+    out = tmp_path / "killed"
+    step = _killed_run(out, every, scene="compression-rectangle", extra=CRACKS)
+    assert step % every == 0
+    with np.load(out / "checkpoint.npz") as z:
+        assert json.loads(str(z["meta"]))["nucleation"]["events"], "no crack at the kill yet"
+    r = rockfrac("run", "--resume", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert _summary(out) == ref_sum
+    for name in ("probes.csv", "energy.csv", "interfaces.csv", "cracks.csv",
+                 "nucleations.csv"):
         assert (out / name).read_text() == (ref / name).read_text(), name
 
 
