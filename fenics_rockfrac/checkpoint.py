@@ -87,11 +87,15 @@ def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step:
               "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
     outdir.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=outdir, prefix=".checkpoint.", suffix=".npz")
-    with os.fdopen(fd, "wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, outdir / NAME)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, outdir / NAME)
+    except BaseException:  # a full disk or a kill: the last complete checkpoint stays
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def load_checkpoint(outdir: Path) -> dict[str, Any]:

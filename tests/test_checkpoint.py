@@ -98,6 +98,29 @@ def test_checkpoint_on_two_ranks_resumes_on_one(tmp_path):
             assert b["interfaces"][0][key] == pytest.approx(v, rel=1e-9, abs=1e-15)
 
 
+@pytest.mark.mpi
+def test_crack_checkpoint_on_two_ranks_resumes_on_one(tmp_path):
+    import csv
+
+    ref = tmp_path / "ref"
+    assert rockfrac("run", "compression-rectangle", "--out", str(ref), *ARGS,
+                    *CRACKS).returncode == 0
+    out = tmp_path / "n2"
+    _killed_run(out, 200, nproc=2, scene="compression-rectangle", extra=CRACKS)
+    r = rockfrac("run", "--resume", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    a, b = _summary(ref), _summary(out)
+    for key in ("nucleations", "crack_growths", "crack_segments", "steps"):
+        assert a[key] == b[key], key
+    for key in ("crack_length", "fully_damaged_fraction", "sliding_fraction"):
+        assert b[key] == pytest.approx(a[key], rel=1e-10, abs=1e-12), key
+    assert b["energies"]["total"] == pytest.approx(a["energies"]["total"], rel=1e-10)
+    rows = [list(csv.reader((d / "cracks.csv").open()))[1:] for d in (ref, out)]
+    assert len(rows[0]) == len(rows[1])
+    for r1, r2 in zip(*rows, strict=True):
+        assert np.allclose(np.array(r1, float), np.array(r2, float), rtol=1e-9, atol=1e-12)
+
+
 def test_refuses_a_folder_of_another_scene(tmp_path):
     out = tmp_path / "o"
     assert rockfrac("run", "bar-impact", "--out", str(out), *ARGS).returncode == 0
@@ -138,3 +161,35 @@ def test_blow_up_stops_at_once_naming_step_time_cell_and_keeps_checkpoint(tmp_pa
     ck = load_checkpoint(out)
     assert 0 < ck["meta"]["step"] < s["steps"]  # the last good step, readable
     assert np.all(np.isfinite(ck["state"]))
+
+
+def test_full_disk_stops_the_run_with_a_message_and_keeps_the_last_checkpoint(
+        tmp_path, monkeypatch, capsys):
+    """The disk fills up (ENOSPC) at the third checkpoint: the run stops with exit 4 and a
+    message naming the error; the second checkpoint is intact, no partial file is left."""
+    import errno
+
+    import fenics_rockfrac.checkpoint as ck_mod
+    from fenics_rockfrac.checkpoint import load_checkpoint
+    from fenics_rockfrac.cli import main
+
+    real = ck_mod.np.savez
+    calls = []
+
+    def savez(f, **arrays):
+        calls.append(1)
+        if len(calls) == 3:
+            f.write(b"partial")
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(f, **arrays)
+
+    monkeypatch.setattr(ck_mod.np, "savez", savez)
+    out = tmp_path / "o"
+    code = main(["run", "bar-impact", "--out", str(out), "--set",
+                 "output.checkpoint_every=20", *ARGS])
+    assert code == 4
+    assert "cannot write outputs" in capsys.readouterr().err
+    ck = load_checkpoint(out)
+    assert ck["meta"]["step"] == 40
+    assert not list(out.glob(".checkpoint.*"))
+    assert json.loads((out / "summary.json").read_text())["status"].startswith("failed:")
