@@ -26,7 +26,7 @@ __all__ = ["clip", "min_angles", "move_vertex", "polygon_area", "polygon_quadrat
 def polygon_area(P: np.ndarray) -> float:
     """Signed area of a polygon (n, 2), counter-clockwise positive."""
     x, y = P[:, 0], P[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return 0.5 * float(x[:-1] @ y[1:] - y[:-1] @ x[1:] + x[-1] * y[0] - y[-1] * x[0])
 
 
 def _ccw(T: np.ndarray) -> np.ndarray:

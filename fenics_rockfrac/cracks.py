@@ -122,12 +122,14 @@ class Nucleation:
         self._frozen.add(node)
 
     def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
-        """Grow cracks from their tips, then nucleate new ones; True if cracks or mesh changed.
+        """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
+
+        Vertices may move without a crack change (an attempt that aligned one side only):
+        :attr:`moves` counts every move.
 
         Modifies the mesh and y; the crack tables are in :attr:`cracks`.
         """
         spec = self.spec
-        moves0 = self.moves
         ids, s = vertex_stresses(pb, y)
         model = spec["model"]
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
@@ -141,7 +143,7 @@ class Nucleation:
         free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
-            return grew or self.moves > moves0
+            return grew
         plane = choose_plane(th, conj, spec["seed"], ids)
         order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
         nodes = node_of(ids[order])
@@ -183,7 +185,7 @@ class Nucleation:
             self.tips.append(tips)
             self.tip_time.append([t, t])
             new.append(itf)
-        return grew or bool(new) or self.moves > moves0
+        return grew or bool(new)
 
     def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
               row_of: Any, node_of: Any, inp: np.ndarray, t: float) -> bool:

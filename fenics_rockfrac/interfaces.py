@@ -154,6 +154,19 @@ class InterfaceSet:
         self._weights: np.ndarray | None = None
         self.history: list[list[float]] = []
         self._models = [self._model_of(s) for s in specs]
+        # interfaces with the same law (function, parameters, tau, a) are advanced together
+        groups: dict[tuple, list[int]] = {}
+        for i, s in enumerate(specs):
+            if self.evolving[i]:
+                f, params = self._models[i]
+                key = (f, tuple(sorted(params.items())), float(s["tau"]), float(s["a"]))
+                groups.setdefault(key, []).append(i)
+        self._groups = [(np.isin(self.iface, idx), f, dict(params), tau, a)
+                        for (f, params, tau, a), idx in groups.items()]
+        self._header = [f"{spec['name'] or f'interface{i}'}.{c}"
+                        for i, spec in enumerate(specs)
+                        for c in ("mean_D", "min_gap", "max_gap", "mean_sBn", "mean_sn",
+                                  "mean_st")]
 
     def _lengths(self, facets: np.ndarray) -> np.ndarray:
         if facets.size == 0:
@@ -312,10 +325,6 @@ class InterfaceSet:
         names = inspect.signature(f).parameters
         return f, {n: v for n, v in avail.items() if n in names}
 
-    def _effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
-        f, params = self._models[i]
-        return np.asarray(f(s1, tb, **params))
-
     def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
         """Advance gap, eta and D over a completed step (the state is the step's end)."""
         self.gap.x.array[:] += gap_increment
@@ -325,45 +334,34 @@ class InterfaceSet:
         tc = self.par["t_contact"]
         decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
         self.eta.x.array[:] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta.x.array) * decay)
-        for i in range(len(self.specs)):
-            if not self.evolving[i]:
-                continue
-            m = self.iface == i
-            s_eff = self._effective_stress(i, s1[m], tb[m])
+        for m, f, params, tau, a in self._groups:
+            s_eff = np.asarray(f(s1[m], tb[m], **params))
             sb = self.s_bar.x.array[m]
             Dt = target_damage(s_eff, self.par["c0"][m] * sb, sb)
-            self.D.x.array[m] = integrate_damage(self.D.x.array[m], Dt, dt,
-                                                 float(self.specs[i]["tau"]),
-                                                 float(self.specs[i]["a"]))
+            self.D.x.array[m] = integrate_damage(self.D.x.array[m], Dt, dt, tau, a)
 
     def history_header(self) -> list[str]:
         """Columns of :attr:`history` (after the time column)."""
-        cols = []
-        for i, spec in enumerate(self.specs):
-            name = spec["name"] or f"interface{i}"
-            cols += [f"{name}.{c}" for c in ("mean_D", "min_gap", "max_gap", "mean_sBn",
-                                             "mean_sn", "mean_st")]
-        return cols
+        return list(self._header)
 
     def _record(self, s1: np.ndarray) -> None:
         assert self._weights is not None
         n = self.n_owned
-        tsn = self._point_values(self._tsn_form, divide=False)  # weight x value
-        tst = self._point_values(self._tst_form, divide=False)
-        row: list[float] = []
-        for i in range(len(self.specs)):
-            m = self.iface[:n] == i
-            w = self._weights[:n][m]
-            g = self.gap.x.array[:n][m]
-            sums = self.comm.allreduce(np.array([w.sum(), (w * self.D.x.array[:n][m]).sum(),
-                                                 (w * s1[:n][m]).sum()]), op=MPI.SUM)
-            gmin = self.comm.allreduce(float(g.min()) if g.size else math.inf, op=MPI.MIN)
-            gmax = self.comm.allreduce(float(g.max()) if g.size else -math.inf, op=MPI.MAX)
-            tr = self.comm.allreduce(np.array([tsn[:n][m].sum(), tst[:n][m].sum()]),
-                                     op=MPI.SUM)
-            row += [sums[1] / sums[0], gmin, gmax, sums[2] / sums[0], tr[0] / sums[0],
-                    tr[1] / sums[0]]
-        self.history.append(row)
+        ni = len(self.specs)
+        tsn = self._point_values(self._tsn_form, divide=False)[:n]  # weight x value
+        tst = self._point_values(self._tst_form, divide=False)[:n]
+        idx, w, g = self.iface[:n], self._weights[:n], self.gap.x.array[:n]
+        sums = np.stack([np.bincount(idx, weights=v, minlength=ni)
+                         for v in (w, w * self.D.x.array[:n], w * s1[:n], tsn, tst)])
+        gmin = np.full(ni, math.inf)
+        gmax = np.full(ni, -math.inf)
+        np.minimum.at(gmin, idx, g)
+        np.maximum.at(gmax, idx, g)
+        for arr, op in ((sums, MPI.SUM), (gmin, MPI.MIN), (gmax, MPI.MAX)):  # elementwise
+            self.comm.Allreduce(MPI.IN_PLACE, arr, op=op)
+        L = sums[0]
+        row = np.column_stack([sums[1] / L, gmin, gmax, sums[2] / L, sums[3] / L, sums[4] / L])
+        self.history.append(row.ravel().tolist())
 
     def point_state(self) -> dict[str, np.ndarray]:
         """Mode state at every local point for the current traces (pb.q).

@@ -162,10 +162,14 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
                 pb.set_time(t)
                 itf.after_step(dt, rk.aux_increment)
             if nuc is not None and step % scene["nucleation"]["every"] == 0 and step < nsteps:
-                moved = nuc.check(pb, y, t)
-                if moved:  # same mesh (vertices moved), new cracks: rebuild
+                moves0 = nuc.moves
+                cracked = nuc.check(pb, y, t)
+                moved = cracked or nuc.moves != moves0
+                if cracked:  # same mesh (vertices moved), new cracks: rebuild
                     pb, rk, views, probes = _rebuild(pb, rk, probes, base_scene, nuc.cracks)
                     itf = pb.interfaces
+                elif moved:  # vertices moved only: the probes find their cells again
+                    probes = _relocate(probes, views)
                 target = _step_target(pb)
                 if moved and (dt > target or dt < 0.8 * target):  # unstable, or wasteful
                     n2 = max(1, math.ceil((t_end - t) / target - 1e-12))
@@ -386,17 +390,22 @@ def _rebuild(pb: Elastodynamics, rk: Any, probes: Probes, scene: dict[str, Any],
             if i is not None:
                 for name in ("D", "eta", "gap", "s_bar"):
                     getattr(itf, name).x.array[j] = getattr(old, name).x.array[i]
-        itf.history = [list(r) + [np.nan] * (len(itf.history_header()) - len(r))
-                       for r in old.history]
+        ncol = len(itf.history_header())
+        itf.history = [list(r) + [np.nan] * (ncol - len(r)) for r in old.history]
     elif itf is not None:
         itf.history = []
     rk2 = ExplicitRK(pb2.rk_order, pb2.new_vector, pb2.rhs, pb2.rates, stage=pb2.q.x,
                      aux=pb2.aux_rate if itf is not None else None)
     rk2.integrals = dict(rk.integrals)
     views = StateViews(pb2.W)
+    return pb2, rk2, views, _relocate(probes, views)
+
+
+def _relocate(probes: Probes, views: StateViews) -> Probes:
+    """The probes located again on the (modified) mesh, their records kept."""
     probes2 = Probes(views, probes.names, probes.points[:, :2])
     probes2.times, probes2.rows = probes.times, probes.rows
-    return pb2, rk2, views, probes2
+    return probes2
 
 
 def _checkpoint_due(outcfg: dict[str, Any], step: int, last: float, comm: MPI.Comm) -> bool:
