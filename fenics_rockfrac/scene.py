@@ -401,6 +401,12 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
     if g["kind"] == "rectangle" and g["h"] > max(W, H):
         raise SceneError(f"geometry.h = {g['h']}: must not exceed the domain size {max(W, H)}")
     _material_check("material", sc["material"])
+    o = sc["output"]
+    if sc["numerics"]["method"] == "cg-newmark" and (o["checkpoint_every"]
+                                                     or o["checkpoint_seconds"]):
+        key = "checkpoint_every" if o["checkpoint_every"] else "checkpoint_seconds"
+        raise SceneError(f"output.{key}: checkpoints cover methods dg-rk and dg-slab, not "
+                         "cg-newmark")
     for i, r in enumerate(sc["material"]["regions"]):
         key = f"material.regions[{i}]"
         if not (len(r["box"]) == 4 and all(_isnum(c) for c in r["box"])

@@ -193,3 +193,10 @@ def test_full_disk_stops_the_run_with_a_message_and_keeps_the_last_checkpoint(
     assert ck["meta"]["step"] == 40
     assert not list(out.glob(".checkpoint.*"))
     assert json.loads((out / "summary.json").read_text())["status"].startswith("failed:")
+
+
+def test_checkpoints_of_a_method_without_them_are_refused_before_the_run():
+    from fenics_rockfrac.scene import SceneError, load_scene
+
+    with pytest.raises(SceneError, match=r"output.checkpoint_every: checkpoints cover"):
+        load_scene("plane-wave", ["numerics.method=cg-newmark", "output.checkpoint_every=10"])
