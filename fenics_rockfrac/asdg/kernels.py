@@ -1,0 +1,158 @@
+"""FFCx-compiled spacetime element kernels, called over many tetrahedra from a small C loop.
+
+The forms of :mod:`fenics_rockfrac.forms.spacetime` are compiled once per degree by FFCx
+(``dolfinx.jit.ffcx_jit``, cached on disk). Their ``tabulate_tensor_float64`` pointers are
+handed to ``tabulate_many``, a C loop compiled through cffi (cached like
+:mod:`fenics_rockfrac.kernels._cbulk`), which fills a stack of element matrices for arrays of
+tetrahedron coordinates, constants and local facet indices.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.kernels._cbulk import _cache_dir
+
+__all__ = ["ElementKernels", "tabulate_reference"]
+
+_LOOP_SRC = r"""
+#include <stdint.h>
+#include <string.h>
+typedef void (*tabulate_t)(double *, const double *, const double *, const double *,
+                           const int *, const uint8_t *, void *);
+
+/* A[e] = kernel(coords[e], constants[e], facet[e]) for e < n; A[e] is rows x cols. */
+void tabulate_many(uintptr_t fn, int n, int size, double *A, const double *coords,
+                   const double *consts, int nconst, const int *facet)
+{
+  tabulate_t f = (tabulate_t)fn;
+  uint8_t perm[2] = {0, 0};
+  for (int e = 0; e < n; ++e)
+  {
+    double *Ae = A + (size_t)e * size;
+    memset(Ae, 0, sizeof(double) * (size_t)size);
+    f(Ae, NULL, consts + (size_t)e * nconst, coords + (size_t)e * 12,
+      facet ? facet + e : NULL, perm, NULL);
+  }
+}
+"""
+_LOOP_CDEF = """
+void tabulate_many(uintptr_t fn, int n, int size, double *A, const double *coords,
+                   const double *consts, int nconst, const int *facet);
+"""
+_loop: Any = None
+_compiled: dict[int, Any] = {}
+
+
+def _loop_module() -> Any:
+    global _loop
+    if _loop is not None:
+        return _loop
+    import cffi
+
+    tag = hashlib.sha256((_LOOP_SRC + _LOOP_CDEF + sys.version).encode()).hexdigest()[:16]
+    name = f"_rockfrac_asdg_loop_{tag}"
+    cache = _cache_dir()
+    cache.mkdir(parents=True, exist_ok=True)
+    found = sorted(cache.glob(f"{name}*.so"))
+    if not found:
+        ffi = cffi.FFI()
+        ffi.cdef(_LOOP_CDEF)
+        ffi.set_source(name, _LOOP_SRC, extra_compile_args=["-O2", "-std=c99"])
+        with tempfile.TemporaryDirectory(dir=cache) as tmp:
+            so = Path(ffi.compile(tmpdir=tmp, verbose=False))
+            os.replace(so, cache / so.name)
+        found = sorted(cache.glob(f"{name}*.so"))
+    spec = importlib.util.spec_from_file_location(name, found[0])
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _loop = mod
+    return mod
+
+
+class ElementKernels:
+    """The compiled element forms of one spacetime degree.
+
+    Args:
+        degree: Spacetime polynomial degree p.
+    """
+
+    def __init__(self, degree: int) -> None:
+        from dolfinx.jit import ffcx_jit
+        from mpi4py import MPI
+
+        from fenics_rockfrac.forms.spacetime import spacetime_forms
+
+        self.degree = degree
+        if degree in _compiled:
+            self._fns, self._keep = _compiled[degree]
+        else:
+            self._fns = {}
+            self._keep = []
+            for name, form in spacetime_forms(degree).items():
+                compiled, module, _ = ffcx_jit(MPI.COMM_SELF, form, form_compiler_options={
+                    "scalar_type": np.float64})
+                integral = compiled.form_integrals[0]
+                ptr = module.ffi.cast("uintptr_t", integral.tabulate_tensor_float64)
+                self._fns[name] = int(ptr)
+                self._keep.append((compiled, module))
+            _compiled[degree] = (self._fns, self._keep)
+        self.nn = (degree + 1) * (degree + 2) * (degree + 3) // 6
+        self.nn_data = (degree + 2) * (degree + 3) * (degree + 4) // 6
+        self.nd = 5 * self.nn
+        self.loop = _loop_module()
+
+    def tabulate(self, name: str, coords: np.ndarray, consts: np.ndarray,
+                 facet: np.ndarray | None = None) -> np.ndarray:
+        """Element matrices of form ``name`` for n tetrahedra.
+
+        Args:
+            name: A key of :func:`fenics_rockfrac.forms.spacetime.spacetime_forms`.
+            coords: (n, 4, 3) vertex coordinates (x, y, t).
+            consts: (n, 6) material constants (rho, lambda, mu, rho_-, lambda_-, mu_-).
+            facet: (n,) local facet index (facet integrals).
+
+        Returns:
+            (n, rows, cols) matrices (rows: test dofs, node-major, 5 components per node).
+        """
+        n = coords.shape[0]
+        cols = 5 * self.nn_data if name == "vertical:data" else self.nd
+        out = np.empty((n, self.nd, cols))
+        if n == 0:
+            return out
+        ffi, lib = self.loop.ffi, self.loop.lib
+        c = np.ascontiguousarray(coords, dtype=float)
+        k = np.ascontiguousarray(consts, dtype=float)
+        f = None if facet is None else np.ascontiguousarray(facet, dtype=np.int32)
+        lib.tabulate_many(self._fns[name], n, self.nd * cols, ffi.from_buffer("double *", out),
+                          ffi.from_buffer("double *", c), ffi.from_buffer("double *", k), 6,
+                          ffi.NULL if f is None else ffi.from_buffer("int *", f))
+        return out
+
+
+def tabulate_reference(cell: str, degree: int, points: np.ndarray) -> np.ndarray:
+    """Scalar DG P_p Lagrange basis (basix default variant, as in the forms) at reference points.
+
+    Returns:
+        (npoints, nbasis).
+    """
+    import basix.ufl
+
+    el = basix.ufl.element("DG", cell, degree).basix_element
+    return el.tabulate(0, np.asarray(points, dtype=float))[0, :, :, 0]
+
+
+def reference_points(cell: str, degree: int) -> np.ndarray:
+    """The Lagrange nodes of scalar DG P_p on the reference cell (dof order)."""
+    import basix.ufl
+
+    return np.asarray(basix.ufl.element("DG", cell, degree).basix_element.points)

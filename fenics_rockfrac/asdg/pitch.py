@@ -1,0 +1,138 @@
+"""Tent pitching on a triangle mesh (2D space x time).
+
+Every vertex carries a time t_v (the advancing front is the piecewise-linear function with
+these vertex values). A vertex that is a strict local minimum (ties broken by vertex index) is
+pitched: its time rises to
+
+    t_new = min(target, min over triangles K of its patch, vertices w of K other than v, of
+                t_w + R H_K),      R = safety / c_max,
+
+with H_K the smallest altitude of K. The front then satisfies the cone condition |grad t| <= R
+on every triangle, for every triangulation: if |t_i - t_j| <= R H_K for all vertex pairs of K,
+the affine front on K has gradient sum_i (t_i - t_0) grad(phi_i), whose largest norm over that
+hexagon of differences is R H_K max_i |grad phi_i| = R. Pitching v keeps the invariant (v is a
+minimum, so t_w - t_new < t_w - t_v), and t_new >= t_v + min(target - t_v, R H_K): every pitch
+progresses, so every vertex reaches the target (an output time or t_end) in finitely many
+steps, and no vertex ever passes it.
+
+The tent at v is one spacetime tetrahedron per triangle (v, a, b) of its patch:
+(v, t_v), (a, t_a), (b, t_b), (v, t_new). Two tents are independent when their patches share no
+triangle, i.e. when their vertices are not neighbours; strict local minima never are, so all
+current local minima form one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Batch", "TentPitcher", "front_gradient", "min_altitude"]
+
+
+def min_altitude(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Smallest altitude of each triangle: 2 |K| / longest edge."""
+    a, b, c = x[cells[:, 0]], x[cells[:, 1]], x[cells[:, 2]]
+    area2 = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    longest = np.max([np.linalg.norm(b - c, axis=1), np.linalg.norm(c - a, axis=1),
+                      np.linalg.norm(a - b, axis=1)], axis=0)
+    return area2 / longest
+
+
+def front_gradient(x: np.ndarray, cells: np.ndarray, tv: np.ndarray) -> np.ndarray:
+    """|grad t| of the affine front over each triangle, vertex times tv (ncells, 3)."""
+    a, b, c = x[cells[:, 0]], x[cells[:, 1]], x[cells[:, 2]]
+    J = np.stack([b - a, c - a], axis=2)  # (n, 2, 2): columns edge vectors
+    dt = np.stack([tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0]], axis=1)
+    g = np.linalg.solve(np.transpose(J, (0, 2, 1)), dt[:, :, None])[:, :, 0]
+    return np.linalg.norm(g, axis=1)
+
+
+@dataclass
+class Batch:
+    """Independent tents pitched together.
+
+    Attributes:
+        vertices: The pitched vertices.
+        t_old: Their times before the pitch.
+        t_new: Their times after.
+    """
+
+    vertices: np.ndarray
+    t_old: np.ndarray
+    t_new: np.ndarray
+
+
+class TentPitcher:
+    """The advancing front over a triangle mesh and the causal pitch of its local minima.
+
+    Args:
+        x: (nv, 2) vertex coordinates.
+        cells: (nc, 3) vertex indices of the triangles.
+        c_max: Fastest wave speed.
+        safety: Fraction of the causal slope 1/c_max the front may take (0 < safety < 1).
+        t0: Initial (flat) time.
+    """
+
+    def __init__(self, x: np.ndarray, cells: np.ndarray, c_max: float, safety: float = 0.9,
+                 t0: float = 0.0) -> None:
+        if not 0.0 < safety < 1.0:
+            raise ValueError(f"tent pitching safety = {safety:g}: use 0 < safety < 1")
+        if not (np.isfinite(c_max) and c_max > 0):
+            raise ValueError(f"c_max = {c_max:g}: the fastest wave speed must be positive")
+        self.x = np.asarray(x, dtype=float)[:, :2]
+        self.cells = np.asarray(cells, dtype=np.int64)
+        self.nv = self.x.shape[0]
+        self.slope = safety / c_max
+        self.t = np.full(self.nv, float(t0))
+        self.H = min_altitude(self.x, self.cells)
+        if np.any(self.H <= 0):
+            raise ValueError("tent pitching: the mesh has degenerate triangles")
+        c = self.cells
+        e = np.concatenate([c[:, [0, 1]], c[:, [1, 2]], c[:, [2, 0]]])
+        self.edges = np.unique(np.sort(e, axis=1), axis=0)
+        # corners (v, w, K): one row per ordered pair of distinct vertices of a triangle
+        pairs = [(i, j) for i in range(3) for j in range(3) if i != j]
+        self._cv = np.concatenate([c[:, i] for i, _ in pairs])
+        self._cw = np.concatenate([c[:, j] for _, j in pairs])
+        self._cH = np.tile(self.H, len(pairs))
+        # vertex -> (cell, local index) of its patch
+        order = np.argsort(c.ravel(), kind="stable")
+        self.patch_ptr = np.searchsorted(c.ravel()[order], np.arange(self.nv + 1))
+        self.patch_cell = order // 3
+        self.patch_local = order % 3
+        self.tents = 0
+
+    def local_minima(self, target: float) -> np.ndarray:
+        """Vertices below ``target`` whose (time, index) is below every neighbour's."""
+        t = self.t
+        ok = t < target
+        i, j = self.edges[:, 0], self.edges[:, 1]
+        i_first = (t[i] < t[j]) | ((t[i] == t[j]) & (i < j))
+        ok[np.where(i_first, j, i)] = False
+        return np.flatnonzero(ok)
+
+    def heights(self, verts: np.ndarray, target: float) -> np.ndarray:
+        """The causal new times of vertices (each a local minimum), capped at ``target``."""
+        tn = np.full(self.nv, float(target))
+        np.minimum.at(tn, self._cv, self.t[self._cw] + self.slope * self._cH)
+        return np.minimum(tn[verts], target)
+
+    def pitch(self, target: float) -> Batch | None:
+        """Pitch every current local minimum toward ``target``; None when the front is there."""
+        verts = self.local_minima(target)
+        if verts.size == 0:
+            return None
+        t_old = self.t[verts].copy()
+        t_new = self.heights(verts, target)
+        return Batch(verts, t_old, t_new)
+
+    def commit(self, batch: Batch) -> None:
+        """Advance the front by a pitched batch (after its tents were solved)."""
+        self.t[batch.vertices] = batch.t_new
+        self.tents += batch.vertices.size
+
+    def patch(self, v: int) -> tuple[np.ndarray, np.ndarray]:
+        """Cells of the patch of v and v's local index in each."""
+        s = slice(self.patch_ptr[v], self.patch_ptr[v + 1])
+        return self.patch_cell[s], self.patch_local[s]
