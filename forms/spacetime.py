@@ -35,8 +35,8 @@ from typing import Any
 
 import basix.ufl
 import ufl
-
 from fenics_rockfrac.forms.elastodynamics import MaterialFields, compliance, facet_side
+
 from fenics_rockfrac.interface import riemann
 
 __all__ = [
