@@ -1,0 +1,329 @@
+"""The aSDG solver: tents pitched by :mod:`~fenics_rockfrac.asdg.pitch`, solved one patch at a time.
+
+State: per spatial triangle K, the trace of the last solution on the current front over K.
+The front is affine over K and the solution is P_p in spacetime, so that trace is a spatial
+P_p polynomial: it is stored as its values at the DG P_p Lagrange nodes of K, the dof layout of
+the problem's mixed (v, sigma) space, so that on a flat front (an output time) the traces are a
+DOLFINx state vector directly (:meth:`ASDGSolver.state`).
+
+One tent (vertex v, patch triangles K_1..K_m) is m spacetime tetrahedra (v_old, a, b, v_new).
+Its unknowns are the tetrahedra's P_p states; the equations are the element forms of
+:mod:`fenics_rockfrac.forms.spacetime`:
+
+    (volume - front[bottom] + sum_vertical self) c_j + sum_vertical neighbour E_ij c_i
+        = -front[bottom] P c_prev - data[exact boundary] g,
+
+with c_prev the stored trace extended constantly in time (exact: a P_p function of x is P_p on
+the tetrahedron), E_ij the extension of the neighbour's polynomial to this tetrahedron's nodes,
+and g the exterior state at the nodes of DG P_{p+1}. The tent's top facets are outflow: after
+the solve, the new traces are read off them. All tents of a batch (independent by
+construction) are tabulated together and solved as a stack of dense systems.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
+from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+
+__all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
+
+SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact")
+Exterior = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def plane_wave_exterior(pb: Any) -> Exterior:
+    """The scene's plane wave as exterior data: (x (2, n), t (n,)) -> (5, n)."""
+    from fenics_rockfrac.exact import plane_wave
+
+    ini = pb.scene["initial"]
+    m = pb.materials[0]
+    length = ini["wavelength"] if ini["profile"] == "sine" else ini["width"]
+
+    def ext(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+        v, s = plane_wave(x, t, wave=ini["wave"], angle_deg=ini["angle"],
+                          amplitude=ini["amplitude"], kind=ini["profile"], length=length,
+                          x0=tuple(ini["x0"]), rho=m.rho, lam=m.lam2d, mu=m.mu)
+        return np.array([v[0], v[1], s[0, 0], s[1, 1], s[0, 1]])
+
+    return ext
+
+
+class ASDGSolver:
+    """Tent-by-tent spacetime DG for the (serial) problem of an :class:`Elastodynamics`.
+
+    Args:
+        pb: The problem (mesh, mixed space, material, boundary parts).
+        safety: Fraction of the causal front slope used by the pitcher.
+        exterior: Exterior state for 'exact' boundaries (default: the scene's plane wave).
+    """
+
+    def __init__(self, pb: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
+        if pb.comm.size > 1:
+            raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
+        if pb.interfaces is not None:
+            raise ValueError("numerics.method = 'asdg' does not support [[interface]] yet")
+        if pb.scene["source"]:
+            raise ValueError("numerics.method = 'asdg' does not support [[source]] yet")
+        for part, count in zip(pb.parts, pb._part_counts[:-1], strict=True):
+            if count and part.kind not in SUPPORTED_BOUNDARIES:
+                raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
+                                 f"supported; use one of {', '.join(SUPPORTED_BOUNDARIES)}")
+        self.pb = pb
+        self.p = p = pb.degree
+        self.x = np.asarray(pb.msh.geometry.x[:, :2], dtype=float)
+        self.cells = np.asarray(pb.msh.geometry.dofmaps[0], dtype=np.int64)
+        self.nc = self.cells.shape[0]
+        self.pitcher = TentPitcher(self.x, self.cells, pb.c_max, safety)
+        self.kern = ElementKernels(p)
+        self.nn, self.nd = self.kern.nn, self.kern.nd
+        rho, lam, mu = pb._cell_material()
+        self.material = np.column_stack([rho, lam, mu])[: self.nc]
+        self.exterior = exterior
+        self._reference(p)
+        self._topology()
+        self._layout()
+        self.trace = self.from_state(pb.initial_state())
+        self.elements = 0
+
+    # --- set-up ---------------------------------------------------------------------------
+    def _reference(self, p: int) -> None:
+        Xt = reference_points("tetrahedron", p)
+        xi = reference_points("triangle", p)
+        self.X_tet = Xt
+        self.X_data = reference_points("tetrahedron", p + 1)
+        P, Q = [], []
+        for k in range(3):
+            lam = np.zeros((Xt.shape[0], 3))
+            lam[:, k] = 1 - Xt[:, 0] - Xt[:, 1]
+            lam[:, (k + 1) % 3], lam[:, (k + 2) % 3] = Xt[:, 0], Xt[:, 1]
+            P.append(tabulate_reference("triangle", p, lam[:, 1:]))  # (nn, nb)
+            lt = np.column_stack([1 - xi[:, 0] - xi[:, 1], xi[:, 0], xi[:, 1]])
+            Xtop = np.column_stack([lt[:, (k + 1) % 3], lt[:, (k + 2) % 3], lt[:, k]])
+            Q.append(tabulate_reference("tetrahedron", p, Xtop))  # (nb, nn)
+        self.P, self.Q = np.array(P), np.array(Q)
+        self.nb = xi.shape[0]
+
+    def _topology(self) -> None:
+        """Per (cell, local edge opposite vertex f): the cell across it, or a boundary kind."""
+        from dolfinx import mesh as dmesh
+
+        from fenics_rockfrac.problem import FREE_TAG
+
+        c = self.cells
+        nc = self.nc
+        e = np.stack([np.sort(c[:, [(f + 1) % 3, (f + 2) % 3]], axis=1) for f in range(3)],
+                     axis=1).reshape(-1, 2)
+        _, inv, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+        inv = inv.ravel()
+        across = np.full(3 * nc, -1, dtype=np.int64)
+        order = np.argsort(inv, kind="stable")
+        pair = order.reshape(-1)
+        first = np.ones(inv.size, dtype=bool)
+        first[1:] = inv[pair[1:]] != inv[pair[:-1]]
+        for i in np.flatnonzero(~first):  # consecutive rows of one edge: the two sides
+            a, b = pair[i - 1], pair[i]
+            across[a], across[b] = b // 3, a // 3
+        if np.any(counts > 2):
+            raise ValueError("aSDG: an edge is shared by more than two triangles")
+        self.across = across.reshape(nc, 3)
+        # boundary kinds from the problem's facet tags, matched by the facet's local index
+        kinds = {FREE_TAG: "free"}
+        kinds.update({part.tag: part.kind for part in self.pb.parts})
+        msh = self.pb.msh
+        msh.topology.create_connectivity(1, 2)
+        msh.topology.create_connectivity(2, 1)
+        f2c, c2f = msh.topology.connectivity(1, 2), msh.topology.connectivity(2, 1)
+        self.kind = np.full((nc, 3), "", dtype=object)
+        tags = self.pb.facet_tags
+        for facet, tag in zip(tags.indices, tags.values, strict=True):
+            cs = f2c.links(facet)
+            if cs.size != 1:
+                continue
+            cell = int(cs[0])
+            lf = int(np.flatnonzero(c2f.links(cell) == facet)[0])
+            self.kind[cell, lf] = kinds[int(tag)]
+        bnd = self.across < 0
+        if np.any(self.kind[bnd] == ""):
+            raise RuntimeError("aSDG: a boundary edge has no boundary kind")
+        del dmesh
+
+    def _layout(self) -> None:
+        """Index (cell, node, component) -> entry of the mixed state vector."""
+        W = self.pb.W
+        V, vmap = W.sub(0).collapse()
+        S, smap = W.sub(1).collapse()
+        vl, sl = V.dofmap.list[: self.nc], S.dofmap.list[: self.nc]
+        vmap, smap = np.asarray(vmap).reshape(-1), np.asarray(smap).reshape(-1)
+        idx = np.empty((self.nc, self.nb, 5), dtype=np.int64)
+        idx[:, :, 0], idx[:, :, 1] = vmap[2 * vl], vmap[2 * vl + 1]
+        # symmetric tensor block: xx, xy, yy (see kernels/reference.py)
+        idx[:, :, 2], idx[:, :, 4], idx[:, :, 3] = smap[3 * sl], smap[3 * sl + 1], smap[3 * sl + 2]
+        self.index = idx
+
+    def from_state(self, y: np.ndarray) -> np.ndarray:
+        """Per-cell nodal values (nc, nb, 5) of a mixed state vector."""
+        return np.asarray(y)[self.index].copy()
+
+    def state(self) -> np.ndarray:
+        """The traces as a mixed state vector (meaningful when the front is flat)."""
+        y = np.zeros(self.pb.W.dofmap.index_map.size_local * self.pb.W.dofmap.index_map_bs)
+        y[self.index] = self.trace
+        return y
+
+    @property
+    def time(self) -> float:
+        """The front's time where it is flat (else its lowest time)."""
+        return float(self.pitcher.t.min())
+
+    # --- tents ----------------------------------------------------------------------------
+    def advance(self, target: float, mode: str = "batched",
+                rng: np.random.Generator | None = None) -> int:
+        """Pitch and solve tents until the whole front is at ``target``; returns the tents.
+
+        ``mode``: "batched" (all tents of a batch in stacked solves) or "sequential" (one tent
+        at a time, in batch order or shuffled by ``rng``): the results agree, as tents of a
+        batch are independent.
+        """
+        if mode not in ("batched", "sequential"):
+            raise ValueError(f"mode = {mode!r}: use 'batched' or 'sequential'")
+        if target < self.pitcher.t.max():
+            raise ValueError(f"target {target:g} is behind the front ({self.pitcher.t.max():g})")
+        n = 0
+        while (b := self.pitcher.pitch(target)) is not None:
+            order = np.arange(b.vertices.size)
+            if rng is not None:
+                order = rng.permutation(order)
+            if mode == "batched":
+                self.solve(Batch(b.vertices[order], b.t_old[order], b.t_new[order]))
+            else:
+                for i in order:
+                    self.solve(Batch(b.vertices[i: i + 1], b.t_old[i: i + 1], b.t_new[i: i + 1]))
+            self.pitcher.commit(b)
+            n += b.vertices.size
+        return n
+
+    def _tets(self, batch: Batch) -> dict[str, np.ndarray]:
+        """Tetrahedra of a batch of tents: cell, local vertex, tent, coordinates."""
+        pt = self.pitcher
+        cl, kl, tent = [], [], []
+        for i, v in enumerate(batch.vertices):
+            cs, ks = pt.patch(int(v))
+            cl.append(cs)
+            kl.append(ks)
+            tent.append(np.full(cs.size, i))
+        cell, k, tent_ = np.concatenate(cl), np.concatenate(kl), np.concatenate(tent)
+        c = self.cells[cell]
+        r = np.arange(cell.size)
+        v, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
+        t = pt.t
+        coords = np.zeros((cell.size, 4, 3))
+        for j, (node, tt) in enumerate(((v, t[v]), (a, t[a]), (b, t[b]),
+                                        (v, batch.t_new[tent_]))):
+            coords[:, j, :2] = self.x[node]
+            coords[:, j, 2] = tt
+        return {"cell": cell, "k": k, "tent": tent_, "coords": coords}
+
+    def solve(self, batch: Batch) -> None:
+        """Assemble and solve every tent of an independent batch; update the traces."""
+        T = self._tets(batch)
+        cell, k, tent, X = T["cell"], T["k"], T["tent"], T["coords"]
+        ne, nd, nn = cell.size, self.nd, self.nn
+        kern = self.kern
+        mat = self.material[cell]
+        const = np.column_stack([mat, mat])
+        A = kern.tabulate("volume", X, const)
+        B = kern.tabulate("front", X, const, np.full(ne, 3))
+        cprev = np.einsum("eab,ebc->eac", self.P[k], self.trace[cell]).reshape(ne, nd)
+        rhs = -np.einsum("eij,ej->ei", B, cprev)
+        A -= B
+        # vertical facets: 1 = over edge (v, b) (opposite a), 2 = over edge (v, a)
+        key = tent * self.nc + cell
+        srt = np.argsort(key)
+        couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
+            nb_cell = self.across[cell, lf]
+            kind = self.kind[cell, lf]
+            inner = nb_cell >= 0
+            ii = np.flatnonzero(inner)
+            cm = const.copy()
+            cm[ii, 3:] = self.material[nb_cell[ii]]
+            fa = np.full(ne, f)
+            for name, sel in [("bonded", ii)] + [
+                    (kd, np.flatnonzero(~inner & (kind == kd))) for kd in SUPPORTED_BOUNDARIES]:
+                if sel.size == 0:
+                    continue
+                form = "vertical:absorbing" if name == "exact" else f"vertical:{name}"
+                A[sel] += kern.tabulate(form, X[sel], cm[sel], fa[sel])
+                if name == "exact":
+                    rhs[sel] -= self._data_term(X[sel], cm[sel], fa[sel])
+            if ii.size:
+                N = kern.tabulate("vertical:neighbour", X[ii], cm[ii], fa[ii])
+                nbkey = tent[ii] * self.nc + nb_cell[ii]
+                j = srt[np.searchsorted(key[srt], nbkey)]
+                if not np.array_equal(key[j], nbkey):
+                    raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
+                E = self._extension(X[ii], X[j])
+                NE = np.einsum("exac,eab->exbc", N.reshape(-1, nd, nn, 5), E).reshape(-1, nd, nd)
+                couple.append((ii, j, NE))
+        self._solve_tents(tent, A, rhs, couple, cell, k)
+        self.elements += ne
+
+    def _extension(self, Xi: np.ndarray, Xj: np.ndarray) -> np.ndarray:
+        """Values of tetrahedron j's basis at tetrahedron i's nodes: (n, nn_i, nn_j)."""
+        Ji = np.transpose(Xi[:, 1:] - Xi[:, :1], (0, 2, 1))  # (n, 3, 3) columns edges
+        Jj = np.transpose(Xj[:, 1:] - Xj[:, :1], (0, 2, 1))
+        phys = Xi[:, :1, :] + np.einsum("nij,aj->nai", Ji, self.X_tet)
+        ref = np.linalg.solve(Jj[:, None], (phys - Xj[:, :1, :])[..., None])[..., 0]
+        tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3))
+        return tab.reshape(Xi.shape[0], self.nn, self.nn)
+
+    def _data_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray) -> np.ndarray:
+        """Data[exact] g: the exterior state's part of the flux at 'exact' boundary facets."""
+        if self.exterior is None:
+            self.exterior = plane_wave_exterior(self.pb)
+        D = self.kern.tabulate("vertical:data", X, const, facet)
+        J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
+        phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
+        pts = phys.reshape(-1, 3)
+        g = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
+        g = g.T.reshape(X.shape[0], -1)
+        return np.einsum("eij,ej->ei", D, g)
+
+    def _solve_tents(self, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
+                     couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]], cell: np.ndarray,
+                     k: np.ndarray) -> None:
+        nd = self.nd
+        ne = tent.size
+        start = np.searchsorted(tent, np.arange(tent.max() + 2))
+        size = np.diff(start)
+        pos = np.arange(ne) - start[tent]  # position of a tetrahedron in its tent
+        sol = np.empty((ne, nd))
+        for m in np.unique(size):
+            tents = np.flatnonzero(size == m)
+            rows = start[tents][:, None] + np.arange(m)[None, :]  # (nt, m)
+            nt = tents.size
+            where = np.full(ne, -1, dtype=np.int64)
+            where[rows.ravel()] = np.repeat(np.arange(nt), m)
+            S = np.zeros((nt, m, nd, m, nd))
+            for j in range(m):
+                S[:, j, :, j, :] = A[rows[:, j]]
+            for ii, jj, NE in couple:
+                sel = np.flatnonzero(where[ii] >= 0)
+                S[where[ii[sel]], pos[ii[sel]], :, pos[jj[sel]], :] += NE[sel]
+            b = rhs[rows].reshape(nt, m * nd)
+            x = np.linalg.solve(S.reshape(nt, m * nd, m * nd), b[..., None])[..., 0]
+            sol[rows.ravel()] = x.reshape(nt * m, nd)
+        c = sol.reshape(ne, self.nn, 5)
+        self.trace[cell] = np.einsum("eba,eac->ebc", self.Q[k], c)
+
+
+def output_times(t_end: float, dt: float) -> np.ndarray:
+    """Flat-front (output) times: every dt (> 0), else 20 equal intervals, ending at t_end."""
+    n = max(1, math.ceil(t_end / dt - 1e-12)) if dt > 0 else 20
+    return t_end * np.arange(1, n + 1) / n
