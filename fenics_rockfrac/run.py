@@ -62,6 +62,10 @@ def run_scene(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MP
     """
     if scene["numerics"]["method"] == "cg-newmark":
         return run_cg(scene, out, comm, progress)
+    if scene["numerics"]["method"] == "asdg":
+        from fenics_rockfrac.asdg.run import run_asdg
+
+        return run_asdg(scene, out, comm, progress)
     wall0 = time.perf_counter()
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:

@@ -33,7 +33,9 @@ Keys (units SI):
   method = "dg-rk" (default) | "dg-slab" (spacetime DG slabs of time degree q, implicit,
   solver = direct | iterative) | "cg-newmark" (CG P1/P2 displacement, time_scheme = newmark |
   generalized-alpha with rho_inf, mass = consistent | lumped); cfl may exceed 1 for the
-  implicit methods (it stays a multiple of the explicit DG limit)
+  implicit methods (it stays a multiple of the explicit DG limit) | "asdg" (asynchronous
+  spacetime DG by tent pitching, serial; cfl < 1 is the fraction of the causal front slope,
+  dt > 0 the interval of the flat-front output times)
 - ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1] or
   polyline = [[x, y], ...] (meshed conformingly), D (initial damage), eta (initial contact
   fraction), k (friction),
@@ -88,6 +90,25 @@ def _vec2(x: Any) -> bool:
 
 def _isnum(x: Any) -> bool:
     return isinstance(x, Num) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _asdg_check(sc: dict[str, Any]) -> None:
+    """What the aSDG solver supports so far (fenics_rockfrac.asdg)."""
+    from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
+
+    cfl = sc["numerics"]["cfl"]
+    if not cfl < 1:
+        raise SceneError(f"numerics.cfl = {cfl:g}: for method 'asdg' it is the fraction of the "
+                         "causal front slope; use 0 < cfl < 1")
+    for what in ("interface", "source"):
+        if sc[what]:
+            raise SceneError(f"numerics.method = 'asdg' does not support [[{what}]] yet")
+    if sc["nucleation"]["enabled"]:
+        raise SceneError("numerics.method = 'asdg' does not support nucleation yet")
+    for i, b in enumerate(sc["boundary"]):
+        if b["kind"] not in SUPPORTED_BOUNDARIES:
+            raise SceneError(f"boundary[{i}].kind = {b['kind']!r}: method 'asdg' supports "
+                             + ", ".join(repr(k) for k in SUPPORTED_BOUNDARIES))
 
 
 def _choice(*allowed: str) -> tuple[Callable[[Any], bool], str]:
@@ -200,7 +221,7 @@ SCHEMA: dict[str, Any] = {
                   " <= 1 for dg-rk)"),
         "dt": _f(Num, 0.0, _nonneg, ">= 0 (s; 0 = from cfl)"),
         "kernel": _f(str, "c", _choice("c", "numpy", "ufl")),
-        "method": _f(str, "dg-rk", _choice("dg-rk", "dg-slab", "cg-newmark")),
+        "method": _f(str, "dg-rk", _choice("dg-rk", "dg-slab", "cg-newmark", "asdg")),
         "q": _f(int, 1, lambda q: 0 <= q <= 3, "an integer 0..3"),
         "solver": _f(str, "direct", _choice("direct", "iterative")),
         "time_scheme": _f(str, "newmark", _choice("newmark", "generalized-alpha")),
@@ -386,6 +407,8 @@ def validate(data: Mapping[str, Any]) -> dict[str, Any]:
                              f" (got {sc['initial']['kind']!r})")
     for i, s in enumerate(sc["source"]):
         _time_check(f"source[{i}].time", s["time"])
+    if sc["numerics"]["method"] == "asdg":
+        _asdg_check(sc)
     from fenics_rockfrac.interface.strength import EFFECTIVE_STRESSES
 
     for i, itf in enumerate(sc["interface"]):

@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 
 __all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
 
-SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact")
 Exterior = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -111,8 +111,6 @@ class ASDGSolver:
 
     def _topology(self) -> None:
         """Per (cell, local edge opposite vertex f): the cell across it, or a boundary kind."""
-        from dolfinx import mesh as dmesh
-
         from fenics_rockfrac.problem import FREE_TAG
 
         c = self.cells
@@ -151,7 +149,6 @@ class ASDGSolver:
         bnd = self.across < 0
         if np.any(self.kind[bnd] == ""):
             raise RuntimeError("aSDG: a boundary edge has no boundary kind")
-        del dmesh
 
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""

@@ -1,0 +1,137 @@
+"""Run a scene with the aSDG solver: the same outputs as the other methods.
+
+The front is made flat at the output times (numerics.dt apart when given, else 20 equal
+intervals): there the per-triangle traces are a DG state, from which the energies, the probes,
+the error against an exact solution and the final figure come exactly as for DG-RK.
+numerics.cfl is the pitcher's safety factor: the fraction (< 1) of the causal front slope.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from fenics_rockfrac.asdg.solver import ASDGSolver, output_times
+from fenics_rockfrac.diagnostics import EnergyHistory, Probes, StateViews
+from fenics_rockfrac.io import plot_state, write_csv, write_json
+from fenics_rockfrac.problem import Elastodynamics
+from fenics_rockfrac.scene import SceneError
+
+__all__ = ["run_asdg"]
+
+
+def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI.COMM_WORLD,
+             progress: bool = True) -> dict[str, Any]:
+    """Run a validated scene with numerics.method = 'asdg'.
+
+    Writes summary.json, energy.csv and probes.csv (and final.png when output.png) to ``out``
+    (None: write nothing).
+
+    Args:
+        scene: The validated scene.
+        out: Output folder, or None.
+        comm: Communicator (one rank only).
+        progress: Show a progress bar.
+
+    Returns:
+        The summary dictionary.
+    """
+    num = scene["numerics"]
+    if not 0 < num["cfl"] < 1:
+        raise SceneError(f"numerics.cfl = {num['cfl']:g}: for method 'asdg' it is the fraction "
+                         "of the causal front slope; use 0 < cfl < 1")
+    if comm.size > 1:
+        raise SceneError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
+    wall0 = time.perf_counter()
+    outdir = Path(out) if out is not None else None
+    if outdir is not None:
+        outdir.mkdir(parents=True, exist_ok=True)
+    pb = Elastodynamics(scene, comm)
+    try:
+        solver = ASDGSolver(pb, safety=float(num["cfl"]))
+    except ValueError as e:
+        raise SceneError(str(e)) from None
+    t_end = scene["scene"]["t_end"]
+    times = output_times(t_end, num["dt"])
+    views = StateViews(pb.W)
+    pr = scene["probes"]
+    probes = Probes(views, [p["name"] for p in pr], np.array([p["x"] for p in pr]).reshape(-1, 2))
+    y = solver.state()
+    views.update(y)
+    kin0, str0 = pb.energies(y)
+    kinds = {part.kind for part, n in zip(pb.parts, pb._part_counts[:-1], strict=True) if n}
+    open_bc = bool(kinds & {"absorbing", "exact"})
+    rows = [(0.0, kin0, str0, 0.0, math.nan if open_bc else 0.0, 0.0)]
+    probes.record(0.0)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(times), desc=scene["scene"]["name"], unit="output", leave=False)
+    status, t = "running", 0.0
+    solve_s = 0.0
+    try:
+        for target in times:
+            s0 = time.perf_counter()
+            solver.advance(float(target))
+            solve_s += time.perf_counter() - s0
+            t = float(target)
+            y = solver.state()
+            views.update(y)
+            kin, strain = pb.energies(y)
+            if not math.isfinite(kin + strain):
+                raise FloatingPointError(f"non-finite energy at t = {t:.6g} s")
+            # without boundary fluxes the loss is the upwind dissipation; with open boundaries
+            # the net boundary flux is not separated from it
+            rows.append((t, kin, strain, 0.0, math.nan if open_bc else 0.0,
+                         (kin0 + str0) - (kin + strain)))
+            probes.record(t)
+            if bar is not None:
+                bar.update(1)
+        status = "completed"
+    except Exception as e:
+        status = f"failed: {e}"
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        kin, strain = pb.energies(y)
+        n_el = solver.elements
+        summary: dict[str, Any] = {
+            "scene": scene["scene"]["name"], "status": status, "method": "asdg", "t_end": t_end,
+            "t": t, "outputs": len(times), "steps": solver.pitcher.tents,  # one step = one tent
+            "tents": solver.pitcher.tents,
+            "spacetime_elements": n_el, "safety": float(num["cfl"]), "cells": pb.num_cells,
+            "dofs": pb.num_dofs, "degree": pb.degree, "ranks": comm.size, "h_min": pb.h_min,
+            "energies": {"kinetic": kin, "strain": strain, "total": kin + strain,
+                         "initial": kin0 + str0, "work": 0.0,
+                         "radiated": math.nan if open_bc else 0.0,
+                         "dissipated": (kin0 + str0) - (kin + strain)},
+            "solve_s": solve_s,
+            "us_per_element": 1e6 * solve_s / n_el if n_el else math.nan,
+            "model": ["spacetime:volume", "spacetime:front", "spacetime:vertical:bonded",
+                      *sorted(f"spacetime:vertical:{k}" for k in kinds)],
+        }
+        if pb.error_form is not None:
+            summary["error_energy_rel"] = pb.error(y, t)
+            summary["error_velocity_rel"] = pb.error(y, t, "velocity")
+        summary["wall_s"] = time.perf_counter() - wall0
+        if outdir is not None:
+            header, data = probes.table()
+            write_csv(outdir / "probes.csv", header, data, comm)
+            write_csv(outdir / "energy.csv", EnergyHistory.header, np.array(rows), comm)
+            if scene["output"]["png"]:
+                plot_state(outdir / "final.png", views.v, views.sigma,
+                           f"{scene['scene']['name']} (aSDG P{pb.degree})  t = {t:.4g} s")
+            write_json(outdir / "summary.json", summary, comm)
+    summary["_probes"] = probes
+    summary["_history"] = np.array(rows)
+    summary["_problem"] = pb
+    summary["_solver"] = solver
+    summary["_state"] = y
+    return summary
