@@ -1,0 +1,146 @@
+"""aSDG: element kernels, plane-wave orders, energy, uniform states, order independence, CLI."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import deep_update, plane_wave_scene, rockfrac
+
+from fenics_rockfrac.asdg.kernels import ElementKernels
+from fenics_rockfrac.asdg.run import run_asdg
+from fenics_rockfrac.asdg.solver import ASDGSolver
+from fenics_rockfrac.problem import Elastodynamics
+from fenics_rockfrac.scene import SceneError, validate
+
+HS = (0.2, 0.1, 0.05)
+ROUND_OFF = 1e-12  # relative: ~4500 eps, far below any discretisation error here (>= 1e-4)
+
+
+def _scene(**upd):
+    base = plane_wave_scene(geometry={"mesh": "structured"},
+                            numerics={"method": "asdg", "cfl": 0.9})
+    return validate(deep_update(base, upd))
+
+
+@pytest.mark.parametrize("p", [1, 2])
+def test_kernels_satisfy_the_divergence_theorem(p):
+    """int_K W.(A0 U_t + A_i U_xi) with W = U is half the boundary flux of U.F_N(U).
+
+    So K + K^T = sum over the four facets of the (symmetric) front matrices, on any tetrahedron:
+    the volume and facet kernels check each other.
+    """
+    k = ElementKernels(p)
+    rng = np.random.default_rng(1)
+    X = rng.uniform(size=(3, 4, 3))
+    const = np.tile([2.0, 1.3, 0.7, 2.0, 1.3, 0.7], (3, 1))
+    K = k.tabulate("volume", X, const)
+    B = sum(k.tabulate("front", X, const, np.full(3, f)) for f in range(4))
+    assert np.allclose(B, np.transpose(B, (0, 2, 1)), atol=1e-12 * np.abs(B).max())
+    assert np.allclose(K + np.transpose(K, (0, 2, 1)), B, atol=1e-12 * np.abs(B).max())
+
+
+@pytest.mark.parametrize("wave", ["P", "S"])
+@pytest.mark.parametrize("p", [1, 2])
+def test_plane_wave_order(p, wave):
+    errs = []
+    for h in HS:
+        res = run_asdg(_scene(geometry={"h": h}, initial={"wave": wave},
+                              numerics={"degree": p, "dt": 0.25}), None, progress=False)
+        assert res["t"] == res["t_end"]
+        errs.append(res["error_energy_rel"])
+    e = np.array(errs)
+    rates = np.log2(e[:-1] / e[1:])
+    print(p, wave, e, rates)
+    assert np.all(rates >= p + 0.5), (e, rates)
+
+
+FREE_BOX = {
+    "scene": {"t_end": 0.6},
+    "geometry": {"h": 0.125},
+    "material": {"E": 1.0, "nu": 0.3, "rho": 1.0},
+    "initial": {"kind": "plane-wave", "wave": "P", "angle": 20.0, "profile": "gaussian",
+                "width": 0.12, "x0": [0.5, 0.5]},
+    "boundary": [],
+    "numerics": {"degree": 2, "method": "asdg", "cfl": 0.9, "dt": 0.05},
+    "output": {"fields": False, "png": False},
+}
+
+
+@pytest.mark.parametrize("sides", ["free", "symmetry+absorbing"])
+def test_energy_never_increases_without_load(sides):
+    sc = dict(FREE_BOX)
+    if sides != "free":
+        sc = deep_update(FREE_BOX, {"boundary": [
+            {"side": "left", "kind": "symmetry"}, {"side": "bottom", "kind": "symmetry"},
+            {"side": "right", "kind": "absorbing"}]})  # top: free
+    res = run_asdg(validate(sc), None, progress=False)
+    hist = res["_history"]
+    total = hist[:, 1] + hist[:, 2]
+    assert hist.shape[0] == 13
+    assert np.all(np.diff(total) <= 1e-13 * total[0]), np.diff(total)
+    assert total[-1] < total[0]
+    if sides == "free":  # the upwind loss: present, but the pulse is still there
+        assert total[-1] > 0.5 * total[0]
+
+
+def test_uniform_state_preserved_to_round_off():
+    """A constant (v, sigma) solves the system: with itself as exterior state it stays."""
+    U0 = np.array([0.3, -0.2, 1.0, -0.5, 0.7])
+    pb = Elastodynamics(_scene(geometry={"h": 0.25, "mesh": "unstructured"},
+                               numerics={"degree": 2}))
+    s = ASDGSolver(pb, exterior=lambda x, t: np.repeat(U0[:, None], x.shape[1], axis=1))
+    s.trace[:] = U0
+    s.advance(0.4)
+    assert s.pitcher.tents > 2 * s.x.shape[0]
+    # round-off: a point's history crosses ~10 tents, each a dense LU solve (~300 unknowns)
+    assert np.abs(s.trace - U0).max() < ROUND_OFF * np.abs(U0).max()
+
+
+def test_rigid_motion_with_free_sides_preserved():
+    sc = deep_update(FREE_BOX, {"initial": {"kind": "uniform", "v": [0.4, -0.1],
+                                            "sigma": [0.0, 0.0, 0.0]},
+                                "scene": {"t_end": 0.3}, "numerics": {"degree": 1}})
+    res = run_asdg(validate(sc), None, progress=False)
+    s = res["_solver"]
+    expect = np.array([0.4, -0.1, 0.0, 0.0, 0.0])
+    assert np.abs(s.trace - expect).max() < ROUND_OFF * 0.4
+
+
+def test_result_independent_of_tent_order():
+    sc = _scene(geometry={"h": 0.2, "mesh": "unstructured"}, numerics={"degree": 2})
+    pb = Elastodynamics(sc)
+    runs = []
+    for mode, seed in (("batched", None), ("batched", 5), ("sequential", 7)):
+        s = ASDGSolver(pb, safety=0.9)
+        s.advance(0.15, mode=mode, rng=None if seed is None else np.random.default_rng(seed))
+        runs.append(s.trace.copy())
+    scale = np.abs(runs[0]).max()
+    for r in runs[1:]:
+        assert np.abs(r - runs[0]).max() <= 1e-13 * scale
+
+
+def test_bad_input_gets_one_line_errors():
+    with pytest.raises(SceneError, match="fraction of the causal front slope"):
+        _scene(numerics={"cfl": 1.0})
+    with pytest.raises(SceneError, match="supports"):
+        _scene(boundary=[{"side": "left", "kind": "velocity", "value": [1.0, 0.0]}])
+    pb = Elastodynamics(_scene())
+    with pytest.raises(ValueError, match="mode"):
+        ASDGSolver(pb).advance(0.1, mode="fast")
+
+
+def test_cli_run_writes_outputs(tmp_out):
+    r = rockfrac("run", "plane-wave", "--out", str(tmp_out), "--set", "numerics.method=asdg",
+                 "--set", "numerics.cfl=0.9", "--set", "geometry.h=0.25",
+                 "--set", "scene.t_end=2e-5", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_out / "summary.json").read_text())
+    assert summary["method"] == "asdg" and summary["status"] == "completed"
+    assert summary["t"] == summary["t_end"] and summary["tents"] > 0
+    for f in ("energy.csv", "probes.csv"):
+        rows = (tmp_out / f).read_text().splitlines()
+        assert len(rows) == summary["outputs"] + 2  # header, t = 0, every output time
+    bad = rockfrac("run", "plane-wave", "--out", str(tmp_out / "bad"), "--set",
+                   "numerics.method=asdg", "--set", "numerics.cfl=1.5", "--no-progress")
+    assert bad.returncode == 2
+    assert bad.stderr.strip().count("\n") == 0 and "causal front slope" in bad.stderr
