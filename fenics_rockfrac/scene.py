@@ -100,9 +100,12 @@ def _asdg_check(sc: dict[str, Any]) -> None:
     if not cfl < 1:
         raise SceneError(f"numerics.cfl = {cfl:g}: for method 'asdg' it is the fraction of the "
                          "causal front slope; use 0 < cfl < 1")
-    for what in ("interface", "source"):
-        if sc[what]:
-            raise SceneError(f"numerics.method = 'asdg' does not support [[{what}]] yet")
+    if sc["source"]:
+        raise SceneError("numerics.method = 'asdg' does not support [[source]] yet")
+    for i, itf in enumerate(sc["interface"]):
+        if itf["D"] < 1 or itf["pressure"] != 0:
+            raise SceneError(f"interface[{i}]: method 'asdg' supports fully damaged interfaces "
+                             "(D = 1, no damage evolution) without crack-face pressure yet")
     if sc["nucleation"]["enabled"]:
         raise SceneError("numerics.method = 'asdg' does not support nucleation yet")
     for i, b in enumerate(sc["boundary"]):

@@ -25,8 +25,17 @@ The upwind flux F^_N depends on the facet:
 
 Each builder returns a bilinear form (trial U, test W) on a single-tetrahedron domain; FFCx
 compiles them (:mod:`fenics_rockfrac.asdg.kernels`). The material enters as one constant vector
-c = (rho, lambda, mu, rho_-, lambda_-, mu_-) (the '-' entries: the neighbour across a vertical
-facet), so one compiled kernel serves every material.
+c = (rho, lambda, mu, rho_-, lambda_-, mu_-, k, s) (the '-' entries: the neighbour across a
+vertical facet; k, s: friction and slip direction on interfaces), so one compiled kernel serves
+every material.
+
+Interface facets (MODEL.md section 4) mix bonded, slip and separation with weights a_B, a_SL,
+a_S that the solver fixes per facet from the current iterate (contact or separation, stick or
+slip, slip direction); for fixed modes each target value is linear in the two traces:
+separation with zero crack-face traction is the "free" self term, slip is
+:func:`fenics_rockfrac.interface.riemann.separation` under the traction
+S = s_B,1 n + k <-s_B,1>+ e_tau with the bonded normal traction s_B,1 (linear in the traces in
+contact, where -s_B,1 >= 0) and the given direction e_tau.
 """
 
 from __future__ import annotations
@@ -43,6 +52,7 @@ __all__ = [
     "BOUNDARY_KINDS",
     "SpacetimeSpaces",
     "front_term",
+    "slip_terms",
     "spacetime_forms",
     "split_state",
     "vertical_neighbour_term",
@@ -51,6 +61,9 @@ __all__ = [
 ]
 
 NCOMP = 5
+# constants: rho, lambda, mu (this side), rho, lambda, mu (the other side), friction k, and the
+# sign s of the slip direction e_tau = s (-n_y, n_x) (interface slip only)
+NCONST = 8
 # Boundary kinds whose flux depends on the trace only (no data): their self term.
 BOUNDARY_KINDS = ("free", "absorbing", "symmetry")
 
@@ -67,7 +80,7 @@ class SpacetimeSpaces:
         # exterior data (exact solutions at the boundary) interpolated one degree higher
         self.G = ufl.FunctionSpace(
             self.domain, basix.ufl.element("DG", "tetrahedron", dd, shape=(NCOMP,)))
-        self.c = ufl.Constant(self.domain, shape=(6,))
+        self.c = ufl.Constant(self.domain, shape=(NCONST,))
 
     def material(self, side: str = "+") -> MaterialFields:
         """Material of this tetrahedron ('+') or of the neighbour across a facet ('-')."""
@@ -154,6 +167,32 @@ def vertical_neighbour_term(Um: Any, W: Any, mat: MaterialFields, mat_m: Materia
     return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
 
 
+def _slip_flux(s_p: Any, s_m: Any, v_p: Any, v_m: Any, mat: MaterialFields,
+               mat_m: MaterialFields, n: Any, k: Any, sign: Any) -> riemann.FacetFlux:
+    """Slip of MODEL.md (7) for a given slip direction, in contact (linear in the traces)."""
+    B = riemann.bonded(s_p, s_m, v_p, v_m, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, n)
+    sB_n = ufl.dot(B.s, n)
+    e_tau = sign * ufl.as_vector([-n[1], n[0]])
+    S = sB_n * n - k * sB_n * e_tau
+    return riemann.separation(s_p, s_m, v_p, v_m, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, S, n)
+
+
+def slip_terms(U: Any, Um: Any, W: Any, mat: MaterialFields, mat_m: MaterialFields, N: Any,
+               k: Any, sign: Any) -> tuple[Any, Any]:
+    """Self (trial U) and neighbour (trial Um) parts of W.(F^ - F_n(U)) for contact-slip."""
+    n = _vertical_normal(N)
+    w, tau = split_state(W)
+    zero = ufl.as_vector([0.0, 0.0])
+    v, sigma = split_state(U)
+    s = ufl.dot(sigma, n)
+    F = _slip_flux(s, zero, v, zero, mat, mat_m, n, k, sign)
+    own = -facet_side(F.s, s, F.v_plus, v, w, ufl.dot(tau, n))
+    v_m, sigma_m = split_state(Um)
+    Fm = _slip_flux(zero, ufl.dot(sigma_m, n), zero, v_m, mat, mat_m, n, k, sign)
+    other = -facet_side(Fm.s, zero, Fm.v_plus, zero, w, ufl.dot(tau, n))
+    return own, other
+
+
 def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
     """Every element form of the aSDG solver for spacetime degree ``degree``.
 
@@ -161,7 +200,8 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
         name -> bilinear form: "volume" (cell), "front" (exterior facet, W.F_N(U)),
         "vertical:bonded", "vertical:free", "vertical:absorbing", "vertical:symmetry"
         (exterior facet, own trace), "vertical:neighbour" (trial: the neighbour's state in
-        this tetrahedron's basis), "vertical:data" (trial: exterior data in DG P_{p+1}).
+        this tetrahedron's basis), "vertical:data" (trial: exterior data in DG P_{p+1}),
+        "interface:slip" and "interface:slip-neighbour" (contact-slip, own and neighbour).
     """
     sp = SpacetimeSpaces(degree)
     U, W = ufl.TrialFunction(sp.V), ufl.TestFunction(sp.V)
@@ -175,6 +215,8 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
     for kind in ("bonded", *BOUNDARY_KINDS):
         out[f"vertical:{kind}"] = vertical_self_term(U, W, mat, mat_m, N, kind) * ds
     out["vertical:neighbour"] = vertical_neighbour_term(U, W, mat, mat_m, N) * ds
+    own, other = slip_terms(U, U, W, mat, mat_m, N, sp.c[6], sp.c[7])
+    out["interface:slip"], out["interface:slip-neighbour"] = own * ds, other * ds
     dsd = ufl.Measure("ds", sp.domain, metadata={"quadrature_degree": 2 * degree + 1})
     out["vertical:data"] = vertical_neighbour_term(G, W, mat, mat, N) * dsd
     return out

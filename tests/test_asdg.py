@@ -32,7 +32,7 @@ def test_kernels_satisfy_the_divergence_theorem(p):
     k = ElementKernels(p)
     rng = np.random.default_rng(1)
     X = rng.uniform(size=(3, 4, 3))
-    const = np.tile([2.0, 1.3, 0.7, 2.0, 1.3, 0.7], (3, 1))
+    const = np.tile([2.0, 1.3, 0.7, 2.0, 1.3, 0.7, 0.0, 1.0], (3, 1))
     K = k.tabulate("volume", X, const)
     B = sum(k.tabulate("front", X, const, np.full(3, f)) for f in range(4))
     assert np.allclose(B, np.transpose(B, (0, 2, 1)), atol=1e-12 * np.abs(B).max())

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from fenics_rockfrac.forms.spacetime import NCONST
 from fenics_rockfrac.kernels._cbulk import _cache_dir
 
 __all__ = ["ElementKernels", "tabulate_reference"]
@@ -118,7 +119,7 @@ class ElementKernels:
         Args:
             name: A key of :func:`fenics_rockfrac.forms.spacetime.spacetime_forms`.
             coords: (n, 4, 3) vertex coordinates (x, y, t).
-            consts: (n, 6) material constants (rho, lambda, mu, rho_-, lambda_-, mu_-).
+            consts: (n, 8) constants (rho, lambda, mu, rho_-, lambda_-, mu_-, k, slip sign).
             facet: (n,) local facet index (facet integrals).
 
         Returns:
@@ -132,9 +133,11 @@ class ElementKernels:
         ffi, lib = self.loop.ffi, self.loop.lib
         c = np.ascontiguousarray(coords, dtype=float)
         k = np.ascontiguousarray(consts, dtype=float)
+        if k.shape != (n, NCONST):
+            raise ValueError(f"constants of shape {k.shape}: expected ({n}, {NCONST})")
         f = None if facet is None else np.ascontiguousarray(facet, dtype=np.int32)
         lib.tabulate_many(self._fns[name], n, self.nd * cols, ffi.from_buffer("double *", out),
-                          ffi.from_buffer("double *", c), ffi.from_buffer("double *", k), 6,
+                          ffi.from_buffer("double *", c), ffi.from_buffer("double *", k), NCONST,
                           ffi.NULL if f is None else ffi.from_buffer("int *", f))
         return out
 

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
+from fenics_rockfrac.asdg.contact import InterfaceTents
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 
@@ -54,7 +55,7 @@ def plane_wave_exterior(pb: Any) -> Exterior:
     return ext
 
 
-class ASDGSolver:
+class ASDGSolver(InterfaceTents):
     """Tent-by-tent spacetime DG for the (serial) problem of an :class:`Elastodynamics`.
 
     Args:
@@ -66,8 +67,10 @@ class ASDGSolver:
     def __init__(self, pb: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
         if pb.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
-        if pb.interfaces is not None:
-            raise ValueError("numerics.method = 'asdg' does not support [[interface]] yet")
+        for i, spec in enumerate(pb.scene["interface"]):
+            if spec["D"] < 1 or spec["pressure"] != 0:
+                raise ValueError(f"interface[{i}]: method 'asdg' supports fully damaged interfaces "
+                                 "(D = 1, no damage evolution) without crack-face pressure yet")
         if pb.scene["source"]:
             raise ValueError("numerics.method = 'asdg' does not support [[source]] yet")
         for part, count in zip(pb.parts, pb._part_counts[:-1], strict=True):
@@ -87,6 +90,7 @@ class ASDGSolver:
         self.exterior = exterior
         self._reference(p)
         self._topology()
+        self._interfaces()
         self._layout()
         self.trace = self.from_state(pb.initial_state())
         self.elements = 0
@@ -149,6 +153,24 @@ class ASDGSolver:
         bnd = self.across < 0
         if np.any(self.kind[bnd] == ""):
             raise RuntimeError("aSDG: a boundary edge has no boundary kind")
+
+    def _interfaces(self) -> None:
+        """Per (cell, local edge): the interface it lies on (-1: none) and its parameters."""
+        self.iface = np.full((self.nc, 3), -1, dtype=np.int64)
+        specs = self.pb.scene["interface"]
+        self.iface_par = {key: np.array([sp[key] for sp in specs], dtype=float)
+                          for key in ("D", "eta", "k")}
+        self.mode_iterations = 0
+        self.mode_unconverged = 0
+        if not specs:
+            return
+        msh = self.pb.msh
+        f2c, c2f = msh.topology.connectivity(1, 2), msh.topology.connectivity(2, 1)
+        for i, facets in enumerate(self.pb.interfaces.facets):
+            for facet in facets:
+                for cell in f2c.links(int(facet)):
+                    lf = int(np.flatnonzero(c2f.links(cell) == facet)[0])
+                    self.iface[cell, lf] = i
 
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""
@@ -230,10 +252,10 @@ class ASDGSolver:
         """Assemble and solve every tent of an independent batch; update the traces."""
         T = self._tets(batch)
         cell, k, tent, X = T["cell"], T["k"], T["tent"], T["coords"]
-        ne, nd, nn = cell.size, self.nd, self.nn
+        ne, nd = cell.size, self.nd
         kern = self.kern
         mat = self.material[cell]
-        const = np.column_stack([mat, mat])
+        const = np.column_stack([mat, mat, np.zeros((ne, 2))])
         A = kern.tabulate("volume", X, const)
         B = kern.tabulate("front", X, const, np.full(ne, 3))
         cprev = np.einsum("eab,ebc->eac", self.P[k], self.trace[cell]).reshape(ne, nd)
@@ -243,13 +265,16 @@ class ASDGSolver:
         key = tent * self.nc + cell
         srt = np.argsort(key)
         couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        itf: list[dict[str, np.ndarray]] = []
         for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
             nb_cell = self.across[cell, lf]
             kind = self.kind[cell, lf]
+            on_itf = self.iface[cell, lf]
             inner = nb_cell >= 0
-            ii = np.flatnonzero(inner)
+            ii = np.flatnonzero(inner & (on_itf < 0))
             cm = const.copy()
-            cm[ii, 3:] = self.material[nb_cell[ii]]
+            inn = np.flatnonzero(inner)
+            cm[inn, 3:6] = self.material[nb_cell[inn]]
             fa = np.full(ne, f)
             for name, sel in [("bonded", ii)] + [
                     (kd, np.flatnonzero(~inner & (kind == kd))) for kd in SUPPORTED_BOUNDARIES]:
@@ -260,16 +285,34 @@ class ASDGSolver:
                 if name == "exact":
                     rhs[sel] -= self._data_term(X[sel], cm[sel], fa[sel])
             if ii.size:
-                N = kern.tabulate("vertical:neighbour", X[ii], cm[ii], fa[ii])
-                nbkey = tent[ii] * self.nc + nb_cell[ii]
-                j = srt[np.searchsorted(key[srt], nbkey)]
-                if not np.array_equal(key[j], nbkey):
-                    raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
-                E = self._extension(X[ii], X[j])
-                NE = np.einsum("exac,eab->exbc", N.reshape(-1, nd, nn, 5), E).reshape(-1, nd, nd)
+                j, NE = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key, srt,
+                                              X, cm, fa)
                 couple.append((ii, j, NE))
-        self._solve_tents(tent, A, rhs, couple, cell, k)
+            isel = np.flatnonzero(inner & (on_itf >= 0))
+            if isel.size:
+                itf.append(self._interface_blocks(isel, f, on_itf, nb_cell, tent, key, srt, X,
+                                                  cm, fa))
+        if not itf:
+            sol = self._solve_tents(tent, A, rhs, couple)
+        else:
+            sol = self._solve_with_modes(tent, A, rhs, couple, itf, X, cell, cprev)
+        c = sol.reshape(ne, self.nn, 5)
+        self.trace[cell] = np.einsum("eba,eac->ebc", self.Q[k], c)
         self.elements += ne
+
+    def _neighbour_block(self, form: str, ii: np.ndarray, nb_cell: np.ndarray,
+                         tent: np.ndarray, key: np.ndarray, srt: np.ndarray, X: np.ndarray,
+                         cm: np.ndarray, fa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tetrahedra across facets ii in the same tent and the coupling blocks N E."""
+        nd, nn = self.nd, self.nn
+        N = self.kern.tabulate(form, X[ii], cm[ii], fa[ii])
+        nbkey = tent[ii] * self.nc + nb_cell[ii]
+        j = srt[np.searchsorted(key[srt], nbkey)]
+        if not np.array_equal(key[j], nbkey):
+            raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
+        E = self._extension(X[ii], X[j])
+        NE = np.einsum("exac,eab->exbc", N.reshape(-1, nd, nn, 5), E).reshape(-1, nd, nd)
+        return j, NE
 
     def _extension(self, Xi: np.ndarray, Xj: np.ndarray) -> np.ndarray:
         """Values of tetrahedron j's basis at tetrahedron i's nodes: (n, nn_i, nn_j)."""
@@ -293,8 +336,8 @@ class ASDGSolver:
         return np.einsum("eij,ej->ei", D, g)
 
     def _solve_tents(self, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
-                     couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]], cell: np.ndarray,
-                     k: np.ndarray) -> None:
+                     couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Solve every tent's dense system (diagonal blocks A, couplings, rhs) as a stack."""
         nd = self.nd
         ne = tent.size
         start = np.searchsorted(tent, np.arange(tent.max() + 2))
@@ -316,8 +359,7 @@ class ASDGSolver:
             b = rhs[rows].reshape(nt, m * nd)
             x = np.linalg.solve(S.reshape(nt, m * nd, m * nd), b[..., None])[..., 0]
             sol[rows.ravel()] = x.reshape(nt * m, nd)
-        c = sol.reshape(ne, self.nn, 5)
-        self.trace[cell] = np.einsum("eba,eac->ebc", self.Q[k], c)
+        return sol
 
 
 def output_times(t_end: float, dt: float) -> np.ndarray:

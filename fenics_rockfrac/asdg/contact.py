@@ -1,0 +1,143 @@
+"""Interface facets in a tent: the target values of MODEL.md section 4 with iterated modes.
+
+On a vertical facet over an interface edge the flux is the mix (9)-(10) of bonded, slip and
+separation. For fixed modes (contact or separation, stick or slip, slip direction) each part
+is linear in the two traces (:mod:`fenics_rockfrac.forms.spacetime`), so a tent is solved for
+fixed modes, the modes are re-evaluated from the solution with the model functions of
+:mod:`fenics_rockfrac.interface` (bonded traction averaged over the facet), and the tent is
+solved again until the modes repeat. Modes are per spacetime facet: a switch inside a tent's
+time span is resolved to the tent height (as the paper's aSDG resolves it by refinement).
+Both sides of an edge use the modes evaluated from the side of the lower cell index (the modes
+are side-invariant; this only removes round-off differences at s_B,1 = 0).
+
+Not yet modelled here: the normal gap (separation is decided by the bonded traction alone),
+contact relaxation (eta keeps its scene value in contact, 0 in separation), damage evolution,
+crack-face pressure.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
+from fenics_rockfrac.interface.riemann import bonded
+
+__all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
+
+MAX_MODE_ITERATIONS = 8
+# three points on each vertical reference facet (1: vertices 0, 2, 3; 2: vertices 0, 1, 3)
+_BARY = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+_VERTS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+_FACET_POINTS = {f: _BARY @ _VERTS[list(vs)] for f, vs in ((1, (0, 2, 3)), (2, (0, 1, 3)))}
+
+
+class InterfaceTents:
+    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver` for interface facets."""
+
+    def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
+                          nb_cell: np.ndarray, tent: np.ndarray, key: np.ndarray,
+                          srt: np.ndarray, X: np.ndarray, cm: np.ndarray,
+                          fa: np.ndarray) -> dict[str, Any]:
+        """Every mode's matrices and the geometry for mode evaluation at facets isel."""
+        kern = self.kern
+        ii = isel
+        out: dict[str, Any] = {"ii": ii, "itf": on_itf[ii]}
+        out["Bs"] = kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
+        out["j"], out["Bn"] = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key,
+                                                    srt, X, cm, fa)
+        out["Fs"] = kern.tabulate("vertical:free", X[ii], cm[ii], fa[ii])
+        for sign in (1.0, -1.0):
+            cmk = cm.copy()
+            cmk[ii, 6] = self.iface_par["k"][on_itf[ii]]
+            cmk[ii, 7] = sign
+            out[f"Ss{sign:+.0f}"] = kern.tabulate("interface:slip", X[ii], cmk[ii], fa[ii])
+            out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
+                                                          tent, key, srt, X, cmk, fa)[1]
+        # geometry: outward spatial normal of the facet, and both bases at its points
+        v = X[ii, 0, :2]
+        w, opp = (X[ii, 2, :2], X[ii, 1, :2]) if f == 1 else (X[ii, 1, :2], X[ii, 2, :2])
+        e = w - v
+        n = np.column_stack([e[:, 1], -e[:, 0]]) / np.linalg.norm(e, axis=1)[:, None]
+        n[np.einsum("ij,ij->i", n, opp - v) > 0] *= -1
+        out["n"] = n
+        R = _FACET_POINTS[f]
+        out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
+        Xi, Xj = X[ii], X[out["j"]]
+        Ji = np.transpose(Xi[:, 1:] - Xi[:, :1], (0, 2, 1))
+        Jj = np.transpose(Xj[:, 1:] - Xj[:, :1], (0, 2, 1))
+        phys = Xi[:, :1, :] + np.einsum("nij,aj->nai", Ji, R)
+        ref = np.linalg.solve(Jj[:, None], (phys - Xj[:, :1, :])[..., None])[..., 0]
+        out["tab_nb"] = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
+            ii.size, R.shape[0], self.nn)
+        return out
+
+    def _modes(self: Any, blocks: list[dict[str, Any]], state: np.ndarray,
+               cell: np.ndarray) -> list[np.ndarray]:
+        """(a_B, a_SL, a_S, slip sign) per interface facet from the traces of ``state``."""
+        nn = self.nn
+        cs = state.reshape(-1, nn, 5)
+        res = []
+        for b in blocks:
+            ii, j, n = b["ii"], b["j"], b["n"]
+            Up = np.einsum("qa,eac->eqc", b["tab_own"], cs[ii])
+            Um = np.einsum("eqa,eac->eqc", b["tab_nb"], cs[j])
+            mp, mm = self.material[cell[ii]], self.material[cell[j]]
+            Z = [np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None] for m in (mp, mm)]
+            Zs = [np.sqrt(m[:, 0] * m[:, 2])[:, None] for m in (mp, mm)]
+            nv = np.broadcast_to(n.T[:, :, None], (2, ii.size, Up.shape[1]))
+
+            def traction(U: np.ndarray, nv: np.ndarray = nv) -> np.ndarray:
+                sxx, syy, sxy = U[..., 2], U[..., 3], U[..., 4]
+                return np.array([sxx * nv[0] + sxy * nv[1], sxy * nv[0] + syy * nv[1]])
+
+            vel = [np.moveaxis(U[..., :2], -1, 0) for U in (Up, Um)]
+            B = bonded(traction(Up), traction(Um), vel[0], vel[1], Z[0], Zs[0], Z[1], Zs[1], nv)
+            sB_n = (B.s[0] * nv[0] + B.s[1] * nv[1]).mean(axis=1)
+            tau_s = (-B.s[0] * nv[1] + B.s[1] * nv[0]).mean(axis=1)
+            itf = b["itf"]
+            D, eta, k = (self.iface_par[q][itf] for q in ("D", "eta", "k"))
+            separating = (sB_n > 0).astype(float)
+            gamma = stick_indicator(sB_n, np.abs(tau_s), k)
+            a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
+            res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
+        # both sides of an edge: the modes of the side with the lower cell index
+        ii_all = np.concatenate([b["ii"] for b in blocks])
+        j_all = np.concatenate([b["j"] for b in blocks])
+        m_all = np.concatenate(res)
+        ne = cell.size
+        pkey = ii_all * ne + j_all
+        order = np.argsort(pkey)
+        partner = order[np.searchsorted(pkey[order], j_all * ne + ii_all)]
+        use = np.where(cell[ii_all] < cell[j_all], np.arange(ii_all.size), partner)
+        m_all = m_all[use]
+        return np.split(m_all, np.cumsum([b["ii"].size for b in blocks])[:-1])
+
+    def _solve_with_modes(self: Any, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
+                          couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                          blocks: list[dict[str, Any]], X: np.ndarray, cell: np.ndarray,
+                          cprev: np.ndarray) -> np.ndarray:
+        """Solve the tents for fixed modes, update the modes, repeat until they repeat."""
+        modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
+        sol = None
+        for _ in range(MAX_MODE_ITERATIONS):
+            self.mode_iterations += 1
+            A2 = A.copy()
+            couple2 = list(couple)
+            for b, m in zip(blocks, modes, strict=True):
+                plus = (m[:, 3] > 0)[:, None, None]
+                Ss = np.where(plus, b["Ss+1"], b["Ss-1"])
+                Sn = np.where(plus, b["Sn+1"], b["Sn-1"])
+                a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
+                A2[b["ii"]] += a_B * b["Bs"] + a_SL * Ss + a_S * b["Fs"]
+                couple2.append((b["ii"], b["j"], a_B * b["Bn"] + a_SL * Sn))
+            sol = self._solve_tents(tent, A2, rhs, couple2)
+            new = self._modes(blocks, sol, cell)
+            if all(np.array_equal(a, c) for a, c in zip(new, modes, strict=True)):
+                return sol
+            modes = new
+        self.mode_unconverged += 1
+        assert sol is not None
+        return sol
