@@ -144,3 +144,37 @@ def test_cli_run_writes_outputs(tmp_out):
                    "numerics.method=asdg", "--set", "numerics.cfl=1.5", "--no-progress")
     assert bad.returncode == 2
     assert bad.stderr.strip().count("\n") == 0 and "causal front slope" in bad.stderr
+
+
+def _crossing(t, y, level):
+    """First time after the start at which y rises through ``level`` (linear interpolation)."""
+    i = int(np.flatnonzero((y[:-1] < level) & (y[1:] >= level))[0])
+    return t[i] + (level - y[i]) * (t[i + 1] - t[i]) / (y[i + 1] - y[i])
+
+
+def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
+    """Two blocks closing at 2 v0 on a D = 1 interface: contact stress -Z v0 for 2 L / c_d, then
+    separation with exchanged velocities (the closed form of the interface-model issue)."""
+    from fenics_rockfrac.material import Material
+    from fenics_rockfrac.scene import load_scene
+
+    sc = load_scene("bar-impact", ["numerics.method='asdg'", "numerics.degree=1",
+                                   "numerics.cfl=0.9", "numerics.dt=2.5e-7",
+                                   "output.png=false", "output.fields=false"])
+    res = run_asdg(sc, None, progress=False)
+    m = Material.from_young(65e9, 0.27, 2600.0)
+    L, v0, Z = 0.1, 1.0, m.Z_1
+    pr = res["_probes"]
+    t = np.array(pr.times)
+    sxx = pr.series("left-face", "sxx")  # 0.5 mm left of the interface
+    assert res["_solver"].mode_unconverged == 0
+    in_contact = (t > 0.2 * L / m.c_d) & (t < 1.8 * L / m.c_d)
+    assert np.all(np.abs(sxx[in_contact] / (-Z * v0) - 1) < 0.02)
+    # the release from the free end x = 0 passes the probe at (L + x_probe) / c_d: contact
+    # holds until it reaches the interface at 2 L / c_d
+    x_probe = 0.0995
+    assert _crossing(t, sxx, -0.5 * Z * v0) == pytest.approx((L + x_probe) / m.c_d, rel=0.02)
+    assert pr.series("left-face", "vx")[-1] == pytest.approx(-v0, rel=0.02)
+    assert pr.series("right-face", "vx")[-1] == pytest.approx(v0, rel=0.02)
+    e = res["energies"]
+    assert 0 < e["dissipated"] < 0.06 * e["initial"]  # upwind loss at the fronts, p = 1

@@ -9,6 +9,7 @@ tetrahedron coordinates, constants and local facet indices.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -142,20 +143,23 @@ class ElementKernels:
         return out
 
 
+@functools.cache
+def _basix_element(cell: str, degree: int) -> Any:
+    import basix.ufl
+
+    return basix.ufl.element("DG", cell, degree).basix_element
+
+
 def tabulate_reference(cell: str, degree: int, points: np.ndarray) -> np.ndarray:
     """Scalar DG P_p Lagrange basis (basix default variant, as in the forms) at reference points.
 
     Returns:
         (npoints, nbasis).
     """
-    import basix.ufl
-
-    el = basix.ufl.element("DG", cell, degree).basix_element
+    el = _basix_element(cell, degree)
     return el.tabulate(0, np.asarray(points, dtype=float))[0, :, :, 0]
 
 
 def reference_points(cell: str, degree: int) -> np.ndarray:
     """The Lagrange nodes of scalar DG P_p on the reference cell (dof order)."""
-    import basix.ufl
-
-    return np.asarray(basix.ufl.element("DG", cell, degree).basix_element.points)
+    return np.asarray(_basix_element(cell, degree).points)

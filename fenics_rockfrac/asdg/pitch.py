@@ -15,10 +15,12 @@ minimum, so t_w - t_new < t_w - t_v), and t_new >= t_v + min(target - t_v, R H_K
 progresses, so every vertex reaches the target (an output time or t_end) in finitely many
 steps, and no vertex ever passes it.
 
-The tent at v is one spacetime tetrahedron per triangle (v, a, b) of its patch:
+The rule keeps the cone condition for any vertex it raises, minimum or not; minima only make
+progress certain. A batch is therefore a maximal independent set (taken in time order) of the
+vertices that can rise by at least half of their full causal step, which contains every local
+minimum. The tent at v is one spacetime tetrahedron per triangle (v, a, b) of its patch:
 (v, t_v), (a, t_a), (b, t_b), (v, t_new). Two tents are independent when their patches share no
-triangle, i.e. when their vertices are not neighbours; strict local minima never are, so all
-current local minima form one batch.
+triangle, i.e. when their vertices are not neighbours.
 """
 
 from __future__ import annotations
@@ -96,6 +98,8 @@ class TentPitcher:
         self._cv = np.concatenate([c[:, i] for i, _ in pairs])
         self._cw = np.concatenate([c[:, j] for _, j in pairs])
         self._cH = np.tile(self.H, len(pairs))
+        self.full_step = np.full(self.nv, np.inf)  # R min over the patch of H_K
+        np.minimum.at(self.full_step, self._cv, self.slope * self._cH)
         # vertex -> (cell, local index) of its patch
         order = np.argsort(c.ravel(), kind="stable")
         self.patch_ptr = np.searchsorted(c.ravel()[order], np.arange(self.nv + 1))
@@ -119,13 +123,36 @@ class TentPitcher:
         return np.minimum(tn[verts], target)
 
     def pitch(self, target: float) -> Batch | None:
-        """Pitch every current local minimum toward ``target``; None when the front is there."""
-        verts = self.local_minima(target)
-        if verts.size == 0:
+        """Pitch a batch of independent tents toward ``target``; None when the front is there.
+
+        Candidates are the vertices below the target that can rise by at least half of their
+        own full causal step R min_K H_K (or reach the target); every local minimum is one.
+        The batch is a maximal independent set of candidates, taken greedily in (time, index)
+        order, so the lowest vertex is always in it: every batch progresses.
+        """
+        t = self.t
+        below = t < target
+        if not below.any():
             return None
-        t_old = self.t[verts].copy()
-        t_new = self.heights(verts, target)
-        return Batch(verts, t_old, t_new)
+        tn = np.full(self.nv, float(target))
+        np.minimum.at(tn, self._cv, t[self._cw] + self.slope * self._cH)
+        gain = tn - t
+        cand = below & ((gain >= 0.5 * self.full_step) | (tn == target))
+        rank = np.empty(self.nv, dtype=np.int64)
+        rank[np.lexsort((np.arange(self.nv), t))] = np.arange(self.nv)
+        i, j = self.edges[:, 0], self.edges[:, 1]
+        chosen = np.zeros(self.nv, dtype=bool)
+        alive = cand.copy()
+        while alive.any():
+            both = alive[i] & alive[j]
+            low = alive.copy()
+            low[np.where(rank[i] < rank[j], j, i)[both]] = False
+            chosen |= low
+            alive &= ~low
+            alive[j[low[i]]] = False
+            alive[i[low[j]]] = False
+        verts = np.flatnonzero(chosen)
+        return Batch(verts, t[verts].copy(), tn[verts])
 
     def commit(self, batch: Batch) -> None:
         """Advance the front by a pitched batch (after its tents were solved)."""
