@@ -258,8 +258,8 @@ class ASDGSolver(InterfaceTents):
         const = np.column_stack([mat, mat, np.zeros((ne, 2))])
         A = kern.tabulate("volume", X, const)
         B = kern.tabulate("front", X, const, np.full(ne, 3))
-        cprev = np.einsum("eab,ebc->eac", self.P[k], self.trace[cell]).reshape(ne, nd)
-        rhs = -np.einsum("eij,ej->ei", B, cprev)
+        cprev = (self.P[k] @ self.trace[cell]).reshape(ne, nd)
+        rhs = -(B @ cprev[:, :, None])[:, :, 0]
         A -= B
         # vertical facets: 1 = over edge (v, b) (opposite a), 2 = over edge (v, a)
         key = tent * self.nc + cell
@@ -297,7 +297,7 @@ class ASDGSolver(InterfaceTents):
         else:
             sol = self._solve_with_modes(tent, A, rhs, couple, itf, X, cell, cprev)
         c = sol.reshape(ne, self.nn, 5)
-        self.trace[cell] = np.einsum("eba,eac->ebc", self.Q[k], c)
+        self.trace[cell] = self.Q[k] @ c
         self.elements += ne
 
     def _neighbour_block(self, form: str, ii: np.ndarray, nb_cell: np.ndarray,
@@ -311,7 +311,9 @@ class ASDGSolver(InterfaceTents):
         if not np.array_equal(key[j], nbkey):
             raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
         E = self._extension(X[ii], X[j])
-        NE = np.einsum("exac,eab->exbc", N.reshape(-1, nd, nn, 5), E).reshape(-1, nd, nd)
+        # NE[x, b, c] = sum_a N[x, a, c] E[a, b], as one batched matmul
+        Nt = N.reshape(-1, nd, nn, 5).transpose(0, 1, 3, 2)  # (e, x, c, a)
+        NE = (Nt @ E[:, None]).transpose(0, 1, 3, 2).reshape(-1, nd, nd)
         return j, NE
 
     def _extension(self, Xi: np.ndarray, Xj: np.ndarray) -> np.ndarray:
@@ -333,7 +335,7 @@ class ASDGSolver(InterfaceTents):
         pts = phys.reshape(-1, 3)
         g = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
         g = g.T.reshape(X.shape[0], -1)
-        return np.einsum("eij,ej->ei", D, g)
+        return (D @ g[:, :, None])[:, :, 0]
 
     def _solve_tents(self, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
                      couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
