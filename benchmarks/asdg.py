@@ -1,4 +1,6 @@
-"""Cost of the aSDG solver per spacetime element against mesh size (issue 7, claim a).
+"""aSDG benchmarks (issue 7): cost per spacetime element, graded meshes, the study's problem.
+
+``--part cost`` (claim a): cost per spacetime element against mesh size.
 
 A plane P wave with exact data on every side (the ``plane-wave`` verification problem, in
 dimensionless units), structured and unstructured meshes of about 1e3 to 1e4 triangles,
@@ -8,10 +10,21 @@ spacetime elements (tetrahedra), the solve time (tent pitching + tabulation + de
 the error. A linear-cost method has a flat time per element and elements per unit simulated time
 proportional to the number of triangles.
 
-    python benchmarks/asdg.py [--quick] [--out benchmarks/results/asdg]
+``--part graded`` (claim b): the same plane wave on gmsh meshes graded toward the point
+(0.3, 0.4) (smallest element 1/50 of the largest, as next to a crack tip): aSDG p = 2 against
+DG-RK p = 2 (RK4, one global step set by the smallest element) and DG-slab (2, 2) (implicit,
+cfl 2 and 20 of the explicit limit): error and wall time on three meshes (written graded.json,
+graded.png).
 
-writes asdg.json and asdg.png. Timing varies on shared machines: each number is the minimum of
-the repeats, and the JSON keeps all repeats.
+``--part study`` (claim c): aSDG p = 1, 2 on the speed-accuracy study's plane-wave problem
+(the builtin ``plane-wave`` scene, the study's mesh sizes), plotted with the study's rows for
+the other methods from benchmarks/results/speed_accuracy/study.json (study.json, study.png).
+The study's second problem (a pressure front) needs pressure boundaries, not yet in aSDG.
+
+    python benchmarks/asdg.py [--part cost|graded|study|all] [--quick] [--out DIR]
+
+writes asdg.json and asdg.png (cost). Timing varies on shared machines: each cost number is
+the minimum of the repeats, and the JSON keeps all repeats.
 """
 
 from __future__ import annotations
@@ -94,28 +107,208 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--out", default="benchmarks/results/asdg")
-    ap.add_argument("--repeats", type=int, default=1)
-    args = ap.parse_args(argv)
-    sizes = QUICK if args.quick else TRIANGLES
+def graded_mesh(h_max: float, point: tuple[float, float] = (0.3, 0.4)):
+    """Unit square meshed by gmsh, element size h_max / 50 at ``point`` growing to h_max."""
+    import dolfinx.io.gmsh
+    import gmsh
+    from dolfinx import mesh as dmesh
+    from mpi4py import MPI
+
+    gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    model = gmsh.model
+    model.add("graded")
+    occ = model.occ
+    rect = occ.addRectangle(0, 0, 0, 1, 1)
+    pt = occ.addPoint(point[0], point[1], 0)
+    occ.fragment([(2, rect)], [(0, pt)])
+    occ.synchronize()
+    model.addPhysicalGroup(2, [s[1] for s in model.getEntities(2)], tag=1)
+    fd = model.mesh.field.add("Distance")
+    model.mesh.field.setNumbers(fd, "PointsList", [pt])
+    ft = model.mesh.field.add("Threshold")
+    model.mesh.field.setNumber(ft, "InField", fd)
+    model.mesh.field.setNumber(ft, "SizeMin", h_max / 50)
+    model.mesh.field.setNumber(ft, "SizeMax", h_max)
+    model.mesh.field.setNumber(ft, "DistMin", 0.0)
+    model.mesh.field.setNumber(ft, "DistMax", 0.3)
+    model.mesh.field.setAsBackgroundMesh(ft)
+    for opt, val in (("Mesh.MeshSizeExtendFromBoundary", 0), ("Mesh.MeshSizeFromPoints", 0),
+                     ("Mesh.MeshSizeFromCurvature", 0), ("Mesh.Algorithm", 6),
+                     ("Mesh.RandomSeed", 1)):
+        gmsh.option.setNumber(opt, val)
+    model.mesh.generate(2)
+    part = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
+    msh = dolfinx.io.gmsh.model_to_mesh(model, MPI.COMM_WORLD, 0, gdim=2, partitioner=part).mesh
+    gmsh.finalize()
+    return msh
+
+
+def graded_scene(p: int, method: str, cfl: float) -> dict:
+    t_end = 0.25
+    return validate({
+        "scene": {"name": f"graded-{method}", "t_end": t_end},
+        "geometry": {"h": 0.1, "mesh": "unstructured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "initial": {"kind": "plane-wave", "wave": "P", "angle": 30.0, "wavelength": 1.0},
+        "boundary": [{"side": s, "kind": "exact"} for s in ("left", "right", "bottom", "top")],
+        "numerics": {"method": method, "degree": p, "cfl": cfl, "q": p,
+                     "dt": t_end if method == "asdg" else 0.0},
+        "output": {"fields": False, "png": False},
+    })
+
+
+def run_graded(msh, label: str, p: int) -> dict:
+    import time
+
+    from fenics_rockfrac.asdg.solver import ASDGSolver
+    from fenics_rockfrac.problem import Elastodynamics
+    from fenics_rockfrac.run import choose_dt
+    from fenics_rockfrac.timestepping import ExplicitRK
+
+    method, cfl = {"aSDG": ("asdg", 0.9), "DG-RK": ("dg-rk", 0.5),
+                   "DG-slab cfl 2": ("dg-slab", 2.0), "DG-slab cfl 20": ("dg-slab", 20.0)}[label]
+    sc = graded_scene(p, method, cfl)
+    t_end = sc["scene"]["t_end"]
+    w0 = time.perf_counter()
+    pb = Elastodynamics(sc, mesh=msh)
+    out = {"method": label, "degree": p, "cells": pb.num_cells, "h_min": pb.h_min}
+    if method == "asdg":
+        s = ASDGSolver(pb, safety=cfl)
+        s.advance(t_end)
+        y = s.state()
+        out.update(tents=s.pitcher.tents, elements=s.elements)
+    else:
+        y = pb.initial_state()
+        dt, n = choose_dt(pb, t_end)
+        if method == "dg-rk":
+            integ = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs)
+        else:
+            from fenics_rockfrac.timestepping.slab import DGSlab
+
+            integ = DGSlab(pb, p, "direct")
+        for i in range(n):
+            integ.step(i * dt, y, dt)
+        out.update(steps=n, dt=dt, cell_updates=n * pb.num_cells)
+    out["wall_s"] = time.perf_counter() - w0
+    out["error"] = pb.error(y, t_end)
+    return out
+
+
+def part_graded(out: Path, quick: bool) -> None:
+    h_maxes = [0.2, 0.1] if quick else [0.2, 0.1, 0.07]
+    labels = ["aSDG", "DG-RK", "DG-slab cfl 2", "DG-slab cfl 20"]
+    rows = []
+    warm = graded_mesh(0.3)
+    for lab in labels:  # JIT warm-up, untimed
+        run_graded(warm, lab, 2)
+    for hm in h_maxes:
+        msh = graded_mesh(hm)
+        for lab in labels:
+            r = run_graded(msh, lab, 2)
+            r["h_max"] = hm
+            rows.append(r)
+            print(f"graded h_max={hm:<5g} {lab:15s} cells {r['cells']:6d} error "
+                  f"{r['error']:.3e}  {r['wall_s']:7.2f} s", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "graded.json").write_text(json.dumps({"quick": quick, "rows": rows}, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    for k, lab in enumerate(labels):
+        rr = [r for r in rows if r["method"] == lab]
+        ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr], "o-", color=f"C{k}",
+                  label=lab)
+    ax.set_xlabel("wall time (s), one core")
+    ax.set_ylabel("relative energy-norm error at t_end")
+    ax.set_title("plane P wave, p = 2, mesh graded 50:1 toward a point")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(out / "graded.png", dpi=110)
+    plt.close(fig)
+
+
+def part_study(out: Path, quick: bool) -> None:
+    from fenics_rockfrac.scene import load_scene
+
+    sizes = [0.25, 0.125] if quick else [0.25, 0.18, 0.125, 0.09]
+    rows = []
+    for p in (1, 2):
+        sets = ["numerics.method='asdg'", f"numerics.degree={p}", "numerics.cfl=0.9",
+                "numerics.dt=1", "output.fields=false", "output.png=false"]
+        run_asdg(load_scene("plane-wave", [*sets, "geometry.h=0.25"]), None, progress=False)
+        for h in sizes:
+            res = run_asdg(load_scene("plane-wave", [*sets, f"geometry.h={h}"]), None,
+                           progress=False)
+            r = {"problem": "plane-wave", "method": f"aSDG p={p}", "h": h,
+                 "error": res["error_energy_rel"], "wall_s": res["wall_s"],
+                 "cells": res["cells"], "dofs": res["dofs"], "steps": res["tents"]}
+            rows.append(r)
+            print(f"study plane-wave aSDG p={p} h={h:<6g} error {r['error']:.3e} "
+                  f"{r['wall_s']:.2f} s", flush=True)
+    ref = Path("benchmarks/results/speed_accuracy/study.json")
+    others = [r for r in json.loads(ref.read_text())["rows"] if r["problem"] == "plane-wave"]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "study.json").write_text(json.dumps({"quick": quick, "asdg": rows,
+                                                "reference": str(ref)}, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.8), constrained_layout=True)
+    labels = list(dict.fromkeys(r["method"] for r in others + rows))
+    for k, lab in enumerate(labels):
+        rr = sorted((r for r in others + rows if r["method"] == lab), key=lambda r: r["wall_s"])
+        ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr],
+                  "D-" if "aSDG" in lab else "o-", color=f"C{k % 10}", label=lab,
+                  lw=2 if "aSDG" in lab else 1)
+    ax.axhline(0.01, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("relative energy-norm error")
+    ax.set_title("plane-wave (speed-accuracy study) with aSDG")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.savefig(out / "study.png", dpi=110)
+    plt.close(fig)
+
+
+def part_cost(out: Path, quick: bool, repeats: int) -> None:
+    sizes = QUICK if quick else TRIANGLES
     rows = []
     for p in (1, 2):
         run_asdg(scene(sizes[0], p, "structured"), None, progress=False)  # JIT warm-up, untimed
         for mesh in ("structured", "unstructured"):
             for n in sizes:
-                r = measure(n, p, mesh, args.repeats)
+                r = measure(n, p, mesh, repeats)
                 rows.append(r)
                 print(f"p={p} {mesh:12s} cells {r['cells']:6d} tents {r['tents']:7d} elements "
                       f"{r['elements']:8d}  {r['solve_s']:7.2f} s  {r['us_per_element']:6.1f} "
                       f"us/element  error {r['error']:.2e}", flush=True)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "asdg.json").write_text(json.dumps({"quick": args.quick, "python": sys.version,
+    (out / "asdg.json").write_text(json.dumps({"quick": quick, "python": sys.version,
                                                "rows": rows}, indent=1))
     plot(rows, out / "asdg.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--part", default="all", choices=["cost", "graded", "study", "all"])
+    ap.add_argument("--out", default="benchmarks/results/asdg")
+    ap.add_argument("--repeats", type=int, default=1)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    if args.part in ("cost", "all"):
+        part_cost(out, args.quick, args.repeats)
+    if args.part in ("graded", "all"):
+        part_graded(out, args.quick)
+    if args.part in ("study", "all"):
+        part_study(out, args.quick)
     return 0
 
 
