@@ -52,6 +52,7 @@ __all__ = [
     "BOUNDARY_KINDS",
     "SpacetimeSpaces",
     "front_term",
+    "load_data_term",
     "slip_terms",
     "spacetime_forms",
     "split_state",
@@ -65,7 +66,7 @@ NCOMP = 5
 # sign s of the slip direction e_tau = s (-n_y, n_x) (interface slip only)
 NCONST = 8
 # Boundary kinds whose flux depends on the trace only (no data): their self term.
-BOUNDARY_KINDS = ("free", "absorbing", "symmetry")
+BOUNDARY_KINDS = ("free", "absorbing", "symmetry", "clamped")
 
 
 class SpacetimeSpaces:
@@ -148,6 +149,8 @@ def vertical_self_term(U: Any, W: Any, mat: MaterialFields, mat_m: MaterialField
         F = riemann.absorbing(s, v, mat.Z1, mat.Z2, n)
     elif kind == "symmetry":
         F = riemann.symmetry(s, v, mat.Z1, mat.Z2, n)
+    elif kind == "clamped":  # prescribed velocity V = 0 (the data part is velocity_data_term)
+        F = riemann.velocity(s, v, mat.Z1, mat.Z2, zero, n)
     else:
         raise ValueError(f"vertical facet kind {kind!r}: use 'bonded' or one of "
                          f"{', '.join(BOUNDARY_KINDS)}")
@@ -164,6 +167,23 @@ def vertical_neighbour_term(Um: Any, W: Any, mat: MaterialFields, mat_m: Materia
     zero = ufl.as_vector([0.0, 0.0])
     F = riemann.bonded(zero, ufl.dot(sigma_m, n), zero, v_m, mat.Z1, mat.Z2, mat_m.Z1,
                        mat_m.Z2, n)
+    return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
+
+
+def load_data_term(G: Any, W: Any, mat: MaterialFields, N: Any, kind: str) -> Any:
+    """The data part of a prescribed traction S or velocity V (in G's first two components).
+
+    Traction: t* = S, v* = v + (S - s)/Z per component; velocity: t* = s + Z (V - v), v* = V;
+    both affine, so flux = self part (U; "free" or "clamped") + this part (S or V alone).
+    """
+    n = _vertical_normal(N)
+    w, tau = split_state(W)
+    zero = ufl.as_vector([0.0, 0.0])
+    data = ufl.as_vector([G[0], G[1]])
+    if kind == "traction":
+        F = riemann.traction(zero, zero, mat.Z1, mat.Z2, data, n)
+    else:
+        F = riemann.velocity(zero, zero, mat.Z1, mat.Z2, data, n)
     return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
 
 
@@ -201,6 +221,8 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
         "vertical:bonded", "vertical:free", "vertical:absorbing", "vertical:symmetry"
         (exterior facet, own trace), "vertical:neighbour" (trial: the neighbour's state in
         this tetrahedron's basis), "vertical:data" (trial: exterior data in DG P_{p+1}),
+        "vertical:traction-data" and "vertical:velocity-data" (trial: a prescribed traction or
+        velocity in DG P_{p+1}, first two components),
         "interface:slip" and "interface:slip-neighbour" (contact-slip, own and neighbour).
     """
     sp = SpacetimeSpaces(degree)
@@ -219,4 +241,6 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
     out["interface:slip"], out["interface:slip-neighbour"] = own * ds, other * ds
     dsd = ufl.Measure("ds", sp.domain, metadata={"quadrature_degree": 2 * degree + 1})
     out["vertical:data"] = vertical_neighbour_term(G, W, mat, mat, N) * dsd
+    for kind in ("traction", "velocity"):
+        out[f"vertical:{kind}-data"] = load_data_term(G, W, mat, N, kind) * dsd
     return out

@@ -122,8 +122,11 @@ def test_result_independent_of_tent_order():
 def test_bad_input_gets_one_line_errors():
     with pytest.raises(SceneError, match="fraction of the causal front slope"):
         _scene(numerics={"cfl": 1.0})
-    with pytest.raises(SceneError, match="supports"):
-        _scene(boundary=[{"side": "left", "kind": "velocity", "value": [1.0, 0.0]}])
+    with pytest.raises(SceneError, match="source"):
+        _scene(source=[{"kind": "point-force", "x": [0.5, 0.5], "radius": 0.05,
+                        "force": [1.0, 0.0]}])
+    with pytest.raises(SceneError, match="D = 1"):
+        _scene(interface=[{"segment": [0.5, 0.0, 0.5, 1.0], "D": 0.5}])
     pb = Elastodynamics(_scene())
     with pytest.raises(ValueError, match="mode"):
         ASDGSolver(pb).advance(0.1, mode="fast")
@@ -178,3 +181,40 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     assert pr.series("right-face", "vx")[-1] == pytest.approx(v0, rel=0.02)
     e = res["energies"]
     assert 0 < e["dissipated"] < 0.06 * e["initial"]  # upwind loss at the fronts, p = 1
+
+
+def test_pressure_front_resolved_and_converging():
+    """The speed-accuracy study's pressure front (pressure top, symmetry sides, absorbing
+    bottom): the error against the exact 1D front falls with h, without ringing."""
+    from mpi4py import MPI
+
+    from fenics_rockfrac.study import run_front
+
+    num = {"method": "asdg", "degree": 1, "cfl": 0.9}
+    coarse = run_front(num, 0.01, MPI.COMM_WORLD)
+    fine = run_front(num, 0.005, MPI.COMM_WORLD)
+    assert fine["error"] < 0.7 * coarse["error"]
+    assert 0.0 <= fine["overshoot"] < 0.05
+
+
+def test_velocity_driven_bar_carries_minus_z_v0():
+    """A velocity V0 pushed into a 1D strip (symmetry top and bottom) sends sigma_xx = -Z V0."""
+    from fenics_rockfrac.material import Material
+
+    sc = validate({
+        "scene": {"name": "push", "t_end": 0.5},
+        "geometry": {"width": 1.0, "height": 0.1, "h": 0.05, "mesh": "structured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "boundary": [{"side": "left", "kind": "velocity", "value": [0.01, 0.0]},
+                     {"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"},
+                     {"side": "right", "kind": "absorbing"}],
+        "numerics": {"method": "asdg", "degree": 1, "cfl": 0.9, "dt": 0.5},
+        "probes": [{"name": "behind", "x": [0.2, 0.05]}, {"name": "ahead", "x": [0.9, 0.05]}],
+        "output": {"fields": False, "png": False},
+    })
+    res = run_asdg(sc, None, progress=False)
+    m = Material.from_young(1.0, 0.25, 1.0)
+    pr = res["_probes"]
+    assert pr.series("behind", "sxx")[-1] == pytest.approx(-m.Z_1 * 0.01, rel=0.02)
+    assert pr.series("behind", "vx")[-1] == pytest.approx(0.01, rel=0.02)
+    assert abs(pr.series("ahead", "sxx")[-1]) < 1e-3 * m.Z_1 * 0.01  # the front is at 0.55

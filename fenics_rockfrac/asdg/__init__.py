@@ -9,6 +9,7 @@ tent by tent and :mod:`~fenics_rockfrac.asdg.run` runs a scene (``numerics.metho
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher, front_gradient
 
 # Boundary kinds the aSDG solver supports ('exact': bonded to an exterior state).
-SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact")
+SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact", "traction", "pressure",
+                        "velocity")
 
 __all__ = ["SUPPORTED_BOUNDARIES", "Batch", "TentPitcher", "front_gradient"]

@@ -57,12 +57,9 @@ class InterfaceTents:
             out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
                                                           tent, key, srt, X, cmk, fa)[1]
         # geometry: outward spatial normal of the facet, and both bases at its points
-        v = X[ii, 0, :2]
-        w, opp = (X[ii, 2, :2], X[ii, 1, :2]) if f == 1 else (X[ii, 1, :2], X[ii, 2, :2])
-        e = w - v
-        n = np.column_stack([e[:, 1], -e[:, 0]]) / np.linalg.norm(e, axis=1)[:, None]
-        n[np.einsum("ij,ij->i", n, opp - v) > 0] *= -1
-        out["n"] = n
+        from fenics_rockfrac.asdg.solver import facet_normal
+
+        out["n"] = facet_normal(X[ii], f)
         R = _FACET_POINTS[f]
         out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
         Xi, Xj = X[ii], X[out["j"]]

@@ -127,7 +127,7 @@ class ElementKernels:
             (n, rows, cols) matrices (rows: test dofs, node-major, 5 components per node).
         """
         n = coords.shape[0]
-        cols = 5 * self.nn_data if name == "vertical:data" else self.nd
+        cols = 5 * self.nn_data if name.endswith("data") else self.nd
         out = np.empty((n, self.nd, cols))
         if n == 0:
             return out

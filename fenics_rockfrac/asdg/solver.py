@@ -38,6 +38,21 @@ __all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
 Exterior = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
+# the trace-only part of each boundary kind's flux (the rest is data: exterior state or load)
+SELF_FORM = {"exact": "vertical:absorbing", "traction": "vertical:free",
+             "pressure": "vertical:free", "velocity": "vertical:clamped"}
+
+
+def facet_normal(X: np.ndarray, f: int) -> np.ndarray:
+    """Outward unit spatial normal of vertical facet f (1: over edge v-b, 2: v-a) of tets X."""
+    v = X[:, 0, :2]
+    w, opp = (X[:, 2, :2], X[:, 1, :2]) if f == 1 else (X[:, 1, :2], X[:, 2, :2])
+    e = w - v
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.linalg.norm(e, axis=1)[:, None]
+    n[np.einsum("ij,ij->i", n, opp - v) > 0] *= -1
+    return n
+
+
 def plane_wave_exterior(pb: Any) -> Exterior:
     """The scene's plane wave as exterior data: (x (2, n), t (n,)) -> (5, n)."""
     from fenics_rockfrac.exact import plane_wave
@@ -142,6 +157,7 @@ class ASDGSolver(InterfaceTents):
         msh.topology.create_connectivity(2, 1)
         f2c, c2f = msh.topology.connectivity(1, 2), msh.topology.connectivity(2, 1)
         self.kind = np.full((nc, 3), "", dtype=object)
+        self.part = np.full((nc, 3), -1, dtype=np.int64)  # boundary part index (-1: free)
         tags = self.pb.facet_tags
         for facet, tag in zip(tags.indices, tags.values, strict=True):
             cs = f2c.links(facet)
@@ -150,6 +166,8 @@ class ASDGSolver(InterfaceTents):
             cell = int(cs[0])
             lf = int(np.flatnonzero(c2f.links(cell) == facet)[0])
             self.kind[cell, lf] = kinds[int(tag)]
+            if int(tag) != FREE_TAG:
+                self.part[cell, lf] = int(tag) - 1
         bnd = self.across < 0
         if np.any(self.kind[bnd] == ""):
             raise RuntimeError("aSDG: a boundary edge has no boundary kind")
@@ -280,10 +298,13 @@ class ASDGSolver(InterfaceTents):
                     (kd, np.flatnonzero(~inner & (kind == kd))) for kd in SUPPORTED_BOUNDARIES]:
                 if sel.size == 0:
                     continue
-                form = "vertical:absorbing" if name == "exact" else f"vertical:{name}"
-                A[sel] += kern.tabulate(form, X[sel], cm[sel], fa[sel])
+                A[sel] += kern.tabulate(SELF_FORM.get(name, f"vertical:{name}"), X[sel], cm[sel],
+                                        fa[sel])
                 if name == "exact":
                     rhs[sel] -= self._data_term(X[sel], cm[sel], fa[sel])
+                elif name in ("traction", "pressure", "velocity"):
+                    rhs[sel] -= self._load_term(X[sel], cm[sel], f, self.part[cell[sel], lf[sel]],
+                                                name)
             if ii.size:
                 j, NE = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key, srt,
                                               X, cm, fa)
@@ -336,6 +357,31 @@ class ASDGSolver(InterfaceTents):
         g = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
         g = g.T.reshape(X.shape[0], -1)
         return (D @ g[:, :, None])[:, :, 0]
+
+    def _load_term(self, X: np.ndarray, const: np.ndarray, f: int, parts: np.ndarray,
+                   kind: str) -> np.ndarray:
+        """The prescribed traction's (pressure's, velocity's) part of the boundary flux."""
+        n = facet_normal(X, f)
+        J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
+        phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
+        t = phys[:, :, 2]
+        data = np.zeros((X.shape[0], self.X_data.shape[0], 5))
+        for part in np.unique(parts):
+            sel = parts == part
+            P = self.pb.parts[int(part)]
+            b = self.pb.scene["boundary"][P.index]
+            g = np.vectorize(P.g)(t[sel])[..., None]  # (ns, nq, 1)
+            if kind == "pressure":
+                val = -g * float(b["pressure"]) * n[sel][:, None, :]
+            else:
+                val = g * np.array([float(c) for c in b["value"]])
+                if kind == "traction" and P.gp is not None:
+                    gp = np.vectorize(P.gp)(t[sel])[..., None]
+                    val = val - gp * float(b["pressure"]) * n[sel][:, None, :]
+            data[sel, :, :2] = val
+        form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
+        D = self.kern.tabulate(form, X, const, np.full(X.shape[0], f))
+        return (D @ data.reshape(X.shape[0], -1)[:, :, None])[:, :, 0]
 
     def _solve_tents(self, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
                      couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
