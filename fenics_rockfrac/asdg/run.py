@@ -2,7 +2,8 @@
 
 The front is made flat at the output times (numerics.dt apart when given, else 20 equal
 intervals): there the per-triangle traces are a DG state, from which the energies, the probes,
-the error against an exact solution and the final figure come exactly as for DG-RK.
+the fields (output.fields: fields.bp at every output time), the error against an exact
+solution and the final figure come exactly as for DG-RK.
 numerics.cfl is the pitcher's safety factor: the fraction (< 1) of the causal front slope.
 """
 
@@ -68,6 +69,12 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     open_bc = bool(kinds & {"absorbing", "exact"})
     rows = [(0.0, kin0, str0, 0.0, math.nan if open_bc else 0.0, 0.0)]
     probes.record(0.0)
+    writer = None
+    if outdir is not None and scene["output"]["fields"]:  # fields at every flat-front time
+        from fenics_rockfrac.io import FieldWriter
+
+        writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
+        writer.write(0.0)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -91,6 +98,8 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             rows.append((t, kin, strain, 0.0, math.nan if open_bc else 0.0,
                          (kin0 + str0) - (kin + strain)))
             probes.record(t)
+            if writer is not None:
+                writer.write(t)
             if bar is not None:
                 bar.update(1)
         status = "completed"
@@ -100,6 +109,8 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     finally:
         if bar is not None:
             bar.close()
+        if writer is not None:
+            writer.close()
         kin, strain = pb.energies(y)
         n_el = solver.elements
         summary: dict[str, Any] = {
