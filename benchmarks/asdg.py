@@ -16,10 +16,10 @@ DG-RK p = 2 (RK4, one global step set by the smallest element) and DG-slab (2, 2
 cfl 2 and 20 of the explicit limit): error and wall time on three meshes (written graded.json,
 graded.png).
 
-``--part study`` (claim c): aSDG p = 1, 2 on the speed-accuracy study's plane-wave problem
-(the builtin ``plane-wave`` scene, the study's mesh sizes), plotted with the study's rows for
-the other methods from benchmarks/results/speed_accuracy/study.json (study.json, study.png).
-The study's second problem (a pressure front) needs pressure boundaries, not yet in aSDG.
+``--part study`` (claim c): the aSDG rows of the speed-accuracy study (fenics_rockfrac.study:
+plane wave and pressure front, the study's mesh sizes), plotted with the study's rows for the
+other methods from benchmarks/results/speed_accuracy/study.json (study.json, study.png), so
+that the whole study need not be rerun.
 
     python benchmarks/asdg.py [--part cost|graded|study|all] [--quick] [--out DIR]
 
@@ -233,25 +233,25 @@ def part_graded(out: Path, quick: bool) -> None:
 
 
 def part_study(out: Path, quick: bool) -> None:
-    from fenics_rockfrac.scene import load_scene
+    from mpi4py import MPI
 
-    sizes = [0.25, 0.125] if quick else [0.25, 0.18, 0.125, 0.09]
+    from fenics_rockfrac.study import METHODS, QUICK, SIZES, run_front, run_plane_wave
+
+    sizes = QUICK if quick else SIZES
     rows = []
-    for p in (1, 2):
-        sets = ["numerics.method='asdg'", f"numerics.degree={p}", "numerics.cfl=0.9",
-                "numerics.dt=1", "output.fields=false", "output.png=false"]
-        run_asdg(load_scene("plane-wave", [*sets, "geometry.h=0.25"]), None, progress=False)
-        for h in sizes:
-            res = run_asdg(load_scene("plane-wave", [*sets, f"geometry.h={h}"]), None,
-                           progress=False)
-            r = {"problem": "plane-wave", "method": f"aSDG p={p}", "h": h,
-                 "error": res["error_energy_rel"], "wall_s": res["wall_s"],
-                 "cells": res["cells"], "dofs": res["dofs"], "steps": res["tents"]}
-            rows.append(r)
-            print(f"study plane-wave aSDG p={p} h={h:<6g} error {r['error']:.3e} "
-                  f"{r['wall_s']:.2f} s", flush=True)
+    for problem, runner in (("plane-wave", run_plane_wave), ("front", run_front)):
+        for label, num in METHODS:
+            if "aSDG" not in label:
+                continue
+            runner(num, sizes[problem][0], MPI.COMM_WORLD)  # JIT warm-up, untimed
+            for h in sizes[problem]:
+                r = runner(num, h, MPI.COMM_WORLD)
+                r.update({"problem": problem, "method": label, "h": h})
+                rows.append(r)
+                print(f"study {problem:10s} {label} h={h:<7g} error {r['error']:.3e} "
+                      f"{r['wall_s']:.2f} s", flush=True)
     ref = Path("benchmarks/results/speed_accuracy/study.json")
-    others = [r for r in json.loads(ref.read_text())["rows"] if r["problem"] == "plane-wave"]
+    others = [r for r in json.loads(ref.read_text())["rows"] if "aSDG" not in r["method"]]
     out.mkdir(parents=True, exist_ok=True)
     (out / "study.json").write_text(json.dumps({"quick": quick, "asdg": rows,
                                                 "reference": str(ref)}, indent=1))
@@ -260,19 +260,23 @@ def part_study(out: Path, quick: bool) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.8), constrained_layout=True)
-    labels = list(dict.fromkeys(r["method"] for r in others + rows))
-    for k, lab in enumerate(labels):
-        rr = sorted((r for r in others + rows if r["method"] == lab), key=lambda r: r["wall_s"])
-        ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr],
-                  "D-" if "aSDG" in lab else "o-", color=f"C{k % 10}", label=lab,
-                  lw=2 if "aSDG" in lab else 1)
-    ax.axhline(0.01, color="k", lw=0.6, ls=":")
-    ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("relative energy-norm error")
-    ax.set_title("plane-wave (speed-accuracy study) with aSDG")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    labels = [lab for lab, _ in METHODS]
+    for ax, problem in zip(axes, ("plane-wave", "front"), strict=True):
+        for k, lab in enumerate(labels):
+            rr = sorted((r for r in others + rows if r["method"] == lab
+                         and r["problem"] == problem), key=lambda r: r["wall_s"])
+            if rr:
+                ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr],
+                          "D-" if "aSDG" in lab else "o-", color=f"C{k % 10}", label=lab,
+                          lw=2 if "aSDG" in lab else 1)
+        ax.axhline(0.01, color="k", lw=0.6, ls=":")
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("relative energy-norm error" if problem == "plane-wave"
+                      else "RMS stress error / p")
+        ax.set_title(f"{problem}: study rows + aSDG")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
     fig.savefig(out / "study.png", dpi=110)
     plt.close(fig)
 

@@ -4,8 +4,9 @@ Problems: the plane P wave (exact solution everywhere; relative energy-norm erro
 and the ``front`` scene (a 2 us ramp-and-hold pressure front in a 1D column; error of the
 stress profile along the column against the exact 1D front, and the overshoot). Methods:
 CG-Newmark P1/P2 (average acceleration), DG-RK p = 1, 2, 3 (RK4), DG-slab (p, q) = (1, 1),
-(2, 2), (3, 3); each on several mesh sizes. ``rockfrac bench`` runs it; ``--quick`` a reduced
-version (fewer sizes). Writes results JSON, a log-log PNG and a Markdown table.
+(2, 2), (3, 3), aSDG p = 1, 2 (tent pitching); each on several mesh sizes. ``rockfrac bench``
+runs it; ``--quick`` a reduced version (fewer sizes). Writes results JSON, a log-log PNG and a
+Markdown table.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ METHODS: list[tuple[str, dict[str, Any]]] = [
     ("DG-slab (1,1)", {"method": "dg-slab", "degree": 1, "q": 1, "cfl": 2.0}),
     ("DG-slab (2,2)", {"method": "dg-slab", "degree": 2, "q": 2, "cfl": 2.0}),
     ("DG-slab (3,3)", {"method": "dg-slab", "degree": 3, "q": 3, "cfl": 2.0}),
+    # aSDG: cfl is the tent pitcher's fraction of the causal front slope
+    ("aSDG p=1", {"method": "asdg", "degree": 1, "cfl": 0.9}),
+    ("aSDG p=2", {"method": "asdg", "degree": 2, "cfl": 0.9}),
 ]
 
 SIZES = {"plane-wave": [0.25, 0.18, 0.125, 0.09], "front": [0.01, 0.007, 0.005, 0.0035]}
