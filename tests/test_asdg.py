@@ -81,6 +81,12 @@ def test_energy_never_increases_without_load(sides):
     assert total[-1] < total[0]
     if sides == "free":  # the upwind loss: present, but the pulse is still there
         assert total[-1] > 0.5 * total[0]
+        assert np.all(hist[:, 4] == 0.0)
+    else:  # the pulse leaves through the absorbing side: radiated, not dissipated
+        assert hist[-1, 4] < -0.3 * total[0]
+    # what the boundary fluxes do not explain is the upwind dissipation: >= 0, never decreasing
+    assert np.all(np.diff(hist[:, 5]) >= -1e-13 * total[0])
+    assert 0 < hist[-1, 5] < 0.2 * total[0]
 
 
 def test_uniform_state_preserved_to_round_off():
@@ -218,3 +224,8 @@ def test_velocity_driven_bar_carries_minus_z_v0():
     assert pr.series("behind", "sxx")[-1] == pytest.approx(-m.Z_1 * 0.01, rel=0.02)
     assert pr.series("behind", "vx")[-1] == pytest.approx(0.01, rel=0.02)
     assert abs(pr.series("ahead", "sxx")[-1]) < 1e-3 * m.Z_1 * 0.01  # the front is at 0.55
+    # the piston's work: traction Z V0 times V0 over the side (height 0.1) for t = 0.5
+    e = res["energies"]
+    assert e["work"] == pytest.approx(m.Z_1 * 0.01**2 * 0.1 * 0.5, rel=0.01)
+    assert e["total"] == pytest.approx(e["work"], rel=0.05)  # less the front's upwind loss
+    assert e["radiated"] == pytest.approx(0.0, abs=1e-9 * e["work"])  # nothing reached x = 1

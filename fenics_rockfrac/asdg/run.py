@@ -66,8 +66,7 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     views.update(y)
     kin0, str0 = pb.energies(y)
     kinds = {part.kind for part, n in zip(pb.parts, pb._part_counts[:-1], strict=True) if n}
-    open_bc = bool(kinds & {"absorbing", "exact"})
-    rows = [(0.0, kin0, str0, 0.0, math.nan if open_bc else 0.0, 0.0)]
+    rows = [(0.0, kin0, str0, 0.0, 0.0, 0.0)]
     probes.record(0.0)
     writer = None
     if outdir is not None and scene["output"]["fields"]:  # fields at every flat-front time
@@ -93,10 +92,9 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             kin, strain = pb.energies(y)
             if not math.isfinite(kin + strain):
                 raise FloatingPointError(f"non-finite energy at t = {t:.6g} s")
-            # without boundary fluxes the loss is the upwind dissipation; with open boundaries
-            # the net boundary flux is not separated from it
-            rows.append((t, kin, strain, 0.0, math.nan if open_bc else 0.0,
-                         (kin0 + str0) - (kin + strain)))
+            # what the boundary fluxes do not account for is the upwind dissipation
+            rows.append((t, kin, strain, solver.work, solver.radiated,
+                         (kin0 + str0) + solver.work + solver.radiated - (kin + strain)))
             probes.record(t)
             if writer is not None:
                 writer.write(t)
@@ -120,9 +118,10 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             "spacetime_elements": n_el, "safety": float(num["cfl"]), "cells": pb.num_cells,
             "dofs": pb.num_dofs, "degree": pb.degree, "ranks": comm.size, "h_min": pb.h_min,
             "energies": {"kinetic": kin, "strain": strain, "total": kin + strain,
-                         "initial": kin0 + str0, "work": 0.0,
-                         "radiated": math.nan if open_bc else 0.0,
-                         "dissipated": (kin0 + str0) - (kin + strain)},
+                         "initial": kin0 + str0, "work": solver.work,
+                         "radiated": solver.radiated,
+                         "dissipated": (kin0 + str0) + solver.work + solver.radiated
+                         - (kin + strain)},
             "solve_s": solve_s,
             "us_per_element": 1e6 * solve_s / n_el if n_el else math.nan,
             "model": ["spacetime:volume", "spacetime:front", "spacetime:vertical:bonded",

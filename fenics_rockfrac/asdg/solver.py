@@ -30,6 +30,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.contact import InterfaceTents
+from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 
@@ -70,7 +71,7 @@ def plane_wave_exterior(pb: Any) -> Exterior:
     return ext
 
 
-class ASDGSolver(InterfaceTents):
+class ASDGSolver(InterfaceTents, BoundaryPower):
     """Tent-by-tent spacetime DG for the (serial) problem of an :class:`Elastodynamics`.
 
     Args:
@@ -109,6 +110,9 @@ class ASDGSolver(InterfaceTents):
         self._layout()
         self.trace = self.from_state(pb.initial_state())
         self.elements = 0
+        self.work = 0.0  # energy put in by loads, and by exact/absorbing boundaries (radiated)
+        self.radiated = 0.0
+        self._cache: dict[Any, Any] = {}
 
     # --- set-up ---------------------------------------------------------------------------
     def _reference(self, p: int) -> None:
@@ -284,6 +288,7 @@ class ASDGSolver(InterfaceTents):
         srt = np.argsort(key)
         couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         itf: list[dict[str, np.ndarray]] = []
+        bnd: list[tuple[int, str, np.ndarray, np.ndarray]] = []
         for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
             nb_cell = self.across[cell, lf]
             kind = self.kind[cell, lf]
@@ -305,6 +310,8 @@ class ASDGSolver(InterfaceTents):
                 elif name in ("traction", "pressure", "velocity"):
                     rhs[sel] -= self._load_term(X[sel], cm[sel], f, self.part[cell[sel], lf[sel]],
                                                 name)
+                if name != "bonded":
+                    bnd.append((f, name, sel, self.part[cell[sel], lf[sel]]))
             if ii.size:
                 j, NE = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key, srt,
                                               X, cm, fa)
@@ -320,6 +327,12 @@ class ASDGSolver(InterfaceTents):
         c = sol.reshape(ne, self.nn, 5)
         self.trace[cell] = self.Q[k] @ c
         self.elements += ne
+        for f, name, sel, parts in bnd:
+            e = self._boundary_power(X[sel], sol[sel], cell[sel], f, name, parts)
+            if name in ("absorbing", "exact"):
+                self.radiated += e
+            else:
+                self.work += e
 
     def _neighbour_block(self, form: str, ii: np.ndarray, nb_cell: np.ndarray,
                          tent: np.ndarray, key: np.ndarray, srt: np.ndarray, X: np.ndarray,
@@ -364,21 +377,8 @@ class ASDGSolver(InterfaceTents):
         n = facet_normal(X, f)
         J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
         phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
-        t = phys[:, :, 2]
         data = np.zeros((X.shape[0], self.X_data.shape[0], 5))
-        for part in np.unique(parts):
-            sel = parts == part
-            P = self.pb.parts[int(part)]
-            b = self.pb.scene["boundary"][P.index]
-            g = np.vectorize(P.g)(t[sel])[..., None]  # (ns, nq, 1)
-            if kind == "pressure":
-                val = -g * float(b["pressure"]) * n[sel][:, None, :]
-            else:
-                val = g * np.array([float(c) for c in b["value"]])
-                if kind == "traction" and P.gp is not None:
-                    gp = np.vectorize(P.gp)(t[sel])[..., None]
-                    val = val - gp * float(b["pressure"]) * n[sel][:, None, :]
-            data[sel, :, :2] = val
+        data[:, :, :2] = load_values(self.pb, phys, n, parts, kind)
         form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
         D = self.kern.tabulate(form, X, const, np.full(X.shape[0], f))
         return (D @ data.reshape(X.shape[0], -1)[:, :, None])[:, :, 0]

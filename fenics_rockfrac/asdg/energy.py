@@ -1,0 +1,108 @@
+"""Energy through the boundary of the tents: load work and radiated energy.
+
+On a vertical boundary facet the spacetime area element is ds dt, so the energy the boundary
+flux puts into the body is the facet integral of t* . v* (the flux's traction with the outward
+normal, times its velocity), evaluated with the same functions of
+:mod:`fenics_rockfrac.interface.riemann` as the flux itself, at Gauss points of the facet
+(degree 2p + 2). As in the other methods, loads (traction, pressure, velocity) count as work
+and absorbing and exterior-state ('exact') boundaries as radiated energy; free and symmetry
+boundaries carry no power. What the front lost beyond that is the upwind dissipation.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import basix
+import numpy as np
+
+from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.interface import riemann
+
+__all__ = ["BoundaryPower", "load_values"]
+
+_FACET_VERTS = {1: (0, 2, 3), 2: (0, 1, 3)}
+_REF = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def load_values(pb: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
+                kind: str) -> np.ndarray:
+    """Prescribed traction (traction, pressure) or velocity at points (ne, nq, 3) of facets.
+
+    Returns:
+        (ne, nq, 2).
+    """
+    t = pts[:, :, 2]
+    out = np.zeros((*t.shape, 2))
+    for part in np.unique(parts):
+        sel = parts == part
+        P = pb.parts[int(part)]
+        b = pb.scene["boundary"][P.index]
+        g = np.vectorize(P.g)(t[sel])[..., None]  # (ns, nq, 1)
+        if kind == "pressure":
+            val = -g * float(b["pressure"]) * n[sel][:, None, :]
+        else:
+            val = g * np.array([float(c) for c in b["value"]])
+            if kind == "traction" and P.gp is not None:
+                gp = np.vectorize(P.gp)(t[sel])[..., None]
+                val = val - gp * float(b["pressure"]) * n[sel][:, None, :]
+        out[sel] = val
+    return out
+
+
+class BoundaryPower:
+    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: work and radiated energy."""
+
+    def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gauss points (reference triangle), weights and the tet basis at them, facet f."""
+        key = ("rule", f)
+        if key not in self._cache:
+            xi, w = basix.make_quadrature(basix.CellType.triangle, 2 * self.p + 2)
+            V = _REF[list(_FACET_VERTS[f])]
+            X = V[0] + xi[:, :1] * (V[1] - V[0]) + xi[:, 1:] * (V[2] - V[0])
+            self._cache[key] = (xi, w, tabulate_reference("tetrahedron", self.p, X))
+        return self._cache[key]
+
+    def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray, f: int,
+                        kind: str, parts: np.ndarray) -> float:
+        """Energy into the body through facets f (kind) of tetrahedra X with states sol."""
+        from fenics_rockfrac.asdg.solver import facet_normal
+
+        if kind in ("free", "symmetry") or X.shape[0] == 0:
+            return 0.0
+        xi, w, tab = self._facet_rule(f)
+        Y = X[:, list(_FACET_VERTS[f]), :]  # (ne, 3, 3) facet vertices
+        e1, e2 = Y[:, 1] - Y[:, 0], Y[:, 2] - Y[:, 0]
+        area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+        pts = Y[:, :1] + xi[None, :, :1] * e1[:, None] + xi[None, :, 1:] * e2[:, None]
+        U = np.einsum("qa,eac->eqc", tab, sol.reshape(-1, self.nn, 5))  # (ne, nq, 5)
+        n = facet_normal(X, f)
+        nv = np.broadcast_to(n.T[:, :, None], (2, n.shape[0], xi.shape[0]))
+        m = self.material[cell]
+        Z1 = np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None]
+        Z2 = np.sqrt(m[:, 0] * m[:, 2])[:, None]
+
+        def traction(V: np.ndarray) -> np.ndarray:
+            return np.array([V[..., 2] * nv[0] + V[..., 4] * nv[1],
+                             V[..., 4] * nv[0] + V[..., 3] * nv[1]])
+
+        s, v = traction(U), np.moveaxis(U[..., :2], -1, 0)
+        if kind == "absorbing":
+            F = riemann.absorbing(s, v, Z1, Z2, nv)
+        elif kind == "exact":
+            if self.exterior is None:
+                from fenics_rockfrac.asdg.solver import plane_wave_exterior
+
+                self.exterior = plane_wave_exterior(self.pb)
+            q = pts.reshape(-1, 3)
+            E = self.exterior(q[:, :2].T, q[:, 2]).T.reshape(*pts.shape[:2], 5)
+            F = riemann.exterior_state(s, v, Z1, Z2, traction(E), np.moveaxis(E[..., :2], -1, 0),
+                                       nv)
+        else:
+            data = np.moveaxis(load_values(self.pb, pts, n, parts, kind), -1, 0)
+            if kind == "velocity":
+                F = riemann.velocity(s, v, Z1, Z2, data, nv)
+            else:
+                F = riemann.traction(s, v, Z1, Z2, data, nv)
+        power = F.s[0] * F.v_plus[0] + F.s[1] * F.v_plus[1]  # (ne, nq)
+        return float(np.sum(power * w[None, :] * (2 * area)[:, None]))
