@@ -1,8 +1,7 @@
 """Tent pitching on a triangle mesh (2D space x time).
 
 Every vertex carries a time t_v (the advancing front is the piecewise-linear function with
-these vertex values). A vertex that is a strict local minimum (ties broken by vertex index) is
-pitched: its time rises to
+these vertex values). A pitched vertex's time rises to
 
     t_new = min(target, min over triangles K of its patch, vertices w of K other than v, of
                 t_w + R H_K),      R = safety / c_max,
@@ -10,17 +9,17 @@ pitched: its time rises to
 with H_K the smallest altitude of K. The front then satisfies the cone condition |grad t| <= R
 on every triangle, for every triangulation: if |t_i - t_j| <= R H_K for all vertex pairs of K,
 the affine front on K has gradient sum_i (t_i - t_0) grad(phi_i), whose largest norm over that
-hexagon of differences is R H_K max_i |grad phi_i| = R. Pitching v keeps the invariant (v is a
-minimum, so t_w - t_new < t_w - t_v), and t_new >= t_v + min(target - t_v, R H_K): every pitch
-progresses, so every vertex reaches the target (an output time or t_end) in finitely many
-steps, and no vertex ever passes it.
+hexagon of differences is R H_K max_i |grad phi_i| = R. Raising v to t_new > t_v keeps that
+invariant (t_new - t_w <= R H_K by the rule, and t_w - t_new < t_w - t_v <= R H_K), minimum or
+not. A local minimum always rises, t_new >= t_v + min(target - t_v, R H_K), so the front
+progresses; every vertex reaches the target (an output time or t_end) in finitely many steps,
+and none ever passes it.
 
-The rule keeps the cone condition for any vertex it raises, minimum or not; minima only make
-progress certain. A batch is therefore a maximal independent set (taken in time order) of the
-vertices that can rise by at least half of their full causal step, which contains every local
-minimum. The tent at v is one spacetime tetrahedron per triangle (v, a, b) of its patch:
-(v, t_v), (a, t_a), (b, t_b), (v, t_new). Two tents are independent when their patches share no
-triangle, i.e. when their vertices are not neighbours.
+A batch is a maximal independent set (taken in time order) of the vertices that can rise by at
+least half of their full causal step R min_K H_K (or reach the target); it contains the lowest
+vertex, so every batch progresses. The tent at v is one spacetime tetrahedron per triangle
+(v, a, b) of its patch: (v, t_v), (a, t_a), (b, t_b), (v, t_new). Two tents are independent
+when their patches share no triangle, i.e. when their vertices are not neighbours.
 """
 
 from __future__ import annotations
@@ -106,21 +105,6 @@ class TentPitcher:
         self.patch_cell = order // 3
         self.patch_local = order % 3
         self.tents = 0
-
-    def local_minima(self, target: float) -> np.ndarray:
-        """Vertices below ``target`` whose (time, index) is below every neighbour's."""
-        t = self.t
-        ok = t < target
-        i, j = self.edges[:, 0], self.edges[:, 1]
-        i_first = (t[i] < t[j]) | ((t[i] == t[j]) & (i < j))
-        ok[np.where(i_first, j, i)] = False
-        return np.flatnonzero(ok)
-
-    def heights(self, verts: np.ndarray, target: float) -> np.ndarray:
-        """The causal new times of vertices (each a local minimum), capped at ``target``."""
-        tn = np.full(self.nv, float(target))
-        np.minimum.at(tn, self._cv, self.t[self._cw] + self.slope * self._cH)
-        return np.minimum(tn[verts], target)
 
     def pitch(self, target: float) -> Batch | None:
         """Pitch a batch of independent tents toward ``target``; None when the front is there.
