@@ -187,6 +187,14 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     assert pr.series("right-face", "vx")[-1] == pytest.approx(v0, rel=0.02)
     e = res["energies"]
     assert 0 < e["dissipated"] < 0.06 * e["initial"]  # upwind loss at the fronts, p = 1
+    # the gap: closed (round-off) in contact, then opening at 2 v0
+    g = res["_gaps"]
+    contact = g[:, 0] < 1.8 * L / m.c_d
+    assert np.abs(g[contact, 1:]).max() < 1e-9 * v0 * 2 * L / m.c_d
+    late = g[:, 0] > 2.3 * L / m.c_d
+    rate = np.polyfit(g[late, 0], g[late, 2], 1)[0]
+    assert rate == pytest.approx(2 * v0, rel=0.02)
+    assert g[-1, 1] == pytest.approx(g[-1, 3], rel=1e-3)  # uniform along the interface
 
 
 def test_pressure_front_resolved_and_converging():

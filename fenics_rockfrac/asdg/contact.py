@@ -10,20 +10,25 @@ time span is resolved to the tent height (as the paper's aSDG resolves it by ref
 Both sides of an edge use the modes evaluated from the side of the lower cell index (the modes
 are side-invariant; this only removes round-off differences at s_B,1 = 0).
 
-Not yet modelled here: the normal gap (separation is decided by the bonded traction alone),
-contact relaxation (eta keeps its scene value in contact, 0 in separation), damage evolution,
-crack-face pressure.
+The normal gap is carried at the p + 1 Gauss points of every interface edge, at the front's
+time there: each tent adds, along its vertical facet, the time integral of (v*- - v*+) . n of
+the final modes (Gauss in time, exact for the degree-p traces). Separation holds where the
+facet's mean bonded normal traction or mean gap is positive (MODEL.md section 4).
+
+Not yet modelled here: contact relaxation (eta keeps its scene value in contact, 0 in
+separation), damage evolution, crack-face pressure.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import basix
 import numpy as np
 
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
-from fenics_rockfrac.interface.riemann import bonded
+from fenics_rockfrac.interface.riemann import bonded, separation, slip
 
 __all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
 
@@ -37,14 +42,31 @@ _FACET_POINTS = {f: _BARY @ _VERTS[list(vs)] for f, vs in ((1, (0, 2, 3)), (2, (
 class InterfaceTents:
     """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver` for interface facets."""
 
+    def _interface_edges(self: Any) -> None:
+        """Interface edges, their Gauss points (from the lower vertex) and the gap there."""
+        rows = np.argwhere(self.iface >= 0)
+        c = self.cells
+        ends = np.sort(np.column_stack([c[rows[:, 0], (rows[:, 1] + 1) % 3],
+                                        c[rows[:, 0], (rows[:, 1] + 2) % 3]]), axis=1)
+        verts, inv = np.unique(ends, axis=0, return_inverse=True)
+        self.iface_edge = np.full((self.nc, 3), -1, dtype=np.int64)
+        self.iface_edge[rows[:, 0], rows[:, 1]] = inv.ravel()
+        self.edge_verts = verts
+        s, _ = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        self.edge_s = s[:, 0]
+        self.gap = np.zeros((verts.shape[0], self.edge_s.size))
+        th, wt = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        self.time_rule = (th[:, 0], wt)
+
     def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
                           nb_cell: np.ndarray, tent: np.ndarray, key: np.ndarray,
                           srt: np.ndarray, X: np.ndarray, cm: np.ndarray,
-                          fa: np.ndarray) -> dict[str, Any]:
+                          fa: np.ndarray, cell: np.ndarray, lf: np.ndarray) -> dict[str, Any]:
         """Every mode's matrices and the geometry for mode evaluation at facets isel."""
         kern = self.kern
         ii = isel
-        out: dict[str, Any] = {"ii": ii, "itf": on_itf[ii]}
+        out: dict[str, Any] = {"ii": ii, "itf": on_itf[ii], "f": f,
+                               "edge": self.iface_edge[cell[ii], lf[ii]]}
         out["Bs"] = kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
         out["j"], out["Bn"] = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key,
                                                     srt, X, cm, fa)
@@ -96,7 +118,8 @@ class InterfaceTents:
             tau_s = (-B.s[0] * nv[1] + B.s[1] * nv[0]).mean(axis=1)
             itf = b["itf"]
             D, eta, k = (self.iface_par[q][itf] for q in ("D", "eta", "k"))
-            separating = (sB_n > 0).astype(float)
+            gap = self.gap[b["edge"]].mean(axis=1)
+            separating = ((sB_n > 0) | (gap > 0)).astype(float)
             gamma = stick_indicator(sB_n, np.abs(tau_s), k)
             a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
             res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
@@ -118,6 +141,7 @@ class InterfaceTents:
                           cprev: np.ndarray) -> np.ndarray:
         """Solve the tents for fixed modes, update the modes, repeat until they repeat."""
         modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
+        self._last_X = X
         sol = None
         for _ in range(MAX_MODE_ITERATIONS):
             self.mode_iterations += 1
@@ -131,6 +155,7 @@ class InterfaceTents:
                 A2[b["ii"]] += a_B * b["Bs"] + a_SL * Ss + a_S * b["Fs"]
                 couple2.append((b["ii"], b["j"], a_B * b["Bn"] + a_SL * Sn))
             sol = self._solve_tents(tent, A2, rhs, couple2)
+            self._last_modes = modes  # the modes of this solution
             new = self._modes(blocks, sol, cell)
             if all(np.array_equal(a, c) for a, c in zip(new, modes, strict=True)):
                 return sol
@@ -138,3 +163,63 @@ class InterfaceTents:
         self.mode_unconverged += 1
         assert sol is not None
         return sol
+
+    def _advance_gap(self: Any, blocks: list[dict[str, Any]], sol: np.ndarray,
+                     cell: np.ndarray) -> None:
+        """Add each interface facet's gap increment at its edge's Gauss points (one side)."""
+        modes = self._last_modes
+        X = self._last_X
+        cs = sol.reshape(-1, self.nn, 5)
+        th, wt = self.time_rule
+        for b, m in zip(blocks, modes, strict=True):
+            ii, j, n, f = b["ii"], b["j"], b["n"], b["f"]
+            one = cell[ii] < cell[j]  # each edge once: from the side of the lower cell index
+            ii, j, n, m, edge = ii[one], j[one], n[one], m[one], b["edge"][one]
+            if ii.size == 0:
+                continue
+            Xi, Xj = X[ii], X[j]
+            # the facet's edge: tet vertex 0 (the tent's vertex v) and w (2 for f = 1, else 1)
+            wv = 2 if f == 1 else 1
+            xa, xb = self.x[self.edge_verts[edge, 0]], self.x[self.edge_verts[edge, 1]]
+            xv = Xi[:, 0, :2]
+            v_is_a = np.linalg.norm(xv - xa, axis=1) < np.linalg.norm(xv - xb, axis=1)
+            lam_v = np.where(v_is_a[:, None], 1 - self.edge_s[None, :], self.edge_s[None, :])
+            xq = xa[:, None] + self.edge_s[None, :, None] * (xb - xa)[:, None]  # (ne, nq, 2)
+            t0 = lam_v * Xi[:, None, 0, 2] + (1 - lam_v) * Xi[:, None, wv, 2]
+            dt = lam_v * (Xi[:, None, 3, 2] - Xi[:, None, 0, 2])  # (ne, nq)
+            # spacetime points (ne, nq, nr, 3)
+            tt = t0[:, :, None] + th[None, None, :] * dt[:, :, None]
+            P = np.concatenate([np.broadcast_to(xq[:, :, None, :], (*tt.shape, 2)),
+                                tt[..., None]], axis=-1)
+            vals = []
+            for Y, c in ((Xi, cs[ii]), (Xj, cs[j])):
+                J = np.transpose(Y[:, 1:] - Y[:, :1], (0, 2, 1))
+                ref = np.einsum("nij,nqrj->nqri", np.linalg.inv(J), P - Y[:, None, None, 0, :])
+                tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
+                    *ref.shape[:3], self.nn)
+                vals.append(np.einsum("nqra,nac->nqrc", tab, c))
+            rate = self._gap_rate(vals[0], vals[1], n, m, cell[ii], cell[j], b["itf"][one])
+            self.gap[edge] += np.sum(rate * wt[None, None, :], axis=2) * dt
+
+    def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
+                  cp: np.ndarray, cm: np.ndarray, itf: np.ndarray) -> np.ndarray:
+        """(v*- - v*+) . n of the modes m at states Up (this side) and Um (the other)."""
+        nv = np.broadcast_to(n.T[:, :, None, None], (2, *Up.shape[:3]))
+
+        def traction(U: np.ndarray) -> np.ndarray:
+            return np.array([U[..., 2] * nv[0] + U[..., 4] * nv[1],
+                             U[..., 4] * nv[0] + U[..., 3] * nv[1]])
+
+        mp, mm = self.material[cp], self.material[cm]
+        Z = [np.sqrt(q[:, 0] * (q[:, 1] + 2 * q[:, 2]))[:, None, None] for q in (mp, mm)]
+        Zs = [np.sqrt(q[:, 0] * q[:, 2])[:, None, None] for q in (mp, mm)]
+        sp_, sm_ = traction(Up), traction(Um)
+        vp, vm = np.moveaxis(Up[..., :2], -1, 0), np.moveaxis(Um[..., :2], -1, 0)
+        args = (sp_, sm_, vp, vm, Z[0], Zs[0], Z[1], Zs[1])
+        B = bonded(*args, nv)
+        k = self.iface_par["k"][itf][:, None, None]
+        SL = slip(*args, k, nv)
+        SE = separation(*args, 0.0 * sp_, nv)
+        a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
+        jump = sum(a * (F.v_minus - F.v_plus) for a, F in ((a_B, B), (a_SL, SL), (a_S, SE)))
+        return jump[0] * nv[0] + jump[1] * nv[1]

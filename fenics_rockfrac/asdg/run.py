@@ -67,6 +67,14 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     kin0, str0 = pb.energies(y)
     kinds = {part.kind for part, n in zip(pb.parts, pb._part_counts[:-1], strict=True) if n}
     rows = [(0.0, kin0, str0, 0.0, 0.0, 0.0)]
+    gaps: list[tuple[float, float, float, float]] = []  # t, min, mean, max gap (interfaces)
+
+    def record_gap(t: float) -> None:
+        if scene["interface"]:
+            g = solver.gap
+            gaps.append((t, float(g.min()), float(g.mean()), float(g.max())))
+
+    record_gap(0.0)
     probes.record(0.0)
     writer = None
     if outdir is not None and scene["output"]["fields"]:  # fields at every flat-front time
@@ -96,6 +104,7 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             rows.append((t, kin, strain, solver.work, solver.radiated,
                          (kin0 + str0) + solver.work + solver.radiated - (kin + strain)))
             probes.record(t)
+            record_gap(t)
             if writer is not None:
                 writer.write(t)
             if bar is not None:
@@ -127,6 +136,11 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             "model": ["spacetime:volume", "spacetime:front", "spacetime:vertical:bonded",
                       *sorted(f"spacetime:vertical:{k}" for k in kinds)],
         }
+        if gaps:
+            summary["interfaces"] = {"min_gap": gaps[-1][1], "mean_gap": gaps[-1][2],
+                                     "max_gap": gaps[-1][3],
+                                     "mode_iterations": solver.mode_iterations,
+                                     "tents_unconverged_modes": solver.mode_unconverged}
         if pb.error_form is not None:
             summary["error_energy_rel"] = pb.error(y, t)
             summary["error_velocity_rel"] = pb.error(y, t, "velocity")
@@ -135,6 +149,9 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             header, data = probes.table()
             write_csv(outdir / "probes.csv", header, data, comm)
             write_csv(outdir / "energy.csv", EnergyHistory.header, np.array(rows), comm)
+            if gaps:
+                write_csv(outdir / "interfaces.csv", ["t", "min_gap", "mean_gap", "max_gap"],
+                          np.array(gaps), comm)
             if scene["output"]["png"]:
                 plot_state(outdir / "final.png", views.v, views.sigma,
                            f"{scene['scene']['name']} (aSDG P{pb.degree})  t = {t:.4g} s")
@@ -143,5 +160,6 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     summary["_history"] = np.array(rows)
     summary["_problem"] = pb
     summary["_solver"] = solver
+    summary["_gaps"] = np.array(gaps).reshape(-1, 4)
     summary["_state"] = y
     return summary

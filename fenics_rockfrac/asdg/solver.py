@@ -193,6 +193,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
                 for cell in f2c.links(int(facet)):
                     lf = int(np.flatnonzero(c2f.links(cell) == facet)[0])
                     self.iface[cell, lf] = i
+        self._interface_edges()
 
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""
@@ -319,11 +320,12 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             isel = np.flatnonzero(inner & (on_itf >= 0))
             if isel.size:
                 itf.append(self._interface_blocks(isel, f, on_itf, nb_cell, tent, key, srt, X,
-                                                  cm, fa))
+                                                  cm, fa, cell, lf))
         if not itf:
             sol = self._solve_tents(tent, A, rhs, couple)
         else:
             sol = self._solve_with_modes(tent, A, rhs, couple, itf, X, cell, cprev)
+            self._advance_gap(itf, sol, cell)
         c = sol.reshape(ne, self.nn, 5)
         self.trace[cell] = self.Q[k] @ c
         self.elements += ne
