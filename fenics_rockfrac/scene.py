@@ -103,9 +103,9 @@ def _asdg_check(sc: dict[str, Any]) -> None:
     if sc["source"]:
         raise SceneError("numerics.method = 'asdg' does not support [[source]] yet")
     for i, itf in enumerate(sc["interface"]):
-        if itf["D"] < 1 or itf["pressure"] != 0:
-            raise SceneError(f"interface[{i}]: method 'asdg' supports fully damaged interfaces "
-                             "(D = 1, no damage evolution) without crack-face pressure yet")
+        if itf["pressure"] != 0:
+            raise SceneError(f"interface[{i}].pressure: method 'asdg' does not support "
+                             "crack-face pressure yet")
     if sc["nucleation"]["enabled"]:
         raise SceneError("numerics.method = 'asdg' does not support nucleation yet")
     for i, b in enumerate(sc["boundary"]):

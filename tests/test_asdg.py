@@ -131,8 +131,8 @@ def test_bad_input_gets_one_line_errors():
     with pytest.raises(SceneError, match="source"):
         _scene(source=[{"kind": "point-force", "x": [0.5, 0.5], "radius": 0.05,
                         "force": [1.0, 0.0]}])
-    with pytest.raises(SceneError, match="D = 1"):
-        _scene(interface=[{"segment": [0.5, 0.0, 0.5, 1.0], "D": 0.5}])
+    with pytest.raises(SceneError, match="crack-face pressure"):
+        _scene(interface=[{"segment": [0.5, 0.0, 0.5, 1.0], "pressure": 1.0}])
     pb = Elastodynamics(_scene())
     with pytest.raises(ValueError, match="mode"):
         ASDGSolver(pb).advance(0.1, mode="fast")
@@ -190,7 +190,7 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     # the gap: closed (round-off) in contact, then opening at 2 v0
     g = res["_gaps"]
     contact = g[:, 0] < 1.8 * L / m.c_d
-    assert np.abs(g[contact, 1:]).max() < 1e-9 * v0 * 2 * L / m.c_d
+    assert np.abs(g[contact, 1:4]).max() < 1e-9 * v0 * 2 * L / m.c_d
     late = g[:, 0] > 2.3 * L / m.c_d
     rate = np.polyfit(g[late, 0], g[late, 2], 1)[0]
     assert rate == pytest.approx(2 * v0, rel=0.02)
@@ -237,3 +237,43 @@ def test_velocity_driven_bar_carries_minus_z_v0():
     assert e["work"] == pytest.approx(m.Z_1 * 0.01**2 * 0.1 * 0.5, rel=0.01)
     assert e["total"] == pytest.approx(e["work"], rel=0.05)  # less the front's upwind loss
     assert e["radiated"] == pytest.approx(0.0, abs=1e-9 * e["work"])  # nothing reached x = 1
+
+
+BAR = {
+    "scene": {"t_end": 1.2e-4},
+    "geometry": {"width": 0.2, "height": 0.02, "h": 0.01, "mesh": "structured"},
+    "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
+    "interface": [{"segment": [0.1, 0.0, 0.1, 0.02], "D": 0.0, "model": "l2", "k": 0.3,
+                   "strength": 2.0e6, "c0": 0.5, "tau": 2e-6, "a": 10.0}],
+    "boundary": [{"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"},
+                 {"side": "left", "kind": "velocity"},
+                 {"side": "right", "kind": "traction", "value": [0.4e6, 0.0],
+                  "time": {"kind": "smooth", "t_ramp": 2e-5}}],
+    "numerics": {"method": "asdg", "degree": 1, "cfl": 0.9, "dt": 2e-6},
+    "output": {"fields": False, "png": False},
+}
+
+
+def test_damage_stays_zero_below_threshold_and_breaks_above():
+    """A pulled bar, fixed at the left, bonded interface (D = 0) in the middle: 0.4 MPa,
+    doubled at the fixed end, stays below s_lo = c0 s_bar = 1 MPa (no damage); 3 MPa breaks
+    the interface (D rises monotonically to 1, then it opens)."""
+    # the doubled stress is back at the interface from 54 us and fully there by 74 us
+    res = run_asdg(validate(deep_update(BAR, {"scene": {"t_end": 8e-5}})), None, progress=False)
+    assert res["interfaces"]["mean_D"] == 0.0
+    strong = deep_update(BAR, {"boundary": BAR["boundary"][:3] + [
+        {"side": "right", "kind": "traction", "value": [3.0e6, 0.0],
+         "time": {"kind": "smooth", "t_ramp": 2e-5}}],
+        "scene": {"t_end": 4e-5}, "numerics": {"dt": 2.5e-7}})
+    res = run_asdg(validate(strong), None, progress=False)
+    g = res["_gaps"]
+    assert np.all(np.diff(g[:, 4]) >= 0)
+    assert g[-1, 4] == pytest.approx(1.0)
+    assert g[-1, 1] > 0  # open everywhere at the end
+    # onset: the incoming s_xx = 3 MPa (1 - cos(pi t'/t_r)) / 2, t' = t - 0.1 / c_d, reaches
+    # s_lo = 1 MPa at t' = t_r acos(1/3) / pi (bonded, D = 0: no reflection before that)
+    from fenics_rockfrac.material import Material
+
+    c_d = Material.from_young(65e9, 0.27, 2600.0).c_d
+    onset = 0.1 / c_d + 2e-5 * np.arccos(1 / 3) / np.pi
+    assert g[np.argmax(g[:, 4] > 0), 0] == pytest.approx(onset, rel=0.02)

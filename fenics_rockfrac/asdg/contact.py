@@ -15,8 +15,12 @@ time there: each tent adds, along its vertical facet, the time integral of (v*- 
 the final modes (Gauss in time, exact for the degree-p traces). Separation holds where the
 facet's mean bonded normal traction or mean gap is positive (MODEL.md section 4).
 
-Not yet modelled here: contact relaxation (eta keeps its scene value in contact, 0 in
-separation), damage evolution, crack-face pressure.
+Eta (contact relaxation over t_contact) and D (the exact damage update of
+:mod:`fenics_rockfrac.interface.damage` under the effective stress of the interface's model)
+follow at each point from the bonded traction at the end of its span, explicitly staggered like
+the other methods' step-end updates; a facet's modes use its points' mean D and eta.
+
+Not yet modelled here: crack-face pressure.
 """
 
 from __future__ import annotations
@@ -54,7 +58,17 @@ class InterfaceTents:
         self.edge_verts = verts
         s, _ = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.edge_s = s[:, 0]
-        self.gap = np.zeros((verts.shape[0], self.edge_s.size))
+        ne, nq = verts.shape[0], self.edge_s.size
+        self.gap = np.zeros((ne, nq))
+        # the interface of each edge, and its point fields (damage, contact fraction, strength)
+        self.edge_itf = np.zeros(ne, dtype=np.int64)
+        self.edge_itf[inv.ravel()] = self.iface[rows[:, 0], rows[:, 1]]
+        specs = self.pb.scene["interface"]
+        par = {key: np.array([sp[key] for sp in specs], dtype=float)[self.edge_itf]
+               for key in ("D", "eta", "strength", "c0", "tau", "a", "t_contact")}
+        self.edge_par = par
+        self.D = np.repeat(par["D"][:, None], nq, axis=1)
+        self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
         th, wt = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.time_rule = (th[:, 0], wt)
 
@@ -117,7 +131,8 @@ class InterfaceTents:
             sB_n = (B.s[0] * nv[0] + B.s[1] * nv[1]).mean(axis=1)
             tau_s = (-B.s[0] * nv[1] + B.s[1] * nv[0]).mean(axis=1)
             itf = b["itf"]
-            D, eta, k = (self.iface_par[q][itf] for q in ("D", "eta", "k"))
+            k = self.iface_par["k"][itf]
+            D, eta = self.D[b["edge"]].mean(axis=1), self.eta[b["edge"]].mean(axis=1)
             gap = self.gap[b["edge"]].mean(axis=1)
             separating = ((sB_n > 0) | (gap > 0)).astype(float)
             gamma = stick_indicator(sB_n, np.abs(tau_s), k)
@@ -164,9 +179,14 @@ class InterfaceTents:
         assert sol is not None
         return sol
 
-    def _advance_gap(self: Any, blocks: list[dict[str, Any]], sol: np.ndarray,
-                     cell: np.ndarray) -> None:
-        """Add each interface facet's gap increment at its edge's Gauss points (one side)."""
+    def _advance_interfaces(self: Any, blocks: list[dict[str, Any]], sol: np.ndarray,
+                            cell: np.ndarray) -> None:
+        """Advance gap, eta and D at the Gauss points of each tent's interface edges.
+
+        Each point advances over its own time span on the tent's vertical facet: the gap by
+        the time integral of (v*- - v*+) . n, then (explicitly staggered, as in the other
+        methods) eta and D from the bonded traction at the span's end.
+        """
         modes = self._last_modes
         X = self._last_X
         cs = sol.reshape(-1, self.nn, 5)
@@ -187,8 +207,9 @@ class InterfaceTents:
             xq = xa[:, None] + self.edge_s[None, :, None] * (xb - xa)[:, None]  # (ne, nq, 2)
             t0 = lam_v * Xi[:, None, 0, 2] + (1 - lam_v) * Xi[:, None, wv, 2]
             dt = lam_v * (Xi[:, None, 3, 2] - Xi[:, None, 0, 2])  # (ne, nq)
-            # spacetime points (ne, nq, nr, 3)
-            tt = t0[:, :, None] + th[None, None, :] * dt[:, :, None]
+            # spacetime points (ne, nq, nr + 1, 3): Gauss times, then the span's end
+            thx = np.append(th, 1.0)
+            tt = t0[:, :, None] + thx[None, None, :] * dt[:, :, None]
             P = np.concatenate([np.broadcast_to(xq[:, :, None, :], (*tt.shape, 2)),
                                 tt[..., None]], axis=-1)
             vals = []
@@ -198,12 +219,39 @@ class InterfaceTents:
                 tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
                     *ref.shape[:3], self.nn)
                 vals.append(np.einsum("nqra,nac->nqrc", tab, c))
-            rate = self._gap_rate(vals[0], vals[1], n, m, cell[ii], cell[j], b["itf"][one])
-            self.gap[edge] += np.sum(rate * wt[None, None, :], axis=2) * dt
+            rate, sB_n, tau_B = self._gap_rate(vals[0], vals[1], n, m, cell[ii], cell[j],
+                                               b["itf"][one])
+            self.gap[edge] += np.sum(rate[:, :, :-1] * wt[None, None, :], axis=2) * dt
+            self._advance_damage(edge, sB_n[:, :, -1], tau_B[:, :, -1], dt)
+
+    def _advance_damage(self: Any, edge: np.ndarray, s1: np.ndarray, tb: np.ndarray,
+                        dt: np.ndarray) -> None:
+        """Eta and D at edge points after spans dt, under bonded traction (s1, tau_B)."""
+        from fenics_rockfrac.interface.damage import integrate_damage, target_damage
+
+        par = self.edge_par
+        sep = (s1 > 0) | (self.gap[edge] > 0)
+        tc = par["t_contact"][edge][:, None]
+        decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
+        self.eta[edge] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta[edge]) * decay)
+        for i in np.unique(self.edge_itf[edge]):
+            if not self.pb.interfaces.evolving[int(i)]:
+                continue
+            rows = np.flatnonzero(self.edge_itf[edge] == i)
+            s_eff = self.pb.interfaces._effective_stress(int(i), s1[rows], tb[rows])
+            sb = par["strength"][edge[rows]][:, None]
+            Dt = target_damage(s_eff, par["c0"][edge[rows]][:, None] * sb, sb)
+            tau, a = float(par["tau"][edge[rows[0]]]), float(par["a"][edge[rows[0]]])
+            D = self.D[edge[rows]]
+            for r in range(rows.size):  # spans differ per point: one exact update each
+                for q in range(D.shape[1]):
+                    D[r, q] = integrate_damage(D[r, q], Dt[r, q], float(dt[rows[r], q]), tau, a)
+            self.D[edge[rows]] = D
 
     def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
-                  cp: np.ndarray, cm: np.ndarray, itf: np.ndarray) -> np.ndarray:
-        """(v*- - v*+) . n of the modes m at states Up (this side) and Um (the other)."""
+                  cp: np.ndarray, cm: np.ndarray,
+                  itf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v*- - v*+) . n of the modes m, and the bonded s_B,1 and tau_B, at states Up, Um."""
         nv = np.broadcast_to(n.T[:, :, None, None], (2, *Up.shape[:3]))
 
         def traction(U: np.ndarray) -> np.ndarray:
@@ -222,4 +270,6 @@ class InterfaceTents:
         SE = separation(*args, 0.0 * sp_, nv)
         a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
         jump = sum(a * (F.v_minus - F.v_plus) for a, F in ((a_B, B), (a_SL, SL), (a_S, SE)))
-        return jump[0] * nv[0] + jump[1] * nv[1]
+        sB_n = B.s[0] * nv[0] + B.s[1] * nv[1]
+        tau_B = np.abs(-B.s[0] * nv[1] + B.s[1] * nv[0])
+        return jump[0] * nv[0] + jump[1] * nv[1], sB_n, tau_B

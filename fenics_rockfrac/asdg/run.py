@@ -67,12 +67,13 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     kin0, str0 = pb.energies(y)
     kinds = {part.kind for part, n in zip(pb.parts, pb._part_counts[:-1], strict=True) if n}
     rows = [(0.0, kin0, str0, 0.0, 0.0, 0.0)]
-    gaps: list[tuple[float, float, float, float]] = []  # t, min, mean, max gap (interfaces)
+    gaps: list[tuple[float, ...]] = []  # t, min, mean, max gap, mean D (all interfaces)
 
     def record_gap(t: float) -> None:
         if scene["interface"]:
             g = solver.gap
-            gaps.append((t, float(g.min()), float(g.mean()), float(g.max())))
+            gaps.append((t, float(g.min()), float(g.mean()), float(g.max()),
+                         float(solver.D.mean())))
 
     record_gap(0.0)
     probes.record(0.0)
@@ -138,7 +139,7 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
         }
         if gaps:
             summary["interfaces"] = {"min_gap": gaps[-1][1], "mean_gap": gaps[-1][2],
-                                     "max_gap": gaps[-1][3],
+                                     "max_gap": gaps[-1][3], "mean_D": gaps[-1][4],
                                      "mode_iterations": solver.mode_iterations,
                                      "tents_unconverged_modes": solver.mode_unconverged}
         if pb.error_form is not None:
@@ -150,8 +151,8 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
             write_csv(outdir / "probes.csv", header, data, comm)
             write_csv(outdir / "energy.csv", EnergyHistory.header, np.array(rows), comm)
             if gaps:
-                write_csv(outdir / "interfaces.csv", ["t", "min_gap", "mean_gap", "max_gap"],
-                          np.array(gaps), comm)
+                write_csv(outdir / "interfaces.csv",
+                          ["t", "min_gap", "mean_gap", "max_gap", "mean_D"], np.array(gaps), comm)
             if scene["output"]["png"]:
                 plot_state(outdir / "final.png", views.v, views.sigma,
                            f"{scene['scene']['name']} (aSDG P{pb.degree})  t = {t:.4g} s")
@@ -160,6 +161,6 @@ def run_asdg(scene: dict[str, Any], out: Path | str | None, comm: MPI.Comm = MPI
     summary["_history"] = np.array(rows)
     summary["_problem"] = pb
     summary["_solver"] = solver
-    summary["_gaps"] = np.array(gaps).reshape(-1, 4)
+    summary["_gaps"] = np.array(gaps).reshape(-1, 5)
     summary["_state"] = y
     return summary

@@ -84,9 +84,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
         if pb.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
         for i, spec in enumerate(pb.scene["interface"]):
-            if spec["D"] < 1 or spec["pressure"] != 0:
-                raise ValueError(f"interface[{i}]: method 'asdg' supports fully damaged interfaces "
-                                 "(D = 1, no damage evolution) without crack-face pressure yet")
+            if spec["pressure"] != 0:
+                raise ValueError(f"interface[{i}]: method 'asdg' does not support crack-face "
+                                 "pressure yet")
         if pb.scene["source"]:
             raise ValueError("numerics.method = 'asdg' does not support [[source]] yet")
         for part, count in zip(pb.parts, pb._part_counts[:-1], strict=True):
@@ -325,7 +325,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             sol = self._solve_tents(tent, A, rhs, couple)
         else:
             sol = self._solve_with_modes(tent, A, rhs, couple, itf, X, cell, cprev)
-            self._advance_gap(itf, sol, cell)
+            self._advance_interfaces(itf, sol, cell)
         c = sol.reshape(ne, self.nn, 5)
         self.trace[cell] = self.Q[k] @ c
         self.elements += ne
