@@ -11,13 +11,15 @@ Its unknowns are the tetrahedra's P_p states; the equations are the element form
 :mod:`fenics_rockfrac.forms.spacetime`:
 
     (volume - front[bottom] + sum_vertical self) c_j + sum_vertical neighbour E_ij c_i
-        = -front[bottom] P c_prev - data[exact boundary] g,
+        = -front[bottom] P c_prev - data[boundary] g,
 
 with c_prev the stored trace extended constantly in time (exact: a P_p function of x is P_p on
 the tetrahedron), E_ij the extension of the neighbour's polynomial to this tetrahedron's nodes,
-and g the exterior state at the nodes of DG P_{p+1}. The tent's top facets are outflow: after
-the solve, the new traces are read off them. All tents of a batch (independent by
-construction) are tabulated together and solved as a stack of dense systems.
+and g the boundary data (exterior state, prescribed traction or velocity) at the nodes of DG
+P_{p+1}. The tent's top facets are outflow: after the solve, the new traces are read off them.
+All tents of a batch (independent by construction) are tabulated together and solved as a
+stack of dense systems. Interface facets (:mod:`~fenics_rockfrac.asdg.contact`) iterate their
+modes per tent; boundary energy (:mod:`~fenics_rockfrac.asdg.energy`) is integrated per tent.
 """
 
 from __future__ import annotations
