@@ -1,6 +1,7 @@
 """aSDG benchmarks (issue 7): cost per spacetime element, graded meshes, the study's problem.
 
-``--part cost`` (claim a): cost per spacetime element against mesh size.
+``--part cost`` (claim a): cost per spacetime element against mesh size (``--part large``:
+p = 1 on structured meshes of 1.6e4 to 1.3e5 triangles, asdg_large.json/png).
 
 A plane P wave with exact data on every side (the ``plane-wave`` verification problem, in
 dimensionless units), structured and unstructured meshes of about 1e3 to 1e4 triangles,
@@ -281,12 +282,15 @@ def part_study(out: Path, quick: bool) -> None:
     plt.close(fig)
 
 
-def part_cost(out: Path, quick: bool, repeats: int) -> None:
-    sizes = QUICK if quick else TRIANGLES
+def part_cost(out: Path, quick: bool, repeats: int, sizes: list[int] | None = None,
+              degrees: tuple[int, ...] = (1, 2), meshes: tuple[str, ...] = ("structured",
+                                                                          "unstructured"),
+              name: str = "asdg") -> None:
+    sizes = sizes or (QUICK if quick else TRIANGLES)
     rows = []
-    for p in (1, 2):
-        run_asdg(scene(sizes[0], p, "structured"), None, progress=False)  # JIT warm-up, untimed
-        for mesh in ("structured", "unstructured"):
+    for p in degrees:
+        run_asdg(scene(1000, p, "structured"), None, progress=False)  # JIT warm-up, untimed
+        for mesh in meshes:
             for n in sizes:
                 r = measure(n, p, mesh, repeats)
                 rows.append(r)
@@ -294,21 +298,24 @@ def part_cost(out: Path, quick: bool, repeats: int) -> None:
                       f"{r['elements']:8d}  {r['solve_s']:7.2f} s  {r['us_per_element']:6.1f} "
                       f"us/element  error {r['error']:.2e}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "asdg.json").write_text(json.dumps({"quick": quick, "python": sys.version,
-                                               "rows": rows}, indent=1))
-    plot(rows, out / "asdg.png")
+    (out / f"{name}.json").write_text(json.dumps({"quick": quick, "python": sys.version,
+                                                 "rows": rows}, indent=1))
+    plot(rows, out / f"{name}.png")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--part", default="all", choices=["cost", "graded", "study", "all"])
+    ap.add_argument("--part", default="all", choices=["cost", "graded", "study", "all", "large"])
     ap.add_argument("--out", default="benchmarks/results/asdg")
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args(argv)
     out = Path(args.out)
     if args.part in ("cost", "all"):
         part_cost(out, args.quick, args.repeats)
+    if args.part == "large":  # claim a toward 1e5 triangles: p = 1, structured
+        part_cost(out, False, 1, sizes=[16384, 32768, 65536, 131072], degrees=(1,),
+                  meshes=("structured",), name="asdg_large")
     if args.part in ("graded", "all"):
         part_graded(out, args.quick)
     if args.part in ("study", "all"):
