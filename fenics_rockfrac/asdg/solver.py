@@ -39,6 +39,7 @@ from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 __all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
 
 Exterior = Callable[[np.ndarray, np.ndarray], np.ndarray]
+CHUNK = 256  # tents per stacked assembly and solve
 
 
 # the trace-only part of each boundary kind's flux (the rest is data: exterior state or load)
@@ -243,8 +244,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             order = np.arange(b.vertices.size)
             if rng is not None:
                 order = rng.permutation(order)
-            if mode == "batched":
-                self.solve(Batch(b.vertices[order], b.t_old[order], b.t_new[order]))
+            if mode == "batched":  # in chunks: memory and cache stay bounded on large meshes
+                for ch in np.array_split(order, -(-order.size // CHUNK)):
+                    self.solve(Batch(b.vertices[ch], b.t_old[ch], b.t_new[ch]))
             else:
                 for i in order:
                     self.solve(Batch(b.vertices[i: i + 1], b.t_old[i: i + 1], b.t_new[i: i + 1]))
