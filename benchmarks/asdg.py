@@ -1,0 +1,327 @@
+"""aSDG benchmarks (issue 7): cost per spacetime element, graded meshes, the study's problem.
+
+``--part cost`` (claim a): cost per spacetime element against mesh size (``--part large``:
+p = 1 on structured meshes of 1.6e4 to 1.3e5 triangles, asdg_large.json/png).
+
+A plane P wave with exact data on every side (the ``plane-wave`` verification problem, in
+dimensionless units), structured and unstructured meshes of about 1e3 to 1e4 triangles,
+spacetime degree p = 1 and 2, safety 0.9. Each run advances the front to t_end = 8 h / c_d
+(each vertex is pitched about ten times) with one output at t_end, and records the tents, the
+spacetime elements (tetrahedra), the solve time (tent pitching + tabulation + dense solves) and
+the error. A linear-cost method has a flat time per element and elements per unit simulated time
+proportional to the number of triangles.
+
+``--part graded`` (claim b): the same plane wave on gmsh meshes graded toward the point
+(0.3, 0.4) (smallest element 1/50 of the largest, as next to a crack tip): aSDG p = 2 against
+DG-RK p = 2 (RK4, one global step set by the smallest element) and DG-slab (2, 2) (implicit,
+cfl 2 and 20 of the explicit limit): error and wall time on three meshes (written graded.json,
+graded.png).
+
+``--part study`` (claim c): the aSDG rows of the speed-accuracy study (fenics_rockfrac.study:
+plane wave and pressure front, the study's mesh sizes), plotted with the study's rows for the
+other methods from benchmarks/results/speed_accuracy/study.json (study.json, study.png), so
+that the whole study need not be rerun.
+
+    python benchmarks/asdg.py [--part cost|graded|study|all] [--quick] [--out DIR]
+
+writes asdg.json and asdg.png (cost). Timing varies on shared machines: each cost number is
+the minimum of the repeats, and the JSON keeps all repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core per run, as the solver assumes
+
+import numpy as np
+
+import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
+from fenics_rockfrac.asdg.run import run_asdg
+from fenics_rockfrac.scene import validate
+
+TRIANGLES = [1000, 2000, 4000, 8000]
+QUICK = [1000, 4000]
+
+
+def scene(n_tri: int, degree: int, mesh: str) -> dict:
+    h = float(np.sqrt(2.0 / n_tri))  # structured: 2 / h^2 triangles on the unit square
+    c_d = float(np.sqrt(1.2))  # E = 1, nu = 0.25, rho = 1: plane strain lambda = mu = 0.4
+    t_end = 8 * h / c_d
+    return validate({
+        "scene": {"name": f"asdg-bench-{mesh}-{n_tri}-p{degree}", "t_end": t_end},
+        "geometry": {"h": h, "mesh": mesh},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "initial": {"kind": "plane-wave", "wave": "P", "angle": 30.0, "wavelength": 1.0},
+        "boundary": [{"side": s, "kind": "exact"} for s in ("left", "right", "bottom", "top")],
+        "numerics": {"method": "asdg", "degree": degree, "cfl": 0.9, "dt": t_end},
+        "output": {"fields": False, "png": False},
+    })
+
+
+def measure(n_tri: int, degree: int, mesh: str, repeats: int) -> dict:
+    runs = []
+    for _ in range(repeats):
+        res = run_asdg(scene(n_tri, degree, mesh), None, progress=False)
+        runs.append(res)
+    best = min(runs, key=lambda r: r["solve_s"])
+    return {"mesh": mesh, "degree": degree, "target_triangles": n_tri, "cells": best["cells"],
+            "t_end": best["t_end"], "tents": best["tents"],
+            "elements": best["spacetime_elements"],
+            "elements_per_unit_time": best["spacetime_elements"] / best["t_end"],
+            "solve_s": best["solve_s"], "solve_s_all": [r["solve_s"] for r in runs],
+            "us_per_element": best["us_per_element"], "error": best["error_energy_rel"]}
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for k, (mesh, p) in enumerate(sorted({(r["mesh"], r["degree"]) for r in rows})):
+        rr = sorted((r for r in rows if r["mesh"] == mesh and r["degree"] == p),
+                    key=lambda r: r["cells"])
+        n = [r["cells"] for r in rr]
+        axes[0].semilogx(n, [r["us_per_element"] for r in rr], "o-", color=f"C{k}",
+                         label=f"{mesh}, p = {p}")
+        axes[1].loglog([r["elements"] for r in rr], [r["solve_s"] for r in rr], "o-",
+                       color=f"C{k}", label=f"{mesh}, p = {p}")
+    axes[0].set_xlabel("triangles")
+    axes[0].set_ylabel("solve time per spacetime element (us)")
+    axes[0].set_ylim(bottom=0)
+    axes[1].set_xlabel("spacetime elements")
+    axes[1].set_ylabel("solve time (s)")
+    e = np.array([min(r["elements"] for r in rows), max(r["elements"] for r in rows)])
+    ref = min(r["solve_s"] / r["elements"] for r in rows)
+    axes[1].loglog(e, ref * e, "k--", lw=0.8, label="linear")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("aSDG (tent pitching): cost per spacetime element, one core")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def graded_mesh(h_max: float, point: tuple[float, float] = (0.3, 0.4)):
+    """Unit square meshed by gmsh, element size h_max / 50 at ``point`` growing to h_max."""
+    import dolfinx.io.gmsh
+    import gmsh
+    from dolfinx import mesh as dmesh
+    from mpi4py import MPI
+
+    gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    model = gmsh.model
+    model.add("graded")
+    occ = model.occ
+    rect = occ.addRectangle(0, 0, 0, 1, 1)
+    pt = occ.addPoint(point[0], point[1], 0)
+    occ.fragment([(2, rect)], [(0, pt)])
+    occ.synchronize()
+    model.addPhysicalGroup(2, [s[1] for s in model.getEntities(2)], tag=1)
+    fd = model.mesh.field.add("Distance")
+    model.mesh.field.setNumbers(fd, "PointsList", [pt])
+    ft = model.mesh.field.add("Threshold")
+    model.mesh.field.setNumber(ft, "InField", fd)
+    model.mesh.field.setNumber(ft, "SizeMin", h_max / 50)
+    model.mesh.field.setNumber(ft, "SizeMax", h_max)
+    model.mesh.field.setNumber(ft, "DistMin", 0.0)
+    model.mesh.field.setNumber(ft, "DistMax", 0.3)
+    model.mesh.field.setAsBackgroundMesh(ft)
+    for opt, val in (("Mesh.MeshSizeExtendFromBoundary", 0), ("Mesh.MeshSizeFromPoints", 0),
+                     ("Mesh.MeshSizeFromCurvature", 0), ("Mesh.Algorithm", 6),
+                     ("Mesh.RandomSeed", 1)):
+        gmsh.option.setNumber(opt, val)
+    model.mesh.generate(2)
+    part = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
+    msh = dolfinx.io.gmsh.model_to_mesh(model, MPI.COMM_WORLD, 0, gdim=2, partitioner=part).mesh
+    gmsh.finalize()
+    return msh
+
+
+def graded_scene(p: int, method: str, cfl: float) -> dict:
+    t_end = 0.25
+    return validate({
+        "scene": {"name": f"graded-{method}", "t_end": t_end},
+        "geometry": {"h": 0.1, "mesh": "unstructured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "initial": {"kind": "plane-wave", "wave": "P", "angle": 30.0, "wavelength": 1.0},
+        "boundary": [{"side": s, "kind": "exact"} for s in ("left", "right", "bottom", "top")],
+        "numerics": {"method": method, "degree": p, "cfl": cfl, "q": p,
+                     "dt": t_end if method == "asdg" else 0.0},
+        "output": {"fields": False, "png": False},
+    })
+
+
+def run_graded(msh, label: str, p: int) -> dict:
+    import time
+
+    from fenics_rockfrac.asdg.solver import ASDGSolver
+    from fenics_rockfrac.problem import Elastodynamics
+    from fenics_rockfrac.run import choose_dt
+    from fenics_rockfrac.timestepping import ExplicitRK
+
+    method, cfl = {"aSDG": ("asdg", 0.9), "DG-RK": ("dg-rk", 0.5),
+                   "DG-slab cfl 2": ("dg-slab", 2.0), "DG-slab cfl 20": ("dg-slab", 20.0)}[label]
+    sc = graded_scene(p, method, cfl)
+    t_end = sc["scene"]["t_end"]
+    w0 = time.perf_counter()
+    pb = Elastodynamics(sc, mesh=msh)
+    out = {"method": label, "degree": p, "cells": pb.num_cells, "h_min": pb.h_min}
+    if method == "asdg":
+        s = ASDGSolver(pb, safety=cfl)
+        s.advance(t_end)
+        y = s.state()
+        out.update(tents=s.pitcher.tents, elements=s.elements)
+    else:
+        y = pb.initial_state()
+        dt, n = choose_dt(pb, t_end)
+        if method == "dg-rk":
+            integ = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs)
+        else:
+            from fenics_rockfrac.timestepping.slab import DGSlab
+
+            integ = DGSlab(pb, p, "direct")
+        for i in range(n):
+            integ.step(i * dt, y, dt)
+        out.update(steps=n, dt=dt, cell_updates=n * pb.num_cells)
+    out["wall_s"] = time.perf_counter() - w0
+    out["error"] = pb.error(y, t_end)
+    return out
+
+
+def part_graded(out: Path, quick: bool) -> None:
+    h_maxes = [0.2, 0.1] if quick else [0.2, 0.1, 0.07]
+    labels = ["aSDG", "DG-RK", "DG-slab cfl 2", "DG-slab cfl 20"]
+    rows = []
+    warm = graded_mesh(0.3)
+    for lab in labels:  # JIT warm-up, untimed
+        run_graded(warm, lab, 2)
+    for hm in h_maxes:
+        msh = graded_mesh(hm)
+        for lab in labels:
+            r = run_graded(msh, lab, 2)
+            r["h_max"] = hm
+            rows.append(r)
+            print(f"graded h_max={hm:<5g} {lab:15s} cells {r['cells']:6d} error "
+                  f"{r['error']:.3e}  {r['wall_s']:7.2f} s", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "graded.json").write_text(json.dumps({"quick": quick, "rows": rows}, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    for k, lab in enumerate(labels):
+        rr = [r for r in rows if r["method"] == lab]
+        ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr], "o-", color=f"C{k}",
+                  label=lab)
+    ax.set_xlabel("wall time (s), one core")
+    ax.set_ylabel("relative energy-norm error at t_end")
+    ax.set_title("plane P wave, p = 2, mesh graded 50:1 toward a point")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(out / "graded.png", dpi=110)
+    plt.close(fig)
+
+
+def part_study(out: Path, quick: bool) -> None:
+    from mpi4py import MPI
+
+    from fenics_rockfrac.study import METHODS, QUICK, SIZES, run_front, run_plane_wave
+
+    sizes = QUICK if quick else SIZES
+    rows = []
+    for problem, runner in (("plane-wave", run_plane_wave), ("front", run_front)):
+        for label, num in METHODS:
+            if "aSDG" not in label:
+                continue
+            runner(num, sizes[problem][0], MPI.COMM_WORLD)  # JIT warm-up, untimed
+            for h in sizes[problem]:
+                r = runner(num, h, MPI.COMM_WORLD)
+                r.update({"problem": problem, "method": label, "h": h})
+                rows.append(r)
+                print(f"study {problem:10s} {label} h={h:<7g} error {r['error']:.3e} "
+                      f"{r['wall_s']:.2f} s", flush=True)
+    ref = Path("benchmarks/results/speed_accuracy/study.json")
+    others = [r for r in json.loads(ref.read_text())["rows"] if "aSDG" not in r["method"]]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "study.json").write_text(json.dumps({"quick": quick, "asdg": rows,
+                                                "reference": str(ref)}, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    labels = [lab for lab, _ in METHODS]
+    for ax, problem in zip(axes, ("plane-wave", "front"), strict=True):
+        for k, lab in enumerate(labels):
+            rr = sorted((r for r in others + rows if r["method"] == lab
+                         and r["problem"] == problem), key=lambda r: r["wall_s"])
+            if rr:
+                ax.loglog([r["wall_s"] for r in rr], [r["error"] for r in rr],
+                          "D-" if "aSDG" in lab else "o-", color=f"C{k % 10}", label=lab,
+                          lw=2 if "aSDG" in lab else 1)
+        ax.axhline(0.01, color="k", lw=0.6, ls=":")
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("relative energy-norm error" if problem == "plane-wave"
+                      else "RMS stress error / p")
+        ax.set_title(f"{problem}: study rows + aSDG")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.savefig(out / "study.png", dpi=110)
+    plt.close(fig)
+
+
+def part_cost(out: Path, quick: bool, repeats: int, sizes: list[int] | None = None,
+              degrees: tuple[int, ...] = (1, 2), meshes: tuple[str, ...] = ("structured",
+                                                                          "unstructured"),
+              name: str = "asdg") -> None:
+    sizes = sizes or (QUICK if quick else TRIANGLES)
+    rows = []
+    for p in degrees:
+        run_asdg(scene(1000, p, "structured"), None, progress=False)  # JIT warm-up, untimed
+        for mesh in meshes:
+            for n in sizes:
+                r = measure(n, p, mesh, repeats)
+                rows.append(r)
+                print(f"p={p} {mesh:12s} cells {r['cells']:6d} tents {r['tents']:7d} elements "
+                      f"{r['elements']:8d}  {r['solve_s']:7.2f} s  {r['us_per_element']:6.1f} "
+                      f"us/element  error {r['error']:.2e}", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps({"quick": quick, "python": sys.version,
+                                                 "rows": rows}, indent=1))
+    plot(rows, out / f"{name}.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--part", default="all", choices=["cost", "graded", "study", "all", "large"])
+    ap.add_argument("--out", default="benchmarks/results/asdg")
+    ap.add_argument("--repeats", type=int, default=1)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    if args.part in ("cost", "all"):
+        part_cost(out, args.quick, args.repeats)
+    if args.part == "large":  # claim a toward 1e5 triangles: p = 1, structured
+        part_cost(out, False, 1, sizes=[16384, 32768, 65536, 131072], degrees=(1,),
+                  meshes=("structured",), name="asdg_large")
+    if args.part in ("graded", "all"):
+        part_graded(out, args.quick)
+    if args.part in ("study", "all"):
+        part_study(out, args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,15 @@
+"""Asynchronous spacetime DG (aSDG) by tent pitching (paper section 4, issue 7).
+
+:mod:`~fenics_rockfrac.asdg.pitch` pitches causal tents on the triangle mesh,
+:mod:`~fenics_rockfrac.asdg.kernels` compiles the spacetime element forms of
+:mod:`fenics_rockfrac.forms.spacetime` with FFCx, :mod:`~fenics_rockfrac.asdg.solver` solves
+tent by tent and :mod:`~fenics_rockfrac.asdg.run` runs a scene (``numerics.method = "asdg"``).
+"""
+
+from fenics_rockfrac.asdg.pitch import Batch, TentPitcher, front_gradient
+
+# Boundary kinds the aSDG solver supports ('exact': bonded to an exterior state).
+SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact", "traction", "pressure",
+                        "velocity")
+
+__all__ = ["SUPPORTED_BOUNDARIES", "Batch", "TentPitcher", "front_gradient"]

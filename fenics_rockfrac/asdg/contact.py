@@ -1,0 +1,275 @@
+"""Interface facets in a tent: the target values of MODEL.md section 4 with iterated modes.
+
+On a vertical facet over an interface edge the flux is the mix (9)-(10) of bonded, slip and
+separation. For fixed modes (contact or separation, stick or slip, slip direction) each part
+is linear in the two traces (:mod:`fenics_rockfrac.forms.spacetime`), so a tent is solved for
+fixed modes, the modes are re-evaluated from the solution with the model functions of
+:mod:`fenics_rockfrac.interface` (bonded traction averaged over the facet), and the tent is
+solved again until the modes repeat. Modes are per spacetime facet: a switch inside a tent's
+time span is resolved to the tent height (as the paper's aSDG resolves it by refinement).
+Both sides of an edge use the modes evaluated from the side of the lower cell index (the modes
+are side-invariant; this only removes round-off differences at s_B,1 = 0).
+
+The normal gap is carried at the p + 1 Gauss points of every interface edge, at the front's
+time there: each tent adds, along its vertical facet, the time integral of (v*- - v*+) . n of
+the final modes (Gauss in time, exact for the degree-p traces). Separation holds where the
+facet's mean bonded normal traction or mean gap is positive (MODEL.md section 4).
+
+Eta (contact relaxation over t_contact) and D (the exact damage update of
+:mod:`fenics_rockfrac.interface.damage` under the effective stress of the interface's model)
+follow at each point from the bonded traction at the end of its span, explicitly staggered like
+the other methods' step-end updates; a facet's modes use its points' mean D and eta.
+
+Not yet modelled here: crack-face pressure.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import basix
+import numpy as np
+
+from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
+from fenics_rockfrac.interface.riemann import bonded, separation, slip
+
+__all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
+
+MAX_MODE_ITERATIONS = 8
+# three points on each vertical reference facet (1: vertices 0, 2, 3; 2: vertices 0, 1, 3)
+_BARY = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+_VERTS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+_FACET_POINTS = {f: _BARY @ _VERTS[list(vs)] for f, vs in ((1, (0, 2, 3)), (2, (0, 1, 3)))}
+
+
+class InterfaceTents:
+    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver` for interface facets."""
+
+    def _interface_edges(self: Any) -> None:
+        """Interface edges, their Gauss points (from the lower vertex) and the gap there."""
+        rows = np.argwhere(self.iface >= 0)
+        c = self.cells
+        ends = np.sort(np.column_stack([c[rows[:, 0], (rows[:, 1] + 1) % 3],
+                                        c[rows[:, 0], (rows[:, 1] + 2) % 3]]), axis=1)
+        verts, inv = np.unique(ends, axis=0, return_inverse=True)
+        self.iface_edge = np.full((self.nc, 3), -1, dtype=np.int64)
+        self.iface_edge[rows[:, 0], rows[:, 1]] = inv.ravel()
+        self.edge_verts = verts
+        s, _ = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        self.edge_s = s[:, 0]
+        ne, nq = verts.shape[0], self.edge_s.size
+        self.gap = np.zeros((ne, nq))
+        # the interface of each edge, and its point fields (damage, contact fraction, strength)
+        self.edge_itf = np.zeros(ne, dtype=np.int64)
+        self.edge_itf[inv.ravel()] = self.iface[rows[:, 0], rows[:, 1]]
+        specs = self.pb.scene["interface"]
+        par = {key: np.array([sp[key] for sp in specs], dtype=float)[self.edge_itf]
+               for key in ("D", "eta", "strength", "c0", "tau", "a", "t_contact")}
+        self.edge_par = par
+        self.D = np.repeat(par["D"][:, None], nq, axis=1)
+        self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
+        th, wt = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        self.time_rule = (th[:, 0], wt)
+
+    def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
+                          nb_cell: np.ndarray, tent: np.ndarray, key: np.ndarray,
+                          srt: np.ndarray, X: np.ndarray, cm: np.ndarray,
+                          fa: np.ndarray, cell: np.ndarray, lf: np.ndarray) -> dict[str, Any]:
+        """Every mode's matrices and the geometry for mode evaluation at facets isel."""
+        kern = self.kern
+        ii = isel
+        out: dict[str, Any] = {"ii": ii, "itf": on_itf[ii], "f": f,
+                               "edge": self.iface_edge[cell[ii], lf[ii]]}
+        out["Bs"] = kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
+        out["j"], out["Bn"] = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key,
+                                                    srt, X, cm, fa)
+        out["Fs"] = kern.tabulate("vertical:free", X[ii], cm[ii], fa[ii])
+        for sign in (1.0, -1.0):
+            cmk = cm.copy()
+            cmk[ii, 6] = self.iface_par["k"][on_itf[ii]]
+            cmk[ii, 7] = sign
+            out[f"Ss{sign:+.0f}"] = kern.tabulate("interface:slip", X[ii], cmk[ii], fa[ii])
+            out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
+                                                          tent, key, srt, X, cmk, fa)[1]
+        # geometry: outward spatial normal of the facet, and both bases at its points
+        from fenics_rockfrac.asdg.solver import facet_normal
+
+        out["n"] = facet_normal(X[ii], f)
+        R = _FACET_POINTS[f]
+        out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
+        Xi, Xj = X[ii], X[out["j"]]
+        Ji = np.transpose(Xi[:, 1:] - Xi[:, :1], (0, 2, 1))
+        Jj = np.transpose(Xj[:, 1:] - Xj[:, :1], (0, 2, 1))
+        phys = Xi[:, :1, :] + np.einsum("nij,aj->nai", Ji, R)
+        ref = np.linalg.solve(Jj[:, None], (phys - Xj[:, :1, :])[..., None])[..., 0]
+        out["tab_nb"] = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
+            ii.size, R.shape[0], self.nn)
+        return out
+
+    def _modes(self: Any, blocks: list[dict[str, Any]], state: np.ndarray,
+               cell: np.ndarray) -> list[np.ndarray]:
+        """(a_B, a_SL, a_S, slip sign) per interface facet from the traces of ``state``."""
+        nn = self.nn
+        cs = state.reshape(-1, nn, 5)
+        res = []
+        for b in blocks:
+            ii, j, n = b["ii"], b["j"], b["n"]
+            Up = np.einsum("qa,eac->eqc", b["tab_own"], cs[ii])
+            Um = np.einsum("eqa,eac->eqc", b["tab_nb"], cs[j])
+            mp, mm = self.material[cell[ii]], self.material[cell[j]]
+            Z = [np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None] for m in (mp, mm)]
+            Zs = [np.sqrt(m[:, 0] * m[:, 2])[:, None] for m in (mp, mm)]
+            nv = np.broadcast_to(n.T[:, :, None], (2, ii.size, Up.shape[1]))
+
+            def traction(U: np.ndarray, nv: np.ndarray = nv) -> np.ndarray:
+                sxx, syy, sxy = U[..., 2], U[..., 3], U[..., 4]
+                return np.array([sxx * nv[0] + sxy * nv[1], sxy * nv[0] + syy * nv[1]])
+
+            vel = [np.moveaxis(U[..., :2], -1, 0) for U in (Up, Um)]
+            B = bonded(traction(Up), traction(Um), vel[0], vel[1], Z[0], Zs[0], Z[1], Zs[1], nv)
+            sB_n = (B.s[0] * nv[0] + B.s[1] * nv[1]).mean(axis=1)
+            tau_s = (-B.s[0] * nv[1] + B.s[1] * nv[0]).mean(axis=1)
+            itf = b["itf"]
+            k = self.iface_par["k"][itf]
+            D, eta = self.D[b["edge"]].mean(axis=1), self.eta[b["edge"]].mean(axis=1)
+            gap = self.gap[b["edge"]].mean(axis=1)
+            separating = ((sB_n > 0) | (gap > 0)).astype(float)
+            gamma = stick_indicator(sB_n, np.abs(tau_s), k)
+            a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
+            res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
+        # both sides of an edge: the modes of the side with the lower cell index
+        ii_all = np.concatenate([b["ii"] for b in blocks])
+        j_all = np.concatenate([b["j"] for b in blocks])
+        m_all = np.concatenate(res)
+        ne = cell.size
+        pkey = ii_all * ne + j_all
+        order = np.argsort(pkey)
+        partner = order[np.searchsorted(pkey[order], j_all * ne + ii_all)]
+        use = np.where(cell[ii_all] < cell[j_all], np.arange(ii_all.size), partner)
+        m_all = m_all[use]
+        return np.split(m_all, np.cumsum([b["ii"].size for b in blocks])[:-1])
+
+    def _solve_with_modes(self: Any, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
+                          couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                          blocks: list[dict[str, Any]], X: np.ndarray, cell: np.ndarray,
+                          cprev: np.ndarray) -> np.ndarray:
+        """Solve the tents for fixed modes, update the modes, repeat until they repeat."""
+        modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
+        self._last_X = X
+        sol = None
+        for _ in range(MAX_MODE_ITERATIONS):
+            self.mode_iterations += 1
+            A2 = A.copy()
+            couple2 = list(couple)
+            for b, m in zip(blocks, modes, strict=True):
+                plus = (m[:, 3] > 0)[:, None, None]
+                Ss = np.where(plus, b["Ss+1"], b["Ss-1"])
+                Sn = np.where(plus, b["Sn+1"], b["Sn-1"])
+                a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
+                A2[b["ii"]] += a_B * b["Bs"] + a_SL * Ss + a_S * b["Fs"]
+                couple2.append((b["ii"], b["j"], a_B * b["Bn"] + a_SL * Sn))
+            sol = self._solve_tents(tent, A2, rhs, couple2)
+            self._last_modes = modes  # the modes of this solution
+            new = self._modes(blocks, sol, cell)
+            if all(np.array_equal(a, c) for a, c in zip(new, modes, strict=True)):
+                return sol
+            modes = new
+        self.mode_unconverged += 1
+        assert sol is not None
+        return sol
+
+    def _advance_interfaces(self: Any, blocks: list[dict[str, Any]], sol: np.ndarray,
+                            cell: np.ndarray) -> None:
+        """Advance gap, eta and D at the Gauss points of each tent's interface edges.
+
+        Each point advances over its own time span on the tent's vertical facet: the gap by
+        the time integral of (v*- - v*+) . n, then (explicitly staggered, as in the other
+        methods) eta and D from the bonded traction at the span's end.
+        """
+        modes = self._last_modes
+        X = self._last_X
+        cs = sol.reshape(-1, self.nn, 5)
+        th, wt = self.time_rule
+        for b, m in zip(blocks, modes, strict=True):
+            ii, j, n, f = b["ii"], b["j"], b["n"], b["f"]
+            one = cell[ii] < cell[j]  # each edge once: from the side of the lower cell index
+            ii, j, n, m, edge = ii[one], j[one], n[one], m[one], b["edge"][one]
+            if ii.size == 0:
+                continue
+            Xi, Xj = X[ii], X[j]
+            # the facet's edge: tet vertex 0 (the tent's vertex v) and w (2 for f = 1, else 1)
+            wv = 2 if f == 1 else 1
+            xa, xb = self.x[self.edge_verts[edge, 0]], self.x[self.edge_verts[edge, 1]]
+            xv = Xi[:, 0, :2]
+            v_is_a = np.linalg.norm(xv - xa, axis=1) < np.linalg.norm(xv - xb, axis=1)
+            lam_v = np.where(v_is_a[:, None], 1 - self.edge_s[None, :], self.edge_s[None, :])
+            xq = xa[:, None] + self.edge_s[None, :, None] * (xb - xa)[:, None]  # (ne, nq, 2)
+            t0 = lam_v * Xi[:, None, 0, 2] + (1 - lam_v) * Xi[:, None, wv, 2]
+            dt = lam_v * (Xi[:, None, 3, 2] - Xi[:, None, 0, 2])  # (ne, nq)
+            # spacetime points (ne, nq, nr + 1, 3): Gauss times, then the span's end
+            thx = np.append(th, 1.0)
+            tt = t0[:, :, None] + thx[None, None, :] * dt[:, :, None]
+            P = np.concatenate([np.broadcast_to(xq[:, :, None, :], (*tt.shape, 2)),
+                                tt[..., None]], axis=-1)
+            vals = []
+            for Y, c in ((Xi, cs[ii]), (Xj, cs[j])):
+                J = np.transpose(Y[:, 1:] - Y[:, :1], (0, 2, 1))
+                ref = np.einsum("nij,nqrj->nqri", np.linalg.inv(J), P - Y[:, None, None, 0, :])
+                tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
+                    *ref.shape[:3], self.nn)
+                vals.append(np.einsum("nqra,nac->nqrc", tab, c))
+            rate, sB_n, tau_B = self._gap_rate(vals[0], vals[1], n, m, cell[ii], cell[j],
+                                               b["itf"][one])
+            self.gap[edge] += np.sum(rate[:, :, :-1] * wt[None, None, :], axis=2) * dt
+            self._advance_damage(edge, sB_n[:, :, -1], tau_B[:, :, -1], dt)
+
+    def _advance_damage(self: Any, edge: np.ndarray, s1: np.ndarray, tb: np.ndarray,
+                        dt: np.ndarray) -> None:
+        """Eta and D at edge points after spans dt, under bonded traction (s1, tau_B)."""
+        from fenics_rockfrac.interface.damage import integrate_damage, target_damage
+
+        par = self.edge_par
+        sep = (s1 > 0) | (self.gap[edge] > 0)
+        tc = par["t_contact"][edge][:, None]
+        decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
+        self.eta[edge] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta[edge]) * decay)
+        for i in np.unique(self.edge_itf[edge]):
+            if not self.pb.interfaces.evolving[int(i)]:
+                continue
+            rows = np.flatnonzero(self.edge_itf[edge] == i)
+            s_eff = self.pb.interfaces._effective_stress(int(i), s1[rows], tb[rows])
+            sb = par["strength"][edge[rows]][:, None]
+            Dt = target_damage(s_eff, par["c0"][edge[rows]][:, None] * sb, sb)
+            tau, a = float(par["tau"][edge[rows[0]]]), float(par["a"][edge[rows[0]]])
+            D = self.D[edge[rows]]
+            for r in range(rows.size):  # spans differ per point: one exact update each
+                for q in range(D.shape[1]):
+                    D[r, q] = integrate_damage(D[r, q], Dt[r, q], float(dt[rows[r], q]), tau, a)
+            self.D[edge[rows]] = D
+
+    def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
+                  cp: np.ndarray, cm: np.ndarray,
+                  itf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v*- - v*+) . n of the modes m, and the bonded s_B,1 and tau_B, at states Up, Um."""
+        nv = np.broadcast_to(n.T[:, :, None, None], (2, *Up.shape[:3]))
+
+        def traction(U: np.ndarray) -> np.ndarray:
+            return np.array([U[..., 2] * nv[0] + U[..., 4] * nv[1],
+                             U[..., 4] * nv[0] + U[..., 3] * nv[1]])
+
+        mp, mm = self.material[cp], self.material[cm]
+        Z = [np.sqrt(q[:, 0] * (q[:, 1] + 2 * q[:, 2]))[:, None, None] for q in (mp, mm)]
+        Zs = [np.sqrt(q[:, 0] * q[:, 2])[:, None, None] for q in (mp, mm)]
+        sp_, sm_ = traction(Up), traction(Um)
+        vp, vm = np.moveaxis(Up[..., :2], -1, 0), np.moveaxis(Um[..., :2], -1, 0)
+        args = (sp_, sm_, vp, vm, Z[0], Zs[0], Z[1], Zs[1])
+        B = bonded(*args, nv)
+        k = self.iface_par["k"][itf][:, None, None]
+        SL = slip(*args, k, nv)
+        SE = separation(*args, 0.0 * sp_, nv)
+        a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
+        jump = sum(a * (F.v_minus - F.v_plus) for a, F in ((a_B, B), (a_SL, SL), (a_S, SE)))
+        sB_n = B.s[0] * nv[0] + B.s[1] * nv[1]
+        tau_B = np.abs(-B.s[0] * nv[1] + B.s[1] * nv[0])
+        return jump[0] * nv[0] + jump[1] * nv[1], sB_n, tau_B
