@@ -325,6 +325,11 @@ class InterfaceSet:
         names = inspect.signature(f).parameters
         return f, {n: v for n, v in avail.items() if n in names}
 
+    def effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
+        """s_eff of interface i's model for bonded tractions (s1, tau_B)."""
+        f, params = self._models[i]
+        return np.asarray(f(s1, tb, **params))
+
     def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
         """Advance gap, eta and D over a completed step (the state is the step's end)."""
         self.gap.x.array[:] += gap_increment

@@ -134,7 +134,7 @@ class InterfaceTents:
             k = self.iface_par["k"][itf]
             D, eta = self.D[b["edge"]].mean(axis=1), self.eta[b["edge"]].mean(axis=1)
             gap = self.gap[b["edge"]].mean(axis=1)
-            separating = ((sB_n > 0) | (gap > 0)).astype(float)
+            separating = ((sB_n > 0) | (gap > self.pb.interfaces.gap_tol)).astype(float)
             gamma = stick_indicator(sB_n, np.abs(tau_s), k)
             a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
             res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
@@ -230,7 +230,7 @@ class InterfaceTents:
         from fenics_rockfrac.interface.damage import integrate_damage, target_damage
 
         par = self.edge_par
-        sep = (s1 > 0) | (self.gap[edge] > 0)
+        sep = (s1 > 0) | (self.gap[edge] > self.pb.interfaces.gap_tol)
         tc = par["t_contact"][edge][:, None]
         decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
         self.eta[edge] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta[edge]) * decay)
@@ -238,7 +238,7 @@ class InterfaceTents:
             if not self.pb.interfaces.evolving[int(i)]:
                 continue
             rows = np.flatnonzero(self.edge_itf[edge] == i)
-            s_eff = self.pb.interfaces._effective_stress(int(i), s1[rows], tb[rows])
+            s_eff = self.pb.interfaces.effective_stress(int(i), s1[rows], tb[rows])
             sb = par["strength"][edge[rows]][:, None]
             Dt = target_damage(s_eff, par["c0"][edge[rows]][:, None] * sb, sb)
             tau, a = float(par["tau"][edge[rows[0]]]), float(par["a"][edge[rows[0]]])
