@@ -309,25 +309,40 @@ class ParallelNucleation:
         dofs = pb.W.dofmap.list[:nc]
         orig = np.asarray(pb.msh.topology.original_cell_index[:nc])
         parts = self.comm.gather((orig, y[dofs]), root=0)
-        news = None
+        news: Any = None
         if self.comm.rank == 0:
-            sh = self.shadow
-            assert sh is not None and self.inner is not None
-            ys = np.zeros(sh.W.dofmap.index_map.size_local)
-            sd = sh.W.dofmap.list
-            for o, vals in parts:
-                ys[sd[self._cell_of[o]]] = vals
-            x0 = sh.msh.geometry.x.copy()
-            before = ys[sd].copy()
-            changed = self.inner.check(sh, ys, t)
-            after = ys[sd]
-            cells = np.flatnonzero(np.any(after != before, axis=1))
-            nodes = np.flatnonzero(np.any(sh.msh.geometry.x != x0, axis=1))
-            inp = np.asarray(sh.msh.geometry.input_global_indices)
-            so = np.asarray(sh.msh.topology.original_cell_index)
-            news = (changed, inp[nodes], sh.msh.geometry.x[nodes].copy(), so[cells],
-                    after[cells].copy())
-        changed, ids, xy, ocells, vals = self.comm.bcast(news, root=0)
+            try:
+                news = self._serial_check(parts, t)
+            except Exception as e:  # raised on every rank, not left hanging in a collective
+                news = e
+        news = self.comm.bcast(news, root=0)
+        if isinstance(news, Exception):
+            raise news
+        changed, ids, xy, ocells, vals = news
+        return self._apply(pb, y, changed, ids, xy, ocells, vals)
+
+    def _serial_check(self, parts: list[Any], t: float) -> tuple[Any, ...]:
+        """Rank 0: the serial check on the copy; what changed, by input / original index."""
+        sh = self.shadow
+        assert sh is not None and self.inner is not None
+        ys = np.zeros(sh.W.dofmap.index_map.size_local)
+        sd = sh.W.dofmap.list
+        for o, vals in parts:
+            ys[sd[self._cell_of[o]]] = vals
+        x0 = sh.msh.geometry.x.copy()
+        before = ys[sd].copy()
+        changed = self.inner.check(sh, ys, t)
+        after = ys[sd]
+        cells = np.flatnonzero(np.any(after != before, axis=1))
+        nodes = np.flatnonzero(np.any(sh.msh.geometry.x != x0, axis=1))
+        inp = np.asarray(sh.msh.geometry.input_global_indices)
+        so = np.asarray(sh.msh.topology.original_cell_index)
+        return (changed, inp[nodes], sh.msh.geometry.x[nodes].copy(), so[cells],
+                after[cells].copy())
+
+    def _apply(self, pb: Any, y: np.ndarray, changed: bool, ids: np.ndarray, xy: np.ndarray,
+               ocells: np.ndarray, vals: np.ndarray) -> bool:
+        """Every rank: the moved vertices and the transferred cells into its local mesh."""
         if ids.size:  # every local copy of a moved node (owned or ghost)
             inp = np.asarray(pb.msh.geometry.input_global_indices)
             order = np.argsort(ids)

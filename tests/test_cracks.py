@@ -126,3 +126,17 @@ def test_cracks_grow_from_their_tips_along_the_critical_plane():
     assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
     pts = [np.array(i["polyline"]) for i in res["_problem"].scene["interface"]]
     assert all(len(p) >= 3 for p in pts)
+
+
+def test_an_error_in_rank_0s_serial_check_is_raised_on_every_rank():
+    """Under MPI the check runs on rank 0 only; its error reaches every rank (no hang)."""
+    import subprocess
+
+    from conftest import BIN, ROOT
+
+    r = subprocess.run([str(BIN / "mpiexec"), "-n", "2", str(BIN / "python"),
+                        str(ROOT / "tests" / "_mpi_nucleation_error.py")],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    for rank in (0, 1):
+        assert f"rank {rank} raised: injected failure in the serial check" in r.stdout
