@@ -7,7 +7,8 @@ boundary and every patch end is a union of element edges.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import dolfinx
 import dolfinx.io.gmsh
@@ -15,15 +16,19 @@ import numpy as np
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
-__all__ = ["SIDES", "rectangle_mesh"]
+__all__ = ["SIDES", "gmsh_mesh", "rectangle_mesh"]
 
 SIDES = ("left", "right", "bottom", "top")
 
 
-def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h: float,
-                    splits_x: Sequence[float], splits_y: Sequence[float],
-                    breakpoints: Sequence[tuple[float, float]],
-                    segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
+def gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
+              sizes: dict[str, float]) -> dmesh.Mesh:
+    """Mesh a 2D gmsh model built by ``build(model)`` on rank 0 and distribute it.
+
+    The one place for the gmsh session, the meshing options (Frontal-Delaunay, a fixed seed,
+    one thread: the same mesh on every run) and the conversion, ghosted by shared facets.
+    ``sizes`` are extra ``Mesh.*`` options (element sizes) set after ``build``.
+    """
     import gmsh
 
     was_init = gmsh.isInitialized()
@@ -32,30 +37,14 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.option.setNumber("General.NumThreads", 1)
     model = gmsh.model
-    model.add("rectangle")
+    model.add(name)
     try:
         if comm.rank == 0:
-            occ = model.occ
-            rect = occ.addRectangle(x0, y0, 0.0, W, H)
-            tools: list[tuple[int, int]] = []
-            for c in splits_x:
-                a, b = occ.addPoint(c, y0, 0), occ.addPoint(c, y0 + H, 0)
-                tools.append((1, occ.addLine(a, b)))
-            for c in splits_y:
-                a, b = occ.addPoint(x0, c, 0), occ.addPoint(x0 + W, c, 0)
-                tools.append((1, occ.addLine(a, b)))
-            for px, py in breakpoints:
-                tools.append((0, occ.addPoint(px, py, 0)))
-            for sx0, sy0, sx1, sy1 in segments:
-                a, b = occ.addPoint(sx0, sy0, 0), occ.addPoint(sx1, sy1, 0)
-                tools.append((1, occ.addLine(a, b)))
-            if tools:
-                occ.fragment([(2, rect)], tools)
-            occ.synchronize()
-            surfaces = [s[1] for s in model.getEntities(2)]
-            model.addPhysicalGroup(2, surfaces, tag=1)
-            gmsh.option.setNumber("Mesh.MeshSizeMax", h)
-            gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h)
+            build(model)
+            model.occ.synchronize()
+            model.addPhysicalGroup(2, [e[1] for e in model.getEntities(2)], tag=1)
+            for key, value in sizes.items():
+                gmsh.option.setNumber(f"Mesh.{key}", value)
             gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
             gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
             gmsh.option.setNumber("Mesh.Algorithm", 6)
@@ -68,6 +57,31 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
         if not was_init:
             gmsh.finalize()
     return data.mesh
+
+
+def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h: float,
+                    splits_x: Sequence[float], splits_y: Sequence[float],
+                    breakpoints: Sequence[tuple[float, float]],
+                    segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
+    def build(model: Any) -> None:
+        occ = model.occ
+        rect = occ.addRectangle(x0, y0, 0.0, W, H)
+        tools: list[tuple[int, int]] = []
+        for c in splits_x:
+            a, b = occ.addPoint(c, y0, 0), occ.addPoint(c, y0 + H, 0)
+            tools.append((1, occ.addLine(a, b)))
+        for c in splits_y:
+            a, b = occ.addPoint(x0, c, 0), occ.addPoint(x0 + W, c, 0)
+            tools.append((1, occ.addLine(a, b)))
+        for px, py in breakpoints:
+            tools.append((0, occ.addPoint(px, py, 0)))
+        for sx0, sy0, sx1, sy1 in segments:
+            a, b = occ.addPoint(sx0, sy0, 0), occ.addPoint(sx1, sy1, 0)
+            tools.append((1, occ.addLine(a, b)))
+        if tools:
+            occ.fragment([(2, rect)], tools)
+
+    return gmsh_mesh(comm, "rectangle", build, {"MeshSizeMax": h, "MeshSizeMin": 0.5 * h})
 
 
 def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height: float,

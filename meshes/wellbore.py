@@ -7,10 +7,10 @@ linearly from ``h_bore`` at the wall to ``h`` at the outer boundary.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
-import dolfinx
-import dolfinx.io.gmsh
 from dolfinx import mesh as dmesh
+from fenics_rockfrac.meshes.rectangle import gmsh_mesh
 from mpi4py import MPI
 
 __all__ = ["WELLBORE_SIDES", "wellbore_mesh"]
@@ -33,39 +33,17 @@ def wellbore_mesh(comm: MPI.Comm, origin: Sequence[float], radius: float, outer_
     Returns:
         The distributed mesh, ghosted by shared facets.
     """
-    import gmsh
-
     x0, y0 = float(origin[0]), float(origin[1])
-    was_init = gmsh.isInitialized()
-    if not was_init:
-        gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    gmsh.option.setNumber("General.NumThreads", 1)
-    model = gmsh.model
-    model.add("wellbore")
-    try:
-        if comm.rank == 0:
-            occ = model.occ
-            outer = occ.addDisk(x0, y0, 0.0, outer_radius, outer_radius)
-            hole = occ.addDisk(x0, y0, 0.0, radius, radius)
-            occ.cut([(2, outer)], [(2, hole)])
-            occ.synchronize()
-            model.addPhysicalGroup(2, [s[1] for s in model.getEntities(2)], tag=1)
-            f = model.mesh.field.add("MathEval")
-            slope = (h - h_bore) / (outer_radius - radius)
-            model.mesh.field.setString(
-                f, "F", f"{h_bore} + {slope} * (Sqrt((x - {x0})^2 + (y - {y0})^2) - {radius})")
-            model.mesh.field.setAsBackgroundMesh(f)
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-            gmsh.option.setNumber("Mesh.Algorithm", 6)
-            gmsh.option.setNumber("Mesh.RandomSeed", 1)
-            model.mesh.generate(2)
-        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
-        data = dolfinx.io.gmsh.model_to_mesh(model, comm, 0, gdim=2, partitioner=partitioner)
-    finally:
-        model.remove()
-        if not was_init:
-            gmsh.finalize()
-    return data.mesh
+
+    def build(model: Any) -> None:
+        occ = model.occ
+        outer = occ.addDisk(x0, y0, 0.0, outer_radius, outer_radius)
+        hole = occ.addDisk(x0, y0, 0.0, radius, radius)
+        occ.cut([(2, outer)], [(2, hole)])
+        f = model.mesh.field.add("MathEval")
+        slope = (h - h_bore) / (outer_radius - radius)
+        model.mesh.field.setString(
+            f, "F", f"{h_bore} + {slope} * (Sqrt((x - {x0})^2 + (y - {y0})^2) - {radius})")
+        model.mesh.field.setAsBackgroundMesh(f)
+
+    return gmsh_mesh(comm, "wellbore", build, {"MeshSizeFromCurvature": 0})

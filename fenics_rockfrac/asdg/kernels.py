@@ -11,17 +11,13 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.util
-import os
 import sys
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from fenics_rockfrac.forms.spacetime import NCONST
-from fenics_rockfrac.kernels._cbulk import _cache_dir
+from fenics_rockfrac.kernels._cbulk import compile_cached
 
 __all__ = ["ElementKernels", "tabulate_reference"]
 
@@ -58,25 +54,9 @@ def _loop_module() -> Any:
     global _loop
     if _loop is not None:
         return _loop
-    import cffi
-
     tag = hashlib.sha256((_LOOP_SRC + _LOOP_CDEF + sys.version).encode()).hexdigest()[:16]
-    name = f"_rockfrac_asdg_loop_{tag}"
-    cache = _cache_dir()
-    cache.mkdir(parents=True, exist_ok=True)
-    found = sorted(cache.glob(f"{name}*.so"))
-    if not found:
-        ffi = cffi.FFI()
-        ffi.cdef(_LOOP_CDEF)
-        ffi.set_source(name, _LOOP_SRC, extra_compile_args=["-O2", "-std=c99"])
-        with tempfile.TemporaryDirectory(dir=cache) as tmp:
-            so = Path(ffi.compile(tmpdir=tmp, verbose=False))
-            os.replace(so, cache / so.name)
-        found = sorted(cache.glob(f"{name}*.so"))
-    spec = importlib.util.spec_from_file_location(name, found[0])
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = compile_cached(f"_rockfrac_asdg_loop_{tag}", _LOOP_CDEF, _LOOP_SRC,
+                         ["-O2", "-std=c99"])
     _loop = mod
     return mod
 

@@ -50,24 +50,21 @@ def _cache_dir() -> Path:
     return Path(root)
 
 
-def load_module(degree: int) -> Any:
-    """The kernel module for a degree; compiled on first use into the cache (atomic rename)."""
-    if degree in _modules:
-        return _modules[degree]
+def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
+    """The cffi module ``name`` (its source hash in the name), built once into the cache.
+
+    The build happens in a temporary folder and the library is renamed into place, so
+    concurrent first uses (test workers, ranks) never load a half-written file.
+    """
     import cffi
 
-    nb, nq = (degree + 1) * (degree + 2) // 2, degree + 1
-    src = f"#define NB {nb}\n#define NQ {nq}\n" + _SRC.read_text()
-    # -march=native: the binary is tied to this processor, so its identity is in the cache key
-    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
-    name = f"_rockfrac_bulk_p{degree}_{tag}"
     cache = _cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     found = sorted(cache.glob(f"{name}*.so"))
     if not found:
         ffi = cffi.FFI()
-        ffi.cdef(_CDEF)
-        ffi.set_source(name, src, extra_compile_args=_FLAGS)
+        ffi.cdef(cdef)
+        ffi.set_source(name, src, extra_compile_args=flags)
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             so = Path(ffi.compile(tmpdir=tmp, verbose=False))
             os.replace(so, cache / so.name)
@@ -76,6 +73,18 @@ def load_module(degree: int) -> Any:
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    return mod
+
+
+def load_module(degree: int) -> Any:
+    """The kernel module for a degree; compiled on first use into the cache (atomic rename)."""
+    if degree in _modules:
+        return _modules[degree]
+    nb, nq = (degree + 1) * (degree + 2) // 2, degree + 1
+    src = f"#define NB {nb}\n#define NQ {nq}\n" + _SRC.read_text()
+    # -march=native: the binary is tied to this processor, so its identity is in the cache key
+    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
+    mod = compile_cached(f"_rockfrac_bulk_p{degree}_{tag}", _CDEF, src, _FLAGS)
     _modules[degree] = mod
     return mod
 
