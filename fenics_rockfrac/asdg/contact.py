@@ -242,11 +242,8 @@ class InterfaceTents:
             sb = par["strength"][edge[rows]][:, None]
             Dt = target_damage(s_eff, par["c0"][edge[rows]][:, None] * sb, sb)
             tau, a = float(par["tau"][edge[rows[0]]]), float(par["a"][edge[rows[0]]])
-            D = self.D[edge[rows]]
-            for r in range(rows.size):  # spans differ per point: one exact update each
-                for q in range(D.shape[1]):
-                    D[r, q] = integrate_damage(D[r, q], Dt[r, q], float(dt[rows[r], q]), tau, a)
-            self.D[edge[rows]] = D
+            # spans differ per point: the exact update takes them elementwise
+            self.D[edge[rows]] = integrate_damage(self.D[edge[rows]], Dt, dt[rows], tau, a)
 
     def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
                   cp: np.ndarray, cm: np.ndarray,

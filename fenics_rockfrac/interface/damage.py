@@ -36,11 +36,11 @@ def integrate_damage(D: Any, D_t: Any, dt: float, tau: float, a: float) -> np.nd
     Args:
         D: Current damage (array), in [0, 1].
         D_t: Target damage (array or scalar), in [0, 1].
-        dt: Step (>= 0).
+        dt: Step (>= 0; a scalar, or an array shaped like D: one span per point).
         tau: Relaxation time (> 0): the largest damage rate is 1/tau.
         a: Rate shape (> 0).
     """
-    if tau <= 0 or a <= 0 or dt < 0:
+    if tau <= 0 or a <= 0 or np.any(np.asarray(dt) < 0):
         raise ValueError(f"damage: need tau > 0, a > 0, dt >= 0 (got {tau}, {a}, {dt})")
     D = np.asarray(D, dtype=float)
     x0 = np.maximum(np.asarray(D_t, dtype=float) - D, 0.0)
