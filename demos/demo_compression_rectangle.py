@@ -36,7 +36,7 @@ import matplotlib.pyplot as plt
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
-from fenics_rockfrac.crackstats import draw_network
+from fenics_rockfrac.crackstats import draw_network, mesh_triangulation
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene, validate
 
@@ -71,7 +71,7 @@ for i, model in enumerate(models):
     for j, A0 in enumerate(A0s):
         res = results[model, A0]
         ax = axes[i, j]
-        lc = draw_network(ax, res["_problem"], res["_cracks"], "D")
+        lc = draw_network(ax, mesh_triangulation(res["_problem"]), res["_cracks"], "D")
         ax.set_title(f"{model}, A0 = {A0:g} m$^2$\n{res['nucleations']} nucleations",
                      fontsize=9)
 fig.colorbar(lc, ax=axes, label="damage D", shrink=0.6)

@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
-from fenics_rockfrac.crackstats import draw_network
+from fenics_rockfrac.crackstats import draw_network, mesh_triangulation
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene, validate
 
@@ -64,8 +64,8 @@ for model in ("l2", "mc"):
 fig, axes = plt.subplots(2, 2, figsize=(9.5, 9), constrained_layout=True)
 for j, model in enumerate(("l2", "mc")):
     for i, key in enumerate(("D", "a_SL")):
-        lc = draw_network(axes[i, j], results[model]["_problem"], results[model]["_cracks"],
-                          key)
+        res = results[model]
+        lc = draw_network(axes[i, j], mesh_triangulation(res["_problem"]), res["_cracks"], key)
         axes[i, j].set_title(f"{model}: {key}", fontsize=10)
         fig.colorbar(lc, ax=axes[i, j], shrink=0.7)
 fig.savefig(out / "l2_vs_mc.png", dpi=130)

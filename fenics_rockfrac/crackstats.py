@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["crack_summary", "draw_network", "plot_cracks", "segment_angles", "segment_table"]
+__all__ = ["crack_summary", "draw_network", "mesh_triangulation", "plot_cracks",
+           "segment_angles", "segment_table"]
 
 ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
 COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
@@ -148,25 +149,18 @@ def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
 
     tri = mtri.Triangulation(tri_pts[:, 0], tri_pts[:, 1],
                              np.arange(tri_pts.shape[0]).reshape(-1, 3))
-    segs = np.stack([np.column_stack([table["x0"], table["y0"]]),
-                     np.column_stack([table["x1"], table["y1"]])], axis=1)
     out = []
     for key, label, fname in (("D", "damage D", "cracks_D.png"),
                               ("a_SL", "slip weight a_SL", "cracks_aSL.png"),
                               ("eta", "contact fraction eta", "cracks_eta.png")):
         fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
-        ax.triplot(tri, color="0.82", lw=0.25)
-        lc = LineCollection(segs, array=table[key], cmap="plasma", linewidths=1.8)
-        lc.set_clim(0.0, 1.0)
-        ax.add_collection(lc)
+        lc = draw_network(ax, tri, table, key)
         fig.colorbar(lc, ax=ax, label=label, shrink=0.8)
-        ax.set_aspect("equal")
-        ax.set_title(f"{title}\n{key} on {segs.shape[0]} crack segments", fontsize=9)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        ax.set_title(f"{title}\n{key} on {table['length'].size} crack segments", fontsize=9)
         fig.savefig(outdir / fname, dpi=140)
         plt.close(fig)
         out.append(outdir / fname)
+    segs = _segments(table)
     fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
     im = ax.tripcolor(tri, energy, shading="gouraud", cmap="jet")
     ax.add_collection(LineCollection(segs, colors="k", linewidths=1.0))
@@ -193,21 +187,32 @@ def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
     return out
 
 
-def draw_network(ax: Any, pb: Any, table: dict[str, np.ndarray], key: str = "D") -> Any:
-    """Draw the (serial) mesh in grey and the crack segments coloured by ``key`` on ax."""
+def mesh_triangulation(pb: Any) -> Any:
+    """A matplotlib Triangulation of a serial problem's mesh (its current vertices)."""
     import matplotlib.tri as mtri
-    from matplotlib.collections import LineCollection
 
     x = pb.msh.geometry.x
-    cells = pb.msh.geometry.dofmaps[0][: pb.num_cells_owned]
-    ax.triplot(mtri.Triangulation(x[:, 0], x[:, 1], cells), color="0.82", lw=0.25)
-    if table["length"].size:
-        segs = np.stack([np.column_stack([table["x0"], table["y0"]]),
-                         np.column_stack([table["x1"], table["y1"]])], axis=1)
-        vals = table[key]
-    else:  # no cracks
-        segs, vals = np.zeros((0, 2, 2)), np.zeros(0)
-    lc = LineCollection(segs, array=vals, cmap="plasma", linewidths=1.6)
+    return mtri.Triangulation(x[:, 0], x[:, 1], pb.msh.geometry.dofmaps[0][: pb.num_cells_owned])
+
+
+def _segments(table: dict[str, np.ndarray]) -> np.ndarray:
+    if not table["length"].size:
+        return np.zeros((0, 2, 2))
+    return np.stack([np.column_stack([table["x0"], table["y0"]]),
+                     np.column_stack([table["x1"], table["y1"]])], axis=1)
+
+
+def draw_network(ax: Any, tri: Any, table: dict[str, np.ndarray], key: str = "D") -> Any:
+    """Draw a mesh and its crack network on ax; returns the segments' collection.
+
+    The mesh (a Triangulation, e.g. :func:`mesh_triangulation`) in grey, the crack segments
+    coloured by ``key`` (in [0, 1]).
+    """
+    from matplotlib.collections import LineCollection
+
+    ax.triplot(tri, color="0.82", lw=0.25)
+    vals = table[key] if table["length"].size else np.zeros(0)
+    lc = LineCollection(_segments(table), array=vals, cmap="plasma", linewidths=1.6)
     lc.set_clim(0.0, 1.0)
     ax.add_collection(lc)
     ax.set_aspect("equal")
@@ -217,26 +222,27 @@ def draw_network(ax: Any, pb: Any, table: dict[str, np.ndarray], key: str = "D")
 
 
 def _strain_energy_nodes(pb: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Triangle-corner points and the strain energy density there (gathered on rank 0)."""
+    """Triangle-corner points and the strain energy density there (gathered on rank 0).
+
+    The density is :func:`fenics_rockfrac.forms.energy_density` of the state, interpolated
+    into DG1.
+    """
     import basix.ufl
+    import ufl
     from dolfinx import fem
 
+    from fenics_rockfrac import forms as F
+
     msh = pb.msh
-    S1 = fem.functionspace(msh, basix.ufl.element("DG", "triangle", 1, shape=(2, 2)))
-    s1 = fem.Function(S1)
-    sigma = pb.q.sub(1)
-    s1.interpolate(fem.Expression(sigma, S1.element.interpolation_points))
+    P1 = fem.functionspace(msh, basix.ufl.element("DG", "triangle", 1))
+    w = fem.Function(P1)
+    v, sigma = ufl.split(pb.q)
+    _, strain = F.energy_density(v, sigma, pb.mat)
+    w.interpolate(fem.Expression(strain, P1.element.interpolation_points))
     nc = msh.topology.index_map(2).size_local
-    dofs = S1.dofmap.list[:nc]
-    xy = S1.tabulate_dof_coordinates()[:, :2][dofs.ravel()]
-    sa = s1.x.array.reshape(-1, 4)[dofs.ravel()]
-    _, lam, mu = pb._cell_material()
-    lam_n, mu_n = np.repeat(lam[:nc], 3), np.repeat(mu[:nc], 3)
-    sxx, sxy, syy = sa[:, 0], sa[:, 1], sa[:, 3]
-    tr = sxx + syy
-    # 1/2 sigma : C^-1 sigma with C^-1 s = (s - lam/(2 lam + 2 mu) tr(s) I) / (2 mu)
-    w = (sxx**2 + syy**2 + 2 * sxy**2 - lam_n / (2 * lam_n + 2 * mu_n) * tr**2) / (4 * mu_n)
-    parts = msh.comm.gather((xy, w), root=0)
+    dofs = P1.dofmap.list[:nc].ravel()
+    xy = P1.tabulate_dof_coordinates()[:, :2][dofs]
+    parts = msh.comm.gather((xy, w.x.array[dofs]), root=0)
     if msh.comm.rank != 0:
         return np.zeros((0, 2)), np.zeros(0)
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
