@@ -4,6 +4,8 @@ import json
 
 import numpy as np
 import pytest
+import test_energy
+import test_interfaces
 from conftest import deep_update, plane_wave_scene, rockfrac
 
 from fenics_rockfrac.asdg.kernels import ElementKernels
@@ -54,16 +56,10 @@ def test_plane_wave_order(p, wave):
     assert np.all(rates >= p + 0.5), (e, rates)
 
 
-FREE_BOX = {
-    "scene": {"t_end": 0.6},
-    "geometry": {"h": 0.125},
-    "material": {"E": 1.0, "nu": 0.3, "rho": 1.0},
-    "initial": {"kind": "plane-wave", "wave": "P", "angle": 20.0, "profile": "gaussian",
-                "width": 0.12, "x0": [0.5, 0.5]},
-    "boundary": [],
-    "numerics": {"degree": 2, "method": "asdg", "cfl": 0.9, "dt": 0.05},
-    "output": {"fields": False, "png": False},
-}
+# the DG-RK energy test's free box (test_energy.py), coarser, as an aSDG run
+FREE_BOX = deep_update(test_energy.FREE_BOX, {
+    "geometry": {"h": 0.125}, "boundary": [],
+    "numerics": {"degree": 2, "method": "asdg", "cfl": 0.9, "dt": 0.05}})
 
 
 @pytest.mark.parametrize("sides", ["free", "symmetry+absorbing"])
@@ -239,19 +235,11 @@ def test_velocity_driven_bar_carries_minus_z_v0():
     assert e["radiated"] == pytest.approx(0.0, abs=1e-9 * e["work"])  # nothing reached x = 1
 
 
-BAR = {
-    "scene": {"t_end": 1.2e-4},
-    "geometry": {"width": 0.2, "height": 0.02, "h": 0.01, "mesh": "structured"},
-    "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
-    "interface": [{"segment": [0.1, 0.0, 0.1, 0.02], "D": 0.0, "model": "l2", "k": 0.3,
-                   "strength": 2.0e6, "c0": 0.5, "tau": 2e-6, "a": 10.0}],
-    "boundary": [{"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"},
-                 {"side": "left", "kind": "velocity"},
-                 {"side": "right", "kind": "traction", "value": [0.4e6, 0.0],
-                  "time": {"kind": "smooth", "t_ramp": 2e-5}}],
-    "numerics": {"method": "asdg", "degree": 1, "cfl": 0.9, "dt": 2e-6},
-    "output": {"fields": False, "png": False},
-}
+# the DG-RK damage-onset bar (test_interfaces.py), coarser, as an aSDG run
+BAR = deep_update(test_interfaces.BAR, {
+    "geometry": {"h": 0.01},
+    "numerics": {"method": "asdg", "degree": 1, "cfl": 0.9, "dt": 2e-6}})
+
 
 
 def test_damage_stays_zero_below_threshold_and_breaks_above():

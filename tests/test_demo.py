@@ -25,11 +25,11 @@ def test_every_demo_is_listed():
     assert {d.stem for d in DEMOS} == set(OUTPUTS)
 
 
-@pytest.mark.parametrize("nproc", [1, 2])
-@pytest.mark.parametrize("demo", DEMOS, ids=[d.stem for d in DEMOS])
+CASES = [(d, n) for d in DEMOS for n in (1, 2) if n == 1 or d.stem not in SERIAL_ONLY]
+
+
+@pytest.mark.parametrize("demo, nproc", CASES, ids=[f"{d.stem}-{n}" for d, n in CASES])
 def test_demo_runs(demo, nproc, tmp_path):
-    if nproc > 1 and demo.stem in SERIAL_ONLY:
-        pytest.skip("a serial demo (its figures draw the serial mesh)")
     cmd = [sys.executable, str(demo)]
     if demo.stem in SERIAL_ONLY:
         cmd.append("--quick")
