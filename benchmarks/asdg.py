@@ -41,7 +41,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core per run, as the s
 import numpy as np
 
 import fenics_rockfrac  # noqa: F401  (MPI bootstrap before dolfinx)
-from fenics_rockfrac.asdg.run import run_asdg
+from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import validate
 
 TRIANGLES = [1000, 2000, 4000, 8000]
@@ -66,7 +66,7 @@ def scene(n_tri: int, degree: int, mesh: str) -> dict:
 def measure(n_tri: int, degree: int, mesh: str, repeats: int) -> dict:
     runs = []
     for _ in range(repeats):
-        res = run_asdg(scene(n_tri, degree, mesh), None, progress=False)
+        res = run_scene(scene(n_tri, degree, mesh), None, progress=False)
         runs.append(res)
     best = min(runs, key=lambda r: r["solve_s"])
     return {"mesh": mesh, "degree": degree, "target_triangles": n_tri, "cells": best["cells"],
@@ -163,37 +163,28 @@ def graded_scene(p: int, method: str, cfl: float) -> dict:
 def run_graded(msh, label: str, p: int) -> dict:
     import time
 
-    from fenics_rockfrac.asdg.solver import ASDGSolver
-    from fenics_rockfrac.problem import Elastodynamics
-    from fenics_rockfrac.run import choose_dt
-    from fenics_rockfrac.timestepping import ExplicitRK
+    from fenics_rockfrac.diagnostics import ExactError
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.methods.registry import method_class
+    from fenics_rockfrac.run import StepPlan
 
     method, cfl = {"aSDG": ("asdg", 0.9), "DG-RK": ("dg-rk", 0.5),
                    "DG-slab cfl 2": ("dg-slab", 2.0), "DG-slab cfl 20": ("dg-slab", 20.0)}[label]
     sc = graded_scene(p, method, cfl)
-    t_end = sc["scene"]["t_end"]
+    t_end = sc.scene.t_end
     w0 = time.perf_counter()
-    pb = Elastodynamics(sc, mesh=msh)
-    out = {"method": label, "degree": p, "cells": pb.num_cells, "h_min": pb.h_min}
+    m = method_class(method)(Domain.from_scene(sc, msh.comm, mesh=msh))
+    out = {"method": label, "degree": p, "cells": m.domain.num_cells, "h_min": m.domain.h_min}
+    plan = StepPlan(t_end)
+    plan.divide(0.0, 0, m.target_dt())
+    for i in range(plan.nsteps):
+        m.step(plan.time(i), plan.dt)
     if method == "asdg":
-        s = ASDGSolver(pb, safety=cfl)
-        s.advance(t_end)
-        y = s.state()
-        out.update(tents=s.pitcher.tents, elements=s.elements)
+        out.update(tents=m.solver.pitcher.tents, elements=m.solver.elements)
     else:
-        y = pb.initial_state()
-        dt, n = choose_dt(pb, t_end)
-        if method == "dg-rk":
-            integ = ExplicitRK(pb.rk_order, pb.new_vector, pb.rhs)
-        else:
-            from fenics_rockfrac.timestepping.slab import DGSlab
-
-            integ = DGSlab(pb, p, "direct")
-        for i in range(n):
-            integ.step(i * dt, y, dt)
-        out.update(steps=n, dt=dt, cell_updates=n * pb.num_cells)
+        out.update(steps=plan.nsteps, dt=plan.dt, cell_updates=plan.nsteps * m.domain.num_cells)
     out["wall_s"] = time.perf_counter() - w0
-    out["error"] = pb.error(y, t_end)
+    out["error"] = ExactError(m.views(), sc, m.domain.mat, p)(t_end)
     return out
 
 
@@ -289,7 +280,7 @@ def part_cost(out: Path, quick: bool, repeats: int, sizes: list[int] | None = No
     sizes = sizes or (QUICK if quick else TRIANGLES)
     rows = []
     for p in degrees:
-        run_asdg(scene(1000, p, "structured"), None, progress=False)  # JIT warm-up, untimed
+        run_scene(scene(1000, p, "structured"), None, progress=False)  # JIT warm-up, untimed
         for mesh in meshes:
             for n in sizes:
                 r = measure(n, p, mesh, repeats)

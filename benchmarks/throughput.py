@@ -77,7 +77,8 @@ def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
     from mpi4py import MPI
 
     import fenics_rockfrac  # noqa: F401
-    from fenics_rockfrac.problem import Elastodynamics
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.methods.dg_rk import DGRK
     from fenics_rockfrac.scene import validate
     from fenics_rockfrac.timestepping import ExplicitRK
 
@@ -92,12 +93,13 @@ def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
         "numerics": {"degree": degree, "kernel": kernel},
     })
     t0 = time.perf_counter()
-    pb = Elastodynamics(sc, comm)
+    m = DGRK(Domain.from_scene(sc, comm))
     setup = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
-    y = pb.initial_state()
-    out = pb.new_vector()
-    rk = ExplicitRK(4, pb.new_vector, pb.rhs, pb.rates, stage=pb.q.x)
-    dt = 0.5 * pb.dt_limit
+    space, system = m.space, m.system
+    y = m.y
+    out = space.new_vector()
+    rk = ExplicitRK(4, space.new_vector, system.rhs, system.rates, stage=space.q.x)
+    dt = 0.5 * m.dt_limit
 
     def sync(f):
         def g():
@@ -105,12 +107,12 @@ def measure(cells: int, degree: int, kernel: str, repeats: int) -> dict:
             comm.Barrier()
         return g
 
-    inner = max(1, int(2e6 / pb.num_dofs))
-    t_rhs, rr = _median_time(sync(lambda: pb.rhs(0.0, y, out)), inner, repeats)
+    inner = max(1, int(2e6 / space.num_dofs))
+    t_rhs, rr = _median_time(sync(lambda: system.rhs(0.0, y, out)), inner, repeats)
     t_step, rs = _median_time(sync(lambda: rk.step(0.0, y, dt)), max(1, inner // 4), repeats)
-    nd = pb.num_dofs
+    nd = space.num_dofs
     return {
-        "cells": pb.num_cells, "degree": degree, "kernel": kernel, "ranks": comm.size,
+        "cells": m.domain.num_cells, "degree": degree, "kernel": kernel, "ranks": comm.size,
         "dofs": nd, "setup_s": setup, "rhs_s": t_rhs, "step_s": t_step,
         "rhs_per_s": 1.0 / t_rhs, "dof_rhs_per_s": nd / t_rhs,
         "dof_updates_per_s": nd / t_step, "dof_stage_per_s": 4 * nd / t_step,

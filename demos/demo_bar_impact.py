@@ -36,15 +36,15 @@ res = run_scene(scene, out, comm, progress=False)
 # ## Interface history against the closed form
 
 # +
-itf = res["_problem"].interfaces
-t = res["_history"][1: len(itf.history) + 1, 0]
+itf = res.method.interfaces
+t = res.history[1: len(itf.history) + 1, 0]
 h = np.array(itf.history)
 s_n = h[:, 3]  # mean bonded normal traction on the interface
 rock = Material.from_young(65e9, 0.27, 2600.0)
 L, v0 = 0.1, 1.0
 contact = s_n < -0.5 * rock.Z_1 * v0
 t_contact = t[contact].max()
-probes = res["_probes"]
+probes = res.probes
 v_left = probes.series("left-face", "vx")[-1]
 v_right = probes.series("right-face", "vx")[-1]
 e = res["energies"]

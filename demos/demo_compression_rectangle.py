@@ -36,7 +36,7 @@ import matplotlib.pyplot as plt
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
-from fenics_rockfrac.crackstats import draw_network, mesh_triangulation
+from fenics_rockfrac.cracks.stats import draw_network, mesh_triangulation
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene, validate
 
@@ -47,7 +47,7 @@ models = ["l2", "mc"]
 results = {}
 for model in models:
     for A0 in A0s:
-        sc = load_scene("compression-rectangle")
+        sc = load_scene("compression-rectangle").to_dict()
         sc["nucleation"].update({"model": model, "A0": A0})
         sc["output"].update({"fields": False, "png": False})
         if quick:
@@ -71,7 +71,7 @@ for i, model in enumerate(models):
     for j, A0 in enumerate(A0s):
         res = results[model, A0]
         ax = axes[i, j]
-        lc = draw_network(ax, mesh_triangulation(res["_problem"]), res["_cracks"], "D")
+        lc = draw_network(ax, mesh_triangulation(res.method.space), res.crack_table, "D")
         ax.set_title(f"{model}, A0 = {A0:g} m$^2$\n{res['nucleations']} nucleations",
                      fontsize=9)
 fig.colorbar(lc, ax=axes, label="damage D", shrink=0.6)

@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401  (imports the MPI bootstrap before dolfinx)
-from fenics_rockfrac.crackstats import draw_network, mesh_triangulation
+from fenics_rockfrac.cracks.stats import draw_network, mesh_triangulation
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene, validate
 
@@ -40,7 +40,7 @@ quick = "--quick" in sys.argv
 out = Path("out") / "demo_wellbore_blast"
 results = {}
 for model in ("l2", "mc"):
-    sc = load_scene("wellbore-blast")
+    sc = load_scene("wellbore-blast").to_dict()
     sc["nucleation"]["model"] = model
     sc["output"].update({"fields": False, "png": not quick})
     if quick:
@@ -65,7 +65,7 @@ fig, axes = plt.subplots(2, 2, figsize=(9.5, 9), constrained_layout=True)
 for j, model in enumerate(("l2", "mc")):
     for i, key in enumerate(("D", "a_SL")):
         res = results[model]
-        lc = draw_network(axes[i, j], mesh_triangulation(res["_problem"]), res["_cracks"], key)
+        lc = draw_network(axes[i, j], mesh_triangulation(res.method.space), res.crack_table, key)
         axes[i, j].set_title(f"{model}: {key}", fontsize=10)
         fig.colorbar(lc, ax=axes[i, j], shrink=0.7)
 fig.savefig(out / "l2_vs_mc.png", dpi=130)

@@ -1,19 +1,30 @@
-"""The ``rockfrac`` command line: run, scenes, show, strength, weibull, ensemble, bench."""
+"""The ``rockfrac`` command line: run, scenes, show, schema, strength, weibull, ensemble, bench.
+
+Argument parsing and messages only; the work is in :mod:`fenics_rockfrac.run`,
+:mod:`fenics_rockfrac.ensemble` and :mod:`fenics_rockfrac.study`. Bad input ends with one line
+``rockfrac: error: ...`` and exit status 2; a run stopped by its health check with 3; a run that
+cannot write its outputs with 4.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["main"]
 
 
 def _parser() -> argparse.ArgumentParser:
+    from fenics_rockfrac import __version__
+
     ap = argparse.ArgumentParser(prog="rockfrac", description="Dynamic fracture in rock (DG).")
+    ap.add_argument("--version", action="version", version=f"rockfrac {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene (built-in name or TOML file)")
-    r.add_argument("scene", nargs="?", default=None)
+    r.add_argument("scene", nargs="?", default=None,
+                   help="a built-in scene (see 'rockfrac scenes') or a TOML file")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--resume", default=None, metavar="DIR",
                    help="continue the run whose checkpoint is in DIR")
@@ -24,7 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     sub.add_parser("scenes", help="list the built-in scenes")
     s = sub.add_parser("show", help="print a built-in scene as TOML")
-    s.add_argument("scene")
+    s.add_argument("scene", help="a built-in scene name")
+    sub.add_parser("schema", help="print the JSON Schema of the scene format (for editors)")
     st = sub.add_parser("strength", help="compressive strength and fracture angle (eq. 20-21)"
                         " and the Fig. 5 curve")
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
@@ -104,7 +116,7 @@ def _weibull(args: argparse.Namespace) -> int:
     import json
     import math
 
-    from fenics_rockfrac.nucleation import weibull_mean, weibull_quantile
+    from fenics_rockfrac.interface.weibull import weibull_mean, weibull_quantile
 
     for name, val, ok in (("--m", args.m, args.m > 0), ("--s0", args.s0, args.s0 > 0),
                           ("--smin", args.smin, args.smin >= 0), ("--A0", args.A0, args.A0 > 0),
@@ -129,11 +141,11 @@ def _weibull(args: argparse.Namespace) -> int:
     return 0
 
 
-def _guard_out(out: Path, scene: dict, overwrite: bool) -> None:
+def _guard_out(out: Path, scene: Any, overwrite: bool) -> None:
     """Refuse a folder holding another scene's results (unless overwrite)."""
     import json
 
-    from fenics_rockfrac.scene import SceneError
+    from fenics_rockfrac.errors import SceneError
 
     f = out / "summary.json"
     if f.is_file() and not overwrite:
@@ -141,7 +153,7 @@ def _guard_out(out: Path, scene: dict, overwrite: bool) -> None:
             other = json.loads(f.read_text()).get("scene")
         except (OSError, ValueError):
             other = "?"
-        if other != scene["scene"]["name"]:
+        if other != scene.name:
             raise SceneError(f"--out {out} holds results of scene {other!r}; choose another "
                              "folder or pass --overwrite")
 
@@ -149,8 +161,9 @@ def _guard_out(out: Path, scene: dict, overwrite: bool) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
+    from fenics_rockfrac.errors import InputError
     from fenics_rockfrac.material import MaterialError
-    from fenics_rockfrac.scene import SceneError, builtin_names, builtin_text, load_scene
+    from fenics_rockfrac.scene import builtin_names, builtin_text
 
     try:
         if args.cmd == "scenes":
@@ -162,6 +175,13 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "show":
             print(builtin_text(args.scene), end="")
+            return 0
+        if args.cmd == "schema":
+            import json
+
+            from fenics_rockfrac.scene.jsonschema import json_schema
+
+            print(json.dumps(json_schema(), indent=1))
             return 0
         if args.cmd == "strength":
             return _strength(args)
@@ -191,47 +211,8 @@ def main(argv: list[str] | None = None) -> int:
             if MPI.COMM_WORLD.rank == 0:
                 print(f"wrote {args.out}/study.json, study.png, study.md")
             return 0
-        resume = None
-        if args.resume is not None:
-            out = Path(args.resume)
-            if not (out / "scene.toml").is_file():
-                raise SceneError(f"--resume {out}: no scene.toml there (not a run folder)")
-            scene = load_scene(str(out / "scene.toml"), args.set)
-        elif args.scene is None:
-            raise SceneError("rockfrac run: give a SCENE (built-in name or TOML file) or "
-                             "--resume DIR")
-        else:
-            scene = load_scene(args.scene, args.set)
-            out = Path(args.out) if args.out else Path("out") / scene["scene"]["name"]
-            _guard_out(out, scene, args.overwrite)
-        from mpi4py import MPI  # the package import above already ran the MPI bootstrap
-
-        from fenics_rockfrac.run import run_scene
-
-        comm = MPI.COMM_WORLD
-        if args.resume is not None:
-            from fenics_rockfrac.checkpoint import load_checkpoint
-
-            resume = load_checkpoint(out)
-        elif comm.rank == 0:
-            from fenics_rockfrac.io import atomic_write_text
-            from fenics_rockfrac.scene import scene_to_toml
-
-            atomic_write_text(out / "scene.toml", scene_to_toml(scene))
-        comm.Barrier()
-        summary = run_scene(scene, out, comm, progress=not args.no_progress, resume=resume)
-        if comm.rank == 0:
-            e = summary["energies"]
-            msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "
-                   f"{summary['dofs']} dofs, {summary['wall_s']:.2f} s; energy "
-                   f"{e['total']:.6g} (initial {e['initial']:.6g}, work {e['work']:.4g}, "
-                   f"radiated {e['radiated']:.4g}, dissipated {e['dissipated']:.4g})")
-            if "error_energy_rel" in summary:
-                msg += f"; relative error {summary['error_energy_rel']:.3e}"
-            print(msg)
-            print(f"outputs in {out}/")
-        return 0
-    except (SceneError, MaterialError, ValueError) as e:
+        return _run(args)
+    except (InputError, MaterialError, ValueError) as e:
         _say(f"rockfrac: error: {e}")
         return 2
     except FloatingPointError as e:
@@ -240,6 +221,57 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         _say(f"rockfrac: error: cannot write outputs: {e}")
         return 4
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``rockfrac run``."""
+    from fenics_rockfrac.errors import SceneError
+    from fenics_rockfrac.scene import load_scene
+
+    resume = None
+    if args.resume is not None:
+        out = Path(args.resume)
+        if args.set:
+            raise SceneError("--resume continues the run as its scene.toml says; --set "
+                             "cannot change it (start a new run instead)")
+        if not (out / "scene.toml").is_file():
+            raise SceneError(f"--resume {out}: no scene.toml there (not a run folder)")
+        scene = load_scene(str(out / "scene.toml"))
+    elif args.scene is None:
+        raise SceneError("rockfrac run: give a SCENE (built-in name or TOML file) or "
+                         "--resume DIR")
+    else:
+        scene = load_scene(args.scene, args.set)
+        out = Path(args.out) if args.out else Path("out") / scene.name
+        _guard_out(out, scene, args.overwrite)
+    from mpi4py import MPI  # the package import above already ran the MPI bootstrap
+
+    from fenics_rockfrac.run import run_scene
+
+    comm = MPI.COMM_WORLD
+    if args.resume is not None:
+        from fenics_rockfrac.run.checkpoint import load_checkpoint
+
+        resume = load_checkpoint(out)
+    elif comm.rank == 0:
+        from fenics_rockfrac.io import atomic_write_text
+        from fenics_rockfrac.scene import scene_to_toml
+
+        atomic_write_text(out / "scene.toml", scene_to_toml(scene))
+    comm.Barrier()
+    summary = run_scene(scene, out, comm, progress=not args.no_progress,
+                        resume=resume).summary
+    if comm.rank == 0:
+        e = summary["energies"]
+        msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "
+               f"{summary['dofs']} dofs, {summary['wall_s']:.2f} s; energy "
+               f"{e['total']:.6g} (initial {e['initial']:.6g}, work {e['work']:.4g}, "
+               f"radiated {e['radiated']:.4g}, dissipated {e['dissipated']:.4g})")
+        if "error_energy_rel" in summary:
+            msg += f"; relative error {summary['error_energy_rel']:.3e}"
+        print(msg)
+        print(f"outputs in {out}/")
+    return 0
 
 
 def _say(msg: str) -> None:

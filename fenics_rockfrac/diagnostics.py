@@ -19,16 +19,30 @@ PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
 
 
 class StateViews:
-    """Collapsed velocity and stress Functions that mirror the mixed state (for eval, output)."""
+    """Velocity and stress Functions of a state (for probes, fields, errors and figures).
 
-    def __init__(self, W: fem.FunctionSpace) -> None:
+    Built from a mixed DG space (collapsed sub-spaces mirroring the state vector, see
+    :meth:`update`) or, with :meth:`of`, from two existing Functions (e.g. CG-Newmark's
+    velocity and the stress of its displacement).
+    """
+
+    def __init__(self, W: fem.FunctionSpace | None = None) -> None:
+        if W is None:
+            return
         V, self.v_map = W.sub(0).collapse()
         S, self.s_map = W.sub(1).collapse()
         self.v = fem.Function(V, name="velocity")
         self.sigma = fem.Function(S, name="stress")
 
+    @classmethod
+    def of(cls, v: fem.Function, sigma: fem.Function) -> StateViews:
+        """Views that are the given Functions."""
+        out = cls()
+        out.v, out.sigma = v, sigma
+        return out
+
     def update(self, y: np.ndarray) -> None:
-        """Copy the state array into the views."""
+        """Copy the mixed state array into the views."""
         self.v.x.array[:] = y[self.v_map]
         self.sigma.x.array[:] = y[self.s_map]
 
@@ -71,7 +85,9 @@ class Probes:
         comm.Allreduce(best, gbest, op=MPI.MIN)
         missing = [names[i] for i in range(n) if gbest[i] == big]
         if missing:
-            raise ValueError(f"probe(s) {', '.join(missing)} lie outside the mesh")
+            from fenics_rockfrac.errors import SetupError
+
+            raise SetupError(f"probe(s) {', '.join(missing)} lie outside the mesh")
         self.mine = np.flatnonzero(best == gbest)
         self.cells = local_cell[self.mine]
         self.times: list[float] = []
@@ -112,11 +128,46 @@ class EnergyHistory:
     def __init__(self) -> None:
         self.rows: list[tuple[float, ...]] = []
 
-    def record(self, t: float, kin: float, strain: float, integrator: Any) -> None:
+    def record(self, t: float, kin: float, strain: float, work: float, radiated: float,
+               dissipated: float) -> None:
         """Append one row."""
-        self.rows.append((t, kin, strain, integrator.work, integrator.radiated,
-                          integrator.dissipated))
+        self.rows.append((t, kin, strain, work, radiated, dissipated))
 
     def array(self) -> np.ndarray:
         """The history as an array (rows, 6)."""
         return np.array(self.rows).reshape(-1, len(self.header))
+
+
+class ExactError:
+    """Relative error of views (v, sigma) against the scene's plane wave.
+
+    ``energy``: of (v, sigma) in the energy norm; ``velocity``: of v in the rho-weighted L2
+    norm. The same forms serve every method (DG, the CG velocity and stress of u, aSDG's flat
+    fronts), integrated with degree 2p + 4.
+    """
+
+    def __init__(self, views: StateViews, scene: Any, mat: Any, degree: int) -> None:
+        import ufl
+
+        from fenics_rockfrac import forms as F
+        from fenics_rockfrac.dgspace import plane_wave_state
+
+        msh = views.v.function_space.mesh
+        self.comm = msh.comm
+        self.t = fem.Constant(msh, 0.0)
+        x = ufl.SpatialCoordinate(msh)
+        v_ex, s_ex = plane_wave_state(scene, x, self.t, mat)
+        dxq = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * degree + 4})
+        ke, se = F.energy_density(views.v - v_ex, views.sigma - s_ex, mat)
+        kr, sr = F.energy_density(v_ex, s_ex, mat)
+        self.forms = {"energy": (fem.form((ke + se) * dxq), fem.form((kr + sr) * dxq)),
+                      "velocity": (fem.form(ke * dxq), fem.form(kr * dxq))}
+
+    def __call__(self, t: float, norm: str = "energy") -> float:
+        """The relative error at time t (the views hold the state at t)."""
+        import math
+
+        self.t.value = t
+        e, r = (self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
+                for f in self.forms[norm])
+        return math.sqrt(e / r)

@@ -55,7 +55,7 @@ def summarize(values: list[float]) -> dict[str, Any]:
 
 
 def _parse_sweep(sweep: str | None) -> tuple[str | None, list[str]]:
-    from fenics_rockfrac.scene import SceneError
+    from fenics_rockfrac.errors import SceneError
 
     if sweep is None:
         return None, [""]
@@ -72,7 +72,8 @@ def run_ensemble(scene: str, seeds: int, out: Path, jobs: int = 1, sets: list[st
 
     Every scene of the ensemble is validated before any run starts.
     """
-    from fenics_rockfrac.scene import SceneError, load_scene
+    from fenics_rockfrac.errors import SceneError
+    from fenics_rockfrac.scene import load_scene
 
     sets = list(sets or [])
     if seeds < 1:
@@ -84,13 +85,13 @@ def run_ensemble(scene: str, seeds: int, out: Path, jobs: int = 1, sets: list[st
     for val in values:
         extra = [f"{key}={val}"] if key else []
         base = load_scene(scene, [*sets, *extra])  # refuses bad input before any work
-        if not base["nucleation"]["enabled"]:
+        if not base.nucleation.enabled:
             raise SceneError(f"ensemble {scene}: nucleation.enabled is false, so every seed "
                              "gives the same run")
         for i in range(seeds):
             folder = out / (f"{key}={val}" if key else "runs") / f"seed{i}"
             members.append((val, i, folder, [*sets, *extra, f"nucleation.seed={i}"],
-                            base["scene"]["name"]))
+                            base.name))
     out.mkdir(parents=True, exist_ok=True)
 
     def one(m: tuple[str, int, Path, list[str], str]) -> dict[str, Any]:

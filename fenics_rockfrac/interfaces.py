@@ -21,10 +21,10 @@ the slip direction all flip consistently), so no result depends on DOLFINx's cho
 
 from __future__ import annotations
 
-import inspect
 import math
 from typing import Any
 
+import basix
 import basix.ufl
 import numpy as np
 import ufl
@@ -33,79 +33,45 @@ from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
-from fenics_rockfrac.interface.damage import integrate_damage, target_damage
+from fenics_rockfrac.domain import IFACE_TAG, Domain, facet_lengths
 from fenics_rockfrac.interface.modes import mode_weights
+from fenics_rockfrac.interface.points import DamageLaw, advance_points
 from fenics_rockfrac.interface.riemann import bonded
-from fenics_rockfrac.interface.strength import EFFECTIVE_STRESSES
-from fenics_rockfrac.scene import SceneError
+from fenics_rockfrac.interface.strength import effective_stress, model_parameters
 from fenics_rockfrac.timefunctions import from_spec
 
-__all__ = ["BONDED_TAG", "IFACE_TAG0", "InterfaceSet", "locate_segment_facets"]
 
-BONDED_TAG = 2000
-IFACE_TAG0 = 3000
+def law_of(spec: Any) -> DamageLaw:
+    """The damage law of an interface table: its effective stress with matched parameters."""
+    f = effective_stress(spec.model)
+    params = model_parameters(spec.model, float(spec.k), float(spec.strength), spec.beta,
+                              spec.t_cut)
+    return DamageLaw(f, params, float(spec.tau), float(spec.a))
+
+__all__ = ["GAP_TOL", "InterfaceSet"]
+
 GAP_TOL = 1e-10  # relative to the shortest interface facet
 
 
-def pieces_of(spec: dict[str, Any]) -> list[list[float]]:
-    """The straight pieces [x0, y0, x1, y1] of an interface (a segment or a polyline)."""
-    if spec.get("polyline"):
-        pts = spec["polyline"]
-        return [[*pts[k], *pts[k + 1]] for k in range(len(pts) - 1)]
-    return [list(spec["segment"])]
-
-
-def locate_segment_facets(msh: dmesh.Mesh, seg: list[float]) -> np.ndarray:
-    """Local facets (owned and ghost) whose both vertices lie on the segment."""
-    x0, y0, x1, y1 = seg
-    d = np.array([x1 - x0, y1 - y0])
-    L = float(np.hypot(*d))
-    t = d / L
-    tol = 1e-8 * L
-
-    def on(x: np.ndarray) -> np.ndarray:
-        rx, ry = x[0] - x0, x[1] - y0
-        s = rx * t[0] + ry * t[1]
-        dist = np.abs(rx * t[1] - ry * t[0])
-        return (dist < tol) & (s > -tol) & (s < L + tol)
-
-    return dmesh.locate_entities(msh, 1, on)
-
-
 class InterfaceSet:
-    """The interfaces of a scene on a mesh.
+    """The interface fields of a domain for a DG space of degree p.
 
     Args:
-        msh: The mesh (interfaces meshed conformingly).
-        specs: Validated ``[[interface]]`` tables.
+        domain: The domain (its :class:`~fenics_rockfrac.domain.InterfaceGeometry` says where
+            the interfaces lie).
         degree: Polynomial degree p of the DG space (Gauss points: p + 1 per facet).
     """
 
-    def __init__(self, msh: dmesh.Mesh, specs: list[dict[str, Any]], degree: int) -> None:
-        self.msh, self.specs, self.comm = msh, specs, msh.comm
-        self.facets: list[np.ndarray] = []
-        self.pieces = [pieces_of(s) for s in specs]
-        self.piece_facets: list[list[np.ndarray]] = []
+    def __init__(self, domain: Domain, degree: int) -> None:
+        geo = domain.interfaces
+        assert geo is not None
+        msh = domain.msh
+        self.msh, self.specs, self.comm = msh, domain.scene.interface, msh.comm
+        specs = self.specs
+        self.geometry = geo
+        self.facets = geo.facets
+        self.all_facets = allf = geo.all_facets
         fmap = msh.topology.index_map(1)
-        taken: set[int] = set()
-        for i, spec in enumerate(specs):
-            pf = [locate_segment_facets(msh, seg) for seg in self.pieces[i]]
-            for j in range(len(pf)):  # a facet belongs to one piece of one interface only
-                pf[j] = np.array([f for f in pf[j] if f not in taken], dtype=np.int32)
-                taken.update(int(f) for f in pf[j])
-            self.piece_facets.append(pf)
-            f = np.concatenate(pf) if pf else np.zeros(0, dtype=np.int32)
-            self.facets.append(f)
-            owned = f[f < fmap.size_local]
-            length = self.comm.allreduce(float(self._lengths(owned).sum()), op=MPI.SUM)
-            want = sum(math.hypot(s[2] - s[0], s[3] - s[1]) for s in self.pieces[i])
-            key = "polyline" if spec.get("polyline") else "segment"
-            if abs(length - want) > 1e-8 * want:
-                raise SceneError(f"interface[{i}].{key}: the mesh resolves {length:.6g} m of "
-                                 f"its {want:.6g} m; use an unstructured mesh or put it on grid "
-                                 "lines")
-        allf = np.unique(np.concatenate(self.facets)).astype(np.int32)
-        self.all_facets = allf
         self.qdeg = 2 * degree + 1  # p + 1 Gauss points, exact for the trace products
         sub = dmesh.create_submesh(msh, 1, allf)
         self.gamma, self.emap = sub[0], sub[1]
@@ -128,14 +94,14 @@ class InterfaceSet:
         self.iface = np.full(Q.dofmap.index_map.size_local + Q.dofmap.index_map.num_ghosts, -1)
         self.iface[dofs.ravel()] = np.repeat(cell_iface, dofs.shape[1])
         self.n_owned = Q.dofmap.index_map.size_local
-        par = {key: np.array([s[key] for s in specs], dtype=float)
+        par = {key: np.array([getattr(s, key) for s in specs], dtype=float)
                for key in ("D", "eta", "k", "strength", "c0", "tau", "a", "t_contact")}
         self.par = {k: v[self.iface] for k, v in par.items()}
         self.D.x.array[:] = self.par["D"]
         self.eta.x.array[:] = self.par["eta"]
         self.s_bar.x.array[:] = self.par["strength"]
-        self.evolving = [s["D"] < 1.0 for s in specs]
-        self.pressure_g = [from_spec(s["time"]) for s in specs]
+        self.evolving = [s.D < 1.0 for s in specs]
+        self.pressure_g = [from_spec(s.time) for s in specs]
         # k and the crack-face pressure are point fields too, so the compiled forms are the
         # same for any number of interfaces and pieces (a crack added in a run reuses them)
         self.k = fem.Function(Q, name="k")
@@ -144,78 +110,34 @@ class InterfaceSet:
         # A closed interface has gap 0 exactly, numerically a round-off ~1e-16 |v| dt. Opening
         # counts from GAP_TOL x the shortest interface facet (round-off is 10^8 below that, any
         # physical opening far above), so noise never decides contact against separation.
-        own = allf[allf < fmap.size_local]
-        lmin = self.comm.allreduce(float(self._lengths(own).min()) if own.size else math.inf,
-                                   op=MPI.MIN)
-        self.gap_tol = GAP_TOL * lmin
+        self.gap_tol = GAP_TOL * geo.shortest
         self._gap_tol = fem.Constant(msh, self.gap_tol)
-        self._p0 = np.array([float(s["pressure"]) for s in specs])[self.iface]
+        self._p0 = np.array([float(s.pressure) for s in specs])[self.iface]
         self.set_time(0.0)
         self._weights: np.ndarray | None = None
         self.history: list[list[float]] = []
-        self._models = [self._model_of(s) for s in specs]
-        # interfaces with the same law (function, parameters, tau, a) are advanced together
-        groups: dict[tuple, list[int]] = {}
-        for i, s in enumerate(specs):
+        self.laws = [law_of(s) for s in specs]
+        # interfaces with the same law are advanced together
+        groups: dict[tuple[Any, ...], tuple[DamageLaw, list[int]]] = {}
+        for i, law in enumerate(self.laws):
             if self.evolving[i]:
-                f, params = self._models[i]
-                key = (f, tuple(sorted(params.items())), float(s["tau"]), float(s["a"]))
-                groups.setdefault(key, []).append(i)
-        self._groups = [(np.isin(self.iface, idx), f, dict(params), tau, a)
-                        for (f, params, tau, a), idx in groups.items()]
-        self._header = [f"{spec['name'] or f'interface{i}'}.{c}"
+                groups.setdefault(law.key(), (law, []))[1].append(i)
+        self._groups = [(np.isin(self.iface, idx), law) for law, idx in groups.values()]
+        self._header = [f"{spec.name or f'interface{i}'}.{c}"
                         for i, spec in enumerate(specs)
                         for c in ("mean_D", "min_gap", "max_gap", "mean_sBn", "mean_sn",
                                   "mean_st")]
+        self.dS = ufl.Measure("dS", msh, subdomain_data=domain.dS_data,
+                              metadata={"quadrature_degree": self.qdeg})
 
     def _lengths(self, facets: np.ndarray) -> np.ndarray:
-        if facets.size == 0:
-            return np.zeros(0)
-        g = dmesh.entities_to_geometry(self.msh, 1, facets.astype(np.int32))
-        x = self.msh.geometry.x
-        return np.linalg.norm(x[g[:, 1]] - x[g[:, 0]], axis=1)
+        return facet_lengths(self.msh, facets)
 
     # --- forms ------------------------------------------------------------------------------
-    def tag_values(self) -> list[tuple[np.ndarray, int]]:
-        """(facets, tag) pairs for the facet meshtags: one tag for every interface facet."""
-        return [(self.all_facets, IFACE_TAG0)]
-
     @property
     def dS_all(self) -> Any:
         """The measure of all interface facets."""
-        return self.dS(IFACE_TAG0)
-
-    def integration_data(self) -> list[tuple[int, np.ndarray]]:
-        """Interior-facet integration entities (cell+, lf+, cell-, lf-) of each interface.
-
-        The '+' cell is the one on the side opposite to the fixed normal e_n = (-dy, dx)/L of the
-        facet's straight piece, so n('+') = e_n on every facet: the '+' side, the sign of n and
-        so the slip direction and gap of every point do not depend on mesh numbering or ranks.
-        """
-        msh = self.msh
-        tdim = 2
-        msh.topology.create_connectivity(tdim, tdim - 1)
-        x = msh.geometry.x
-        g = msh.geometry.dofmaps[0]
-        out = []
-        for i, pf in enumerate(self.piece_facets):
-            for j, f in enumerate(pf):
-                ent = fem.compute_integration_domains(fem.IntegralType.interior_facet,
-                                                      msh.topology, f.astype(np.int32))
-                ent = np.asarray(ent).reshape(-1, 4).copy()
-                x0, y0, x1, y1 = self.pieces[i][j]
-                e_n = np.array([-(y1 - y0), x1 - x0])
-                cen = x[g[ent[:, 0]]].mean(axis=1)[:, :2]
-                swap = (cen - np.array([x0, y0])) @ e_n > 0
-                ent[swap] = ent[swap][:, [2, 3, 0, 1]]
-                out.append(ent)
-        data = np.concatenate(out) if out else np.zeros((0, 4), dtype=np.int32)
-        return [(IFACE_TAG0, data.ravel().astype(np.int32))]
-
-    def set_measure(self, subdomain_data: list[tuple[int, np.ndarray]]) -> None:
-        """The interface measure (quadrature degree of Q) on the problem's dS data."""
-        self.dS = ufl.Measure("dS", self.msh, subdomain_data=subdomain_data,
-                              metadata={"quadrature_degree": self.qdeg})
+        return self.dS(IFACE_TAG)
 
     def terms(self, v: Any, sigma: Any, w: Any, tau: Any, mat: F.MaterialFields,
               n: Any) -> dict[str, Any]:
@@ -314,36 +236,21 @@ class InterfaceSet:
         """Bonded normal traction and tangential magnitude at the points (current state)."""
         return self._point_values(self._sn_form), np.abs(self._point_values(self._tb_form))
 
-    @staticmethod
-    def _model_of(spec: dict[str, Any]) -> tuple[Any, dict[str, float]]:
-        """The effective-stress function of an interface and the parameters it takes."""
-        f = EFFECTIVE_STRESSES[spec["model"]]
-        k = float(spec["k"])
-        avail = {"k": k, "beta": spec["beta"] or (1.0 / k if k > 0 else 1.0),
-                 "s_bar": float(spec["strength"]),
-                 "t_cut": spec["t_cut"] or (float(spec["strength"]) / k if k > 0 else math.inf)}
-        names = inspect.signature(f).parameters
-        return f, {n: v for n, v in avail.items() if n in names}
-
     def effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
         """s_eff of interface i's model for bonded tractions (s1, tau_B)."""
-        f, params = self._models[i]
-        return np.asarray(f(s1, tb, **params))
+        law = self.laws[i]
+        return np.asarray(law.f(s1, tb, **law.params))
 
     def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
         """Advance gap, eta and D over a completed step (the state is the step's end)."""
         self.gap.x.array[:] += gap_increment
         s1, tb = self.bonded_tractions()
         self._record(s1)
-        sep = (s1 > 0) | (self.gap.x.array > self.gap_tol)
-        tc = self.par["t_contact"]
-        decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
-        self.eta.x.array[:] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta.x.array) * decay)
-        for m, f, params, tau, a in self._groups:
-            s_eff = np.asarray(f(s1[m], tb[m], **params))
-            sb = self.s_bar.x.array[m]
-            Dt = target_damage(s_eff, self.par["c0"][m] * sb, sb)
-            self.D.x.array[m] = integrate_damage(self.D.x.array[m], Dt, dt, tau, a)
+        D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb, self.gap.x.array, dt,
+                                gap_tol=self.gap_tol, t_contact=self.par["t_contact"],
+                                s_bar=self.s_bar.x.array, c0=self.par["c0"], laws=self._groups)
+        self.D.x.array[:] = D
+        self.eta.x.array[:] = eta
 
     def history_header(self) -> list[str]:
         """Columns of :attr:`history` (after the time column)."""
@@ -367,6 +274,19 @@ class InterfaceSet:
         L = sums[0]
         row = np.column_stack([sums[1] / L, gmin, gmax, sums[2] / L, sums[3] / L, sums[4] / L])
         self.history.append(row.ravel().tolist())
+
+    def point_coordinates(self) -> np.ndarray:
+        """Coordinates (n_local_dofs, 2) of the quadrature points of the facet fields."""
+        pts, _ = basix.make_quadrature(basix.CellType.interval, self.qdeg)
+        s = pts[:, 0]
+        g = self.gamma.geometry.dofmaps[0]
+        x = self.gamma.geometry.x[:, :2]
+        dofs = self.Q.dofmap.list
+        im = self.Q.dofmap.index_map
+        out = np.zeros((im.size_local + im.num_ghosts, 2))
+        x0, x1 = x[g[:, 0]], x[g[:, 1]]
+        out[dofs] = x0[:, None, :] + s[None, :, None] * (x1 - x0)[:, None, :]
+        return out
 
     def point_state(self) -> dict[str, np.ndarray]:
         """Mode state at every local point for the current traces (pb.q).
@@ -399,7 +319,7 @@ class InterfaceSet:
                              (w * (self.D.x.array[:n][m] >= one)).sum(),
                              (w * self.gap.x.array[:n][m]).sum()])
             L, sD, sSL, sS, sD1, sg = self.comm.allreduce(sums, op=MPI.SUM)
-            out.append({"name": spec["name"] or f"interface[{i}]", "length": float(L),
+            out.append({"name": spec.name or f"interface[{i}]", "length": float(L),
                         "mean_D": float(sD / L), "fraction_sliding": float(sSL / L),
                         "fraction_separated": float(sS / L),
                         "fraction_D1": float(sD1 / L), "mean_gap": float(sg / L)})

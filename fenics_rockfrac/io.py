@@ -51,26 +51,34 @@ def write_csv(path: Path, header: list[str] | tuple[str, ...], data: np.ndarray,
 class FieldWriter:
     """VTX (ADIOS2 .bp) output of velocity and stress, readable by ParaView.
 
+    Both are written in discontinuous P_p (p: the velocity's degree, at least 1), the stress as
+    a full 2x2 tensor, whatever spaces the method's views live in (DG, or CG-Newmark's
+    continuous velocity and piecewise stress).
+
     Args:
         path: Output folder name ending in .bp.
-        v: Velocity Function (vector DG).
-        sigma: Stress Function (symmetric tensor DG); written as a full 2x2 tensor.
+        v: Velocity Function.
+        sigma: Stress Function (2x2, possibly with symmetry).
     """
 
     def __init__(self, path: Path, v: fem.Function, sigma: fem.Function) -> None:
         import basix.ufl
 
         msh = v.function_space.mesh
-        p = v.function_space.element.basix_element.degree
+        p = max(1, v.function_space.element.basix_element.degree)
+        V = fem.functionspace(msh, basix.ufl.element("DG", "triangle", p, shape=(2,)))
         T = fem.functionspace(msh, basix.ufl.element("DG", "triangle", p, shape=(2, 2)))
+        self.v_out = fem.Function(V, name="velocity")
         self.sigma_full = fem.Function(T, name="stress")
-        self._expr = fem.Expression(sigma, T.element.interpolation_points)
-        self.v = v
-        self._writer = VTXWriter(msh.comm, str(path), [v, self.sigma_full], engine="BP4")
+        self._exprs = [(self.v_out, fem.Expression(v, V.element.interpolation_points)),
+                       (self.sigma_full, fem.Expression(sigma, T.element.interpolation_points))]
+        self._writer = VTXWriter(msh.comm, str(path), [self.v_out, self.sigma_full],
+                                 engine="BP4")
 
     def write(self, t: float) -> None:
         """Write the current fields at time t."""
-        self.sigma_full.interpolate(self._expr)
+        for f, e in self._exprs:
+            f.interpolate(e)
         self._writer.write(t)
 
     def close(self) -> None:

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["Material", "MaterialError"]
+__all__ = ["Material", "MaterialError", "material_from_spec"]
 
 
 class MaterialError(ValueError):
@@ -127,3 +128,10 @@ class Material:
     def Z_2(self) -> float:
         """Tangential impedance rho c_s, eq. (2)."""
         return self.rho * self.c_s
+
+
+def material_from_spec(m: Any, plane: str = "strain") -> Material:
+    """A :class:`Material` from a scene's material table (E, nu, rho or lam, mu, rho)."""
+    if m.E is not None:
+        return Material.from_young(m.E, m.nu, m.rho, plane=plane)
+    return Material.from_lame(m.lam, m.mu, m.rho, plane=plane)

@@ -58,10 +58,10 @@ def run_front(num: dict[str, Any], h: float, comm: MPI.Comm) -> dict[str, Any]:
         sets += [f"probes.{i}.name='y{i}'", f"probes.{i}.x=[0.01, {y}]"]
     sc = load_scene("front", sets)
     res = run_scene(sc, None, comm, progress=False)
-    pr = res["_probes"]
+    pr = res.probes
     syy = np.array([pr.series(f"y{i}", "syy")[-1] for i in range(ys.size)])
     m = Material.from_young(65e9, 0.27, 2600.0)
-    p, t, tr, H = 1.0e6, sc["scene"]["t_end"], 2.0e-6, 0.2
+    p, t, tr, H = 1.0e6, sc.scene.t_end, 2.0e-6, 0.2
     exact = -p * np.clip((t - (H - ys) / m.c_d) / tr, 0.0, 1.0)
     err = float(np.sqrt(np.mean((syy - exact) ** 2)) / p)
     overshoot = float(max(-syy.min() / p - 1.0, 0.0))

@@ -6,7 +6,7 @@ Each is a small callable built from a scene table ``{kind = ..., ...}``; see ``f
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -61,17 +61,17 @@ def tabulated(times: list[float], values: list[float]) -> TimeFunction:
     return lambda t: float(np.interp(t, tt, vv))
 
 
-def from_spec(spec: Mapping[str, Any]) -> TimeFunction:
-    """Build a time function from a validated scene table."""
-    kind = spec["kind"]
+def from_spec(spec: Any) -> TimeFunction:
+    """Build a time function from a validated scene table (a TimeFunction)."""
+    kind = spec.kind
     if kind == "constant":
         return constant()
     if kind == "ramp":
-        return ramp(float(spec["t_ramp"]))
+        return ramp(float(spec.t_ramp))
     if kind == "ricker":
-        return ricker(float(spec["f0"]), float(spec["t0"]))
+        return ricker(float(spec.f0), float(spec.t0))
     if kind == "smooth":
-        return smooth_ramp(float(spec["t_ramp"]), float(spec["t0"]))
+        return smooth_ramp(float(spec.t_ramp), float(spec.t0))
     if kind == "table":
-        return tabulated(spec["t"], spec["value"])
+        return tabulated(list(spec.t), list(spec.value))
     raise ValueError(f"time.kind = {kind!r}; allowed: constant, ramp, smooth, ricker, table")

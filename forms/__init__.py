@@ -1,7 +1,13 @@
-"""The DG weak-form layer: small term builders whose named sum is the semi-discrete form."""
+"""The weak-form layer: small term builders whose named sum is the semi-discrete form.
 
-from fenics_rockfrac.forms.elastodynamics import (
+``elastodynamics`` (the DG terms), ``boundary`` (one table from boundary kind to flux, used by
+every method), ``spacetime`` (the aSDG element forms), ``cg_newmark`` (the CG baseline's
+forms) and ``user`` (terms added from Python, with their energy bookkeeping).
+"""
+
+from .elastodynamics import (
     MaterialFields,
+    bonded_flux,
     boundary_term,
     compliance,
     energy_density,
@@ -15,6 +21,7 @@ from fenics_rockfrac.forms.elastodynamics import (
 
 __all__ = [
     "MaterialFields",
+    "bonded_flux",
     "boundary_term",
     "compliance",
     "energy_density",

@@ -25,10 +25,11 @@ from typing import Any
 
 import ufl
 
-from fenics_rockfrac.interface.riemann import FacetFlux, bonded
+from ..interface.riemann import FacetFlux, bonded
 
 __all__ = [
     "MaterialFields",
+    "bonded_flux",
     "boundary_term",
     "compliance",
     "energy_density",
@@ -131,7 +132,7 @@ def interface_flux_term(v: Any, sigma: Any, w: Any, tau: Any, mat: MaterialField
     are decided at every evaluation from the bonded traction of the current traces: separation
     where s_B,1 > 0 or gap > 0 (eta acts only in contact), slip where (6) holds.
     """
-    from fenics_rockfrac.interface.modes import is_separating, stick_indicator, target_values
+    from ..interface.modes import is_separating, stick_indicator, target_values
 
     n = n("+")
     s_p, s_m = ufl.dot(sigma("+"), n), ufl.dot(sigma("-"), n)

@@ -44,9 +44,11 @@ from typing import Any
 
 import basix.ufl
 import ufl
-from fenics_rockfrac.forms.elastodynamics import MaterialFields, compliance, facet_side
 
-from fenics_rockfrac.interface import riemann
+from ..interface import riemann
+from .boundary import BOUNDARY_KINDS as TABLE
+from .boundary import boundary_flux
+from .elastodynamics import MaterialFields, compliance, facet_side
 
 __all__ = [
     "BOUNDARY_KINDS",
@@ -65,8 +67,9 @@ NCOMP = 5
 # constants: rho, lambda, mu (this side), rho, lambda, mu (the other side), friction k, and the
 # sign s of the slip direction e_tau = s (-n_y, n_x) (interface slip only)
 NCONST = 8
-# Boundary kinds whose flux depends on the trace only (no data): their self term.
-BOUNDARY_KINDS = ("free", "absorbing", "symmetry", "clamped")
+# Boundary kinds whose flux depends on the trace only (no data): their self term; the trace
+# part of every scene kind is one of them (forms.boundary.BOUNDARY_KINDS[kind].trace_part).
+BOUNDARY_KINDS = tuple(sorted({k.trace_part for k in TABLE.values()}))
 
 
 class SpacetimeSpaces:
@@ -143,14 +146,8 @@ def vertical_self_term(U: Any, W: Any, mat: MaterialFields, mat_m: MaterialField
     zero = ufl.as_vector([0.0, 0.0])
     if kind == "bonded":
         F = riemann.bonded(s, zero, v, zero, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, n)
-    elif kind == "free":
-        F = riemann.traction(s, v, mat.Z1, mat.Z2, zero, n)
-    elif kind == "absorbing":
-        F = riemann.absorbing(s, v, mat.Z1, mat.Z2, n)
-    elif kind == "symmetry":
-        F = riemann.symmetry(s, v, mat.Z1, mat.Z2, n)
-    elif kind == "clamped":  # prescribed velocity V = 0 (the data part is velocity_data_term)
-        F = riemann.velocity(s, v, mat.Z1, mat.Z2, zero, n)
+    elif kind in BOUNDARY_KINDS:  # the boundary table's flux at zero data
+        F = boundary_flux(kind, s, v, mat.Z1, mat.Z2, n)
     else:
         raise ValueError(f"vertical facet kind {kind!r}: use 'bonded' or one of "
                          f"{', '.join(BOUNDARY_KINDS)}")
@@ -180,10 +177,7 @@ def load_data_term(G: Any, W: Any, mat: MaterialFields, N: Any, kind: str) -> An
     w, tau = split_state(W)
     zero = ufl.as_vector([0.0, 0.0])
     data = ufl.as_vector([G[0], G[1]])
-    if kind == "traction":
-        F = riemann.traction(zero, zero, mat.Z1, mat.Z2, data, n)
-    else:
-        F = riemann.velocity(zero, zero, mat.Z1, mat.Z2, data, n)
+    F = boundary_flux(kind, zero, zero, mat.Z1, mat.Z2, n, data)
     return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
 
 

@@ -10,8 +10,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from dolfinx import mesh as dmesh
-from fenics_rockfrac.meshes.rectangle import gmsh_mesh
 from mpi4py import MPI
+
+from .rectangle import gmsh_mesh
 
 __all__ = ["WELLBORE_SIDES", "wellbore_mesh"]
 

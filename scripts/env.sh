@@ -52,5 +52,12 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip
 "$VENV/bin/python" -m pip install --quiet -e ".[test]"
+# `import dolfinx` before `import fenics_rockfrac` works too: a start-up hook imports the
+# wheel's dolfinx_solver first (_fenics_rockfrac_mpi_first.py; it starts no MPI by itself)
+"$VENV/bin/python" - <<'PY'
+import pathlib, sysconfig
+pth = pathlib.Path(sysconfig.get_paths()["purelib"]) / "fenics_rockfrac_mpi_first.pth"
+pth.write_text("import _fenics_rockfrac_mpi_first\n")
+PY
 touch "$STAMP"
 echo "environment ready: $VENV (command: $VENV/bin/rockfrac)"

@@ -3,16 +3,16 @@
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401
-from fenics_rockfrac import cracks
+from fenics_rockfrac.cracks import network
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
 
-def broken(self, pb, y, t):
+def broken(self, space, y, t):
     raise ValueError("injected failure in the serial check")
 
 
-cracks.Nucleation.check = broken
+network.Nucleation.check = broken
 sc = load_scene("compression-rectangle", ["geometry.h=0.02", "scene.t_end=5e-6",
                                           "output.png=false", "output.fields=false"])
 try:

@@ -7,7 +7,7 @@ from fenics_rockfrac.meshes import rectangle_mesh
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401
-from fenics_rockfrac.nucleation import vertex_strengths
+from fenics_rockfrac.cracks.nucleation import vertex_strengths
 
 comm = MPI.COMM_WORLD
 msh = rectangle_mesh(comm, [0.0, 0.0], 0.08, 0.16, 0.01)

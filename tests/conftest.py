@@ -74,3 +74,23 @@ def rockfrac(*args: str, nproc: int = 1, timeout: float = 600) -> subprocess.Com
 @pytest.fixture
 def tmp_out(tmp_path: Path) -> Path:
     return tmp_path / "out"
+
+
+def dg_problem(sc: Any, comm: Any = None) -> Any:
+    """A DG-RK method on a scene (a raw dict or a Scene): its space, system and state."""
+    from mpi4py import MPI
+
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.methods.dg_rk import DGRK
+    from fenics_rockfrac.scene import validate
+
+    return DGRK(Domain.from_scene(validate(sc), comm or MPI.COMM_WORLD))
+
+
+def choose_dt(method: Any, t_end: float) -> tuple[float, int]:
+    """(dt, steps) the run pipeline would take for the method to t_end."""
+    from fenics_rockfrac.run import StepPlan
+
+    plan = StepPlan(t_end)
+    plan.divide(0.0, 0, method.target_dt())
+    return plan.dt, plan.nsteps

@@ -2,10 +2,15 @@
 
 import numpy as np
 import pytest
+from conftest import dg_problem
 
-from fenics_rockfrac.adapt import clip, min_angles, move_vertex, polygon_area, polygon_quadrature
-from fenics_rockfrac.problem import Elastodynamics
-from fenics_rockfrac.scene import validate
+from fenics_rockfrac.cracks.adapt import (
+    clip,
+    min_angles,
+    move_vertex,
+    polygon_area,
+    polygon_quadrature,
+)
 
 
 def test_clip_and_quadrature():
@@ -31,14 +36,14 @@ def test_clip_and_quadrature():
 
 
 def _problem(initial, p=2):
-    return Elastodynamics(validate({
+    return dg_problem({
         "scene": {"t_end": 1.0}, "geometry": {"h": 0.2, "mesh": "unstructured"},
         "material": {"E": 1.0, "nu": 0.25, "rho": 2.0}, "initial": initial,
-        "numerics": {"degree": p}}))
+        "numerics": {"degree": p}})
 
 
 def _interior_vertex(pb):
-    x = pb.msh.geometry.x
+    x = pb.domain.msh.geometry.x
     d = np.linalg.norm(x[:, :2] - 0.5, axis=1)
     return int(np.argmin(d))
 
@@ -47,22 +52,23 @@ def _interior_vertex(pb):
 def test_uniform_state_is_kept_exactly(p):
     sig = [1.0, -2.0, 0.5]
     pb = _problem({"kind": "uniform", "v": [0.3, -0.4], "sigma": sig}, p)
-    y = pb.initial_state()
+    y = pb.space.initial_state()
     y0 = y.copy()
     v = _interior_vertex(pb)
-    info = move_vertex(pb, y, v, tuple(pb.msh.geometry.x[v, :2] + [0.02, -0.015]))
+    info = move_vertex(pb.space, y, v, tuple(pb.domain.msh.geometry.x[v, :2] + [0.02, -0.015]))
     np.testing.assert_allclose(y, y0, rtol=1e-12, atol=1e-13)
     assert info["energy_after"] == pytest.approx(info["energy_before"], rel=1e-12)
-    out = pb.new_vector()
-    pb.rhs(0.0, y, out)  # the rebuilt kernels see the moved geometry
+    out = pb.space.new_vector()
+    pb.refresh_geometry()  # what the pipeline does after a crack check
+    pb.system.rhs(0.0, y, out)  # the rebuilt kernels see the moved geometry
     assert np.all(np.isfinite(out.array))
 
 
 def test_momentum_of_a_smooth_field_is_conserved_and_energy_change_reported():
     pb = _problem({"kind": "plane-wave", "angle": 30.0, "wavelength": 0.8})
-    y = pb.initial_state()
+    y = pb.space.initial_state()
     v = _interior_vertex(pb)
-    info = move_vertex(pb, y, v, tuple(pb.msh.geometry.x[v, :2] + [0.03, 0.02]))
+    info = move_vertex(pb.space, y, v, tuple(pb.domain.msh.geometry.x[v, :2] + [0.03, 0.02]))
     m0, m1 = info["momentum_before"], info["momentum_after"]
     assert np.max(np.abs(m1 - m0)) < 1e-12 * np.max(np.abs(m0))
     # a projection loses (never gains) energy, and only a little for a resolved field
@@ -72,14 +78,14 @@ def test_momentum_of_a_smooth_field_is_conserved_and_energy_change_reported():
 
 def test_refuses_a_move_below_the_quality_floor_and_changes_nothing():
     pb = _problem({"kind": "plane-wave"})
-    y = pb.initial_state()
-    y0, x0 = y.copy(), pb.msh.geometry.x.copy()
+    y = pb.space.initial_state()
+    y0, x0 = y.copy(), pb.domain.msh.geometry.x.copy()
     v = _interior_vertex(pb)
-    far = tuple(pb.msh.geometry.x[v, :2] + [0.15, 0.0])
+    far = tuple(pb.domain.msh.geometry.x[v, :2] + [0.15, 0.0])
     with pytest.raises(ValueError, match="minimum angle|invert"):
-        move_vertex(pb, y, v, far, min_angle_floor=20.0)
+        move_vertex(pb.space, y, v, far, min_angle_floor=20.0)
     np.testing.assert_array_equal(y, y0)
-    np.testing.assert_array_equal(pb.msh.geometry.x, x0)
+    np.testing.assert_array_equal(pb.domain.msh.geometry.x, x0)
 
 
 @pytest.mark.parametrize("model, want_deg", [("l2", 45.0), ("mc", 36.65)])
@@ -88,20 +94,21 @@ def test_nucleation_plane_under_uniaxial_compression_gets_an_aligned_edge(model,
     moved onto it; the edge's direction matches within 2 deg (here: to round-off)."""
     import math
 
-    from fenics_rockfrac.adapt import align_edge
+    from fenics_rockfrac.cracks.adapt import align_edge
+    from fenics_rockfrac.cracks.nucleation import critical_planes, vertex_stresses
     from fenics_rockfrac.interface.strength import model_parameters
-    from fenics_rockfrac.nucleation import critical_planes, vertex_stresses
 
     pb = _problem({"kind": "uniform", "sigma": [0.0, -1.0, 0.0]})
-    y = pb.initial_state()
-    ids, s = vertex_stresses(pb, y)
+    y = pb.space.initial_state()
+    ids, s = vertex_stresses(pb.space, y)
     th, _, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model, model_parameters(model, 0.3))
     node = _interior_vertex(pb)  # uniform state: every vertex has the same critical plane
     from_axis = math.degrees(abs(th[0] - math.pi / 2))
     assert from_axis == pytest.approx(want_deg, abs=0.1)
-    res = align_edge(pb, y, node, float(th[0]), min_angle_floor=10.0)
+    res = align_edge(pb.space, y, node, float(th[0]), min_angle_floor=10.0)
     err = abs((res["direction"] - th[0] + math.pi / 2) % math.pi - math.pi / 2)
     assert math.degrees(err) < 2.0
     assert math.degrees(err) < 1e-9
-    np.testing.assert_allclose(y, pb.initial_state(), atol=1e-12)  # uniform: exactly kept
-    assert float(min_angles(pb.msh.geometry.x, pb.msh.geometry.dofmaps[0]).min()) >= 10.0 - 1e-9
+    np.testing.assert_allclose(y, pb.space.initial_state(), atol=1e-12)  # uniform: exactly kept
+    msh = pb.domain.msh
+    assert float(min_angles(msh.geometry.x, msh.geometry.dofmaps[0]).min()) >= 10.0 - 1e-9

@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 import test_energy
 import test_interfaces
-from conftest import deep_update, plane_wave_scene, rockfrac
+from conftest import deep_update, dg_problem, plane_wave_scene, rockfrac
 
 from fenics_rockfrac.asdg.kernels import ElementKernels
-from fenics_rockfrac.asdg.run import run_asdg
 from fenics_rockfrac.asdg.solver import ASDGSolver
-from fenics_rockfrac.problem import Elastodynamics
+from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import SceneError, validate
 
 HS = (0.2, 0.1, 0.05)
@@ -46,7 +45,7 @@ def test_kernels_satisfy_the_divergence_theorem(p):
 def test_plane_wave_order(p, wave):
     errs = []
     for h in HS:
-        res = run_asdg(_scene(geometry={"h": h}, initial={"wave": wave},
+        res = run_scene(_scene(geometry={"h": h}, initial={"wave": wave},
                               numerics={"degree": p, "dt": 0.25}), None, progress=False)
         assert res["t"] == res["t_end"]
         errs.append(res["error_energy_rel"])
@@ -69,8 +68,8 @@ def test_energy_never_increases_without_load(sides):
         sc = deep_update(FREE_BOX, {"boundary": [
             {"side": "left", "kind": "symmetry"}, {"side": "bottom", "kind": "symmetry"},
             {"side": "right", "kind": "absorbing"}]})  # top: free
-    res = run_asdg(validate(sc), None, progress=False)
-    hist = res["_history"]
+    res = run_scene(validate(sc), None, progress=False)
+    hist = res.history
     total = hist[:, 1] + hist[:, 2]
     assert hist.shape[0] == 13
     assert np.all(np.diff(total) <= 1e-13 * total[0]), np.diff(total)
@@ -88,9 +87,9 @@ def test_energy_never_increases_without_load(sides):
 def test_uniform_state_preserved_to_round_off():
     """A constant (v, sigma) solves the system: with itself as exterior state it stays."""
     U0 = np.array([0.3, -0.2, 1.0, -0.5, 0.7])
-    pb = Elastodynamics(_scene(geometry={"h": 0.25, "mesh": "unstructured"},
+    pb = dg_problem(_scene(geometry={"h": 0.25, "mesh": "unstructured"},
                                numerics={"degree": 2}))
-    s = ASDGSolver(pb, exterior=lambda x, t: np.repeat(U0[:, None], x.shape[1], axis=1))
+    s = ASDGSolver(pb.space, exterior=lambda x, t: np.repeat(U0[:, None], x.shape[1], axis=1))
     s.trace[:] = U0
     s.advance(0.4)
     assert s.pitcher.tents > 2 * s.x.shape[0]
@@ -102,18 +101,18 @@ def test_rigid_motion_with_free_sides_preserved():
     sc = deep_update(FREE_BOX, {"initial": {"kind": "uniform", "v": [0.4, -0.1],
                                             "sigma": [0.0, 0.0, 0.0]},
                                 "scene": {"t_end": 0.3}, "numerics": {"degree": 1}})
-    res = run_asdg(validate(sc), None, progress=False)
-    s = res["_solver"]
+    res = run_scene(validate(sc), None, progress=False)
+    s = res.method.solver
     expect = np.array([0.4, -0.1, 0.0, 0.0, 0.0])
     assert np.abs(s.trace - expect).max() < ROUND_OFF * 0.4
 
 
 def test_result_independent_of_tent_order():
     sc = _scene(geometry={"h": 0.2, "mesh": "unstructured"}, numerics={"degree": 2})
-    pb = Elastodynamics(sc)
+    pb = dg_problem(sc)
     runs = []
     for mode, seed in (("batched", None), ("batched", 5), ("sequential", 7)):
-        s = ASDGSolver(pb, safety=0.9)
+        s = ASDGSolver(pb.space, safety=0.9)
         s.advance(0.15, mode=mode, rng=None if seed is None else np.random.default_rng(seed))
         runs.append(s.trace.copy())
     scale = np.abs(runs[0]).max()
@@ -129,9 +128,9 @@ def test_bad_input_gets_one_line_errors():
                         "force": [1.0, 0.0]}])
     with pytest.raises(SceneError, match="crack-face pressure"):
         _scene(interface=[{"segment": [0.5, 0.0, 0.5, 1.0], "pressure": 1.0}])
-    pb = Elastodynamics(_scene())
+    pb = dg_problem(_scene())
     with pytest.raises(ValueError, match="mode"):
-        ASDGSolver(pb).advance(0.1, mode="fast")
+        ASDGSolver(pb.space).advance(0.1, mode="fast")
 
 
 def test_cli_run_writes_outputs(tmp_out):
@@ -144,7 +143,7 @@ def test_cli_run_writes_outputs(tmp_out):
     assert summary["t"] == summary["t_end"] and summary["tents"] > 0
     for f in ("energy.csv", "probes.csv"):
         rows = (tmp_out / f).read_text().splitlines()
-        assert len(rows) == summary["outputs"] + 2  # header, t = 0, every output time
+        assert len(rows) == summary["steps"] + 2  # header, t = 0, every output time
     bad = rockfrac("run", "plane-wave", "--out", str(tmp_out / "bad"), "--set",
                    "numerics.method=asdg", "--set", "numerics.cfl=1.5", "--no-progress")
     assert bad.returncode == 2
@@ -166,13 +165,13 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     sc = load_scene("bar-impact", ["numerics.method='asdg'", "numerics.degree=1",
                                    "numerics.cfl=0.9", "numerics.dt=2.5e-7",
                                    "output.png=false", "output.fields=false"])
-    res = run_asdg(sc, None, progress=False)
+    res = run_scene(sc, None, progress=False)
     m = Material.from_young(65e9, 0.27, 2600.0)
     L, v0, Z = 0.1, 1.0, m.Z_1
-    pr = res["_probes"]
+    pr = res.probes
     t = np.array(pr.times)
     sxx = pr.series("left-face", "sxx")  # 0.5 mm left of the interface
-    assert res["_solver"].mode_unconverged == 0
+    assert res.method.solver.mode_unconverged == 0
     in_contact = (t > 0.2 * L / m.c_d) & (t < 1.8 * L / m.c_d)
     assert np.all(np.abs(sxx[in_contact] / (-Z * v0) - 1) < 0.02)
     # the release from the free end x = 0 passes the probe at (L + x_probe) / c_d: contact
@@ -184,7 +183,7 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     e = res["energies"]
     assert 0 < e["dissipated"] < 0.06 * e["initial"]  # upwind loss at the fronts, p = 1
     # the gap: closed (round-off) in contact, then opening at 2 v0
-    g = res["_gaps"]
+    g = np.array(res.method.gap_history).reshape(-1, 5)
     contact = g[:, 0] < 1.8 * L / m.c_d
     assert np.abs(g[contact, 1:4]).max() < 1e-9 * v0 * 2 * L / m.c_d
     late = g[:, 0] > 2.3 * L / m.c_d
@@ -222,9 +221,9 @@ def test_velocity_driven_bar_carries_minus_z_v0():
         "probes": [{"name": "behind", "x": [0.2, 0.05]}, {"name": "ahead", "x": [0.9, 0.05]}],
         "output": {"fields": False, "png": False},
     })
-    res = run_asdg(sc, None, progress=False)
+    res = run_scene(sc, None, progress=False)
     m = Material.from_young(1.0, 0.25, 1.0)
-    pr = res["_probes"]
+    pr = res.probes
     assert pr.series("behind", "sxx")[-1] == pytest.approx(-m.Z_1 * 0.01, rel=0.02)
     assert pr.series("behind", "vx")[-1] == pytest.approx(0.01, rel=0.02)
     assert abs(pr.series("ahead", "sxx")[-1]) < 1e-3 * m.Z_1 * 0.01  # the front is at 0.55
@@ -247,14 +246,14 @@ def test_damage_stays_zero_below_threshold_and_breaks_above():
     doubled at the fixed end, stays below s_lo = c0 s_bar = 1 MPa (no damage); 3 MPa breaks
     the interface (D rises monotonically to 1, then it opens)."""
     # the doubled stress is back at the interface from 54 us and fully there by 74 us
-    res = run_asdg(validate(deep_update(BAR, {"scene": {"t_end": 8e-5}})), None, progress=False)
+    res = run_scene(validate(deep_update(BAR, {"scene": {"t_end": 8e-5}})), None, progress=False)
     assert res["interfaces"]["mean_D"] == 0.0
     strong = deep_update(BAR, {"boundary": BAR["boundary"][:3] + [
         {"side": "right", "kind": "traction", "value": [3.0e6, 0.0],
          "time": {"kind": "smooth", "t_ramp": 2e-5}}],
         "scene": {"t_end": 4e-5}, "numerics": {"dt": 2.5e-7}})
-    res = run_asdg(validate(strong), None, progress=False)
-    g = res["_gaps"]
+    res = run_scene(validate(strong), None, progress=False)
+    g = np.array(res.method.gap_history).reshape(-1, 5)
     assert np.all(np.diff(g[:, 4]) >= 0)
     assert g[-1, 4] == pytest.approx(1.0)
     assert g[-1, 1] > 0  # open everywhere at the end

@@ -140,17 +140,12 @@ def test_refuses_a_folder_of_another_scene(tmp_path):
 def test_blow_up_stops_at_once_naming_step_time_cell_and_keeps_checkpoint(tmp_path,
                                                                           monkeypatch):
     import fenics_rockfrac.run as run_mod
-    from fenics_rockfrac.checkpoint import load_checkpoint
+    from fenics_rockfrac.methods.dg_rk import DGRK
+    from fenics_rockfrac.run.checkpoint import load_checkpoint
     from fenics_rockfrac.scene import load_scene
 
-    real = run_mod.choose_dt
-
-    def unstable(pb, t_end):  # bypass the refusal: 3x the stability limit
-        dt, n = real(pb, t_end)
-        n3 = max(1, n // 6)
-        return t_end / n3, n3
-
-    monkeypatch.setattr(run_mod, "choose_dt", unstable)
+    # bypass the refusal: 3x the stability limit
+    monkeypatch.setattr(DGRK, "target_dt", lambda self: 3.0 * self.dt_limit)
     sc = load_scene("plane-wave", ["scene.t_end=4e-4", "output.checkpoint_every=1",
                                    "output.fields=false", "output.png=false"])
     out = tmp_path / "o"
@@ -169,9 +164,9 @@ def test_full_disk_stops_the_run_with_a_message_and_keeps_the_last_checkpoint(
     message naming the error; the second checkpoint is intact, no partial file is left."""
     import errno
 
-    import fenics_rockfrac.checkpoint as ck_mod
-    from fenics_rockfrac.checkpoint import load_checkpoint
+    import fenics_rockfrac.run.checkpoint as ck_mod
     from fenics_rockfrac.cli import main
+    from fenics_rockfrac.run.checkpoint import load_checkpoint
 
     real = ck_mod.np.savez
     calls = []
@@ -198,5 +193,6 @@ def test_full_disk_stops_the_run_with_a_message_and_keeps_the_last_checkpoint(
 def test_checkpoints_of_a_method_without_them_are_refused_before_the_run():
     from fenics_rockfrac.scene import SceneError, load_scene
 
-    with pytest.raises(SceneError, match=r"output.checkpoint_every: checkpoints cover"):
+    with pytest.raises(SceneError, match=r"'cg-newmark' does not support checkpoints "
+                                         r"\(output.checkpoint_every"):
         load_scene("plane-wave", ["numerics.method=cg-newmark", "output.checkpoint_every=10"])

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-from conftest import plane_wave_scene
+from conftest import choose_dt, dg_problem, plane_wave_scene
 
-from fenics_rockfrac.problem import Elastodynamics
-from fenics_rockfrac.run import choose_dt, run_scene
+from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import validate
 from fenics_rockfrac.timestepping import ExplicitRK
 
@@ -27,9 +26,9 @@ def test_spatial_order(p, wave):
     assert np.all(rates >= p + 0.5), (e, rates)
 
 
-def _integrate(pb: Elastodynamics, order: int, dt: float, n: int) -> np.ndarray:
-    y = pb.initial_state()
-    rk = ExplicitRK(order, pb.new_vector, pb.rhs)
+def _integrate(pb, order: int, dt: float, n: int) -> np.ndarray:
+    y = pb.space.initial_state()
+    rk = ExplicitRK(order, pb.space.new_vector, pb.system.rhs)
     t = 0.0
     for i in range(n):
         rk.step(t, y, dt)
@@ -42,14 +41,14 @@ def test_time_order(order):
     """Time error against a reference with the same space and dt/8 (no spatial error)."""
     sc = validate(plane_wave_scene(geometry={"h": 0.1}, scene={"t_end": 0.2},
                                    numerics={"degree": 3, "rk_order": order, "cfl": 1.0}))
-    pb = Elastodynamics(sc)
+    pb = dg_problem(sc)
     dt0, n0 = choose_dt(pb, 0.2)
     ref = _integrate(pb, order, dt0 / 16, 16 * n0)
     errs = []
     for k in (1, 2, 4):
         y = _integrate(pb, order, dt0 / k, k * n0)
         d = y - ref
-        kin, strain = pb.energies(d)
+        kin, strain = pb.space.energies(d)
         errs.append(np.sqrt(kin + strain))
     e = np.array(errs)
     rates = np.log2(e[:-1] / e[1:])

@@ -29,8 +29,8 @@ def _scene(model, t_end=1e-6, **nuc):
 
 def _segment_angles(pb):
     out = []
-    for itf in pb.scene["interface"]:
-        pts = np.array(itf["polyline"])
+    for itf in pb.scene.interface:
+        pts = np.array(itf.polyline)
         for a, b in zip(pts[:-1], pts[1:], strict=True):
             d = b - a
             out.append(abs(90.0 - math.degrees(math.atan2(d[1], d[0])) % 180.0))
@@ -41,14 +41,14 @@ def _segment_angles(pb):
 def test_cracks_follow_the_predicted_angle(model, want):
     res = run_scene(_scene(model), None, progress=False)
     assert res["nucleations"] >= 3
-    ang = _segment_angles(res["_problem"])
+    ang = _segment_angles(res.method)
     assert abs(np.median(ang) - want) < 2.0
     # the first check sees the uniform state: both edges at its nucleation vertices lie
     # exactly on the closed-form plane
-    pb = res["_problem"]
-    x = pb.msh.geometry.x
-    inp = list(np.asarray(pb.msh.geometry.input_global_indices))
-    events = res["_nucleation"].events
+    pb = res.method
+    x = pb.domain.msh.geometry.x
+    inp = list(np.asarray(pb.domain.msh.geometry.input_global_indices))
+    events = res.cracks.nuc.events
     t_first = min(e["t"] for e in events)
     for e in (e for e in events if e["t"] == t_first):
         node_id = inp.index(e["vertex"])
@@ -73,9 +73,9 @@ def test_same_seed_same_cracks_and_another_seed_differs():
     a = run_scene(_scene("mc", seed=1), None, progress=False)
     b = run_scene(_scene("mc", seed=1), None, progress=False)
     c = run_scene(_scene("mc", seed=2), None, progress=False)
-    pa = [i["polyline"] for i in a["_problem"].scene["interface"]]
-    assert pa == [i["polyline"] for i in b["_problem"].scene["interface"]]
-    assert pa != [i["polyline"] for i in c["_problem"].scene["interface"]]
+    pa = [i.polyline for i in a.method.scene.interface]
+    assert pa == [i.polyline for i in b.method.scene.interface]
+    assert pa != [i.polyline for i in c.method.scene.interface]
 
 
 def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
@@ -113,18 +113,18 @@ def test_cracks_grow_from_their_tips_along_the_critical_plane():
     assert res["crack_growths"] >= 1
     # no tip runs faster than the Rayleigh speed: each tip's grown length by time t stays
     # below c_R (t - t_nucleation) plus one edge (the test is made before each extension)
-    nuc = res["_nucleation"]
-    c_R = res["_problem"].materials[0].c_R
+    nuc = res.cracks.nuc
+    c_R = res.method.domain.materials[0].c_R
     grown: dict = {}
     for t, c, end, length in nuc.growth_log:
         grown[(c, end)] = grown.get((c, end), 0.0) + length
         assert grown[(c, end)] <= c_R * (t - nuc.events[c]["t"]) * (1 + 1e-9)
-    ang = _segment_angles(res["_problem"])
+    ang = _segment_angles(res.method)
     # grown segments follow the local critical plane: near 36.65 deg while the state is nearly
     # the uniform one
     assert abs(np.median(ang) - 36.65) < 2.0
     assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
-    pts = [np.array(i["polyline"]) for i in res["_problem"].scene["interface"]]
+    pts = [np.array(i.polyline) for i in res.method.scene.interface]
     assert all(len(p) >= 3 for p in pts)
 
 

@@ -23,7 +23,7 @@ def test_energy_never_increases_and_loss_falls_with_h():
     for h in (0.2, 0.1, 0.05):
         res = run_scene(validate(deep_update(FREE_BOX, {"geometry": {"h": h}})), None,
                         progress=False)
-        hist = res["_history"]
+        hist = res.history
         total = hist[:, 1] + hist[:, 2]
         assert np.all(np.diff(total) <= 1e-13 * total[0]), "energy increased"
         e = res["energies"]
@@ -88,7 +88,7 @@ def test_explosive_source_is_radially_symmetric():
                    {"name": "w", "x": [0.23, 0.505]}],
     })
     res = run_scene(validate(sc), None, progress=False)
-    pr = res["_probes"]
+    pr = res.probes
     ve, vn, vw = pr.series("e", "vx"), pr.series("n", "vy"), pr.series("w", "vx")
     assert np.max(np.abs(ve)) > 0
     # outward motion first at every azimuth, equal amplitudes (the mesh has the square's symmetry)

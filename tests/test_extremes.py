@@ -36,7 +36,7 @@ def _check(res):
     e = res["energies"]
     supplied = e["initial"] + e["work"] + e["radiated"]
     assert e["total"] <= supplied + 1e-9 * (e["initial"] + abs(e["work"]))
-    itf = res["_problem"].interfaces
+    itf = res.method.interfaces
     if itf is not None:
         D = itf.D.x.array
         assert D.min() >= 0.0 and D.max() <= 1.0
@@ -51,7 +51,7 @@ def test_relaxation_time_from_a_thousandth_to_a_thousand_steps(ratio):
     sc["interface"][0]["tau"] = ratio * DT
     res = run_scene(validate(sc), None, progress=False)
     _check(res)
-    D = res["_problem"].interfaces.D.x.array
+    D = res.method.interfaces.D.x.array
     if ratio <= 1.0:
         assert D.max() == 1.0  # fully broken by the pulse
     else:  # D_dot <= 1/tau: over the run D cannot exceed t_end / tau = 0.4
@@ -64,7 +64,7 @@ def test_brittleness_factor_at_its_limits(c0):
     sc["interface"][0]["c0"] = c0
     res = run_scene(validate(sc), None, progress=False)
     _check(res)
-    assert res["_problem"].interfaces.D.x.array.max() == 1.0
+    assert res.method.interfaces.D.x.array.max() == 1.0
 
 
 @pytest.mark.parametrize("k", [0.0, 2.0])
@@ -73,7 +73,7 @@ def test_friction_coefficient_at_its_limits(k):
     k = 2 (sticks under the applied shear / normal ratio 1.2)."""
     from fenics_rockfrac.scene import load_scene
 
-    sc = load_scene("shear-slip")
+    sc = load_scene("shear-slip").to_dict()
     sc["scene"]["t_end"] = 8e-4
     sc["interface"][0]["k"] = k
     sc["output"].update({"fields": False, "png": False})
@@ -117,8 +117,8 @@ def test_fully_damaged_everywhere_falls_apart_into_frictional_blocks():
         "output": {"fields": False, "png": False},
     })
     res = run_scene(sc, None, progress=False)
-    pb = res["_problem"]
-    interior = pb.msh.topology.index_map(1).size_local - 4 * n
+    pb = res.method
+    interior = pb.domain.msh.topology.index_map(1).size_local - 4 * n
     assert pb.interfaces.all_facets.size == interior  # every interior facet is a crack
     e = _check(res)
     assert np.all(pb.interfaces.D.x.array == 1.0)
@@ -129,12 +129,11 @@ def test_fully_damaged_everywhere_falls_apart_into_frictional_blocks():
 def test_weibull_modulus_at_its_limits(m):
     from test_paper_scenes import _rectangle
 
-    sc = _rectangle("mc", 0.001, m=m)
-    sc["scene"]["t_end"] = 3e-5
+    sc = _rectangle("mc", 0.001, m=m).replace({"scene.t_end": 3e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
-    for ev in res["_nucleation"].events:
-        assert ev["sigma_bar"] >= sc["nucleation"]["s_min"]
+    for ev in res.cracks.nuc.events:
+        assert ev["sigma_bar"] >= sc.nucleation.s_min
 
 
 def test_tiny_reference_area_nucleates_nearly_everywhere():
@@ -142,17 +141,16 @@ def test_tiny_reference_area_nucleates_nearly_everywhere():
     arrives; the run completes and the mesh keeps its quality floor."""
     from test_paper_scenes import _rectangle
 
-    sc = _rectangle("l2", 1e-6, max_per_check=10000, every=5)
-    sc["geometry"]["h"] = 0.02
-    sc["scene"]["t_end"] = 2.5e-5
+    sc = _rectangle("l2", 1e-6, max_per_check=10000, every=5).replace(
+        {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
-    nuc = res["_nucleation"]
+    nuc = res.cracks.nuc
     from dolfinx import mesh as dmesh
 
-    from fenics_rockfrac.adapt import _facet_nodes
+    from fenics_rockfrac.cracks.adapt import facet_nodes as _facet_nodes
 
-    msh = res["_problem"].msh
+    msh = res.method.domain.msh
     boundary = np.unique(_facet_nodes(msh)[dmesh.exterior_facet_indices(msh.topology)])
     inp = np.asarray(msh.geometry.input_global_indices)
     interior = set(inp.tolist()) - set(inp[boundary].tolist())
@@ -174,5 +172,5 @@ def test_impedance_contrast_100_across_a_crack():
                           {"side": "right", "kind": "symmetry"}]
     res = run_scene(validate(sc), None, progress=False)
     _check(res)
-    mats = res["_problem"].materials
+    mats = res.method.domain.materials
     assert mats[0].Z_1 / mats[1].Z_1 == pytest.approx(100.0, rel=1e-12)

@@ -4,17 +4,18 @@ import numpy as np
 import pytest
 from conftest import deep_update
 
+from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.material import Material
 from fenics_rockfrac.run import run_scene
-from fenics_rockfrac.scene import SceneError, load_scene, validate
+from fenics_rockfrac.scene import load_scene, validate
 from fenics_rockfrac.timefunctions import smooth_ramp
 
 ROCK = Material.from_young(65e9, 0.27, 2600.0)
 
 
 def _interface_history(res):
-    itf = res["_problem"].interfaces
-    t = res["_history"][1: len(itf.history) + 1, 0]
+    itf = res.method.interfaces
+    t = res.history[1: len(itf.history) + 1, 0]
     cols = itf.history_header()
     h = np.array(itf.history)
     return t, {c.split(".", 1)[1]: h[:, i] for i, c in enumerate(cols)}
@@ -32,7 +33,7 @@ def test_bar_impact_contact_time_velocities_energy_gap():
     assert h["mean_sBn"][2] == pytest.approx(-Z * v0, rel=0.02)
     assert t_contact == pytest.approx(2 * L / ROCK.c_d, rel=0.02)
     # afterwards the blocks fly apart with exchanged velocities
-    pr = res["_probes"]
+    pr = res.probes
     assert pr.series("left-face", "vx")[-1] == pytest.approx(-v0, rel=0.02)
     assert pr.series("right-face", "vx")[-1] == pytest.approx(v0, rel=0.02)
     gap_rate = (h["max_gap"][-1] - h["max_gap"][-50]) / (t[-1] - t[-50])
@@ -108,30 +109,30 @@ def test_damage_stays_zero_below_threshold_and_breaks_above():
 def test_interface_off_grid_is_refused():
     bad = deep_update(BAR, {"interface": [{**BAR["interface"][0],
                                            "segment": [0.1025, 0.0, 0.1025, 0.02]}]})
-    with pytest.raises(SceneError, match=r"interface\[0\].segment: the mesh resolves"):
+    with pytest.raises(SetupError, match=r"interface\[0\].segment: the mesh resolves"):
         run_scene(validate(bad), None, progress=False)
 
 
 def test_plus_side_is_fixed_by_the_segment_normal():
     import ufl
+    from conftest import dg_problem
     from dolfinx import fem
 
-    from fenics_rockfrac.interfaces import IFACE_TAG0
-    from fenics_rockfrac.problem import Elastodynamics
+    from fenics_rockfrac.domain import IFACE_TAG as IFACE_TAG0
 
     sc = deep_update(BAR, {"geometry": {"mesh": "unstructured", "h": 0.01,
                                         "width": 0.2, "height": 0.1},
                            "interface": [{**BAR["interface"][0],
                                           "segment": [0.02, 0.01, 0.18, 0.09]}]})
-    pb = Elastodynamics(validate(sc))
+    pb = dg_problem(sc)
     itf = pb.interfaces
-    n = ufl.FacetNormal(pb.msh)
+    n = ufl.FacetNormal(pb.domain.msh)
     e_n = ufl.as_vector(np.array([-0.08, 0.16]) / np.hypot(0.08, 0.16))
     aligned = fem.assemble_scalar(fem.form(ufl.dot(n("+"), e_n) * itf.dS(IFACE_TAG0)))
     length = fem.assemble_scalar(fem.form(1.0 * itf.dS(IFACE_TAG0)))
-    total = pb.comm.allreduce(length)
+    total = pb.domain.comm.allreduce(length)
     assert total == pytest.approx(np.hypot(0.16, 0.08), rel=1e-12)
-    assert pb.comm.allreduce(aligned) == pytest.approx(total, rel=1e-12)
+    assert pb.domain.comm.allreduce(aligned) == pytest.approx(total, rel=1e-12)
 
 
 def test_polyline_interface_equals_its_segments_and_a_bonded_one_is_invisible():
@@ -151,5 +152,5 @@ def test_polyline_interface_equals_its_segments_and_a_bonded_one_is_invisible():
     assert res["interfaces"][0]["mean_D"] == 0.0
     for key in ("kinetic", "strain", "total", "work"):
         assert res["energies"][key] == pytest.approx(ref["energies"][key], rel=1e-10, abs=1e-12)
-    a, b = ref["_state"], res["_state"]
+    a, b = ref.state, res.state
     assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a))

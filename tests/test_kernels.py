@@ -3,13 +3,11 @@ reference-mass C == NumPy == blocks of the assembled UFL mass matrix."""
 
 import numpy as np
 import pytest
-from conftest import deep_update
+from conftest import deep_update, dg_problem
 from dolfinx import fem
 
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.kernels.mass import ReferenceMass
-from fenics_rockfrac.problem import Elastodynamics
-from fenics_rockfrac.scene import validate
 from fenics_rockfrac.timestepping import BlockMass
 
 SCENE = {
@@ -26,21 +24,21 @@ SCENE = {
 
 
 def _problem(p, kernel, **upd):
-    return Elastodynamics(validate(deep_update(SCENE, {"numerics": {"degree": p,
-                                                                    "kernel": kernel}, **upd})))
+    return dg_problem(deep_update(SCENE, {"numerics": {"degree": p,
+                                                                    "kernel": kernel}, **upd}))
 
 
 @pytest.mark.parametrize("p", [1, 2, 3, 4])
 def test_bulk_kernels_equal_ufl(p):
     pb = _problem(p, "ufl")
-    y = np.random.default_rng(p).normal(size=pb.q.x.array.size)
-    pb.q.x.array[:] = y
-    L = fem.form(pb.term_forms["volume"] + pb.term_forms["interior-flux:bonded"])
+    y = np.random.default_rng(p).normal(size=pb.space.q.x.array.size)
+    pb.space.q.x.array[:] = y
+    L = fem.form(pb.system.term_forms["volume"] + pb.system.term_forms["interior-flux:bonded"])
     ref = np.zeros_like(y)
     fem.assemble_vector(ref, L)
-    rho, lam, mu = pb._cell_material()
+    rho, lam, mu = pb.domain.cell_material
     for backend in ("numpy", "c"):
-        op = BulkOperator(pb.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu), backend)
+        op = BulkOperator(pb.space.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu), backend)
         got = np.zeros_like(y)
         op.apply(y, got)
         assert np.max(np.abs(got - ref)) < 1e-13 * np.max(np.abs(ref))
@@ -49,18 +47,18 @@ def test_bulk_kernels_equal_ufl(p):
 @pytest.mark.parametrize("p", [1, 3])
 def test_reference_mass_equals_assembled_blocks(p):
     pb = _problem(p, "ufl")
-    dense = pb.mass
+    dense = pb.space.mass
     assert isinstance(dense, BlockMass)
-    rho, lam, mu = pb._cell_material()
-    op = BulkOperator(pb.W, np.ones_like(rho), np.ones_like(rho), "numpy")
-    y = np.random.default_rng(1).normal(size=pb.q.x.array.size)
-    out_ref = pb.new_vector()
+    rho, lam, mu = pb.domain.cell_material
+    op = BulkOperator(pb.space.W, np.ones_like(rho), np.ones_like(rho), "numpy")
+    y = np.random.default_rng(1).normal(size=pb.space.q.x.array.size)
+    out_ref = pb.space.new_vector()
     dense.solve(y, out_ref)
-    e_ref = dense.energies(y, pb.comm)
+    e_ref = dense.energies(y, pb.domain.comm)
     for backend in ("numpy", "c"):
-        m = ReferenceMass(op.ref, op.dofs, op.geo.nc_owned, op.geo.detJ, rho, lam, mu, pb.comm,
-                          backend)
-        out = pb.new_vector()
+        m = ReferenceMass(op.ref, op.dofs, op.geo.nc_owned, op.geo.detJ, rho, lam, mu,
+                          pb.domain.comm, backend)
+        out = pb.space.new_vector()
         m.solve(y, out)
         np.testing.assert_allclose(out.array, out_ref.array, rtol=1e-11,
                                    atol=1e-12 * np.abs(out_ref.array).max())
@@ -72,9 +70,9 @@ def test_full_rhs_identical_for_every_kernel_choice(p):
     outs = {}
     for kernel in ("ufl", "numpy", "c"):
         pb = _problem(p, kernel)
-        y = np.random.default_rng(3).normal(size=pb.q.x.array.size)
-        out = pb.new_vector()
-        power = pb.rhs(0.05, y, out)
+        y = np.random.default_rng(3).normal(size=pb.space.q.x.array.size)
+        out = pb.space.new_vector()
+        power = pb.system.rhs(0.05, y, out)
         outs[kernel] = (out.array.copy(), power)
     ref, pref = outs["ufl"]
     for kernel in ("numpy", "c"):
@@ -90,9 +88,9 @@ def test_rhs_with_an_interface_identical_for_every_kernel_choice():
     outs = {}
     for kernel in ("ufl", "c"):
         pb = _problem(2, kernel, **upd)
-        y = np.random.default_rng(3).normal(size=pb.q.x.array.size)
-        out = pb.new_vector()
-        pb.rhs(0.05, y, out)
+        y = np.random.default_rng(3).normal(size=pb.space.q.x.array.size)
+        out = pb.space.new_vector()
+        pb.system.rhs(0.05, y, out)
         outs[kernel] = out.array.copy()
     ref = outs["ufl"]
     assert np.max(np.abs(outs["c"] - ref)) < 1e-11 * np.max(np.abs(ref))

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-from conftest import deep_update, plane_wave_scene
+from conftest import deep_update, dg_problem, plane_wave_scene
 
-from fenics_rockfrac.problem import Elastodynamics
-from fenics_rockfrac.run import choose_dt, run_scene
+from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import SceneError, validate
 from fenics_rockfrac.timestepping import ExplicitRK
 from fenics_rockfrac.timestepping.slab import DGSlab, time_basis
@@ -25,21 +24,21 @@ def test_slab_temporal_order_at_slab_ends(q):
     """Error at the final slab end against the same space integrated by RK4 at dt/64."""
     sc = validate(plane_wave_scene(geometry={"h": 0.2}, scene={"t_end": 0.4},
                                    numerics={"degree": 2, "method": "dg-slab", "q": q}))
-    pb = Elastodynamics(sc)
+    pb = dg_problem(sc)
     T = 0.4
-    y0 = pb.initial_state()
+    y0 = pb.space.initial_state()
     ref = y0.copy()
-    rk = ExplicitRK(4, pb.new_vector, pb.rhs)
+    rk = ExplicitRK(4, pb.space.new_vector, pb.system.rhs)
     n_ref = int(np.ceil(T / (0.2 * pb.dt_limit)))
     for i in range(n_ref):
         rk.step(i * T / n_ref, ref, T / n_ref)
     errs = []
     for n in (4, 8, 16):
         y = y0.copy()
-        slab = DGSlab(pb, q)
+        slab = DGSlab(pb.system, q)
         for i in range(n):
             slab.step(i * T / n, y, T / n)
-        errs.append(np.sqrt(sum(pb.energies(y - ref))))
+        errs.append(np.sqrt(sum(pb.space.energies(y - ref))))
     e = np.array(errs)
     rates = np.log2(e[:-1] / e[1:])
     print(f"dG({q}) observed temporal orders at slab ends: {rates}")
@@ -60,7 +59,7 @@ def _box(**upd):
 
 
 def _never_gains_energy(res):
-    h = res["_history"]
+    h = res.history
     total = h[:, 1] + h[:, 2]
     bound = total[0] + np.maximum.accumulate(np.abs(h[:, 3])) + 1e-12 * total[0]
     return bool(np.all(total <= bound)) and np.all(np.isfinite(total))
@@ -69,13 +68,12 @@ def _never_gains_energy(res):
 def test_slab_cfl10_is_stable_and_rk_refuses_it():
     res = run_scene(_box(numerics={"method": "dg-slab", "q": 1, "cfl": 10.0},
                          scene={"t_end": 3.0}), None, progress=False)
-    h = res["_history"]
+    h = res.history
     total = h[:, 1] + h[:, 2]
     assert np.all(np.diff(total) <= 1e-12 * total[0])  # never grows without load
     assert res["dt"] > 9 * res["dt_limit"]  # 10x the limit, rounded down to divide t_end
-    pb = Elastodynamics(_box(numerics={"cfl": 10.0}))
     with pytest.raises(SceneError, match="numerics.cfl = 10 exceeds the explicit stability"):
-        choose_dt(pb, 1.0)
+        _box(numerics={"cfl": 10.0})
 
 
 @pytest.mark.parametrize("method", ["dg-rk", "dg-slab"])
@@ -99,14 +97,14 @@ def test_impedance_contrast_100_is_stable(method):
 def test_cg_newmark_conserves_energy_without_load():
     res = run_scene(_box(numerics={"method": "cg-newmark", "degree": 2, "cfl": 0.5},
                          scene={"t_end": 2.0}), None, progress=False)
-    h = res["_history"]
+    h = res.history
     total = h[:, 1] + h[:, 2]
     assert np.max(np.abs(total - total[0])) < 1e-8 * total[0]
     # generalised-alpha damps the high frequencies: energy falls, never rises
     res = run_scene(_box(numerics={"method": "cg-newmark", "degree": 2, "cfl": 0.5,
                                    "time_scheme": "generalized-alpha", "rho_inf": 0.5},
                          scene={"t_end": 2.0}), None, progress=False)
-    total = res["_history"][:, 1] + res["_history"][:, 2]
+    total = res.history[:, 1] + res.history[:, 2]
     assert np.all(np.diff(total) <= 1e-12 * total[0]) and total[-1] < total[0]
 
 
@@ -146,7 +144,7 @@ def test_three_methods_agree_on_plane_wave_probes():
                                        probes=[{"name": "c", "x": [0.51, 0.49]}],
                                        numerics={"method": method, **num}))
         res = run_scene(sc, None, progress=False)
-        pr = res["_probes"]
+        pr = res.probes
         t = np.array(pr.times)
         m = Material.from_young(1.0, 0.25, 1.0)
         v_ex, _ = plane_wave(np.array([[0.51], [0.49]]), t, wave="P", angle_deg=30.0,

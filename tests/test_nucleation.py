@@ -10,7 +10,7 @@ import pytest
 from conftest import BIN, ROOT, rockfrac
 from scipy import stats
 
-from fenics_rockfrac.nucleation import (
+from fenics_rockfrac.interface.weibull import (
     uniform_hash,
     weibull_cdf,
     weibull_mean,
@@ -94,12 +94,12 @@ def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
 @pytest.mark.parametrize("rot_deg", [0.0, 20.0, -65.0])
 @pytest.mark.parametrize("model, k", [("l2", 0.3), ("mc", 0.3), ("mc", 0.8), ("l2", 1.0)])
 def test_critical_planes_match_closed_forms(model, k, rot_deg):
+    from fenics_rockfrac.cracks.nucleation import critical_planes
     from fenics_rockfrac.interface.strength import (
         compressive_strength,
         fracture_angle,
         model_parameters,
     )
-    from fenics_rockfrac.nucleation import critical_planes
 
     a = math.radians(rot_deg)
     R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
@@ -116,7 +116,7 @@ def test_critical_planes_match_closed_forms(model, k, rot_deg):
 
 
 def test_conjugate_plane_choice_is_reproducible():
-    from fenics_rockfrac.nucleation import choose_plane
+    from fenics_rockfrac.cracks.nucleation import choose_plane
 
     ids = np.arange(1000)
     th, conj = np.full(1000, 0.3), np.full(1000, 1.2)
@@ -128,16 +128,17 @@ def test_conjugate_plane_choice_is_reproducible():
 
 
 def test_vertex_stress_of_a_uniform_state_is_exact():
-    from fenics_rockfrac.nucleation import vertex_stresses
-    from fenics_rockfrac.problem import Elastodynamics
-    from fenics_rockfrac.scene import validate
+    from conftest import dg_problem
+
+    from fenics_rockfrac.cracks.nucleation import vertex_stresses
+
 
     sig = [1.5e6, -2.0e6, 0.7e6]
-    pb = Elastodynamics(validate({"scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
+    pb = dg_problem({"scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
                                   "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
                                   "initial": {"kind": "uniform", "sigma": sig},
-                                  "numerics": {"degree": 3}}))
-    _, s = vertex_stresses(pb, pb.initial_state())
+                                  "numerics": {"degree": 3}})
+    _, s = vertex_stresses(pb.space, pb.space.initial_state())
     np.testing.assert_allclose(s, np.tile(sig, (s.shape[0], 1)), rtol=1e-12, atol=1e-6)
 
 

@@ -5,14 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from fenics_rockfrac.crackstats import segment_angles
+from fenics_rockfrac.cracks.stats import segment_angles
+from fenics_rockfrac.domain import outer_radius
 from fenics_rockfrac.material import Material
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import SceneError, load_scene, validate
 
 
 def _rectangle(model, A0, **nuc):
-    sc = load_scene("compression-rectangle")
+    sc = load_scene("compression-rectangle").to_dict()
     sc["geometry"]["h"] = 0.01  # 322 cells instead of 1206
     sc["scene"]["t_end"] = 6e-5  # well past the meeting of the two fronts (14.3 us)
     sc["nucleation"].update({"model": model, "A0": A0, **nuc})
@@ -35,7 +36,7 @@ def test_rectangle_crack_angles_follow_the_criterion(model, want):
     assert abs(e["balance_residual"]) < 1e-3 * e["work"]
     assert 0.0 <= res["fully_damaged_fraction"] <= 1.0
     assert 0.0 <= res["sliding_fraction"] <= 1.0
-    tab = res["_cracks"]
+    tab = res.crack_table
     assert np.all((tab["D"] >= 0) & (tab["D"] <= 1))
     assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
     assert res["crack_length"] == pytest.approx(float(tab["length"].sum()), rel=1e-12)
@@ -78,7 +79,7 @@ def test_wellbore_in_situ_equilibrium_is_kept():
     """Uniform in-situ compression, wall pressure = the in-situ stress, outer boundary
     absorbing against it: the state is exactly at rest (the far-field flux and the wall load
     reproduce it), so no wave and no nucleation."""
-    sc = load_scene("wellbore-blast")
+    sc = load_scene("wellbore-blast").to_dict()
     sc["geometry"].update({"h": 0.05, "h_bore": 0.03})
     sc["scene"]["t_end"] = 5e-6
     sc["boundary"][0]["time"] = {"kind": "constant"}
@@ -90,15 +91,15 @@ def test_wellbore_in_situ_equilibrium_is_kept():
     assert e["kinetic"] < 1e-20 * e["initial"]
     assert e["total"] == pytest.approx(e["initial"], rel=1e-12)
     assert res["nucleations"] == 0
-    pb = res["_problem"]
-    R = pb.outer_radius
-    assert R == pytest.approx(0.15 + pb.c_max * 5e-6 + 2 * 0.05, rel=1e-12)
-    r = np.hypot(*pb.msh.geometry.x[:, :2].T)
+    pb = res.method
+    R = outer_radius(pb.scene)
+    assert R == pytest.approx(0.15 + pb.domain.c_max * 5e-6 + 2 * 0.05, rel=1e-12)
+    r = np.hypot(*pb.domain.msh.geometry.x[:, :2].T)
     assert r.min() == pytest.approx(0.15, rel=1e-9) and r.max() == pytest.approx(R, rel=1e-9)
 
 
 def test_wellbore_sides_are_checked():
-    sc = load_scene("wellbore-blast")
+    sc = load_scene("wellbore-blast").to_dict()
     sc["boundary"][0]["side"] = "left"
     with pytest.raises(SceneError, match=r"boundary\[0\].side = 'left': a wellbore has sides"):
         validate(sc)

@@ -2,12 +2,13 @@
 one-line SceneError naming a key, never in a traceback (property-based)."""
 
 import copy
+import dataclasses
 import tomllib
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fenics_rockfrac.scene import SCHEMA, SceneError, builtin_names, builtin_text, validate
+from fenics_rockfrac.scene import Scene, SceneError, builtin_names, builtin_text, validate
 
 BASES = [tomllib.loads(builtin_text(n)) for n in builtin_names()]
 LEAVES = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6),
@@ -39,8 +40,9 @@ def _set(tree, path, value):
         node[path[-1]] = value
 
 
-KEYS = st.sampled_from(sorted({k for sec in SCHEMA.values() if isinstance(sec, dict)
-                               for k in sec} | set(SCHEMA) | {"bogus"}))
+SECTIONS = {f.name: f.metadata["cls"] for f in dataclasses.fields(Scene)}
+KEYS = st.sampled_from(sorted({f.name for cls in SECTIONS.values()
+                               for f in dataclasses.fields(cls)} | set(SECTIONS) | {"bogus"}))
 
 
 @settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -68,7 +70,7 @@ def test_mutated_builtin_scenes_validate_or_fail_cleanly(base, data):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.dictionaries(st.sampled_from(list(SCHEMA) + ["x"]), LEAVES, max_size=6))
+@given(st.dictionaries(st.sampled_from(list(SECTIONS) + ["x"]), LEAVES, max_size=6))
 def test_random_top_level_tables_fail_cleanly(tree):
     try:
         validate(tree)

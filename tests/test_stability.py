@@ -3,11 +3,12 @@ a run at the declared limit stays bounded; a step above it is refused."""
 
 import numpy as np
 import pytest
-from conftest import deep_update
+from conftest import choose_dt, deep_update, dg_problem
 
-from fenics_rockfrac.problem import CFL_LIMIT, Elastodynamics
-from fenics_rockfrac.run import choose_dt, run_scene
-from fenics_rockfrac.scene import SceneError, validate
+from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.methods.dg import CFL_LIMIT
+from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.scene import validate
 
 BOX = {
     "scene": {"t_end": 1.0},
@@ -23,15 +24,15 @@ def _amplification(z: np.ndarray, order: int) -> np.ndarray:
     return np.abs(sum(terms))
 
 
-def _true_dt_limit(pb: Elastodynamics, order: int) -> float:
-    n = pb.q.x.array.size
+def _true_dt_limit(pb, order: int) -> float:
+    n = pb.space.q.x.array.size
     A = np.zeros((n, n))
-    out = pb.new_vector()
+    out = pb.space.new_vector()
     e = np.zeros(n)
     for i in range(n):
         e[:] = 0.0
         e[i] = 1.0
-        pb.rhs(0.0, e, out)
+        pb.system.rhs(0.0, e, out)
         A[:, i] = out.array
     lam = np.linalg.eigvals(A)
     assert lam.real.max() < 1e-8 * np.abs(lam).max()  # the semi-discrete operator is stable
@@ -46,10 +47,10 @@ def _true_dt_limit(pb: Elastodynamics, order: int) -> float:
 def test_declared_limit_is_below_true_limit(p, mesh):
     sc = validate(deep_update(BOX, {"geometry": {"mesh": mesh[0], "diagonal": mesh[1]},
                                     "numerics": {"degree": p}}))
-    pb = Elastodynamics(sc)
+    pb = dg_problem(sc)
     for order in (3, 4):
         true = _true_dt_limit(pb, order)
-        declared = CFL_LIMIT[order][p] * pb.h_min / (pb.c_max * (2 * p + 1))
+        declared = CFL_LIMIT[order][p] * pb.domain.h_min / (pb.domain.c_max * (2 * p + 1))
         print(mesh, p, order, true / declared)
         assert declared <= true
         assert declared > 0.4 * true  # and not uselessly small
@@ -63,17 +64,17 @@ def test_run_at_the_limit_stays_bounded():
         "boundary": [], "numerics": {"degree": 2, "cfl": 1.0},
         "output": {"fields": False, "png": False}})
     res = run_scene(validate(sc), None, progress=False)
-    h = res["_history"]
+    h = res.history
     total = h[:, 1] + h[:, 2]
     assert np.all(np.diff(total) <= 1e-13 * total[0])
 
 
 def test_step_above_limit_is_refused():
     sc = validate(deep_update(BOX, {"numerics": {"dt": 1.0}}))
-    pb = Elastodynamics(sc)
-    with pytest.raises(SceneError, match=r"numerics.dt = 1 s exceeds the explicit stability "
+    with pytest.raises(SetupError, match=r"numerics.dt = 1 s exceeds the explicit stability "
                                          r"limit [0-9.e-]+ s"):
-        choose_dt(pb, 1.0)
+        dg_problem(sc)
+    pb = dg_problem(BOX)
     ok = validate(deep_update(BOX, {"numerics": {"dt": 0.99 * pb.dt_limit}}))
-    dt, n = choose_dt(Elastodynamics(ok), 1.0)
+    dt, n = choose_dt(dg_problem(ok), 1.0)
     assert dt <= pb.dt_limit

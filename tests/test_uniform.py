@@ -2,10 +2,8 @@
 
 import numpy as np
 import pytest
-from conftest import SIDES, deep_update
+from conftest import SIDES, deep_update, dg_problem
 
-from fenics_rockfrac.problem import Elastodynamics
-from fenics_rockfrac.scene import validate
 from fenics_rockfrac.timestepping import ExplicitRK
 
 V0 = [0.3, -0.7]
@@ -33,19 +31,19 @@ def test_uniform_state_is_preserved(p, regions):
     if regions:  # a second material: the traces still agree, so the flux is still the state
         sc = deep_update(sc, {"material": {"regions": [
             {"box": [0.5, 0.0, 1.0, 1.0], "E": 8e9, "nu": 0.25, "rho": 1800.0}]}})
-    pb = Elastodynamics(validate(sc))
-    y0 = pb.initial_state()
-    out = pb.new_vector()
-    pb.rhs(0.0, y0, out)
-    vx = pb.W.sub(0).sub(0).collapse()[1]
-    sxx = pb.W.sub(1).sub(0).collapse()[1]
+    pb = dg_problem(sc)
+    y0 = pb.space.initial_state()
+    out = pb.space.new_vector()
+    pb.system.rhs(0.0, y0, out)
+    vx = pb.space.W.sub(0).sub(0).collapse()[1]
+    sxx = pb.space.W.sub(1).sub(0).collapse()[1]
     np.testing.assert_allclose(y0[vx], V0[0], rtol=1e-12)
     np.testing.assert_allclose(y0[sxx], SIG[0], rtol=1e-12)
     # dv/dt scale: |sigma|/(rho h); a consistent flux gives zero up to round-off of the terms
-    scale_v = max(np.abs(SIG)) / (2600.0 * pb.h_min)
-    n_v = np.concatenate([vx, pb.W.sub(0).sub(1).collapse()[1]])
+    scale_v = max(np.abs(SIG)) / (2600.0 * pb.domain.h_min)
+    n_v = np.concatenate([vx, pb.space.W.sub(0).sub(1).collapse()[1]])
     assert np.max(np.abs(out.array[n_v])) < 1e-12 * scale_v
-    rk = ExplicitRK(4, pb.new_vector, pb.rhs)
+    rk = ExplicitRK(4, pb.space.new_vector, pb.system.rhs)
     y = y0.copy()
     dt = 0.5 * pb.dt_limit
     for i in range(10):

@@ -29,7 +29,7 @@ def test_bimaterial_reflection_transmission():
         initial={"x0": [0.3, 0.0]},
         probes=[{"name": "a", "x": [0.55, 0.02]}, {"name": "b", "x": [0.9, 0.02]}])
     res = run_scene(validate(sc), None, progress=False)
-    pr = res["_probes"]
+    pr = res.probes
     t = np.array(pr.times)
     c1, c2 = hard.c_d, soft.c_d
     coef = interface_coefficients(hard.Z_1, soft.Z_1)
@@ -57,7 +57,7 @@ def test_free_surface_doubles_velocity_and_cancels_stress():
                   {"side": "left", "kind": "absorbing"}, {"side": "right", "kind": "free"}],
         probes=[{"name": "surface", "x": [0.6, 0.02]}])
     res = run_scene(validate(sc), None, progress=False)
-    pr = res["_probes"]
+    pr = res.probes
     vx = pr.series("surface", "vx")
     sxx = pr.series("surface", "sxx")
     print(vx.max(), np.abs(sxx).max() / m.Z_1)
@@ -90,7 +90,7 @@ def test_load_on_a_side_launches_the_1d_wave(kind):
                   {"side": "right", "kind": "absorbing"}],
         probes=[{"name": "mid", "x": [0.2, 0.02]}])
     res = run_scene(validate(sc), None, progress=False)
-    pr = res["_probes"]
+    pr = res.probes
     vx, sxx = pr.series("mid", "vx")[-1], pr.series("mid", "sxx")[-1]
     if kind == "pressure":  # pushed inward: compressive stress -p, velocity p/Z along +x
         assert sxx == pytest.approx(-p, rel=0.01)

@@ -30,8 +30,10 @@ from typing import Any
 import basix
 import numpy as np
 
+from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
+from fenics_rockfrac.interface.points import advance_points
 from fenics_rockfrac.interface.riemann import bonded, separation, slip
 
 __all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
@@ -63,8 +65,8 @@ class InterfaceTents:
         # the interface of each edge, and its point fields (damage, contact fraction, strength)
         self.edge_itf = np.zeros(ne, dtype=np.int64)
         self.edge_itf[inv.ravel()] = self.iface[rows[:, 0], rows[:, 1]]
-        specs = self.pb.scene["interface"]
-        par = {key: np.array([sp[key] for sp in specs], dtype=float)[self.edge_itf]
+        specs = self.domain.scene.interface
+        par = {key: np.array([getattr(sp, key) for sp in specs], dtype=float)[self.edge_itf]
                for key in ("D", "eta", "strength", "c0", "tau", "a", "t_contact")}
         self.edge_par = par
         self.D = np.repeat(par["D"][:, None], nq, axis=1)
@@ -93,8 +95,6 @@ class InterfaceTents:
             out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
                                                           tent, key, srt, X, cmk, fa)[1]
         # geometry: outward spatial normal of the facet, and both bases at its points
-        from fenics_rockfrac.asdg.solver import facet_normal
-
         out["n"] = facet_normal(X[ii], f)
         R = _FACET_POINTS[f]
         out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
@@ -134,7 +134,7 @@ class InterfaceTents:
             k = self.iface_par["k"][itf]
             D, eta = self.D[b["edge"]].mean(axis=1), self.eta[b["edge"]].mean(axis=1)
             gap = self.gap[b["edge"]].mean(axis=1)
-            separating = ((sB_n > 0) | (gap > self.pb.interfaces.gap_tol)).astype(float)
+            separating = ((sB_n > 0) | (gap > self.gap_tol)).astype(float)
             gamma = stick_indicator(sB_n, np.abs(tau_s), k)
             a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
             res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
@@ -227,23 +227,14 @@ class InterfaceTents:
     def _advance_damage(self: Any, edge: np.ndarray, s1: np.ndarray, tb: np.ndarray,
                         dt: np.ndarray) -> None:
         """Eta and D at edge points after spans dt, under bonded traction (s1, tau_B)."""
-        from fenics_rockfrac.interface.damage import integrate_damage, target_damage
-
         par = self.edge_par
-        sep = (s1 > 0) | (self.gap[edge] > self.pb.interfaces.gap_tol)
-        tc = par["t_contact"][edge][:, None]
-        decay = np.where(tc > 0, np.exp(-dt / np.where(tc > 0, tc, 1.0)), 0.0)
-        self.eta[edge] = np.where(sep, 0.0, 1.0 - (1.0 - self.eta[edge]) * decay)
-        for i in np.unique(self.edge_itf[edge]):
-            if not self.pb.interfaces.evolving[int(i)]:
-                continue
-            rows = np.flatnonzero(self.edge_itf[edge] == i)
-            s_eff = self.pb.interfaces.effective_stress(int(i), s1[rows], tb[rows])
-            sb = par["strength"][edge[rows]][:, None]
-            Dt = target_damage(s_eff, par["c0"][edge[rows]][:, None] * sb, sb)
-            tau, a = float(par["tau"][edge[rows[0]]]), float(par["a"][edge[rows[0]]])
-            # spans differ per point: the exact update takes them elementwise
-            self.D[edge[rows]] = integrate_damage(self.D[edge[rows]], Dt, dt[rows], tau, a)
+        itf = self.edge_itf[edge]
+        laws = [(itf == i, self.laws[int(i)]) for i in np.unique(itf) if self.evolving[int(i)]]
+        D, eta = advance_points(self.D[edge], self.eta[edge], s1, tb, self.gap[edge], dt,
+                                gap_tol=self.gap_tol, t_contact=par["t_contact"][edge][:, None],
+                                s_bar=par["strength"][edge][:, None],
+                                c0=par["c0"][edge][:, None], laws=laws)
+        self.D[edge], self.eta[edge] = D, eta
 
     def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
                   cp: np.ndarray, cm: np.ndarray,

@@ -16,6 +16,7 @@ from typing import Any
 import basix
 import numpy as np
 
+from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.interface import riemann
 
@@ -25,7 +26,7 @@ _FACET_VERTS = {1: (0, 2, 3), 2: (0, 1, 3)}
 _REF = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def load_values(pb: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
+def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
                 kind: str) -> np.ndarray:
     """Prescribed traction (traction, pressure) or velocity at points (ne, nq, 3) of facets.
 
@@ -36,16 +37,16 @@ def load_values(pb: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
     out = np.zeros((*t.shape, 2))
     for part in np.unique(parts):
         sel = parts == part
-        P = pb.parts[int(part)]
-        b = pb.scene["boundary"][P.index]
+        P = domain.parts[int(part)]
+        b = P.spec
         g = np.vectorize(P.g)(t[sel])[..., None]  # (ns, nq, 1)
         if kind == "pressure":
-            val = -g * float(b["pressure"]) * n[sel][:, None, :]
+            val = -g * float(b.pressure) * n[sel][:, None, :]
         else:
-            val = g * np.array([float(c) for c in b["value"]])
+            val = g * np.array(b.value)
             if kind == "traction" and P.gp is not None:
                 gp = np.vectorize(P.gp)(t[sel])[..., None]
-                val = val - gp * float(b["pressure"]) * n[sel][:, None, :]
+                val = val - gp * float(b.pressure) * n[sel][:, None, :]
         out[sel] = val
     return out
 
@@ -66,8 +67,6 @@ class BoundaryPower:
     def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray, f: int,
                         kind: str, parts: np.ndarray) -> float:
         """Energy into the body through facets f (kind) of tetrahedra X with states sol."""
-        from fenics_rockfrac.asdg.solver import facet_normal
-
         if kind in ("free", "symmetry") or X.shape[0] == 0:
             return 0.0
         xi, w, tab = self._facet_rule(f)
@@ -91,15 +90,15 @@ class BoundaryPower:
             F = riemann.absorbing(s, v, Z1, Z2, nv)
         elif kind == "exact":
             if self.exterior is None:
-                from fenics_rockfrac.asdg.solver import plane_wave_exterior
+                from fenics_rockfrac.asdg.geometry import plane_wave_exterior
 
-                self.exterior = plane_wave_exterior(self.pb)
+                self.exterior = plane_wave_exterior(self.domain)
             q = pts.reshape(-1, 3)
             E = self.exterior(q[:, :2].T, q[:, 2]).T.reshape(*pts.shape[:2], 5)
             F = riemann.exterior_state(s, v, Z1, Z2, traction(E), np.moveaxis(E[..., :2], -1, 0),
                                        nv)
         else:
-            data = np.moveaxis(load_values(self.pb, pts, n, parts, kind), -1, 0)
+            data = np.moveaxis(load_values(self.domain, pts, n, parts, kind), -1, 0)
             if kind == "velocity":
                 F = riemann.velocity(s, v, Z1, Z2, data, nv)
             else:

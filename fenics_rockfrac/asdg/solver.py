@@ -25,7 +25,6 @@ modes per tent; boundary energy (:mod:`~fenics_rockfrac.asdg.energy`) is integra
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,85 +32,63 @@ import numpy as np
 from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.contact import InterfaceTents
 from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
+from fenics_rockfrac.asdg.geometry import Exterior, facet_normal, plane_wave_exterior
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+from fenics_rockfrac.interfaces import GAP_TOL, law_of
 
 __all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
 
-Exterior = Callable[[np.ndarray, np.ndarray], np.ndarray]
 CHUNK = 256  # tents per stacked assembly and solve
 
 
 # the trace-only part of each boundary kind's flux (the rest is data: exterior state or load)
-SELF_FORM = {"exact": "vertical:absorbing", "traction": "vertical:free",
-             "pressure": "vertical:free", "velocity": "vertical:clamped"}
-
-
-def facet_normal(X: np.ndarray, f: int) -> np.ndarray:
-    """Outward unit spatial normal of vertical facet f (1: over edge v-b, 2: v-a) of tets X."""
-    v = X[:, 0, :2]
-    w, opp = (X[:, 2, :2], X[:, 1, :2]) if f == 1 else (X[:, 1, :2], X[:, 2, :2])
-    e = w - v
-    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.linalg.norm(e, axis=1)[:, None]
-    n[np.einsum("ij,ij->i", n, opp - v) > 0] *= -1
-    return n
-
-
-def plane_wave_exterior(pb: Any) -> Exterior:
-    """The scene's plane wave as exterior data: (x (2, n), t (n,)) -> (5, n)."""
-    from fenics_rockfrac.exact import plane_wave
-
-    ini = pb.scene["initial"]
-    m = pb.materials[0]
-    length = ini["wavelength"] if ini["profile"] == "sine" else ini["width"]
-
-    def ext(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-        v, s = plane_wave(x, t, wave=ini["wave"], angle_deg=ini["angle"],
-                          amplitude=ini["amplitude"], kind=ini["profile"], length=length,
-                          x0=tuple(ini["x0"]), rho=m.rho, lam=m.lam2d, mu=m.mu)
-        return np.array([v[0], v[1], s[0, 0], s[1, 1], s[0, 1]])
-
-    return ext
+SELF_FORM = {k: f"vertical:{v.trace_part}" for k, v in BOUNDARY_KINDS.items()
+             if v.trace_part != k}
 
 
 class ASDGSolver(InterfaceTents, BoundaryPower):
-    """Tent-by-tent spacetime DG for the (serial) problem of an :class:`Elastodynamics`.
+    """Tent-by-tent spacetime DG on a (serial) DG space.
 
     Args:
-        pb: The problem (mesh, mixed space, material, boundary parts).
+        space: The DG space (its domain: mesh, material, boundary parts, interfaces; its layout
+            is the one of the flat-front state).
         safety: Fraction of the causal front slope used by the pitcher.
         exterior: Exterior state for 'exact' boundaries (default: the scene's plane wave).
     """
 
-    def __init__(self, pb: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
-        if pb.comm.size > 1:
+    def __init__(self, space: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
+        domain = space.domain
+        if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
-        for i, spec in enumerate(pb.scene["interface"]):
-            if spec["pressure"] != 0:
-                raise ValueError(f"interface[{i}]: method 'asdg' does not support crack-face "
-                                 "pressure yet")
-        if pb.scene["source"]:
-            raise ValueError("numerics.method = 'asdg' does not support [[source]] yet")
-        for part, count in zip(pb.parts, pb._part_counts[:-1], strict=True):
-            if count and part.kind not in SUPPORTED_BOUNDARIES:
+        sc = domain.scene
+        if sc.source or any(i.pressure != 0 for i in sc.interface):
+            raise ValueError("aSDG: sources and crack-face pressure are not supported")
+        for part in domain.active_parts():
+            if part.kind not in SUPPORTED_BOUNDARIES:
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
                                  f"supported; use one of {', '.join(SUPPORTED_BOUNDARIES)}")
-        self.pb = pb
-        self.p = p = pb.degree
-        self.x = np.asarray(pb.msh.geometry.x[:, :2], dtype=float)
-        self.cells = np.asarray(pb.msh.geometry.dofmaps[0], dtype=np.int64)
+        self.space, self.domain = space, domain
+        self.p = p = space.degree
+        self.x = np.asarray(domain.msh.geometry.x[:, :2], dtype=float)
+        self.cells = np.asarray(domain.msh.geometry.dofmaps[0], dtype=np.int64)
         self.nc = self.cells.shape[0]
-        self.pitcher = TentPitcher(self.x, self.cells, pb.c_max, safety)
+        self.pitcher = TentPitcher(self.x, self.cells, domain.c_max, safety)
         self.kern = ElementKernels(p)
         self.nn, self.nd = self.kern.nn, self.kern.nd
-        rho, lam, mu = pb._cell_material()
+        rho, lam, mu = domain.cell_material
         self.material = np.column_stack([rho, lam, mu])[: self.nc]
         self.exterior = exterior
+        self.laws = [law_of(s) for s in sc.interface]
+        self.evolving = [s.D < 1.0 for s in sc.interface]
+        geo = domain.interfaces
+        self.gap_tol = GAP_TOL * geo.shortest if geo is not None else 0.0
         self._reference(p)
         self._topology()
         self._interfaces()
         self._layout()
-        self.trace = self.from_state(pb.initial_state())
+        self.trace = self.from_state(space.initial_state())
         self.elements = 0
         self.work = 0.0  # energy put in by loads, and by exact/absorbing boundaries (radiated)
         self.radiated = 0.0
@@ -137,7 +114,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
 
     def _topology(self) -> None:
         """Per (cell, local edge opposite vertex f): the cell across it, or a boundary kind."""
-        from fenics_rockfrac.problem import FREE_TAG
+        from fenics_rockfrac.domain import FREE_TAG
 
         c = self.cells
         nc = self.nc
@@ -158,14 +135,14 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
         self.across = across.reshape(nc, 3)
         # boundary kinds from the problem's facet tags, matched by the facet's local index
         kinds = {FREE_TAG: "free"}
-        kinds.update({part.tag: part.kind for part in self.pb.parts})
-        msh = self.pb.msh
+        kinds.update({part.tag: part.kind for part in self.domain.parts})
+        msh = self.domain.msh
         msh.topology.create_connectivity(1, 2)
         msh.topology.create_connectivity(2, 1)
         f2c, c2f = msh.topology.connectivity(1, 2), msh.topology.connectivity(2, 1)
         self.kind = np.full((nc, 3), "", dtype=object)
         self.part = np.full((nc, 3), -1, dtype=np.int64)  # boundary part index (-1: free)
-        tags = self.pb.facet_tags
+        tags = self.domain.facet_tags
         for facet, tag in zip(tags.indices, tags.values, strict=True):
             cs = f2c.links(facet)
             if cs.size != 1:
@@ -182,16 +159,17 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
     def _interfaces(self) -> None:
         """Per (cell, local edge): the interface it lies on (-1: none) and its parameters."""
         self.iface = np.full((self.nc, 3), -1, dtype=np.int64)
-        specs = self.pb.scene["interface"]
-        self.iface_par = {key: np.array([sp[key] for sp in specs], dtype=float)
+        specs = self.domain.scene.interface
+        self.iface_par = {key: np.array([getattr(sp, key) for sp in specs], dtype=float)
                           for key in ("D", "eta", "k")}
         self.mode_iterations = 0
         self.mode_unconverged = 0
         if not specs:
             return
-        msh = self.pb.msh
+        msh = self.domain.msh
         f2c, c2f = msh.topology.connectivity(1, 2), msh.topology.connectivity(2, 1)
-        for i, facets in enumerate(self.pb.interfaces.facets):
+        assert self.domain.interfaces is not None
+        for i, facets in enumerate(self.domain.interfaces.facets):
             for facet in facets:
                 for cell in f2c.links(int(facet)):
                     lf = int(np.flatnonzero(c2f.links(cell) == facet)[0])
@@ -200,7 +178,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
 
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""
-        W = self.pb.W
+        W = self.space.W
         V, vmap = W.sub(0).collapse()
         S, smap = W.sub(1).collapse()
         vl, sl = V.dofmap.list[: self.nc], S.dofmap.list[: self.nc]
@@ -217,7 +195,8 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
 
     def state(self) -> np.ndarray:
         """The traces as a mixed state vector (meaningful when the front is flat)."""
-        y = np.zeros(self.pb.W.dofmap.index_map.size_local * self.pb.W.dofmap.index_map_bs)
+        W = self.space.W
+        y = np.zeros(W.dofmap.index_map.size_local * W.dofmap.index_map_bs)
         y[self.index] = self.trace
         return y
 
@@ -368,7 +347,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
     def _data_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray) -> np.ndarray:
         """Data[exact] g: the exterior state's part of the flux at 'exact' boundary facets."""
         if self.exterior is None:
-            self.exterior = plane_wave_exterior(self.pb)
+            self.exterior = plane_wave_exterior(self.domain)
         D = self.kern.tabulate("vertical:data", X, const, facet)
         J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
         phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
@@ -384,7 +363,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
         J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
         phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
         data = np.zeros((X.shape[0], self.X_data.shape[0], 5))
-        data[:, :, :2] = load_values(self.pb, phys, n, parts, kind)
+        data[:, :, :2] = load_values(self.domain, phys, n, parts, kind)
         form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
         D = self.kern.tabulate(form, X, const, np.full(X.shape[0], f))
         return (D @ data.reshape(X.shape[0], -1)[:, :, None])[:, :, 0]

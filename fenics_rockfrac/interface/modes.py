@@ -10,8 +10,9 @@ they build UFL expressions and evaluate NumPy arrays alike.
 
 from __future__ import annotations
 
-import math
 from typing import Any
+
+import numpy as np
 
 from fenics_rockfrac.interface.riemann import FacetFlux, bonded, separation, slip
 from fenics_rockfrac.ops import ops_for
@@ -61,12 +62,13 @@ def stick_indicator(sB_n: Any, tau_B: Any, k: Any) -> Any:
     return ops.conditional(ops.gt(tau_B, k * ops.max(-sB_n, 0.0)), 0.0, 1.0)
 
 
-def contact_fraction_step(eta: Any, separating: Any, dt: float, t_contact: float) -> Any:
-    """Advance the contact fraction eta over dt.
+def contact_fraction_step(eta: Any, separating: Any, dt: Any, t_contact: Any) -> Any:
+    """Advance the contact fraction eta over dt (scalars or arrays, elementwise).
 
     Separation drops eta to 0 at once; in contact eta relaxes toward 1 as
     1 - (1 - eta) exp(-dt/t_c), the exact solution of d eta/dt = (1 - eta)/t_c (t_c = 0 closes
     at once).
     """
-    decay = math.exp(-dt / t_contact) if t_contact > 0 else 0.0
-    return (1 - separating) * (1 - (1 - eta) * decay)
+    tc = np.asarray(t_contact, dtype=float)
+    decay = np.where(tc > 0, np.exp(-np.asarray(dt) / np.where(tc > 0, tc, 1.0)), 0.0)
+    return (1 - np.asarray(separating, dtype=float)) * (1 - (1 - eta) * decay)

@@ -16,12 +16,12 @@ shear strengths. Users add their own with :func:`register_effective_stress`.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from fenics_rockfrac.ops import ops_for
 
@@ -29,6 +29,10 @@ __all__ = [
     "EFFECTIVE_STRESSES",
     "compressive_strength",
     "critical_plane",
+    "critical_planes",
+    "effective_stress",
+    "effective_stress_names",
+    "find_effective_stress",
     "fracture_angle",
     "l2",
     "matched_mc",
@@ -66,6 +70,11 @@ EFFECTIVE_STRESSES: dict[str, Callable[..., Any]] = {
     "mc": mohr_coulomb,
     "mc-cutoff": mohr_coulomb_cutoff,
 }
+# Installed plug-ins name their effective stresses in this entry-point group (pyproject.toml:
+# [project.entry-points."fenics_rockfrac.effective_stress"] name = "package.module:function"),
+# so a scene (and every process of an ensemble) can name them without running user code from
+# the scene file itself.
+ENTRY_POINT_GROUP = "fenics_rockfrac.effective_stress"
 
 
 def register_effective_stress(name: str, func: Callable[..., Any]) -> None:
@@ -73,6 +82,41 @@ def register_effective_stress(name: str, func: Callable[..., Any]) -> None:
     if not callable(func):
         raise TypeError(f"effective stress {name!r} must be callable")
     EFFECTIVE_STRESSES[name] = func
+
+
+def _entry_points() -> dict[str, Any]:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def find_effective_stress(name: str) -> Callable[..., Any] | None:
+    """The effective stress called ``name``: built-in, registered, or an installed entry point.
+
+    An entry point is loaded (and registered) on first use; None if nothing has that name.
+    """
+    if name in EFFECTIVE_STRESSES:
+        return EFFECTIVE_STRESSES[name]
+    ep = _entry_points().get(name)
+    if ep is None:
+        return None
+    func = ep.load()
+    register_effective_stress(name, func)
+    return func
+
+
+def effective_stress(name: str) -> Callable[..., Any]:
+    """Like :func:`find_effective_stress`, but a missing name raises ValueError."""
+    f = find_effective_stress(name)
+    if f is None:
+        raise ValueError(f"effective stress {name!r}: allowed one of "
+                         + ", ".join(repr(m) for m in effective_stress_names()))
+    return f
+
+
+def effective_stress_names() -> list[str]:
+    """Every name a scene may give: built-ins, registered ones and installed entry points."""
+    return list(dict.fromkeys([*EFFECTIVE_STRESSES, *sorted(_entry_points())]))
 
 
 def matched_mc(k: float, s_bar_l2: float) -> dict[str, float]:
@@ -93,27 +137,55 @@ def traction_on_plane(sigma: np.ndarray, theta: Any) -> tuple[Any, Any]:
     return s1, tau
 
 
+def _plane_values(f: Callable[..., Any], sxx: np.ndarray, syy: np.ndarray, sxy: np.ndarray,
+                  th: np.ndarray, params: dict[str, float]) -> np.ndarray:
+    """s_eff on planes th (broadcast against the states), n = (-sin, cos), t = (cos, sin)."""
+    c, s = np.cos(th), np.sin(th)
+    sn_x = -sxx * s + sxy * c
+    sn_y = -sxy * s + syy * c
+    return np.asarray(f(-s * sn_x + c * sn_y, np.abs(c * sn_x + s * sn_y), **params),
+                      dtype=float)
+
+
+def critical_planes(sxx: Any, syy: Any, sxy: Any, model: str | Callable[..., Any],
+                    params: dict[str, float], n_angles: int = 720) -> tuple[np.ndarray, ...]:
+    """For each stress state, the plane direction maximising s_eff (vectorised over states).
+
+    Plane direction angles theta in [0, pi) from the x axis; the traction on a plane of normal
+    n = (-sin theta, cos theta) gives s1 = n.sigma.n and tau = |t.sigma.n|. The best of a grid
+    of n_angles is refined by three parabolic steps on shrinking brackets (to ~1e-12 for a
+    smooth maximum).
+
+    Returns:
+        (theta_best, s_eff_max, theta_conjugate): the maximiser, its value, and the mirror
+        plane about the principal axes (equally critical in uniaxial compression; equal to
+        theta_best where the maximum is unique up to symmetry).
+    """
+    f = effective_stress(model) if isinstance(model, str) else model
+    sxx, syy, sxy = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (sxx, syy, sxy))
+    th = np.linspace(0.0, np.pi, n_angles, endpoint=False)[:, None]
+    vals = _plane_values(f, sxx[None], syy[None], sxy[None], th, params)
+    theta = th[np.argmax(vals, axis=0), 0]
+    h = np.pi / n_angles
+    for _ in range(3):
+        ym, y0, yp = (_plane_values(f, sxx, syy, sxy, theta + d, params) for d in (-h, 0, h))
+        den = ym - 2 * y0 + yp
+        shift = np.clip(np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0),
+                        -1, 1)
+        theta = theta + shift * h
+        h = h / 16
+    theta = theta % np.pi
+    smax = _plane_values(f, sxx, syy, sxy, theta, params)
+    phi = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # principal axis angle
+    conj = (2 * phi - theta) % np.pi
+    return theta, smax, conj
+
+
 def critical_plane(sigma: np.ndarray, model: str | Callable[..., Any],
                    **params: float) -> tuple[float, float]:
-    """The plane that maximises s_eff: (direction angle from the x axis in [0, pi), max).
-
-    A grid search refined by a bounded scalar minimisation.
-    """
-    f = EFFECTIVE_STRESSES[model] if isinstance(model, str) else model
-
-    def seff(th: float) -> float:
-        s1, tau = traction_on_plane(sigma, th)
-        return float(f(s1, tau, **params))
-
-    grid = np.linspace(0.0, np.pi, 721, endpoint=False)
-    s1, tau = traction_on_plane(sigma, grid)
-    vals = np.asarray(f(s1, tau, **params), dtype=float)
-    i = int(np.argmax(vals))
-    h = grid[1] - grid[0]
-    res = minimize_scalar(lambda th: -seff(th), bounds=(grid[i] - h, grid[i] + h),
-                          method="bounded", options={"xatol": 1e-10})
-    th = float(res.x) % np.pi
-    return th, -float(res.fun)
+    """The plane of one stress tensor that maximises s_eff: (angle in [0, pi), maximum)."""
+    th, smax, _ = critical_planes(sigma[0, 0], sigma[1, 1], sigma[0, 1], model, params)
+    return float(th[0]), float(smax[0])
 
 
 def compressive_strength(model: str, k: float, sigma_bar: float = 1.0,
@@ -141,19 +213,26 @@ def fracture_angle(model: str, k: float) -> float:
     return math.pi / 4 - 0.5 * math.atan(k)
 
 
-def model_parameters(model: str, k: float, sigma_bar: float = 1.0,
-                     t_cut: float | None = None) -> dict[str, float]:
-    """Parameters of each built-in for tensile strength sigma_bar and shear k sigma_bar (19)."""
-    if model == "l2":
-        return {"beta": 1.0 / k} if k > 0 else {"beta": math.inf}
-    if model == "mc":
-        return {"k": k}
-    if model == "mc-cutoff":
-        return {"k": k, "s_bar": k * sigma_bar, "t_cut": sigma_bar if t_cut is None else t_cut}
-    raise ValueError(f"model {model!r}; built-ins: {', '.join(EFFECTIVE_STRESSES)}")
+def model_parameters(model: str | Callable[..., Any], k: float, strength: float | None = None,
+                     beta: float = 0.0, t_cut: float = 0.0) -> dict[str, float]:
+    """The parameters of a model's effective stress: the one place for the matching (19).
+
+    Given the friction k and the strength ``strength`` the model's s_eff is compared with
+    (:func:`model_strength` of a unit tensile strength when None): beta = 1/k for l2 (tensile
+    strength s_bar, shear strength s_bar / beta = k s_bar), and for the cut-off model s_bar =
+    strength and t_cut = strength / k (the tensile strength MC would have). ``beta`` or
+    ``t_cut`` > 0 override the matched values. Any function's parameters are filled by name
+    from {k, beta, s_bar, t_cut}.
+    """
+    f = effective_stress(model) if isinstance(model, str) else model
+    s_bar = float(model_strength(model, k, 1.0)) if strength is None else float(strength)
+    avail = {"k": float(k), "beta": beta or (1.0 / k if k > 0 else math.inf), "s_bar": s_bar,
+             "t_cut": t_cut or (s_bar / k if k > 0 else math.inf)}
+    names = inspect.signature(f).parameters
+    return {n: v for n, v in avail.items() if n in names}
 
 
-def model_strength(model: str, k: float, sigma_bar: Any) -> Any:
+def model_strength(model: str | Callable[..., Any], k: float, sigma_bar: Any) -> Any:
     """The strength s_bar a model's effective stress is compared with (19).
 
     For tensile strength sigma_bar and shear strength k sigma_bar: sigma_bar for l2 (and user

@@ -22,8 +22,7 @@ import math
 from typing import Any
 
 import numpy as np
-import ufl
-from dolfinx import fem, la
+from dolfinx import fem
 from dolfinx.fem import petsc as fpetsc
 from petsc4py import PETSc
 
@@ -70,33 +69,27 @@ def time_basis(q: int) -> dict[str, np.ndarray]:
 
 
 class DGSlab(EnergyIntegrals):
-    """dG(q) slab stepping of an :class:`~fenics_rockfrac.problem.Elastodynamics` problem.
+    """dG(q) slab stepping of a linear DG system (:class:`~fenics_rockfrac.methods.dg.DGSystem`).
 
     Same interface as :class:`~fenics_rockfrac.timestepping.ExplicitRK` (``step``,
     ``integrals``, ``work``, ``radiated``, ``dissipated``).
 
     Args:
-        pb: The problem (linear: no interfaces).
+        system: The semi-discrete system (linear: no interfaces).
         q: Time degree 0..3.
         solver: ``"direct"`` (MUMPS, factorised once per dt) or ``"iterative"`` (GMRES).
     """
 
-    def __init__(self, pb: Any, q: int, solver: str = "direct") -> None:
-        if pb.interfaces is not None:
-            from fenics_rockfrac.scene import SceneError
-
-            raise SceneError("numerics.method = 'dg-slab' needs a linear scene; its contact "
-                             "and damage terms are not (remove [[interface]] or use 'dg-rk')")
-        self.pb, self.q, self.solver = pb, q, solver
+    def __init__(self, system: Any, q: int, solver: str = "direct") -> None:
+        if system.interfaces is not None:
+            raise ValueError("dg-slab needs a linear system; its contact and damage terms are "
+                             "not")
+        self.system, self.q, self.solver = system, q, solver
+        self.comm = system.comm
         self.tb = time_basis(q)
-        W = pb.W
-        du = ufl.TrialFunction(W)
-        em = pb.interfaces.forms_entity_maps if pb.interfaces is not None else None
-        L_ufl = sum(pb.term_forms.values())
-        self.K = fpetsc.assemble_matrix(fem.form(ufl.derivative(L_ufl, pb.q, du),
-                                                 entity_maps=em))
+        self.K = fpetsc.assemble_matrix(fem.form(system.jacobian()))
         self.K.assemble()
-        self.M = fpetsc.assemble_matrix(pb._mass_form())
+        self.M = fpetsc.assemble_matrix(system.space.mass_form())
         self.M.assemble()
         self.dt: float | None = None
         self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}  # power: E_end - E_0
@@ -115,9 +108,9 @@ class DGSlab(EnergyIntegrals):
                        structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
                 row.append(S)
             blocks.append(row)
-        nest = PETSc.Mat().createNest(blocks, comm=self.pb.comm)
+        nest = PETSc.Mat().createNest(blocks, comm=self.comm)
         self.S = nest.convert("aij")
-        ksp = PETSc.KSP().create(self.pb.comm)
+        ksp = PETSc.KSP().create(self.comm)
         ksp.setOperators(self.S)
         if self.solver == "direct":
             ksp.setType("preonly")
@@ -132,43 +125,28 @@ class DGSlab(EnergyIntegrals):
         self.x = self.S.createVecRight()
         self.b = self.S.createVecLeft()
         self.dt = dt
-        # index sets of each time block in the converted (nest-ordered) vectors
-        im = self.pb.W.dofmap.index_map
-        nloc = im.size_local * self.pb.W.dofmap.index_map_bs
+        space = self.system.space
+        nloc = space.W.dofmap.index_map.size_local * space.W.dofmap.index_map_bs
         self.nloc = nloc
         # work vectors of the step, allocated once
         self._yv = self.M.createVecRight()
         self._My = self.M.createVecLeft()
-        self._state = self.pb.new_vector()
+        self._state = space.new_vector()
         self._loads = np.zeros((self.tb["tg"].size, nloc))
-
-    def _load(self, t: float, out: np.ndarray) -> None:
-        """Out = F(t) = R(t, 0) on owned dofs (the load part of the right-hand side)."""
-        pb = self.pb
-        pb.q.x.array[:] = 0.0
-        pb.set_time(t)
-        b = pb._b
-        b.array[:] = 0.0
-        if pb.bulk is not None:
-            if pb.L is not None:
-                fem.assemble_vector(b.array, pb.L)
-        else:
-            fem.assemble_vector(b.array, pb.L)
-        b.scatter_reverse(la.InsertMode.add)
-        out[:] = b.array[: self.nloc]
 
     def step(self, t: float, y: np.ndarray, dt: float) -> None:
         """Advance y (owned+ghost array) over the slab [t, t + dt]."""
         if self.dt is None or not math.isclose(dt, self.dt, rel_tol=1e-12):
             self._setup(dt)
-        pb, tb, n, nl = self.pb, self.tb, self.q + 1, self.nloc
-        E0 = sum(pb.energies(y))
+        sysm, tb, n, nl = self.system, self.tb, self.q + 1, self.nloc
+        space = sysm.space
+        E0 = sum(space.energies(y))
         yv, My = self._yv, self._My
         yv.array[:] = y[:nl]
         self.M.mult(yv, My)
         loads = self._loads
         for g, tg in enumerate(tb["tg"]):
-            self._load(t + tg * dt, loads[g])
+            sysm.load(t + tg * dt, loads[g])
         # block i: psi_i(0) M y + dt sum_g w_g psi_i(tau_g) F(t_g), all blocks in one product
         blocks = self.b.array.reshape(n, nl)
         blocks[:] = np.outer(tb["psi0"], My.array)
@@ -177,21 +155,20 @@ class DGSlab(EnergyIntegrals):
         if self.ksp.getConvergedReason() < 0:
             raise RuntimeError(f"dg-slab: the slab solve failed ({self.ksp.getConvergedReason()})")
         X = self.x.array.reshape(n, nl)
-        # energy rates at the Gauss points of the slab solution (work and radiated power)
-        w_acc = r_acc = 0.0
+        # energy rates at the Gauss points of the slab solution (work, radiated, user terms)
+        acc: dict[str, float] = {}
         state = self._state
         for g, tg in enumerate(tb["tg"]):
             state.array[:nl] = tb["Pg"][g] @ X
             state.scatter_forward()
-            pb.q.x.array[:] = state.array
-            pb.set_time(t + tg * dt)
-            rates = pb.rates()
-            w_acc += tb["wg"][g] * rates["work"]
-            r_acc += tb["wg"][g] * rates["radiated"]
+            sysm.q.x.array[:] = state.array
+            sysm.set_time(t + tg * dt)
+            for key, val in sysm.rates().items():
+                acc[key] = acc.get(key, 0.0) + tb["wg"][g] * val
         state.array[:nl] = X[-1]
         state.scatter_forward()
         y[:] = state.array
-        E1 = sum(pb.energies(y))
-        self.integrals["work"] += dt * w_acc
-        self.integrals["radiated"] += dt * r_acc
+        E1 = sum(space.energies(y))
+        for key, val in acc.items():
+            self.integrals[key] = self.integrals.get(key, 0.0) + dt * val
         self.integrals["power"] += E1 - E0

@@ -20,7 +20,8 @@ from typing import Any
 import basix
 import numpy as np
 
-__all__ = ["clip", "min_angles", "move_vertex", "polygon_area", "polygon_quadrature"]
+__all__ = ["align_edge", "clip", "facet_nodes", "min_angles", "move_vertex", "polygon_area",
+           "polygon_quadrature"]
 
 
 def polygon_area(P: np.ndarray) -> float:
@@ -100,24 +101,26 @@ def _to_ref(T: np.ndarray, X: np.ndarray) -> np.ndarray:
     return np.linalg.solve(J, (X - T[0]).T).T
 
 
-def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float],
+def move_vertex(space: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float],
                 min_angle_floor: float = 10.0) -> dict[str, Any]:
-    """Move geometry node ``vertex`` of ``pb.msh`` to ``new_xy`` and transfer y on its patch.
+    """Move geometry node ``vertex`` of the mesh to ``new_xy`` and transfer y on its patch.
 
-    y is changed in place; the problem's cached geometry (kernels, mass, step limit) is
-    rebuilt. Raises ValueError (nothing changed) if a patch cell would invert or fall below the
-    minimum-angle floor, or if the patch touches ghost cells.
+    ``space`` is the :class:`~fenics_rockfrac.dgspace.DGSpace` of y. y is changed in place;
+    the space's mass and the domain's cell sizes are rebuilt (the method's own kernels are
+    refreshed by the caller after the whole check). Raises ValueError (nothing changed) if a
+    patch cell would invert or fall below the minimum-angle floor, or if the patch touches
+    ghost cells.
 
     Returns:
         energy before/after on the patch, momentum before/after, the patch's min angle.
     """
-    msh = pb.msh
+    msh = space.msh
     x = msh.geometry.x
     g = msh.geometry.dofmaps[0]
     nc_owned = msh.topology.index_map(2).size_local
     nc_all = nc_owned + msh.topology.index_map(2).num_ghosts
     patch = np.flatnonzero(np.any(g[:nc_all] == vertex, axis=1))
-    if np.any(patch >= nc_owned) or pb.comm.size > 1:
+    if np.any(patch >= nc_owned) or space.comm.size > 1:
         raise ValueError("move_vertex: the patch touches ghost cells (serial only for now)")
     old = x[g[patch]][:, :, :2].copy()
     new = old.copy()
@@ -132,21 +135,21 @@ def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float]
     if qmin < min_angle_floor:
         raise ValueError(f"move_vertex: minimum angle {qmin:.2f} deg would fall below the floor "
                          f"{min_angle_floor} deg")
-    p = pb.degree
+    p = space.degree
     el = basix.ufl.element("DG", "triangle", p).basix_element
     nb = el.dim
-    dofs = pb.W.dofmap.list
+    dofs = space.W.dofmap.list
     from dolfinx import mesh as dmesh
 
     bf = dmesh.exterior_facet_indices(msh.topology)
-    if bf.size and np.any(_facet_nodes(msh)[bf] == vertex):
+    if bf.size and np.any(facet_nodes(msh)[bf] == vertex):
         raise ValueError("move_vertex: the vertex lies on the boundary")
-    if pb.interfaces is not None:
-        on = bool(np.any(_facet_nodes(msh)[pb.interfaces.all_facets] == vertex))
+    if space.domain.interfaces is not None:
+        on = bool(np.any(facet_nodes(msh)[space.domain.interfaces.all_facets] == vertex))
         if on:
             raise ValueError("move_vertex: the vertex lies on an interface")
-    e_before = sum(pb.energies(y))
-    mom_before = _momentum(pb, y)
+    e_before = sum(space.energies(y))
+    mom_before = space.momentum(y)
     old_coef = y[dofs[patch]].copy()
     newvals = np.zeros_like(old_coef)
     for j, Tn in enumerate(new):
@@ -173,32 +176,16 @@ def move_vertex(pb: Any, y: np.ndarray, vertex: int, new_xy: tuple[float, float]
         newvals[j] = np.concatenate([cv.ravel(), cs.ravel()])
     x[vertex, :2] = new_xy
     y[dofs[patch]] = newvals
-    pb.refresh_geometry()
-    return {"patch": patch, "energy_before": e_before, "energy_after": sum(pb.energies(y)),
-            "momentum_before": mom_before, "momentum_after": _momentum(pb, y),
+    space.refresh()
+    return {"patch": patch, "energy_before": e_before, "energy_after": sum(space.energies(y)),
+            "momentum_before": mom_before, "momentum_after": space.momentum(y),
             "min_angle": qmin}
-
-
-def _momentum(pb: Any, y: np.ndarray) -> np.ndarray:
-    """Int rho v over owned cells (reduced)."""
-    import ufl
-    from dolfinx import fem
-    from mpi4py import MPI
-
-    pb.q.x.array[:] = y
-    forms = getattr(pb, "_momentum_forms", None)
-    if forms is None:  # compiled once per problem (the geometry is read at assembly)
-        v, _ = ufl.split(pb.q)
-        forms = [fem.form(pb.mat.rho * v[k] * ufl.dx(domain=pb.msh)) for k in range(2)]
-        pb._momentum_forms = forms
-    return np.array([pb.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM) for f in forms])
-
 
 
 _FACET_NODES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _facet_nodes(msh: Any) -> np.ndarray:
+def facet_nodes(msh: Any) -> np.ndarray:
     """Geometry nodes of every local facet; vertex moves keep the topology, so cached."""
     if msh not in _FACET_NODES:
         from dolfinx import mesh as dmesh
@@ -208,7 +195,7 @@ def _facet_nodes(msh: Any) -> np.ndarray:
     return _FACET_NODES[msh]
 
 
-def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
+def align_edge(space: Any, y: np.ndarray, node: int, theta: float,
                min_angle_floor: float = 10.0, frozen: set[int] | None = None,
                snap_deg: float = 0.0, max_length: float = math.inf) -> dict[str, Any]:
     """Make an edge from geometry node ``node`` point along direction theta (a ray).
@@ -220,8 +207,8 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
     ``max_length`` are not candidates. Returns the facet, its achieved direction and the
     move's report.
     """
-    msh = pb.msh
-    fg = _facet_nodes(msh)
+    msh = space.msh
+    fg = facet_nodes(msh)
     mine = np.flatnonzero(np.any(fg == node, axis=1))
     x = msh.geometry.x
     cands = []
@@ -248,7 +235,7 @@ def align_edge(pb: Any, y: np.ndarray, node: int, theta: float,
                         "moved": None}
             continue
         try:
-            info = move_vertex(pb, y, other, new, min_angle_floor)
+            info = move_vertex(space, y, other, new, min_angle_floor)
         except ValueError as e:
             last = e
             continue

@@ -32,7 +32,7 @@ def segment_table(itf: Any, first: int = 0) -> dict[str, np.ndarray]:
 
     Args:
         itf: The problem's :class:`~fenics_rockfrac.interfaces.InterfaceSet` (its traces are
-            those of the problem's current state ``pb.q``).
+            those of the problem's current state ``space.q``).
         first: Index of the first interface counted as a crack (the scene's own interfaces
             come before the nucleated ones).
 
@@ -128,7 +128,7 @@ def write_table(path: Path, table: dict[str, np.ndarray], reference: str,
     write_csv(path, list(COLUMNS), data, MPI.COMM_SELF)
 
 
-def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
+def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: str,
                 reference: str, center: tuple[float, float],
                 predicted_deg: float | None) -> list[Path]:
     """The crack figures; collective (gathers the mesh), written on rank 0.
@@ -137,8 +137,8 @@ def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
     each value), strain_energy.png (the density, cracks on top) and crack_angles.png (a
     length-weighted histogram with the predicted angles marked).
     """
-    tri_pts, energy = _strain_energy_nodes(pb)
-    if pb.comm.rank != 0:
+    tri_pts, energy = _strain_energy_nodes(space)
+    if space.comm.rank != 0:
         return []
     import matplotlib
 
@@ -187,12 +187,13 @@ def plot_cracks(outdir: Path, pb: Any, table: dict[str, np.ndarray], title: str,
     return out
 
 
-def mesh_triangulation(pb: Any) -> Any:
-    """A matplotlib Triangulation of a serial problem's mesh (its current vertices)."""
+def mesh_triangulation(space: Any) -> Any:
+    """A matplotlib Triangulation of a serial DG space's mesh (its current vertices)."""
     import matplotlib.tri as mtri
 
-    x = pb.msh.geometry.x
-    return mtri.Triangulation(x[:, 0], x[:, 1], pb.msh.geometry.dofmaps[0][: pb.num_cells_owned])
+    x = space.msh.geometry.x
+    cells = space.msh.geometry.dofmaps[0][: space.domain.num_cells_owned]
+    return mtri.Triangulation(x[:, 0], x[:, 1], cells)
 
 
 def _segments(table: dict[str, np.ndarray]) -> np.ndarray:
@@ -221,7 +222,7 @@ def draw_network(ax: Any, tri: Any, table: dict[str, np.ndarray], key: str = "D"
     return lc
 
 
-def _strain_energy_nodes(pb: Any) -> tuple[np.ndarray, np.ndarray]:
+def _strain_energy_nodes(space: Any) -> tuple[np.ndarray, np.ndarray]:
     """Triangle-corner points and the strain energy density there (gathered on rank 0).
 
     The density is :func:`fenics_rockfrac.forms.energy_density` of the state, interpolated
@@ -233,11 +234,11 @@ def _strain_energy_nodes(pb: Any) -> tuple[np.ndarray, np.ndarray]:
 
     from fenics_rockfrac import forms as F
 
-    msh = pb.msh
+    msh = space.msh
     P1 = fem.functionspace(msh, basix.ufl.element("DG", "triangle", 1))
     w = fem.Function(P1)
-    v, sigma = ufl.split(pb.q)
-    _, strain = F.energy_density(v, sigma, pb.mat)
+    v, sigma = ufl.split(space.q)
+    _, strain = F.energy_density(v, sigma, space.domain.mat)
     w.interpolate(fem.Expression(strain, P1.element.interpolation_points))
     nc = msh.topology.index_map(2).size_local
     dofs = P1.dofmap.list[:nc].ravel()

@@ -12,60 +12,50 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
-import basix
 import numpy as np
 
-__all__ = ["interface_point_coordinates", "load_checkpoint", "restore", "save_checkpoint"]
+from fenics_rockfrac.errors import SetupError
+
+__all__ = ["load_checkpoint", "restore", "save_checkpoint"]
 
 NAME = "checkpoint.npz"
-
-
-def interface_point_coordinates(itf: Any) -> np.ndarray:
-    """Coordinates (n_local_dofs, 2) of the quadrature points of the facet fields."""
-    gam = itf.gamma
-    pts, _ = basix.make_quadrature(basix.CellType.interval, itf.qdeg)
-    s = pts[:, 0]
-    g = gam.geometry.dofmaps[0]
-    x = gam.geometry.x[:, :2]
-    dofs = itf.Q.dofmap.list
-    out = np.zeros((itf.Q.dofmap.index_map.size_local + itf.Q.dofmap.index_map.num_ghosts, 2))
-    x0, x1 = x[g[:, 0]], x[g[:, 1]]
-    out[dofs] = x0[:, None, :] + s[None, :, None] * (x1 - x0)[:, None, :]
-    return out
 
 
 def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
     return [(round(float(a), 12), round(float(b), 12)) for a, b in xy]
 
 
-def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step: int, t: float,
-                    dt: float, hist: np.ndarray, probes: Any,
-                    nucleation: Any = None, extra: dict[str, Any] | None = None) -> None:
+def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
+                    hist: np.ndarray, probes: Any, cracks: Any = None,
+                    extra: dict[str, Any] | None = None) -> None:
     """Write outdir/checkpoint.npz (collective; rank 0 writes).
 
-    With ``nucleation`` (a run whose mesh and cracks change) it also holds every vertex's
-    coordinates by input index and the crack network's state; ``extra`` goes into the meta.
+    With ``cracks`` (a run whose mesh and cracks change) it also holds every vertex's
+    coordinates by input index and the crack network's state; ``extra`` goes into the meta
+    (the scene's hash among it, so that a resume into another scene is refused).
     """
-    comm = pb.comm
+    space = method.space
+    comm = space.comm
     nodes = None
     nuc_state = None
-    if nucleation is not None:
-        from fenics_rockfrac.cracks import node_coordinates
+    if cracks is not None:
+        from fenics_rockfrac.cracks.network import node_coordinates
 
-        nodes = node_coordinates(pb)
-        nuc_state = nucleation.state()
-    nc = pb.num_cells_owned
-    orig = np.asarray(pb.msh.topology.original_cell_index[:nc], dtype=np.int64)
-    ycells = y[pb.W.dofmap.list[:nc]]
+        nodes = node_coordinates(space)
+        nuc_state = cracks.state()
+    nc = space.domain.num_cells_owned
+    orig = np.asarray(space.msh.topology.original_cell_index[:nc], dtype=np.int64)
+    ycells = method.checkpoint_state()[space.W.dofmap.list[:nc]]
     parts = comm.gather((orig, ycells), root=0)
     fields: dict[str, Any] = {}
-    itf = pb.interfaces
+    itf = method.interfaces
     if itf is not None:
         n = itf.n_owned
-        xy = interface_point_coordinates(itf)[:n]
+        xy = itf.point_coordinates()[:n]
         fparts = comm.gather((xy, itf.D.x.array[:n], itf.eta.x.array[:n], itf.gap.x.array[:n],
                               itf.s_bar.x.array[:n]), root=0)
         if comm.rank == 0:
@@ -77,8 +67,9 @@ def save_checkpoint(outdir: Path, pb: Any, y: np.ndarray, integrator: Any, step:
     orig_all = np.concatenate([p[0] for p in parts])
     order = np.argsort(orig_all)
     header, prob = probes.table()
-    meta = {"step": step, "t": t, "dt": dt, "integrals": dict(integrator.integrals),
-            "probe_header": header, **(extra or {})}
+    meta = {"step": step, "t": t, "dt": dt, "integrals": dict(method.integrals),
+            "steps_by_method": dict(method.steps_by_method), "probe_header": header,
+            **(extra or {})}
     if nuc_state is not None:
         meta["nucleation"] = nuc_state
     if nodes is not None:
@@ -102,32 +93,38 @@ def load_checkpoint(outdir: Path) -> dict[str, Any]:
     """Read outdir/checkpoint.npz (every rank)."""
     path = Path(outdir) / NAME
     if not path.is_file():
-        from fenics_rockfrac.scene import SceneError
-
-        raise SceneError(f"--resume {outdir}: no {NAME} there to resume from")
-    with np.load(path) as z:
-        data = {k: z[k] for k in z.files}
-    data["meta"] = json.loads(str(data["meta"]))
+        raise SetupError(f"--resume {outdir}: no {NAME} there to resume from")
+    try:
+        with np.load(path) as z:
+            data = {k: z[k] for k in z.files}
+        data["meta"] = json.loads(str(data["meta"]))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
+        raise SetupError(f"--resume {outdir}: {NAME} is truncated or corrupt "
+                         f"({type(e).__name__}); rerun without --resume") from None
     return data
 
 
-def restore(data: dict[str, Any], pb: Any, y: np.ndarray) -> None:
-    """Put a checkpoint's state into y (owned and ghost cells) and the facet fields."""
+def restore(data: dict[str, Any], method: Any) -> None:
+    """Put a checkpoint's state into the method (owned and ghost cells) and the facet fields."""
     cells = data["cells"]
-    nc_all = pb.msh.topology.index_map(2).size_local + pb.msh.topology.index_map(2).num_ghosts
-    orig = np.asarray(pb.msh.topology.original_cell_index[:nc_all], dtype=np.int64)
+    space = method.space
+    msh = space.msh
+    nc_all = msh.topology.index_map(2).size_local + msh.topology.index_map(2).num_ghosts
+    orig = np.asarray(msh.topology.original_cell_index[:nc_all], dtype=np.int64)
     pos = np.searchsorted(cells, orig)
     if np.any(pos >= cells.size) or np.any(cells[np.minimum(pos, cells.size - 1)] != orig):
-        raise ValueError("checkpoint: its cells do not match this scene's mesh")
-    y[pb.W.dofmap.list[:nc_all]] = data["state"][pos]
-    itf = pb.interfaces
+        raise SetupError("checkpoint: its cells do not match this scene's mesh")
+    y = method.checkpoint_state().copy()
+    y[space.W.dofmap.list[:nc_all]] = data["state"][pos]
+    method.restore_state(y)
+    itf = method.interfaces
     if itf is not None:
         index = {k: i for i, k in enumerate(_keys(data["itf_xy"]))}
-        mine = _keys(interface_point_coordinates(itf))
+        mine = _keys(itf.point_coordinates())
         try:
             j = np.array([index[k] for k in mine], dtype=np.int64)
         except KeyError:
-            raise ValueError("checkpoint: interface points do not match this mesh") from None
+            raise SetupError("checkpoint: interface points do not match this mesh") from None
         for name, f in (("D", itf.D), ("eta", itf.eta), ("gap", itf.gap), ("s_bar", itf.s_bar)):
             f.x.array[:] = data[f"itf_{name}"][j]
         itf.history = [list(r) for r in data["itf_history"]]

@@ -32,14 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.adapt import _facet_nodes, align_edge
-from fenics_rockfrac.interface.strength import model_parameters, model_strength
-from fenics_rockfrac.nucleation import (
+from fenics_rockfrac.cracks.adapt import align_edge, facet_nodes
+from fenics_rockfrac.cracks.nucleation import (
     choose_plane,
     critical_planes,
     vertex_strengths,
     vertex_stresses,
 )
+from fenics_rockfrac.interface.strength import model_parameters, model_strength
 
 __all__ = ["SNAP_DEG", "Nucleation", "ParallelNucleation", "make_nucleation",
            "node_coordinates", "set_node_coordinates"]
@@ -51,16 +51,15 @@ class Nucleation:
     """Vertex strengths and the nucleation test of a scene's ``[nucleation]`` table.
 
     Args:
-        pb: The problem (its mesh is modified in place by nucleation).
+        space: The DG space of the state (its mesh is modified in place by nucleation).
         spec: The validated ``[nucleation]`` table.
     """
 
-    def __init__(self, pb: Any, spec: dict[str, Any]) -> None:
-        if pb.comm.size > 1:
-            raise ValueError("Nucleation works on a serial problem; use make_nucleation")
+    def __init__(self, space: Any, spec: Any) -> None:
+        if space.comm.size > 1:
+            raise ValueError("Nucleation works on a serial space; use make_nucleation")
         self.spec = spec
-        ids, A, s = vertex_strengths(pb.msh, spec["m"], spec["s0"], spec["s_min"], spec["A0"],
-                                     spec["seed"])
+        ids, A, s = vertex_strengths(space.msh, spec.m, spec.s0, spec.s_min, spec.A0, spec.seed)
         self._strength_of = _lookup(ids, s)
         self.on_crack: set[int] = set()  # input (global) ids of crack vertices
         self._frozen: set[int] = set()  # their geometry nodes (moves keep the node numbering)
@@ -69,7 +68,7 @@ class Nucleation:
         self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
         self.tips: list[list[int]] = []  # per crack: input ids of its two tips (or -1: stopped)
         self.tip_time: list[list[float]] = []  # per crack: when each tip got where it is
-        self.v_max = spec["max_speed"] or max(m.c_R for m in pb.materials)
+        self.v_max = spec.max_speed or max(m.c_R for m in space.domain.materials)
         self.growths = 0
         self.growth_log: list[tuple[float, int, int, float]] = []  # (t, crack, end, length)
         self.coalescences = 0
@@ -77,10 +76,10 @@ class Nucleation:
         self.remesh_energy = 0.0  # energy changed by the conservative transfers (<= 0)
         self.min_angle = math.inf  # smallest angle of any modified patch (deg)
 
-    def _align(self, pb: Any, y: np.ndarray, node: int, theta: float,
+    def _align(self, space: Any, y: np.ndarray, node: int, theta: float,
                frozen: set[int], max_length: float = math.inf) -> dict[str, Any]:
         """:func:`align_edge` with the move's energy change and quality recorded."""
-        r = align_edge(pb, y, node, theta, self.spec["min_angle"], frozen, snap_deg=SNAP_DEG,
+        r = align_edge(space, y, node, theta, self.spec.min_angle, frozen, snap_deg=SNAP_DEG,
                        max_length=max_length)
         if r["moved"] is not None:
             self.moves += 1
@@ -98,9 +97,9 @@ class Nucleation:
                 "on_crack": sorted(self.on_crack),
                 "edges": sorted(sorted(e) for e in self.edges)}
 
-    def load_state(self, pb: Any, st: dict[str, Any], node_ids: Any = None,
+    def load_state(self, space: Any, st: dict[str, Any], node_ids: Any = None,
                    node_xy: Any = None) -> None:
-        """Continue from :meth:`state` (pb's mesh already holds the checkpoint's vertices)."""
+        """Continue from :meth:`state` (the mesh already holds the checkpoint's vertices)."""
         self.events = st["events"]
         self.cracks = st["cracks"]
         for e, c in zip(self.events, self.cracks, strict=True):
@@ -112,7 +111,7 @@ class Nucleation:
         self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
         self.on_crack = set(st["on_crack"])
         self.edges = {frozenset(e) for e in st["edges"]}
-        inp = np.asarray(pb.msh.geometry.input_global_indices)
+        inp = np.asarray(space.msh.geometry.input_global_indices)
         node_of = _lookup(inp, np.arange(inp.size))
         ids = np.array(st["on_crack"], dtype=np.int64)
         self._frozen = {int(n) for n in node_of(ids)} if ids.size else set()
@@ -121,7 +120,7 @@ class Nucleation:
         self.on_crack.add(vid)
         self._frozen.add(node)
 
-    def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
+    def check(self, space: Any, y: np.ndarray, t: float) -> bool:
         """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
 
         Vertices may move without a crack change (an attempt that aligned one side only):
@@ -130,38 +129,38 @@ class Nucleation:
         Modifies the mesh and y; the crack tables are in :attr:`cracks`.
         """
         spec = self.spec
-        ids, s = vertex_stresses(pb, y)
-        model = spec["model"]
+        ids, s = vertex_stresses(space, y)
+        model = spec.model
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
-                                         model_parameters(model, spec["k"]))
-        inp = np.asarray(pb.msh.geometry.input_global_indices)
+                                         model_parameters(model, spec.k))
+        inp = np.asarray(space.msh.geometry.input_global_indices)
         node_of = _lookup(inp, np.arange(inp.size))
         row_of = _lookup(ids, np.arange(ids.size))
-        grew = self._grow(pb, y, th, smax, row_of, node_of, inp, t)
+        grew = self._grow(space, y, th, smax, row_of, node_of, inp, t)
         sigma_bar = self._strength_of(ids)  # the sampled (tensile) strength
-        strength = model_strength(model, spec["k"], sigma_bar)  # what s_eff is compared with
+        strength = model_strength(model, spec.k, sigma_bar)  # what s_eff is compared with
         free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
         hit = np.flatnonzero(free & (smax >= strength))
         if hit.size == 0:
             return grew
-        plane = choose_plane(th, conj, spec["seed"], ids)
+        plane = choose_plane(th, conj, spec.seed, ids)
         order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
         nodes = node_of(ids[order])
         new: list[dict[str, Any]] = []
         for k, nd in zip(order, nodes, strict=True):
-            if len(new) >= spec["max_per_check"]:
+            if len(new) >= spec.max_per_check:
                 break
             vid = int(ids[k])
             if vid in self.on_crack:
                 continue
             node = int(nd)
             theta = float(plane[k])
-            x = pb.msh.geometry.x
+            x = space.msh.geometry.x
             try:
-                a = self._align(pb, y, node, theta, self._frozen)
-                other_a = self._other_end(pb, a["facet"], node)
-                b = self._align(pb, y, node, theta + math.pi, self._frozen | {other_a})
-                other_b = self._other_end(pb, b["facet"], node)
+                a = self._align(space, y, node, theta, self._frozen)
+                other_a = self._other_end(space, a["facet"], node)
+                b = self._align(space, y, node, theta + math.pi, self._frozen | {other_a})
+                other_b = self._other_end(space, b["facet"], node)
             except ValueError:
                 continue
             if other_a == other_b:
@@ -175,8 +174,8 @@ class Nucleation:
                 self._mark(int(inp[n_]), n_)
             self.edges.update({frozenset((ends[0], vid)), frozenset((vid, ends[1]))})
             itf = {"name": f"crack{len(self.events)}", "polyline": pts, "D": 0.0, "eta": 1.0,
-                   "k": spec["k"], "model": model, "strength": float(strength[k]),
-                   "c0": spec["c0"], "tau": spec["tau"], "a": spec["a"]}
+                   "k": spec.k, "model": model, "strength": float(strength[k]),
+                   "c0": spec.c0, "tau": spec.tau, "a": spec.a}
             event = {"t": t, "vertex": vid, "theta_deg": math.degrees(theta % math.pi),
                      "s_eff": float(smax[k]), "strength": float(strength[k]),
                      "sigma_bar": float(sigma_bar[k]), "interface": itf}
@@ -187,7 +186,7 @@ class Nucleation:
             new.append(itf)
         return grew or bool(new)
 
-    def _grow(self, pb: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
+    def _grow(self, space: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
               row_of: Any, node_of: Any, inp: np.ndarray, t: float) -> bool:
         """Extend each active tip by one edge where its critical plane fails (crack strength).
 
@@ -197,10 +196,10 @@ class Nucleation:
         """
         from dolfinx import mesh as dmesh
 
-        bf = dmesh.exterior_facet_indices(pb.msh.topology)
-        on_boundary = set(np.unique(_facet_nodes(pb.msh)[bf]).tolist())
+        bf = dmesh.exterior_facet_indices(space.msh.topology)
+        on_boundary = set(np.unique(facet_nodes(space.msh)[bf]).tolist())
         grew = False
-        x = pb.msh.geometry.x
+        x = space.msh.geometry.x
         for c, itf in enumerate(self.cracks):
             for end in (0, 1):
                 tip = self.tips[c][end]
@@ -221,10 +220,10 @@ class Nucleation:
                 if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
                     theta += math.pi
                 try:
-                    r = self._align(pb, y, node, theta, self._frozen, max_length=reach)
+                    r = self._align(space, y, node, theta, self._frozen, max_length=reach)
                 except ValueError:
                     continue
-                new_tip = self._other_end(pb, r["facet"], node)
+                new_tip = self._other_end(space, r["facet"], node)
                 nid = int(inp[new_tip])
                 edge = frozenset((tip, nid))
                 if edge in self.edges:  # already a crack segment
@@ -245,8 +244,8 @@ class Nucleation:
         return grew
 
     @staticmethod
-    def _other_end(pb: Any, facet: int, node: int) -> int:
-        fg = _facet_nodes(pb.msh)[facet]
+    def _other_end(space: Any, facet: int, node: int) -> int:
+        fg = facet_nodes(space.msh)[facet]
         return int(fg[fg != node][0])
 
 
@@ -254,32 +253,34 @@ PUBLIC = ("events", "cracks", "tips", "growths", "growth_log", "coalescences", "
           "remesh_energy", "min_angle", "on_crack", "spec")
 
 
-def make_nucleation(pb: Any, scene: dict[str, Any]) -> Nucleation | ParallelNucleation:
+def make_nucleation(space: Any) -> Nucleation | ParallelNucleation:
     """The nucleation driver of a run: serial, or through a serial copy on rank 0."""
-    if pb.comm.size == 1:
-        return Nucleation(pb, scene["nucleation"])
-    return ParallelNucleation(pb, scene)
+    if space.comm.size == 1:
+        return Nucleation(space, space.domain.scene.nucleation)
+    return ParallelNucleation(space)
 
 
 class ParallelNucleation:
     """Nucleation under MPI: the serial test and mesh modification on rank 0's copy.
 
     Args:
-        pb: The distributed problem.
-        scene: The validated scene (rank 0 rebuilds its mesh serially from it).
+        space: The distributed DG space (rank 0 builds a serial copy of its scene's mesh).
     """
 
-    def __init__(self, pb: Any, scene: dict[str, Any]) -> None:
+    def __init__(self, space: Any) -> None:
         from mpi4py import MPI
 
-        from fenics_rockfrac.problem import Elastodynamics
+        from fenics_rockfrac.dgspace import DGSpace
+        from fenics_rockfrac.domain import Domain
 
-        self.comm = pb.comm
+        self.comm = space.comm
         self.inner: Nucleation | None = None
-        self.shadow = None
+        self.shadow: DGSpace | None = None
+        scene = space.domain.scene
         if self.comm.rank == 0:
-            self.shadow = Elastodynamics(scene, MPI.COMM_SELF)
-            self.inner = Nucleation(self.shadow, scene["nucleation"])
+            self.shadow = DGSpace(Domain.from_scene(scene, MPI.COMM_SELF), space.degree,
+                                  space.kernel)
+            self.inner = Nucleation(self.shadow, scene.nucleation)
             so = np.asarray(self.shadow.msh.topology.original_cell_index)
             self._cell_of = np.empty_like(so)
             self._cell_of[so] = np.arange(so.size)
@@ -289,7 +290,7 @@ class ParallelNucleation:
         """The serial driver's state (rank 0; None elsewhere)."""
         return self.inner.state() if self.inner is not None else None
 
-    def load_state(self, pb: Any, st: dict[str, Any], node_ids: np.ndarray,
+    def load_state(self, space: Any, st: dict[str, Any], node_ids: np.ndarray,
                    node_xy: np.ndarray) -> None:
         """Continue from a checkpoint: rank 0's copy takes the vertices and the state."""
         if self.inner is not None:
@@ -303,11 +304,11 @@ class ParallelNucleation:
         for k, v in self.comm.bcast(state, root=0).items():
             setattr(self, k, v)
 
-    def check(self, pb: Any, y: np.ndarray, t: float) -> bool:
+    def check(self, space: Any, y: np.ndarray, t: float) -> bool:
         """Gather y, run the serial check on rank 0, apply its changes everywhere."""
-        nc = pb.num_cells_owned
-        dofs = pb.W.dofmap.list[:nc]
-        orig = np.asarray(pb.msh.topology.original_cell_index[:nc])
+        nc = space.domain.num_cells_owned
+        dofs = space.W.dofmap.list[:nc]
+        orig = np.asarray(space.msh.topology.original_cell_index[:nc])
         parts = self.comm.gather((orig, y[dofs]), root=0)
         news: Any = None
         if self.comm.rank == 0:
@@ -319,13 +320,13 @@ class ParallelNucleation:
         if isinstance(news, Exception):
             raise news
         changed, ids, xy, ocells, vals = news
-        return self._apply(pb, y, changed, ids, xy, ocells, vals)
+        return self._apply(space, y, changed, ids, xy, ocells, vals)
 
     def _serial_check(self, parts: list[Any], t: float) -> tuple[Any, ...]:
         """Rank 0: the serial check on the copy; what changed, by input / original index."""
         sh = self.shadow
         assert sh is not None and self.inner is not None
-        ys = np.zeros(sh.W.dofmap.index_map.size_local)
+        ys = np.zeros(sh.W.dofmap.index_map.size_local * sh.W.dofmap.index_map_bs)
         sd = sh.W.dofmap.list
         for o, vals in parts:
             ys[sd[self._cell_of[o]]] = vals
@@ -340,49 +341,49 @@ class ParallelNucleation:
         return (changed, inp[nodes], sh.msh.geometry.x[nodes].copy(), so[cells],
                 after[cells].copy())
 
-    def _apply(self, pb: Any, y: np.ndarray, changed: bool, ids: np.ndarray, xy: np.ndarray,
+    def _apply(self, space: Any, y: np.ndarray, changed: bool, ids: np.ndarray, xy: np.ndarray,
                ocells: np.ndarray, vals: np.ndarray) -> bool:
         """Every rank: the moved vertices and the transferred cells into its local mesh."""
         if ids.size:  # every local copy of a moved node (owned or ghost)
-            inp = np.asarray(pb.msh.geometry.input_global_indices)
+            inp = np.asarray(space.msh.geometry.input_global_indices)
             order = np.argsort(ids)
             pos = np.searchsorted(ids[order], inp)
             pos = np.minimum(pos, ids.size - 1)
             hit = ids[order][pos] == inp
-            pb.msh.geometry.x[hit] = xy[order][pos[hit]]
+            space.msh.geometry.x[hit] = xy[order][pos[hit]]
         if ocells.size:  # owned cells take the transferred values, then the ghosts
-            allc = (pb.msh.topology.index_map(2).size_local
-                    + pb.msh.topology.index_map(2).num_ghosts)
-            lorig = np.asarray(pb.msh.topology.original_cell_index[:allc])
+            allc = (space.msh.topology.index_map(2).size_local
+                    + space.msh.topology.index_map(2).num_ghosts)
+            lorig = np.asarray(space.msh.topology.original_cell_index[:allc])
             order = np.argsort(ocells)
             pos = np.minimum(np.searchsorted(ocells[order], lorig), ocells.size - 1)
             hit = ocells[order][pos] == lorig
             local = np.flatnonzero(hit)
-            y[pb.W.dofmap.list[local]] = vals[order][pos[hit]]
+            y[space.W.dofmap.list[local]] = vals[order][pos[hit]]
         if ids.size or ocells.size:
-            pb.refresh_geometry()
+            space.refresh()
         self._sync()
         return bool(changed)
 
 
-def node_coordinates(pb: Any) -> tuple[np.ndarray, np.ndarray]:
+def node_coordinates(space: Any) -> tuple[np.ndarray, np.ndarray]:
     """(input ids, xy) of every vertex, gathered and sorted (the same on all ranks)."""
-    inp = np.asarray(pb.msh.geometry.input_global_indices, dtype=np.int64)
-    parts = pb.comm.allgather((inp, pb.msh.geometry.x[:, :2].copy()))
+    inp = np.asarray(space.msh.geometry.input_global_indices, dtype=np.int64)
+    parts = space.comm.allgather((inp, space.msh.geometry.x[:, :2].copy()))
     ids = np.concatenate([p[0] for p in parts])
     xy = np.concatenate([p[1] for p in parts])
     ids, first = np.unique(ids, return_index=True)
     return ids, xy[first]
 
 
-def set_node_coordinates(pb: Any, ids: np.ndarray, xy: np.ndarray) -> None:
+def set_node_coordinates(space: Any, ids: np.ndarray, xy: np.ndarray) -> None:
     """Move every local vertex to the coordinates stored for its input id."""
-    inp = np.asarray(pb.msh.geometry.input_global_indices, dtype=np.int64)
+    inp = np.asarray(space.msh.geometry.input_global_indices, dtype=np.int64)
     pos = np.searchsorted(ids, inp)
     if np.any(pos >= ids.size) or np.any(ids[np.minimum(pos, ids.size - 1)] != inp):
         raise ValueError("checkpoint: its vertices do not match this scene's mesh")
-    pb.msh.geometry.x[:, :2] = xy[pos]
-    pb.refresh_geometry()
+    space.msh.geometry.x[:, :2] = xy[pos]
+    space.refresh()
 
 
 def _lookup(keys: np.ndarray, values: np.ndarray) -> Any:

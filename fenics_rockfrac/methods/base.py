@@ -1,0 +1,163 @@
+"""The interface every time discretisation implements, so that one run pipeline drives all.
+
+A method is built from a :class:`~fenics_rockfrac.domain.Domain` (and optional user
+:class:`~fenics_rockfrac.forms.user.Extensions`); the pipeline
+(:mod:`fenics_rockfrac.run.pipeline`) asks it for the step it wants on the current mesh
+(:meth:`Method.target_dt`), advances it (:meth:`Method.step`), reads its energies and energy
+integrals (:attr:`Method.integrals`), evaluates probes and fields through its views
+(:meth:`Method.views`), and after a crack check hands it a modified domain
+(:meth:`Method.rebuild`) or tells it that vertices moved (:meth:`Method.refresh_geometry`).
+
+Energy bookkeeping is the same for every method: ``integrals`` holds the time integrals of
+the load work, the radiated power and, where the method has one, the power dE/dt as the
+scheme sees it; what is left of E - E0 = work + radiated - dissipated is the dissipation.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from fenics_rockfrac.methods.registry import METHODS, Capabilities
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.dgspace import DGSpace
+    from fenics_rockfrac.diagnostics import StateViews
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.forms.user import Extensions
+    from fenics_rockfrac.interfaces import InterfaceSet
+
+__all__ = ["DGStateMethod", "Method"]
+
+
+class Method(ABC):
+    """A time discretisation of a scene on a domain.
+
+    Attributes:
+        name: The registry name (``numerics.method``).
+        domain: The current domain.
+        integrals: Energy time integrals (``work``, ``radiated``, ``power`` when the scheme
+            integrates dE/dt, ``remesh``, and method-specific ones).
+        steps_by_method: Steps taken under each scheme (the pipeline reports it).
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, domain: Domain, extensions: Extensions | None = None) -> None:
+        self.domain = domain
+        self.extensions = extensions
+        self.integrals: dict[str, float] = {"work": 0.0, "radiated": 0.0}
+        self.steps_by_method: dict[str, int] = {}
+
+    @classmethod
+    def capabilities(cls) -> Capabilities:
+        """What the method supports (from the registry)."""
+        return METHODS[cls.name].capabilities
+
+    @property
+    def scene(self) -> Any:
+        """The scene of the current domain."""
+        return self.domain.scene
+
+    # --- stepping ---------------------------------------------------------------------------
+    @abstractmethod
+    def target_dt(self) -> float:
+        """The step the scene asks for on the current mesh (the pipeline divides t_end by it)."""
+
+    @abstractmethod
+    def step(self, t: float, dt: float) -> None:
+        """Advance the state from t to t + dt."""
+
+    def count_step(self) -> None:
+        """Record one step under this method's name."""
+        self.steps_by_method[self.name] = self.steps_by_method.get(self.name, 0) + 1
+
+    # --- state ------------------------------------------------------------------------------
+    @abstractmethod
+    def views(self) -> StateViews:
+        """Velocity and stress Functions holding the current state (for probes and fields)."""
+
+    @abstractmethod
+    def energies(self) -> tuple[float, float]:
+        """Kinetic and strain energy of the current state (reduced over ranks)."""
+
+    @property
+    def work(self) -> float:
+        """Integrated load work."""
+        return self.integrals["work"]
+
+    @property
+    def radiated(self) -> float:
+        """Integrated power through absorbing/exact boundaries (negative: energy left)."""
+        return self.integrals["radiated"]
+
+    def dissipated(self, energy: float, energy0: float) -> float:
+        """Energy lost: work + radiated - the integral of dE/dt (or E - E0 without one)."""
+        power = self.integrals.get("power", energy - energy0 - self.integrals.get("remesh", 0.0))
+        return self.work + self.radiated - power
+
+    @property
+    def interfaces(self) -> InterfaceSet | None:
+        """The interface fields (methods with interfaces)."""
+        return None
+
+    def model_terms(self) -> list[str]:
+        """Names of the terms and kernels the method assembles."""
+        return []
+
+    def summary(self) -> dict[str, Any]:
+        """Method-specific entries of summary.json."""
+        return {}
+
+    # --- meshes that change -----------------------------------------------------------------
+    def rebuild(self, domain: Domain) -> None:
+        """Continue on a modified domain (same state layout; methods with nucleation)."""
+        raise NotImplementedError(f"method {self.name!r} cannot continue on a modified mesh")
+
+    def refresh_geometry(self) -> None:
+        """Vertices moved (topology and dofs unchanged): re-read the cell geometry."""
+        raise NotImplementedError(f"method {self.name!r} cannot continue on a modified mesh")
+
+    # --- checkpoints ------------------------------------------------------------------------
+    def checkpoint_state(self) -> np.ndarray:
+        """The state as an array of the DG layout (methods with checkpoints)."""
+        raise NotImplementedError(f"method {self.name!r} has no checkpoints")
+
+    def restore_state(self, y: np.ndarray) -> None:
+        """Continue from a state given in the layout of :meth:`checkpoint_state`."""
+        raise NotImplementedError(f"method {self.name!r} has no checkpoints")
+
+
+class DGStateMethod(Method):
+    """A method whose state is a DG (v, sigma) vector of a :class:`DGSpace` (``self.y``)."""
+
+    space: DGSpace
+    y: np.ndarray
+
+    def views(self) -> StateViews:
+        """The state views, updated."""
+        if getattr(self, "_views", None) is None or self._views_space is not self.space:
+            from fenics_rockfrac.diagnostics import StateViews
+
+            self._views = StateViews(self.space.W)
+            self._views_space = self.space
+        self._views.update(self.y)
+        return self._views
+
+    def energies(self) -> tuple[float, float]:
+        """Kinetic and strain energy of the state."""
+        return self.space.energies(self.y)
+
+    def sync_state(self) -> None:
+        """Put the state into the space's Function (UFL evaluations read it)."""
+        self.space.q.x.array[:] = self.y
+
+    def checkpoint_state(self) -> np.ndarray:
+        """The DG state vector."""
+        return self.y
+
+    def restore_state(self, y: np.ndarray) -> None:
+        """Take a DG state vector (owned and ghost entries)."""
+        self.y[:] = y

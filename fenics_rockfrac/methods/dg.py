@@ -1,0 +1,280 @@
+"""The semi-discrete DG system M dq/dt = R(t, q) of a domain: named terms, rhs, energy rates.
+
+R is a named sum of the terms of :mod:`fenics_rockfrac.forms` (volume, bonded interior flux,
+the interface targets, one term per boundary part with the kind's flux from
+:data:`~fenics_rockfrac.forms.boundary.BOUNDARY_KINDS`, sources, and the user's terms of
+:mod:`fenics_rockfrac.forms.user`). With ``numerics.kernel = "c"`` (or ``"numpy"``) the volume
+and bonded-flux terms come from the bulk kernel (equal to the UFL terms to round-off) and the
+rest is assembled by DOLFINx; ``"ufl"`` (or a user interior flux) assembles everything.
+Time schemes only call :meth:`DGSystem.rhs` and :meth:`DGSystem.rates`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem, la
+from mpi4py import MPI
+
+from fenics_rockfrac import forms as F
+from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
+from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
+from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS, boundary_flux
+from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
+from fenics_rockfrac.interfaces import InterfaceSet
+from fenics_rockfrac.kernels import BulkOperator
+from fenics_rockfrac.timefunctions import from_spec
+
+__all__ = ["CFL_LIMIT", "DGSystem", "gaussian_source", "stability_limit"]
+
+# Stable Courant numbers dt c_d,max (2p+1) / h_min (h_min: smallest inscribed-circle diameter)
+# per (RK order, degree p). Measured from the eigenvalues of the assembled operator on
+# structured and unstructured meshes (the smallest over meshes: RK3 1.13/1.06/1.00/0.91,
+# RK4 1.26/1.18/1.12/1.01 for p = 1..4), then times ~0.85 for safety. tests/test_stability.py
+# re-measures the true limit and checks that it lies above these values.
+CFL_LIMIT = {
+    3: {1: 0.95, 2: 0.9, 3: 0.85, 4: 0.77},
+    4: {1: 1.05, 2: 1.0, 3: 0.95, 4: 0.85},
+}
+BULK_TERMS = ("volume", "interior-flux:bonded")
+
+
+def stability_limit(h_min: float, c_max: float, degree: int, rk_order: int) -> float:
+    """Largest explicit step the solver accepts, from ``CFL_LIMIT`` and the smallest cell."""
+    return CFL_LIMIT[rk_order][degree] * h_min / (c_max * (2 * degree + 1))
+
+
+def gaussian_source(src: Any, x: Any, g: Any) -> Any:
+    """Body force density of a point force or an isotropic moment spread by a Gaussian."""
+    r2 = (x[0] - src.x[0]) ** 2 + (x[1] - src.x[1]) ** 2
+    G = ufl.exp(-r2 / src.radius ** 2) / (math.pi * src.radius ** 2)
+    if src.kind == "point-force":
+        return g * G * ufl.as_vector(list(src.force))
+    return -g * float(src.moment) * ufl.grad(G)  # isotropic moment M0 I: -M0 grad G
+
+
+class DGSystem:
+    """The right-hand side, loads and energy rates of the DG form on a space.
+
+    Args:
+        space: The DG space (its domain gives boundary parts, sources, interfaces).
+        extensions: User terms and an optional interior flux.
+    """
+
+    def __init__(self, space: DGSpace, extensions: Extensions | None = None) -> None:
+        self.space, self.domain = space, space.domain
+        self.extensions = extensions or Extensions()
+        self.degree = p = space.degree
+        self.comm = space.comm
+        msh = space.msh
+        self.q = space.q
+        self.t = fem.Constant(msh, 0.0)
+        self.dx = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * p})
+        self.ds = ufl.Measure("ds", msh, subdomain_data=self.domain.facet_tags,
+                              metadata={"quadrature_degree": 2 * p})
+        self.interfaces = (InterfaceSet(self.domain, p) if self.domain.interfaces is not None
+                           else None)
+        self._loads: list[tuple[Callable[[float], float], Any]] = []  # (g, its Constant)
+        kernel = space.kernel
+        if self.extensions.interior_flux is not None:
+            kernel = "ufl"  # the compiled bulk kernel implements the bonded flux only
+        self.kernel = kernel
+        self._build_forms()
+        self._b = space.new_vector()
+        self.bulk: BulkOperator | None = None
+        if kernel != "ufl":
+            d = self.domain
+            exclude = self.interfaces.all_facets if self.interfaces is not None else None
+            self.bulk = BulkOperator(space.W, np.sqrt(d.cell_rho * (d.cell_lam + 2 * d.cell_mu)),
+                                     np.sqrt(d.cell_rho * d.cell_mu), backend=kernel,
+                                     exclude=exclude)
+
+    # --- forms ------------------------------------------------------------------------------
+    def _constant(self, g: Callable[[float], float]) -> Any:
+        c = fem.Constant(self.space.msh, g(0.0))
+        self._loads.append((g, c))
+        return c
+
+    def _boundary_data(self, part: BoundaryPart, x: Any, n: Any) -> Any:
+        """The kind's data for a part: traction S, velocity V or exterior state (or None)."""
+        b = part.spec
+        if part.kind == "traction":
+            S = self._constant(part.g) * ufl.as_vector(list(b.value))
+            if part.gp is not None:
+                S = S - self._constant(part.gp) * float(b.pressure) * n
+            return S
+        if part.kind == "pressure":
+            return -self._constant(part.g) * float(b.pressure) * n
+        if part.kind == "velocity":
+            return self._constant(part.g) * ufl.as_vector(list(b.value))
+        if part.kind == "exact":
+            v_ex, sig_ex = plane_wave_state(self.domain.scene, x, self.t, self.domain.mat)
+            return ufl.dot(sig_ex, n), v_ex
+        if part.kind == "absorbing" and any(b.far_stress):
+            sxx, syy, sxy = b.far_stress
+            return ufl.dot(ufl.as_matrix([[sxx, sxy], [sxy, syy]]), n), ufl.as_vector([0., 0.])
+        return None
+
+    def context(self) -> FormContext:
+        """What term builders see (the state, tests, material, measures, time)."""
+        test = ufl.TestFunction(self.space.W)
+        w, tau = ufl.split(test)
+        v, sigma = ufl.split(self.q)
+        msh = self.space.msh
+        return FormContext(v=v, sigma=sigma, w=w, tau=tau, mat=self.domain.mat,
+                           n=ufl.FacetNormal(msh), x=ufl.SpatialCoordinate(msh), t=self.t,
+                           dx=self.dx, ds=ufl.Measure("ds", msh, metadata={
+                               "quadrature_degree": 2 * self.degree}),
+                           dS=ufl.Measure("dS", msh, metadata={
+                               "quadrature_degree": 2 * self.degree}),
+                           mesh=msh, degree=self.degree, test=test, state=self.q)
+
+    def _boundary_terms(self, c: FormContext, terms: dict[str, Any], work: list[Any],
+                        radiated: list[Any]) -> None:
+        mat, n = self.domain.mat, c.n
+        s = ufl.dot(c.sigma, n)
+        if self.domain.free_count > 0:
+            flux = boundary_flux("free", s, c.v, mat.Z1, mat.Z2, n)
+            terms["boundary:free"] = F.boundary_term(c.v, c.sigma, c.w, c.tau, flux, n,
+                                                     self.ds(FREE_TAG))
+        hi_q = {"quadrature_degree": 2 * self.degree + 4}
+        for part in self.domain.active_parts():
+            kind = BOUNDARY_KINDS[part.kind]
+            dsi = self.ds(part.tag, metadata=hi_q) if part.kind == "exact" else self.ds(part.tag)
+            flux = kind.riemann(s, c.v, mat.Z1, mat.Z2, n, self._boundary_data(part, c.x, n))
+            {"work": work, "radiated": radiated}.get(kind.energy, []).append(
+                ufl.dot(flux.s, flux.v_plus) * dsi)
+            terms[f"boundary:{part.name}"] = F.boundary_term(c.v, c.sigma, c.w, c.tau, flux, n,
+                                                             dsi)
+
+    def _build_forms(self) -> None:
+        c = self.context()
+        mat, msh = self.domain.mat, self.space.msh
+        terms: dict[str, Any] = {"volume": F.volume_term(c.v, c.sigma, c.w, c.tau, self.dx)}
+        itf = self.interfaces
+        dS = ufl.Measure("dS", msh, metadata={"quadrature_degree": 2 * self.degree})
+        if itf is not None:
+            dS = ufl.Measure("dS", msh, subdomain_data=self.domain.dS_data,
+                             metadata={"quadrature_degree": 2 * self.degree})(BONDED_TAG)
+        flux = self.extensions.interior_flux or F.bonded_flux
+        user = self.extensions.interior_flux is not None
+        name = "interior-flux:user" if user else "interior-flux:bonded"
+        terms[name] = F.interior_flux_term(c.v, c.sigma, c.w, c.tau, mat, c.n, dS, flux)
+        if itf is not None:
+            terms.update(itf.terms(c.v, c.sigma, c.w, c.tau, mat, c.n))
+            itf.build(c.v, c.sigma, mat, c.n)
+        work: list[Any] = []
+        radiated: list[Any] = []
+        self._boundary_terms(c, terms, work, radiated)
+        dxq = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * self.degree + 4})
+        for i, src in enumerate(self.domain.scene.source):
+            f = gaussian_source(src, c.x, self._constant(from_spec(src.time)))
+            terms[f"source:{src.kind}[{i}]"] = F.source_term(f, c.w, dxq)
+            work.append(ufl.dot(f, c.v) * dxq)
+        self._user_power: list[tuple[str, str, fem.Form]] = []
+        for term in self.extensions.terms:
+            form = term.form(c)
+            terms[f"user:{term.name}"] = form
+            power = term_power(form, c)
+            self._user_power.append((term.name, term.energy, fem.form(power)))
+            if term.energy == "work":
+                work.append(power)
+        self.term_forms = terms
+        self.terms = list(terms)
+        em = itf.forms_entity_maps if itf is not None else None
+        self.entity_maps = em
+        rest = [f for k, f in terms.items() if self.kernel == "ufl" or k not in BULK_TERMS]
+        self.L: fem.Form | None = fem.form(sum(rest), entity_maps=em) if rest else None
+        self.work_form = fem.form(sum(work)) if work else None
+        self.radiated_form = fem.form(sum(radiated)) if radiated else None
+
+    # --- evaluation -------------------------------------------------------------------------
+    def set_time(self, t: float) -> None:
+        """Update the time constant and every load's time-function value."""
+        self.t.value = t
+        for g, gc in self._loads:
+            gc.value = g(t)
+        if self.interfaces is not None:
+            self.interfaces.set_time(t)
+
+    def rhs(self, t: float, y: np.ndarray, out: la.Vector) -> float:
+        """Out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
+        if y is not self.q.x.array:  # integrators may stage directly in the state vector
+            self.q.x.array[:] = y
+        self.set_time(t)
+        b = self._b
+        b.array[:] = 0.0
+        if self.bulk is not None:
+            self.bulk.apply(y, b.array)  # owned cells only, complete: no reverse scatter
+            if self.L is not None:  # boundary, source (owned cells) and interface terms
+                fem.assemble_vector(b.array, self.L)
+                if self.interfaces is not None:  # interface facets also feed ghost cells
+                    b.scatter_reverse(la.InsertMode.add)
+        else:
+            assert self.L is not None
+            fem.assemble_vector(b.array, self.L)
+            b.scatter_reverse(la.InsertMode.add)
+        mass = self.space.mass
+        power = mass.owned_dot(y, b.array)
+        mass.solve(b.array, out)
+        return power
+
+    def load(self, t: float, out: np.ndarray) -> None:
+        """Out = R(t, 0) on owned dofs (the load part of the right-hand side)."""
+        self.q.x.array[:] = 0.0
+        self.set_time(t)
+        b = self._b
+        b.array[:] = 0.0
+        if self.L is not None:
+            fem.assemble_vector(b.array, self.L)
+        b.scatter_reverse(la.InsertMode.add)
+        out[:] = b.array[: out.size]
+
+    def jacobian(self) -> Any:
+        """dR/dq as a UFL bilinear form (R is linear without interfaces: R = K q + F(t))."""
+        du = ufl.TrialFunction(self.space.W)
+        return ufl.derivative(sum(self.term_forms.values()), self.q, du)
+
+    def rates(self) -> dict[str, float]:
+        """Energy rates at the current state, reduced over ranks.
+
+        Load work (including crack-face pressure and user work terms), radiated power, the
+        power of each user dissipation term and, with interfaces, the friction dissipation and
+        all dissipation on interface facets.
+        """
+        vals = [fem.assemble_scalar(f) if f is not None else 0.0
+                for f in (self.work_form, self.radiated_form)]
+        vals += [fem.assemble_scalar(f) for _, e, f in self._user_power if e == "dissipation"]
+        red = self.comm.allreduce(np.array(vals, dtype=float), op=MPI.SUM)
+        out = {"work": float(red[0]), "radiated": float(red[1])}
+        diss = [name for name, e, _ in self._user_power if e == "dissipation"]
+        for k, name in enumerate(diss):
+            out[f"term:{name}"] = -float(red[2 + k])  # energy taken out (>= 0 when damping)
+        if self.interfaces is not None:
+            ir = self.interfaces.rates()
+            out["work"] += ir["crack_work"]
+            out["friction"] = ir["friction"]
+            out["interface_dissipated"] = ir["interface_dissipated"] + ir["crack_work"]
+        return out
+
+    def aux_rate(self) -> np.ndarray | None:
+        """Rate of the auxiliary state (the interface gap) at the current stage."""
+        return self.interfaces.aux_rate() if self.interfaces is not None else None
+
+    def refresh_geometry(self) -> None:
+        """After vertices moved (same topology and dofs): kernels and mass re-read the cells."""
+        self.space.refresh()
+        if self.bulk is not None:
+            self.bulk.update_geometry()
+
+    def model_terms(self) -> list[str]:
+        """Names of the terms the right-hand side assembles, and the kernels the run uses."""
+        out = list(self.terms)
+        if self.interfaces is not None:
+            out.append("interface-fields:D,eta,gap")
+            out += [f"damage-ode[{i}]" for i, e in enumerate(self.interfaces.evolving) if e]
+        return out

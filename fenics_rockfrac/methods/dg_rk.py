@@ -1,0 +1,135 @@
+"""``dg-rk``: DG in space with explicit Runge-Kutta (SSP-RK3 or RK4) and compiled kernels.
+
+The step is ``numerics.cfl`` times the limit C(p, RK) h_min / (c_d (2p+1)) of the smallest
+cell (:func:`~fenics_rockfrac.methods.dg.stability_limit`), or a fixed ``numerics.dt``, refused
+above the limit before stepping starts. Interfaces advance their gap with the RK stages and
+their eta and D between steps. With nucleation the method is handed each modified domain and
+rebuilds its system on it (:meth:`DGRK.rebuild`); it stays ``dg-rk`` through every crack.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from fenics_rockfrac.dgspace import DGSpace
+from fenics_rockfrac.domain import Domain
+from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.forms.user import Extensions
+from fenics_rockfrac.interfaces import InterfaceSet
+from fenics_rockfrac.methods.base import DGStateMethod
+from fenics_rockfrac.methods.dg import DGSystem, stability_limit
+from fenics_rockfrac.timestepping import ExplicitRK
+
+__all__ = ["DGRK", "transfer_interface_fields"]
+
+
+def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
+    """Copy D, eta, gap and s_bar from old points to the same points of ``new``.
+
+    Points are matched by position; the interface history carries over (new interfaces: NaN
+    columns).
+    """
+    if new is None:
+        return
+    if old is None:
+        new.history = []
+        return
+    index = {(round(a, 12), round(b, 12)): i
+             for i, (a, b) in enumerate(old.point_coordinates())}
+    for j, (a, b) in enumerate(new.point_coordinates()):
+        i = index.get((round(a, 12), round(b, 12)))
+        if i is not None:
+            for name in ("D", "eta", "gap", "s_bar"):
+                getattr(new, name).x.array[j] = getattr(old, name).x.array[i]
+    ncol = len(new.history_header())
+    new.history = [list(r) + [np.nan] * (ncol - len(r)) for r in old.history]
+
+
+class DGRK(DGStateMethod):
+    """DG-RK on a domain.
+
+    Args:
+        domain: The domain.
+        extensions: User terms / interior flux.
+    """
+
+    name: ClassVar[str] = "dg-rk"
+
+    def __init__(self, domain: Domain, extensions: Extensions | None = None) -> None:
+        super().__init__(domain, extensions)
+        num = domain.scene.numerics
+        self.degree, self.rk_order = int(num.degree), int(num.rk_order)
+        self.space = DGSpace(domain, self.degree, num.kernel)
+        self._build()
+        self.y = self.space.initial_state()
+        self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}
+        limit = self.dt_limit
+        if num.dt > limit:
+            raise SetupError(
+                f"numerics.dt = {num.dt:.4g} s exceeds the explicit stability limit "
+                f"{limit:.4g} s (RK{self.rk_order}, degree {self.degree}, smallest cell "
+                f"{domain.h_min:.3g} m, c_d = {domain.c_max:.4g} m/s); use numerics.dt <= "
+                f"{limit:.4g} or numerics.dt = 0 with numerics.cfl")
+
+    def _build(self) -> None:
+        self.system = DGSystem(self.space, self.extensions)
+        itf = self.system.interfaces
+        self.rk = ExplicitRK(self.rk_order, self.space.new_vector, self.system.rhs,
+                             self.system.rates, stage=self.space.q.x,
+                             aux=self.system.aux_rate if itf is not None else None)
+
+    @property
+    def dt_limit(self) -> float:
+        """The explicit stability limit on the current mesh."""
+        return stability_limit(self.domain.h_min, self.domain.c_max, self.degree, self.rk_order)
+
+    def target_dt(self) -> float:
+        """Cfl x limit, or numerics.dt capped at the limit (a modified mesh can lower it)."""
+        num = self.scene.numerics
+        return num.cfl * self.dt_limit if num.dt <= 0 else min(num.dt, self.dt_limit)
+
+    def step(self, t: float, dt: float) -> None:
+        """One RK step; then the interfaces' gap, eta and D."""
+        self.rk.integrals = self.integrals
+        self.rk.step(t, self.y, dt)
+        itf = self.system.interfaces
+        if itf is not None:
+            self.space.q.x.array[:] = self.y
+            self.system.set_time(t + dt)
+            itf.after_step(dt, self.rk.aux_increment)
+        self.count_step()
+
+    @property
+    def interfaces(self) -> InterfaceSet | None:
+        """The interface fields."""
+        return self.system.interfaces
+
+    def rebuild(self, domain: Domain) -> None:
+        """Continue on ``domain`` (the same mesh, more interfaces).
+
+        The state and the facet fields carry over.
+        """
+        old = self.system.interfaces
+        y = self.y
+        self.domain = domain
+        self.space = DGSpace(domain, self.degree, self.scene.numerics.kernel)
+        if self.space.new_vector().array.size != y.size:
+            raise RuntimeError("rebuild changed the dof layout")
+        self._build()
+        transfer_interface_fields(old, self.system.interfaces)
+        self.y = y
+
+    def refresh_geometry(self) -> None:
+        """Vertices moved: mass, kernels and the step limit re-read the cells."""
+        self.system.refresh_geometry()
+
+    def model_terms(self) -> list[str]:
+        """The assembled terms."""
+        return self.system.model_terms()
+
+    def summary(self) -> dict[str, Any]:
+        """dt_limit, degree, rk_order, dofs."""
+        return {"dt_limit": self.dt_limit, "degree": self.degree, "rk_order": self.rk_order,
+                "dofs": self.space.num_dofs, "h_min": self.domain.h_min}

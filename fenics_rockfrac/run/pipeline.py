@@ -1,0 +1,268 @@
+"""One run pipeline for every method: set-up, stepping, crack checks, health, checkpoints.
+
+:func:`run_scene` builds the :class:`~fenics_rockfrac.domain.Domain` and the scene's method
+from the registry, divides t_end into steps of the size the method asks for, and after every
+step records the budget (and probes and fields when due), checks health, runs the crack check
+when due (the method continues on the modified domain; the rest of the run is re-divided to
+its new step) and writes a checkpoint when due. Whatever happens during stepping (an
+exception, Ctrl-C), the outputs and a summary with ``status`` are written for what was
+computed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from fenics_rockfrac.domain import Domain
+from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.forms.user import Extensions
+from fenics_rockfrac.methods.registry import method_class, refuse_unsupported
+from fenics_rockfrac.run.health import check_health
+from fenics_rockfrac.run.recorder import Recorder, wall_time
+from fenics_rockfrac.scene import Scene, scene_hash
+
+__all__ = ["RunResult", "StepPlan", "run_scene"]
+
+
+@dataclass
+class StepPlan:
+    """Steps of equal size to t_end, re-divided when the method's step changes.
+
+    t = t_base + (step - step_base) dt; a re-division moves (t_base, step_base) to now.
+    """
+
+    t_end: float
+    dt: float = 0.0
+    nsteps: int = 0
+    t_base: float = 0.0
+    step_base: int = 0
+
+    def divide(self, t: float, step: int, target: float) -> None:
+        """Equal steps no larger than ``target`` from (t, step) to t_end."""
+        n = max(1, math.ceil((self.t_end - t) / target - 1e-12))
+        self.t_base, self.step_base, self.dt = t, step, (self.t_end - t) / n
+        self.nsteps = step + n
+
+    def time(self, step: int) -> float:
+        """The time after ``step`` steps (t_end exactly after the last)."""
+        if step == self.nsteps:
+            return self.t_end
+        return self.t_base + (step - self.step_base) * self.dt
+
+    def adapt(self, t: float, step: int, target: float) -> bool:
+        """Re-divide if the current step is unstable (> target) or wasteful (< 0.8 target)."""
+        if self.dt > target or self.dt < 0.8 * target:
+            self.divide(t, step, target)
+            return True
+        return False
+
+
+@dataclass
+class RunResult:
+    """What a run returns: its summary (also summary.json) and the objects behind it.
+
+    ``result["key"]`` reads ``summary["key"]``.
+    """
+
+    summary: dict[str, Any]
+    method: Any
+    probes: Any
+    history: np.ndarray
+    cracks: Any = None
+    crack_table: dict[str, Any] | None = None
+    out: Path | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.summary[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.summary
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """The final DG state (DG-state methods)."""
+        return getattr(self.method, "y", None)
+
+
+def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None) -> Any:
+    refuse_unsupported(scene, comm.size)
+    cls = method_class(scene.numerics.method)
+    if extensions and not cls.capabilities().user_terms:
+        raise SetupError(f"numerics.method = {scene.numerics.method!r} does not take user "
+                         "terms; methods that do: 'dg-rk', 'dg-slab'")
+    return cls(Domain.from_scene(scene, comm), extensions)
+
+
+def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
+              progress: bool = True, resume: dict[str, Any] | None = None,
+              extensions: Extensions | None = None) -> RunResult:
+    """Run a validated scene and write its outputs to ``out`` (None: write nothing).
+
+    Args:
+        scene: The validated scene.
+        out: Output folder, or None.
+        comm: Communicator.
+        progress: Show a progress bar (rank 0).
+        resume: A checkpoint (:func:`~fenics_rockfrac.run.checkpoint.load_checkpoint`).
+        extensions: User terms of the form (:mod:`fenics_rockfrac.forms.user`).
+
+    Returns:
+        The :class:`RunResult`.
+    """
+    wall0 = time.perf_counter()
+    outdir = Path(out) if out is not None else None
+    if outdir is not None and comm.rank == 0:
+        outdir.mkdir(parents=True, exist_ok=True)
+    method = _build(scene, comm, extensions)
+    cracks = None
+    if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
+        from fenics_rockfrac.cracks.driver import CrackDriver
+
+        cracks = CrackDriver(method)
+    rec = Recorder(method, outdir, fields_at_end_only=cracks is not None)
+    plan = StepPlan(scene.scene.t_end)
+    plan.divide(0.0, 0, method.target_dt())
+    step, t = 0, 0.0
+    if resume is not None:
+        step, t = _resume(resume, scene, method, cracks, rec, plan)
+    rec.start(method, t, resumed=resume is not None)
+    run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
+    status = "running"
+    try:
+        step, t = run.loop(step, t)
+        status = "completed"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except Exception as e:  # keep what was computed, then re-raise
+        status = f"failed: {e}"
+        raise
+    finally:
+        step, t = run.step, run.t
+        result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
+    return result
+
+
+class _Stepper:
+    """The step loop (kept apart so that the run's state survives an exception)."""
+
+    def __init__(self, scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
+                 outdir: Path | None, progress: bool) -> None:
+        self.scene, self.method, self.cracks, self.rec, self.plan = (scene, method, cracks, rec,
+                                                                      plan)
+        self.outdir, self.progress = outdir, progress
+        self.step, self.t = 0, 0.0
+        self.hash = scene_hash(scene)
+
+    def loop(self, step: int, t: float) -> tuple[int, float]:
+        method, plan, rec, cracks = self.method, self.plan, self.rec, self.cracks
+        self.step, self.t = step, t
+        comm = method.domain.comm
+        bar = None
+        if self.progress and comm.rank == 0:
+            from tqdm import tqdm
+
+            bar = tqdm(total=plan.nsteps, initial=step, desc=self.scene.name, unit="step",
+                       leave=False)
+        last_ckpt = time.perf_counter()
+        try:
+            while self.step < plan.nsteps:
+                method.step(self.t, plan.dt)
+                self.step += 1
+                self.t = plan.time(self.step)
+                if cracks is not None and cracks.due(self.step, plan.nsteps):
+                    if cracks.check(method, self.t):
+                        rec.relocate(method)
+                        if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
+                            bar.total = plan.nsteps
+                energy = method.energies()
+                check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                rec.after_step(method, self.step, self.t, plan.nsteps, energy)
+                if self.outdir is not None and self.step < plan.nsteps and _checkpoint_due(
+                        self.scene.output, self.step, last_ckpt, comm):
+                    self.checkpoint()
+                    last_ckpt = time.perf_counter()
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+        return self.step, self.t
+
+    def checkpoint(self) -> None:
+        from fenics_rockfrac.run.checkpoint import save_checkpoint
+
+        assert self.outdir is not None
+        plan = self.plan
+        save_checkpoint(self.outdir, self.method, self.step, self.t, plan.dt, self.rec.hist.array(),
+                        self.rec.probes, cracks=self.cracks,
+                        extra={"nsteps": plan.nsteps, "t_base": plan.t_base,
+                               "step_base": plan.step_base, "scene_hash": self.hash})
+
+
+def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
+            plan: StepPlan) -> tuple[int, float]:
+    """Continue from a checkpoint: the network, the state, the integrals and histories."""
+    from fenics_rockfrac.run.checkpoint import restore
+
+    meta = data["meta"]
+    if meta.get("scene_hash") != scene_hash(scene):
+        raise SetupError("--resume: the checkpoint was written by another scene (its hash "
+                         "differs from this folder's scene.toml); rerun without --resume")
+    if cracks is not None:
+        if "nucleation" not in meta:
+            raise SetupError("--resume: the checkpoint holds no crack network (written by a "
+                             "run without nucleation?)")
+        cracks.resume(method, meta["nucleation"], data["node_ids"], data["node_xy"])
+        rec.relocate(method)
+        plan.dt, plan.nsteps = float(meta["dt"]), int(meta["nsteps"])
+        plan.t_base, plan.step_base = float(meta["t_base"]), int(meta["step_base"])
+    elif not math.isclose(meta["dt"], plan.dt, rel_tol=1e-12):
+        raise SetupError(f"--resume: the checkpoint's dt {meta['dt']:.6g} s differs from this "
+                         f"run's {plan.dt:.6g} s (scene changed?)")
+    restore(data, method)
+    method.integrals.clear()
+    method.integrals.update(meta["integrals"])
+    method.steps_by_method.update(meta.get("steps_by_method", {}))
+    rec.resume(data)
+    return int(meta["step"]), float(meta["t"])
+
+
+def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
+            status: str, step: int, t: float, wall0: float,
+            outdir: Path | None) -> RunResult:
+    """The summary and every output, for whatever was computed."""
+    domain = method.domain
+    summary: dict[str, Any] = {
+        "scene": scene.name, "status": status, "method": method.name,
+        "steps_by_method": dict(method.steps_by_method), "t_end": plan.t_end, "t": t,
+        "steps": step, "dt": plan.dt, "cells": domain.num_cells, "ranks": domain.comm.size,
+        **method.summary(), "energies": rec.energies(method), "model": method.model_terms()}
+    table = None
+    if cracks is not None:
+        table = cracks.outputs(summary, method, outdir, t, scene.output.png)
+    if method.interfaces is not None:
+        method.sync_state()
+        summary["interfaces"] = method.interfaces.stats()
+    summary.update(rec.errors(method, t))
+    summary["wall_s"] = wall_time(wall0, domain.comm)
+    rec.write(method, summary, t, plan.nsteps)
+    return RunResult(summary=summary, method=method, probes=rec.probes,
+                     history=rec.hist.array(), cracks=cracks, crack_table=table, out=outdir)
+
+
+def _checkpoint_due(outcfg: Any, step: int, last: float, comm: MPI.Comm) -> bool:
+    """Checkpoint every output.checkpoint_every steps or output.checkpoint_seconds (wall)."""
+    n, secs = outcfg.checkpoint_every, outcfg.checkpoint_seconds
+    due = bool(n) and step % n == 0
+    if secs > 0:  # the same decision on every rank
+        due = due or bool(comm.allreduce(time.perf_counter() - last >= secs, op=MPI.LOR))
+    return due

@@ -1,0 +1,174 @@
+"""The one writer of a run's outputs, whatever the method.
+
+Probes (seismograms) at every ``output.probe_every`` steps, the energy budget at every step,
+fields for ParaView at every ``output.every`` steps (and at the end), and at the end
+summary.json, probes.csv, energy.csv, interfaces.csv, final.png and the crack outputs. Every
+file is written atomically by rank 0, so a killed run never leaves a half-written table.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from fenics_rockfrac.diagnostics import EnergyHistory, ExactError, Probes
+from fenics_rockfrac.io import FieldWriter, plot_state, write_csv, write_json
+
+__all__ = ["Recorder"]
+
+
+class Recorder:
+    """Records and writes the outputs of a run.
+
+    Args:
+        method: The method (its views give the state; its energies and integrals the budget).
+        outdir: Output folder, or None (record only).
+        fields_at_end_only: Write fields only at the end (meshes that change during the run).
+    """
+
+    def __init__(self, method: Any, outdir: Path | None,
+                 fields_at_end_only: bool = False) -> None:
+        self.scene = method.scene
+        self.outdir = outdir
+        self.comm = method.domain.comm
+        self.cfg = self.scene.output
+        views = method.views()
+        pr = self.scene.probes
+        self.probes = Probes(views, [p.name for p in pr],
+                             np.array([p.x for p in pr]).reshape(-1, 2))
+        self.hist = EnergyHistory()
+        self.writer: FieldWriter | None = None
+        self._end_only = fields_at_end_only
+        kin, strain = method.energies()
+        self.energy0 = kin + strain
+        self.error: ExactError | None = None
+
+    # --- during the run ---------------------------------------------------------------------
+    def budget(self, method: Any, kin: float, strain: float) -> tuple[float, float, float]:
+        """(work, radiated, dissipated) of the method's integrals for energy kin + strain."""
+        return method.work, method.radiated, method.dissipated(kin + strain, self.energy0)
+
+    def start(self, method: Any, t: float, resumed: bool = False) -> None:
+        """Record the first row and probe (unless resumed) and open the field writer."""
+        kin, strain = method.energies()
+        if not resumed:
+            self.hist.record(t, kin, strain, *self.budget(method, kin, strain))
+            self.probes.record(t)
+        if self.outdir is not None and self.cfg.fields and not self._end_only:
+            views = method.views()
+            self.writer = FieldWriter(self.outdir / "fields.bp", views.v, views.sigma)
+            self.writer.write(t)
+
+    def after_step(self, method: Any, step: int, t: float, nsteps: int,
+                   energy: tuple[float, float]) -> None:
+        """The energy row; probes and fields when due."""
+        kin, strain = energy
+        self.hist.record(t, kin, strain, *self.budget(method, kin, strain))
+        if step % self.cfg.probe_every == 0 or step == nsteps:
+            method.views()
+            self.probes.record(t)
+        if self.writer is not None and self.cfg.every and step % self.cfg.every == 0:
+            method.views()
+            self.writer.write(t)
+
+    def relocate(self, method: Any) -> None:
+        """The mesh changed: the probes find their cells again (their records are kept)."""
+        views = method.views()
+        probes = Probes(views, self.probes.names, self.probes.points[:, :2])
+        probes.times, probes.rows = self.probes.times, self.probes.rows
+        self.probes = probes
+
+    def resume(self, data: dict[str, Any]) -> None:
+        """Histories from a checkpoint."""
+        self.hist.rows = [tuple(r) for r in data["history"]]
+        self.energy0 = self.hist.rows[0][1] + self.hist.rows[0][2]
+        self.probes.times = [float(r[0]) for r in data["probes"]]
+        self.probes.rows = [np.array(r[1:]) for r in data["probes"]]
+
+    # --- at the end -------------------------------------------------------------------------
+    def energies(self, method: Any) -> dict[str, Any]:
+        """The energy budget of summary.json."""
+        kin, strain = method.energies()
+        work, radiated, dissipated = self.budget(method, kin, strain)
+        remesh = method.integrals.get("remesh", 0.0)
+        out: dict[str, Any] = {
+            "kinetic": kin, "strain": strain, "total": kin + strain, "initial": self.energy0,
+            "work": work, "radiated": radiated, "dissipated": dissipated, "remesh": remesh,
+            "balance_residual": (kin + strain) - self.energy0 - work - radiated + dissipated
+            - remesh}
+        if method.interfaces is not None:
+            out["friction"] = method.integrals.get("friction", 0.0)
+            out["interface_dissipated"] = method.integrals.get("interface_dissipated", 0.0)
+        terms = {k[5:]: v for k, v in method.integrals.items() if k.startswith("term:")}
+        if terms:
+            out["terms"] = terms
+        return out
+
+    def errors(self, method: Any, t: float) -> dict[str, float]:
+        """Relative errors against the exact solution, where the scene has one."""
+        if not method.domain.has_exact_solution:
+            return {}
+        views = method.views()
+        if self.error is None:
+            deg = int(self.scene.numerics.degree)
+            self.error = ExactError(views, self.scene, method.domain.mat, deg)
+        return {"error_energy_rel": self.error(t), "error_velocity_rel": self.error(t, "velocity")}
+
+    def write(self, method: Any, summary: dict[str, Any], t: float, nsteps: int) -> None:
+        """Every output file (rank 0 writes; collective where the state is gathered)."""
+        outdir = self.outdir
+        if outdir is None:
+            return
+        views = method.views()
+        if self.writer is None and self.cfg.fields and self._end_only:
+            self.writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
+        if self.writer is not None:
+            if self.cfg.every == 0 or nsteps % self.cfg.every != 0 or self._end_only:
+                self.writer.write(t)
+            self.writer.close()
+            self.writer = None
+        header, data = self.probes.table()
+        write_csv(outdir / "probes.csv", header, data, self.comm)
+        write_csv(outdir / "energy.csv", EnergyHistory.header, self.hist.array(), self.comm)
+        table = self.interface_table(method)
+        if table is not None:
+            write_csv(outdir / "interfaces.csv", table[0], table[1], self.comm)
+        if self.cfg.png:
+            plot_state(outdir / "final.png", views.v, views.sigma,
+                       f"{self.scene.name} ({method.name})  t = {t:.4g} s")
+        write_json(outdir / "summary.json", _strict(summary), self.comm)
+
+    def interface_table(self, method: Any) -> tuple[list[str], np.ndarray] | None:
+        """interfaces.csv: the method's own table, or the DG interface history."""
+        own = getattr(method, "interface_table", None)
+        if own is not None:
+            return own()
+        itf = method.interfaces
+        if itf is None or not itf.history:
+            return None
+        times = self.hist.array()[1: len(itf.history) + 1, :1]
+        return ["t", *itf.history_header()], np.column_stack([times, np.array(itf.history)])
+
+
+def _strict(obj: Any) -> Any:
+    """summary.json is strict JSON: non-finite numbers become null."""
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, float | np.floating) and not math.isfinite(float(obj)):
+        return None
+    if isinstance(obj, np.floating | np.integer):
+        return obj.item()
+    return obj
+
+
+def wall_time(t0: float, comm: MPI.Comm) -> float:
+    """Wall time since t0, the largest over ranks."""
+    import time
+
+    return float(comm.allreduce(time.perf_counter() - t0, op=MPI.MAX))

@@ -1,0 +1,373 @@
+"""The scene format as frozen dataclasses: one declaration per key (type, default, allowed).
+
+Every key of a scene is one field below, with its default and what is allowed in the field's
+metadata (``kind``: how a TOML value is read; ``choices`` or bounds; ``allowed``: the text an
+error shows; ``doc``: the key's meaning and unit). :mod:`~fenics_rockfrac.scene.validate`
+reads TOML tables into these classes with one-line errors, and
+:mod:`~fenics_rockfrac.scene.jsonschema` writes the JSON Schema of the same fields, so the
+format, its checks and its schema cannot drift apart.
+
+Sections that TOML writes as arrays of tables (``[[boundary]]``) are tuples of dataclasses;
+fixed-length number lists (``origin = [x0, y0]``) are tuples of floats.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "REQUIRED", "Boundary", "Geometry", "Initial", "InitialRegion", "Interface", "MaterialRegion",
+    "MaterialSpec", "Nucleation", "Numerics", "Output", "PressureTime", "Probe", "SceneInfo",
+    "Scene", "Source", "TimeFunction",
+]
+
+REQUIRED: Any = object()  # a key without default: it must be given
+
+Vec2 = tuple[float, float]
+
+
+def _meta(kind: str, default: Any, **meta: Any) -> Any:
+    meta["kind"] = kind
+    if default is REQUIRED:
+        return field(metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def num(default: Any = REQUIRED, *, gt: float | None = None, ge: float | None = None,
+        lt: float | None = None, le: float | None = None, allowed: str = "",
+        doc: str = "") -> Any:
+    """A finite number (an integer is read as a float) with optional bounds."""
+    return _meta("num", default, gt=gt, ge=ge, lt=lt, le=le, allowed=allowed, doc=doc)
+
+
+def integer(default: Any = REQUIRED, *, ge: int | None = None, le: int | None = None,
+            allowed: str = "", doc: str = "") -> Any:
+    """An integer with optional bounds."""
+    return _meta("int", default, ge=ge, le=le, allowed=allowed, doc=doc)
+
+
+def choice(default: Any, *options: str, doc: str = "") -> Any:
+    """One of a fixed set of strings."""
+    return _meta("choice", default, choices=options, doc=doc)
+
+
+def text(default: Any = REQUIRED, *, doc: str = "", identifier: bool = False) -> Any:
+    """A string (``identifier``: letters, digits, '_', '-', '.', starting with a letter)."""
+    return _meta("str", default, identifier=identifier, doc=doc)
+
+
+def flag(default: bool, doc: str = "") -> Any:
+    """True / false."""
+    return _meta("bool", default, doc=doc)
+
+
+def vec(default: Any, n: int, shape: str, doc: str = "") -> Any:
+    """A list of exactly n finite numbers, read as a tuple; ``shape`` names the entries."""
+    return _meta("vec", default, n=n, allowed=shape, doc=doc)
+
+
+def numbers(default: Any = (), doc: str = "") -> Any:
+    """A list of finite numbers of any length (or absent: None where the default is None)."""
+    return _meta("numbers", default, doc=doc)
+
+
+def points(default: Any = None, doc: str = "") -> Any:
+    """A list of [x, y] points."""
+    return _meta("points", default, allowed="[[x, y], ...]", doc=doc)
+
+
+def table(cls: type) -> Any:
+    """A sub-table with every default filled in."""
+    return field(default_factory=cls, metadata={"kind": "table", "cls": cls})
+
+
+def tables(cls: type, doc: str = "") -> Any:
+    """An array of tables (``[[name]]``)."""
+    return field(default=(), metadata={"kind": "tables", "cls": cls, "doc": doc})
+
+
+TIME_KINDS = ("constant", "ramp", "smooth", "ricker", "table")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimeFunction:
+    """A load's time function g(t) (``{kind = ..., ...}``)."""
+
+    kind: str = choice("constant", *TIME_KINDS, doc="ramp: ramp-and-hold over t_ramp; smooth: "
+                       "a C1 ramp over t_ramp from t0; ricker: f0, t0; table: t, value")
+    t_ramp: float = num(0.0, ge=0, allowed=">= 0 (s)", doc="ramp duration (s)")
+    f0: float = num(0.0, ge=0, allowed=">= 0 (Hz)", doc="Ricker peak frequency (Hz)")
+    t0: float = num(0.0, doc="start (smooth) or centre (ricker) time (s)")
+    t: tuple[float, ...] | None = numbers(None, doc="table times (s), increasing")
+    value: tuple[float, ...] | None = numbers(None, doc="table values")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PressureTime(TimeFunction):
+    """The time function of a traction part's pressure ("same": the part's own)."""
+
+    kind: str = choice("same", "same", *TIME_KINDS, doc="'same': the part's time function")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneInfo:
+    """``[scene]``."""
+
+    name: str = text("unnamed", identifier=True, doc="identifier; the default output folder")
+    description: str = text("", doc="one line")
+    t_end: float = num(REQUIRED, gt=0, allowed="> 0 (s)", doc="end time (s)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Geometry:
+    """``[geometry]``: a rectangle or a wellbore (a disc with a bore)."""
+
+    kind: str = choice("rectangle", "rectangle", "wellbore")
+    radius: float = num(0.15, gt=0, allowed="> 0 (m; wellbore: the bore radius)")
+    outer_radius: float = num(0.0, ge=0, allowed=">= 0 (m; wellbore; 0: as far as the waves "
+                              "get by t_end)")
+    h_bore: float = num(0.0, ge=0, allowed=">= 0 (m; wellbore: size at the bore, 0: h)")
+    width: float = num(1.0, gt=0, allowed="> 0 (m)")
+    height: float = num(1.0, gt=0, allowed="> 0 (m)")
+    origin: Vec2 = vec((0.0, 0.0), 2, "[x0, y0]", doc="lower-left corner (rectangle) or "
+                       "centre (wellbore)")
+    h: float = num(0.1, gt=0, allowed="> 0 (m)", doc="target cell size")
+    mesh: str = choice("unstructured", "unstructured", "structured",
+                       doc="gmsh Frontal-Delaunay or structured triangles")
+    diagonal: str = choice("right", "right", "left", "crossed", doc="structured meshes")
+    splits_x: tuple[float, ...] = numbers((), doc="vertical lines embedded in the mesh (x)")
+    splits_y: tuple[float, ...] = numbers((), doc="horizontal lines embedded in the mesh (y)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MaterialRegion:
+    """``[[material.regions]]``: a box with its own material."""
+
+    box: tuple[float, float, float, float] = vec(REQUIRED, 4, "[x0, y0, x1, y1]")
+    E: float | None = num(None, doc="Young's modulus (Pa)")
+    nu: float | None = num(None, doc="Poisson ratio")
+    rho: float = num(REQUIRED, doc="density (kg/m^3)")
+    lam: float | None = num(None, doc="first Lame constant (Pa)")
+    mu: float | None = num(None, doc="shear modulus (Pa)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MaterialSpec:
+    """``[material]``: E, nu, rho or lam, mu, rho."""
+
+    E: float | None = num(None, doc="Young's modulus (Pa)")
+    nu: float | None = num(None, doc="Poisson ratio")
+    rho: float = num(REQUIRED, doc="density (kg/m^3)")
+    lam: float | None = num(None, doc="first Lame constant (Pa)")
+    mu: float | None = num(None, doc="shear modulus (Pa)")
+    plane: str = choice("strain", "strain", "stress")
+    regions: tuple[MaterialRegion, ...] = tables(MaterialRegion)
+
+
+BOUNDARY_SIDES = ("left", "right", "bottom", "top", "bore", "outer")
+BOUNDARY_KIND_NAMES = ("free", "traction", "pressure", "velocity", "absorbing", "symmetry",
+                       "exact")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Boundary:
+    """``[[boundary]]``: a whole side or an interval of a side, and its kind."""
+
+    side: str = choice(REQUIRED, *BOUNDARY_SIDES, doc="rectangle: left|right|bottom|top; "
+                       "wellbore: bore|outer")
+    interval: Vec2 | None = vec(None, 2, "[a, b]", doc="along the side (rectangles)")
+    kind: str = choice(REQUIRED, *BOUNDARY_KIND_NAMES)
+    value: Vec2 = vec((0.0, 0.0), 2, "[x, y]", doc="traction (Pa) or velocity (m/s)")
+    far_stress: tuple[float, float, float] = vec((0.0, 0.0, 0.0), 3, "[sxx, syy, sxy] (Pa)",
+                                                 doc="absorbing: the in-situ stress outside")
+    pressure: float = num(0.0, doc="Pa, positive pushes inward")
+    time: TimeFunction = table(TimeFunction)
+    pressure_time: PressureTime = table(PressureTime)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Source:
+    """``[[source]]``: a point force or an explosive (isotropic moment), spread by a Gaussian."""
+
+    kind: str = choice(REQUIRED, "point-force", "explosive")
+    x: Vec2 = vec(REQUIRED, 2, "[x, y]")
+    radius: float = num(REQUIRED, gt=0, allowed="> 0 (m)", doc="Gaussian radius")
+    force: Vec2 = vec((0.0, 0.0), 2, "[fx, fy]", doc="N/m")
+    moment: float = num(0.0, doc="isotropic moment M0 (N)")
+    time: TimeFunction = table(TimeFunction)
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialRegion:
+    """``[[initial.regions]]``: a box with its own uniform state."""
+
+    box: tuple[float, float, float, float] = vec(REQUIRED, 4, "[x0, y0, x1, y1]")
+    v: Vec2 = vec((0.0, 0.0), 2, "[vx, vy]")
+    sigma: tuple[float, float, float] = vec((0.0, 0.0, 0.0), 3, "[sxx, syy, sxy]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Initial:
+    """``[initial]``: rest, a uniform state (with regions), or a plane wave."""
+
+    kind: str = choice("rest", "rest", "uniform", "plane-wave")
+    v: Vec2 = vec((0.0, 0.0), 2, "[vx, vy]")
+    sigma: tuple[float, float, float] = vec((0.0, 0.0, 0.0), 3, "[sxx, syy, sxy]")
+    wave: str = choice("P", "P", "S")
+    angle: float = num(0.0, doc="direction of travel (deg)")
+    amplitude: float = num(1.0, doc="particle velocity (m/s)")
+    profile: str = choice("sine", "sine", "gaussian")
+    wavelength: float = num(1.0, gt=0, allowed="> 0 (m)")
+    width: float = num(0.1, gt=0, allowed="> 0 (m)")
+    x0: Vec2 = vec((0.0, 0.0), 2, "[x, y]", doc="a point on the initial front or centre")
+    regions: tuple[InitialRegion, ...] = tables(InitialRegion)
+
+
+METHOD_NAMES = ("dg-rk", "dg-slab", "cg-newmark", "asdg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Numerics:
+    """``[numerics]``: the method and its parameters."""
+
+    degree: int = integer(2, ge=1, le=4, allowed="an integer 1..4")
+    rk_order: int = integer(4, ge=3, le=4, allowed="3 or 4")
+    cfl: float = num(0.5, gt=0, le=1000, allowed="0 < cfl (fraction of the explicit limit; <= "
+                     "1 for dg-rk)")
+    dt: float = num(0.0, ge=0, allowed=">= 0 (s; 0 = from cfl)")
+    kernel: str = choice("c", "c", "numpy", "ufl", doc="compiled kernels, their NumPy "
+                         "reference, or every term assembled by DOLFINx")
+    method: str = choice("dg-rk", *METHOD_NAMES)
+    q: int = integer(1, ge=0, le=3, allowed="an integer 0..3", doc="dg-slab time degree")
+    solver: str = choice("direct", "direct", "iterative", doc="dg-slab")
+    time_scheme: str = choice("newmark", "newmark", "generalized-alpha", doc="cg-newmark")
+    rho_inf: float = num(0.8, ge=0, le=1, allowed="0 <= rho_inf <= 1", doc="generalized-alpha")
+    mass: str = choice("consistent", "consistent", "lumped", doc="cg-newmark")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Interface:
+    """``[[interface]]``: a pre-existing interface with its contact/damage model."""
+
+    name: str = text("")
+    segment: tuple[float, float, float, float] | None = vec(None, 4, "[x0, y0, x1, y1]")
+    polyline: tuple[Vec2, ...] | None = points(None)
+    D: float = num(0.0, ge=0, le=1, allowed="0 <= D <= 1", doc="initial damage")
+    eta: float = num(1.0, ge=0, le=1, allowed="0 <= eta <= 1", doc="initial contact fraction")
+    k: float = num(0.3, ge=0, le=10, allowed="0 <= k <= 10", doc="friction coefficient")
+    model: str = text("mc", doc="effective stress: l2 | mc | mc-cutoff | a registered name")
+    strength: float = num(1.0e6, gt=0, allowed="> 0 (Pa)", doc="s_bar")
+    c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1", doc="s_lo / s_bar")
+    tau: float = num(1.0e-6, gt=0, allowed="> 0 (s)", doc="damage relaxation time")
+    a: float = num(10.0, gt=0, allowed="> 0", doc="damage rate shape")
+    beta: float = num(0.0, ge=0, allowed=">= 0 (0: 1/k, matched to MC)", doc="l2")
+    t_cut: float = num(0.0, ge=0, allowed=">= 0 (Pa; 0: strength / k)", doc="mc-cutoff")
+    t_contact: float = num(0.0, ge=0, allowed=">= 0 (s)", doc="contact relaxation time")
+    pressure: float = num(0.0, doc="crack-face pressure on the separated part (Pa)")
+    time: TimeFunction = table(TimeFunction)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Nucleation:
+    """``[nucleation]``: Weibull strengths, the nucleation test and crack growth."""
+
+    enabled: bool = flag(False)
+    every: int = integer(10, ge=1, allowed=">= 1 steps", doc="steps between checks")
+    m: float = num(4.0, gt=0, allowed="> 0", doc="Weibull modulus")
+    s0: float = num(4.0e6, gt=0, allowed="> 0 (Pa)")
+    s_min: float = num(1.1e6, ge=0, allowed=">= 0 (Pa)")
+    A0: float = num(0.1, gt=0, allowed="> 0 (m^2)")
+    seed: int = integer(0, ge=0, allowed=">= 0")
+    model: str = text("mc", doc="effective stress of the test and of the cracks")
+    k: float = num(0.3, ge=0, le=10, allowed="0 <= k <= 10")
+    c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1")
+    tau: float = num(1.0e-6, gt=0, allowed="> 0 (s)")
+    a: float = num(10.0, gt=0, allowed="> 0")
+    min_angle: float = num(15.0, gt=0, lt=60, allowed="0 < min_angle < 60 (deg)",
+                           doc="mesh-quality floor of the edge alignment")
+    max_per_check: int = integer(5, ge=1, allowed=">= 1")
+    max_speed: float = num(0.0, ge=0, allowed=">= 0 (m/s; 0: the Rayleigh speed)")
+    angle_from: str = choice("vertical", "vertical", "horizontal", "radial",
+                             doc="reference of the reported crack angles")
+    center: Vec2 | None = vec(None, 2, "[x, y]", doc="centre of the radial reference")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Probe:
+    """``[[probes]]``: a receiver."""
+
+    name: str = text(REQUIRED, identifier=True)
+    x: Vec2 = vec(REQUIRED, 2, "[x, y]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Output:
+    """``[output]``."""
+
+    fields: bool = flag(True, doc="velocity and stress for ParaView")
+    every: int = integer(0, ge=0, allowed=">= 0 steps", doc="steps between field outputs "
+                         "(0: the end only)")
+    png: bool = flag(True)
+    probe_every: int = integer(1, ge=1, allowed=">= 1 steps")
+    checkpoint_every: int = integer(0, ge=0, allowed=">= 0 steps (0: off)")
+    checkpoint_seconds: float = num(0.0, ge=0, allowed=">= 0 s of wall time (0: off)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scene:
+    """A validated scene: every section with every default filled in.
+
+    Build one with :func:`~fenics_rockfrac.scene.validate` (a dict as read from TOML) or
+    :func:`~fenics_rockfrac.scene.load_scene` (a built-in name or a file); derive variants with
+    :meth:`replace`, which validates again.
+    """
+
+    scene: SceneInfo = table(SceneInfo)
+    geometry: Geometry = table(Geometry)
+    material: MaterialSpec = table(MaterialSpec)
+    boundary: tuple[Boundary, ...] = tables(Boundary)
+    source: tuple[Source, ...] = tables(Source)
+    initial: Initial = table(Initial)
+    numerics: Numerics = table(Numerics)
+    interface: tuple[Interface, ...] = tables(Interface)
+    nucleation: Nucleation = table(Nucleation)
+    probes: tuple[Probe, ...] = tables(Probe)
+    output: Output = table(Output)
+
+    @property
+    def name(self) -> str:
+        """The scene's name."""
+        return self.scene.name
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dicts and lists (absent keys left out), as TOML or JSON would hold it."""
+        return _plain(self)
+
+    def replace(self, changes: dict[str, Any]) -> Scene:
+        """A validated copy with dotted keys changed, e.g. ``{"nucleation.model": "l2"}``.
+
+        List entries are addressed by index (``"boundary.0.kind"``); a whole section or list
+        may be given as a value (``{"interface": [...]}``).
+        """
+        from fenics_rockfrac.scene.toml import apply_set
+        from fenics_rockfrac.scene.validate import validate
+
+        data = self.to_dict()
+        for key, value in changes.items():
+            apply_set(data, key.split("."), _plain(value))
+        return validate(data)
+
+
+def _plain(obj: Any) -> Any:
+    """Dataclasses and tuples as dicts and lists (None fields dropped)."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if getattr(obj, f.name) is not None}
+    if isinstance(obj, tuple | list):
+        return [_plain(x) for x in obj]
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    return obj

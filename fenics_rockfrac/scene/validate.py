@@ -1,0 +1,293 @@
+"""Validation: TOML tables into the dataclasses of :mod:`~fenics_rockfrac.scene.schema`.
+
+Every key is read by its field's declaration (type, bounds, choices); then the checks that
+involve several keys run (sides of the geometry, intervals along a side, interfaces inside the
+domain, the material's moduli, time tables), and last the method registry refuses every
+combination the chosen method does not support. The first problem found raises
+:class:`~fenics_rockfrac.errors.SceneError` with one line naming the key, the value and what
+is allowed; nothing is built before that.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from collections.abc import Mapping
+from typing import Any
+
+from fenics_rockfrac.errors import SceneError
+from fenics_rockfrac.scene.schema import Scene
+
+__all__ = ["printable", "read_table", "validate"]
+
+IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]*\Z")
+TYPENAMES = {"num": "a number", "int": "an integer", "bool": "true/false", "str": "a string",
+             "choice": "a string", "vec": "a list", "numbers": "a list", "points": "a list"}
+
+
+def printable(k: Any) -> str:
+    """A key as typed, or its repr when it holds characters that would break the line."""
+    k = str(k)
+    return k if k.isprintable() else repr(k)
+
+
+def _isnum(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _bounds_ok(x: float, meta: Mapping[str, Any]) -> bool:
+    return not ((meta.get("gt") is not None and not x > meta["gt"])
+                or (meta.get("ge") is not None and not x >= meta["ge"])
+                or (meta.get("lt") is not None and not x < meta["lt"])
+                or (meta.get("le") is not None and not x <= meta["le"]))
+
+
+def _read_scalar(key: str, value: Any, meta: Mapping[str, Any]) -> Any:
+    kind = meta["kind"]
+    ok = {"num": _isnum, "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+          "bool": lambda v: isinstance(v, bool),
+          "str": lambda v: isinstance(v, str), "choice": lambda v: isinstance(v, str)}[kind]
+    if not ok(value):
+        raise SceneError(f"{key} = {value!r}: expected {TYPENAMES[kind]}")
+    if kind == "choice" and value not in meta["choices"]:
+        raise SceneError(f"{key} = {value!r}: allowed one of "
+                         + ", ".join(repr(c) for c in meta["choices"]))
+    if kind in ("num", "int") and not _bounds_ok(value, meta):
+        raise SceneError(f"{key} = {value!r}: allowed {meta.get('allowed') or 'see the docs'}")
+    if kind == "str" and meta.get("identifier") and not IDENTIFIER.match(value):
+        raise SceneError(f"{key} = {value!r}: allowed an identifier (letters, digits, '_', '-',"
+                         " '.', starting with a letter)")
+    return float(value) if kind == "num" else value
+
+
+def _read_list(key: str, value: Any, meta: Mapping[str, Any]) -> tuple[Any, ...]:
+    kind = meta["kind"]
+    if not isinstance(value, list | tuple):
+        raise SceneError(f"{key} = {value!r}: expected a list")
+    if kind == "vec":
+        if len(value) != meta["n"] or not all(_isnum(c) for c in value):
+            raise SceneError(f"{key} = {list(value)!r}: expected {meta['allowed']}")
+        return tuple(float(c) for c in value)
+    if kind == "numbers":
+        if not all(_isnum(c) for c in value):
+            raise SceneError(f"{key} = {list(value)!r}: expected a list of numbers")
+        return tuple(float(c) for c in value)
+    if not all(isinstance(p, list | tuple) and len(p) == 2 and all(_isnum(c) for c in p)
+               for p in value):
+        raise SceneError(f"{key} = {list(value)!r}: expected {meta['allowed']}")
+    return tuple((float(p[0]), float(p[1])) for p in value)
+
+
+def read_table(prefix: str, data: Any, cls: type) -> Any:
+    """One table (a Mapping) read into dataclass ``cls``; defaults filled in."""
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{prefix} = {data!r}: expected a table")
+    fields = dataclasses.fields(cls)
+    names = [f.name for f in fields]
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        raise SceneError(f"unknown key {prefix + '.' if prefix else ''}{printable(unknown[0])}; "
+                         f"allowed: {', '.join(names)}")
+    out: dict[str, Any] = {}
+    for f in fields:
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        meta = f.metadata
+        kind = meta["kind"]
+        if kind == "table":
+            out[f.name] = read_table(key, data.get(f.name, {}), meta["cls"])
+        elif kind == "tables":
+            items = data.get(f.name, [])
+            if not isinstance(items, list | tuple):
+                raise SceneError(f"{key}: expected a list of tables ([[{key}]])")
+            out[f.name] = tuple(read_table(f"{key}[{i}]", it, meta["cls"])
+                                for i, it in enumerate(items))
+        elif data.get(f.name) is not None:  # None: absent (validation is idempotent)
+            v = data[f.name]
+            out[f.name] = (_read_list(key, v, meta) if kind in ("vec", "numbers", "points")
+                           else _read_scalar(key, v, meta))
+        elif f.default is dataclasses.MISSING:
+            allowed = meta.get("allowed", "")
+            raise SceneError(f"missing key {key} ({TYPENAMES[kind]}"
+                             + (f", {allowed}" if allowed else "") + ")")
+    return cls(**out)
+
+
+def validate(data: Mapping[str, Any] | Scene) -> Scene:
+    """Validate a raw scene (nested dicts as read from TOML) and fill in defaults.
+
+    Raises:
+        SceneError: naming the first offending key.
+    """
+    if isinstance(data, Scene):
+        data = data.to_dict()
+    sc: Scene = read_table("", data, Scene)
+    box = _domain_box(sc)
+    _check_geometry(sc, box)
+    _check_material(sc)
+    _check_boundaries(sc, box)
+    for i, s in enumerate(sc.source):
+        _check_time(f"source[{i}].time", s.time)
+    _check_interfaces(sc, box)
+    _check_nucleation(sc)
+    _check_initial(sc)
+    _check_probes(sc)
+    from fenics_rockfrac.methods.registry import refuse_unsupported
+
+    refuse_unsupported(sc)
+    return sc
+
+
+def _domain_box(sc: Scene) -> tuple[float, float, float, float]:
+    """(x0, y0, W, H) of the domain's bounding box (a wellbore without outer radius: huge)."""
+    g = sc.geometry
+    x0, y0 = g.origin
+    if g.kind == "wellbore":
+        R = g.outer_radius
+        if R and R <= g.radius:
+            raise SceneError(f"geometry.outer_radius = {R}: must exceed geometry.radius = "
+                             f"{g.radius} (or 0: from t_end)")
+        R = R or 1e300  # validated in full once the wave speed is known
+        return x0 - R, y0 - R, 2 * R, 2 * R
+    return x0, y0, g.width, g.height
+
+
+def _check_geometry(sc: Scene, box: tuple[float, float, float, float]) -> None:
+    g = sc.geometry
+    x0, y0, W, H = box
+    for name, lo, hi in (("splits_x", x0, x0 + W), ("splits_y", y0, y0 + H)):
+        for c in getattr(g, name):
+            if not lo < c < hi:
+                raise SceneError(f"geometry.{name} entry {c!r}: must lie strictly inside "
+                                 f"({lo}, {hi})")
+    if g.kind == "rectangle" and g.h > max(W, H):
+        raise SceneError(f"geometry.h = {g.h}: must not exceed the domain size {max(W, H)}")
+
+
+def _check_box(key: str, b: tuple[float, ...]) -> None:
+    if not (b[0] < b[2] and b[1] < b[3]):
+        raise SceneError(f"{key}.box = {list(b)!r}: expected [x0, y0, x1, y1], x0<x1, y0<y1")
+
+
+def _material_check(key: str, m: Any) -> None:
+    from fenics_rockfrac.material import MaterialError, material_from_spec
+
+    young = m.E is not None or m.nu is not None
+    lame = m.lam is not None or m.mu is not None
+    if young == lame:
+        raise SceneError(f"{key}: give either E and nu, or lam and mu (with rho)")
+    if young and (m.E is None or m.nu is None):
+        raise SceneError(f"{key}: E and nu must both be given")
+    if lame and (m.lam is None or m.mu is None):
+        raise SceneError(f"{key}: lam and mu must both be given")
+    try:
+        material_from_spec(m)
+    except MaterialError as e:
+        raise SceneError(str(e).replace("material", key, 1)) from None
+
+
+def _check_material(sc: Scene) -> None:
+    _material_check("material", sc.material)
+    for i, r in enumerate(sc.material.regions):
+        key = f"material.regions[{i}]"
+        _check_box(key, r.box)
+        _material_check(key, r)
+
+
+def _check_time(key: str, t: Any) -> None:
+    if t.kind == "ricker" and t.f0 <= 0:
+        raise SceneError(f"{key}.f0 = {t.f0}: a ricker time function needs f0 > 0 (Hz)")
+    if t.kind == "table":
+        tt, vv = t.t, t.value
+        if not (tt is not None and vv is not None and len(tt) == len(vv) >= 2):
+            raise SceneError(f"{key}: a table needs lists t and value of equal length >= 2")
+        if any(b <= a for a, b in zip(tt, tt[1:], strict=False)):
+            raise SceneError(f"{key}.t: times must increase strictly")
+
+
+def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None:
+    g = sc.geometry
+    x0, y0, W, H = box
+    sides = ("bore", "outer") if g.kind == "wellbore" else ("left", "right", "bottom", "top")
+    side_len = {"left": H, "right": H, "bottom": W, "top": W}
+    side_lo = {"left": y0, "right": y0, "bottom": x0, "top": x0}
+    for i, b in enumerate(sc.boundary):
+        key = f"boundary[{i}]"
+        if b.side not in sides:
+            raise SceneError(f"{key}.side = {b.side!r}: a {g.kind} has sides "
+                             + ", ".join(sides))
+        _check_time(key + ".time", b.time)
+        if b.pressure_time.kind != "same":
+            _check_time(key + ".pressure_time", b.pressure_time)
+        iv = b.interval
+        if iv is not None:
+            if g.kind == "wellbore":
+                raise SceneError(f"{key}.interval: not available on a wellbore's sides")
+            lo, L = side_lo[b.side], side_len[b.side]
+            if not lo <= iv[0] < iv[1] <= lo + L:
+                raise SceneError(f"{key}.interval = {list(iv)!r}: expected [a, b] with "
+                                 f"{lo} <= a < b <= {lo + L} along side {b.side}")
+        if b.kind == "exact" and sc.initial.kind != "plane-wave":
+            raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
+                             f" (got {sc.initial.kind!r})")
+
+
+def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
+    from fenics_rockfrac.interface.strength import effective_stress_names, find_effective_stress
+
+    if find_effective_stress(model) is None:
+        raise SceneError(f"{key}.model = {model!r}: allowed one of "
+                         + ", ".join(repr(m) for m in effective_stress_names()))
+    if model == "l2" and k == 0 and beta == 0:
+        raise SceneError(f"{key}: model 'l2' with k = 0 needs beta > 0")
+
+
+def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None:
+    x0, y0, W, H = box
+    for i, itf in enumerate(sc.interface):
+        key = f"interface[{i}]"
+        if (itf.segment is None) == (itf.polyline is None):
+            raise SceneError(f"{key}: give either segment = [x0, y0, x1, y1] or polyline = "
+                             "[[x, y], ...]")
+        if itf.segment is not None:
+            pts = [itf.segment[:2], itf.segment[2:]]
+            what = f"{key}.segment = {list(itf.segment)!r}"
+        else:
+            pts = list(itf.polyline or ())
+            if len(pts) < 2:
+                raise SceneError(f"{key}.polyline = {[list(p) for p in pts]!r}: expected >= 2 "
+                                 "points [x, y]")
+            what = f"{key}.polyline = {[list(p) for p in pts]!r}"
+        eps = 1e-12
+        inside = all(x0 - eps <= p[0] <= x0 + W + eps and y0 - eps <= p[1] <= y0 + H + eps
+                     for p in pts)
+        lengths = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:],
+                                                                            strict=False)]
+        if not inside or min(lengths) <= 0:
+            raise SceneError(f"{what}: pieces of positive length inside the domain, please")
+        _check_model(key, itf.model, itf.k, itf.beta)
+        _check_time(key + ".time", itf.time)
+
+
+def _check_nucleation(sc: Scene) -> None:
+    n = sc.nucleation
+    if n.enabled:
+        _check_model("nucleation", n.model, n.k)
+
+
+def _check_initial(sc: Scene) -> None:
+    ini = sc.initial
+    for i, r in enumerate(ini.regions):
+        key = f"initial.regions[{i}]"
+        if ini.kind != "uniform":
+            raise SceneError(f"{key}: regions need initial.kind = 'uniform'")
+        _check_box(key, r.box)
+
+
+def _check_probes(sc: Scene) -> None:
+    seen: set[str] = set()
+    for i, p in enumerate(sc.probes):
+        if p.name in seen:
+            raise SceneError(f"probes[{i}].name = {p.name!r}: a probe of that name exists "
+                             "already; names are unique")
+        seen.add(p.name)
