@@ -13,12 +13,14 @@ demo: env
 	$(VENV)/bin/rockfrac run compression-rectangle --out out/compression-rectangle --overwrite
 
 test: env
-	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks
+	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks _fenics_rockfrac_mpi_first.py
+	$(VENV)/bin/mypy
 	MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 \
 	$(PY) -m pytest -n $(JOBS) --durations=15 tests
 
 lint: env
-	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks
+	$(VENV)/bin/ruff check fenics_rockfrac forms meshes demos tests benchmarks _fenics_rockfrac_mpi_first.py
+	$(VENV)/bin/mypy
 
 bench: env
 	$(PY) benchmarks/throughput.py

@@ -19,6 +19,7 @@ from dolfinx import fem, la
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
+from fenics_rockfrac.compat import assemble_into
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.exact import plane_wave
 from fenics_rockfrac.kernels.mass import ReferenceMass
@@ -123,7 +124,7 @@ class DGSpace:
         if form.empty():  # a zero state: UFL drops every term
             return b.array.copy()
         rhs = fem.form(form)
-        fem.assemble_vector(b.array, rhs)
+        assemble_into(b.array, rhs)
         b.scatter_reverse(la.InsertMode.add)
         y = self.new_vector()
         self.mass.solve(b.array, y)

@@ -167,7 +167,9 @@ class ExactError:
         """The relative error at time t (the views hold the state at t)."""
         import math
 
-        self.t.value = t
+        from fenics_rockfrac.compat import set_constant
+
+        set_constant(self.t, t)
         e, r = (self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
                 for f in self.forms[norm])
         return math.sqrt(e / r)

@@ -33,6 +33,7 @@ from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
+from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain, facet_lengths
 from fenics_rockfrac.interface.modes import mode_weights
 from fenics_rockfrac.interface.points import DamageLaw, advance_points
@@ -207,7 +208,7 @@ class InterfaceSet:
     def _point_values(self, form: fem.Form, divide: bool = True) -> np.ndarray:
         b = self._vec
         b.array[:] = 0.0
-        fem.assemble_vector(b.array, form)
+        assemble_into(b.array, form)
         b.scatter_reverse(la.InsertMode.add)
         b.scatter_forward()
         if not divide:
@@ -277,7 +278,7 @@ class InterfaceSet:
 
     def point_coordinates(self) -> np.ndarray:
         """Coordinates (n_local_dofs, 2) of the quadrature points of the facet fields."""
-        pts, _ = basix.make_quadrature(basix.CellType.interval, self.qdeg)
+        pts, _ = quadrature(basix.CellType.interval, self.qdeg)
         s = pts[:, 0]
         g = self.gamma.geometry.dofmaps[0]
         x = self.gamma.geometry.x[:, :2]

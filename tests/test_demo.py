@@ -13,6 +13,7 @@ OUTPUTS = {
     "demo_bar_impact": "out/demo_bar_impact/interface.png",
     "demo_strength_curves": "out/demo_strength_curves/fig5.png",
     "demo_custom_effective_stress": None,
+    "demo_custom_terms": "out/demo_custom_terms/budget.png",
     "demo_compression_rectangle": "out/demo_compression_rectangle/fig7.png",
     "demo_wellbore_blast": "out/demo_wellbore_blast/l2_vs_mc.png",
 }

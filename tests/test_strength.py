@@ -105,3 +105,38 @@ def test_strength_command(tmp_path):
     assert (tmp_path / "fig5.png").stat().st_size > 5000
     bad = rockfrac("strength", "--k", "1.5", "--out", str(tmp_path))
     assert bad.returncode == 2 and "--k = 1.5: allowed 0 <= k <= 1" in bad.stderr
+
+
+def _reference_critical_plane(sigma, f, params):
+    """The search the package had before: a 721-point grid refined by a bounded scalar
+    minimisation (scipy), kept here as an independent reference."""
+    from scipy.optimize import minimize_scalar
+
+    def seff(th):
+        s1, tau = traction_on_plane(sigma, th)
+        return float(f(s1, tau, **params))
+
+    grid = np.linspace(0.0, np.pi, 721, endpoint=False)
+    s1, tau = traction_on_plane(sigma, grid)
+    i = int(np.argmax(np.asarray(f(s1, tau, **params), dtype=float)))
+    h = grid[1] - grid[0]
+    res = minimize_scalar(lambda th: -seff(th), bounds=(grid[i] - h, grid[i] + h),
+                          method="bounded", options={"xatol": 1e-10})
+    return float(res.x) % np.pi, -float(res.fun)
+
+
+@pytest.mark.parametrize("model", ["l2", "mc", "mc-cutoff"])
+def test_vectorised_critical_planes_equal_the_scalar_search(model):
+    from fenics_rockfrac.interface.strength import critical_planes, effective_stress
+
+    rng = np.random.default_rng(3)
+    S = rng.normal(size=(40, 3))
+    params = model_parameters(model, 0.3)
+    th, smax, _ = critical_planes(S[:, 0], S[:, 1], S[:, 2], model, params)
+    f = effective_stress(model)
+    for i, (sxx, syy, sxy) in enumerate(S):
+        sigma = np.array([[sxx, sxy], [sxy, syy]])
+        _, ref = _reference_critical_plane(sigma, f, params)
+        assert smax[i] == pytest.approx(ref, rel=1e-9, abs=1e-12)
+        s1, tau = traction_on_plane(sigma, th[i])  # the plane found carries that maximum
+        assert float(f(s1, tau, **params)) == pytest.approx(ref, rel=1e-9, abs=1e-12)

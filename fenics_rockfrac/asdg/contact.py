@@ -32,6 +32,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
 from fenics_rockfrac.interface.points import advance_points
 from fenics_rockfrac.interface.riemann import bonded, separation, slip
@@ -58,7 +59,7 @@ class InterfaceTents:
         self.iface_edge = np.full((self.nc, 3), -1, dtype=np.int64)
         self.iface_edge[rows[:, 0], rows[:, 1]] = inv.ravel()
         self.edge_verts = verts
-        s, _ = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        s, _ = quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.edge_s = s[:, 0]
         ne, nq = verts.shape[0], self.edge_s.size
         self.gap = np.zeros((ne, nq))
@@ -71,7 +72,7 @@ class InterfaceTents:
         self.edge_par = par
         self.D = np.repeat(par["D"][:, None], nq, axis=1)
         self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
-        th, wt = basix.make_quadrature(basix.CellType.interval, 2 * self.p + 1)
+        th, wt = quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.time_rule = (th[:, 0], wt)
 
     def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,

@@ -18,6 +18,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.interface import riemann
 
 __all__ = ["BoundaryPower", "load_values"]
@@ -54,11 +55,13 @@ def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
 class BoundaryPower:
     """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: work and radiated energy."""
 
+    exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
+
     def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gauss points (reference triangle), weights and the tet basis at them, facet f."""
         key = ("rule", f)
         if key not in self._cache:
-            xi, w = basix.make_quadrature(basix.CellType.triangle, 2 * self.p + 2)
+            xi, w = quadrature(basix.CellType.triangle, 2 * self.p + 2)
             V = _REF[list(_FACET_VERTS[f])]
             X = V[0] + xi[:, :1] * (V[1] - V[0]) + xi[:, 1:] * (V[2] - V[0])
             self._cache[key] = (xi, w, tabulate_reference("tetrahedron", self.p, X))

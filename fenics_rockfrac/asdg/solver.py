@@ -79,7 +79,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
         self.nn, self.nd = self.kern.nn, self.kern.nd
         rho, lam, mu = domain.cell_material
         self.material = np.column_stack([rho, lam, mu])[: self.nc]
-        self.exterior = exterior
+        self.exterior: Exterior | None = exterior
         self.laws = [law_of(s) for s in sc.interface]
         self.evolving = [s.D < 1.0 for s in sc.interface]
         geo = domain.interfaces

@@ -20,6 +20,8 @@ from typing import Any
 import basix
 import numpy as np
 
+from fenics_rockfrac.compat import quadrature
+
 __all__ = ["align_edge", "clip", "facet_nodes", "min_angles", "move_vertex", "polygon_area",
            "polygon_quadrature"]
 
@@ -36,7 +38,7 @@ def _ccw(T: np.ndarray) -> np.ndarray:
 
 def clip(subject: np.ndarray, clipper: np.ndarray) -> np.ndarray:
     """Intersection of a convex polygon with a convex polygon (Sutherland-Hodgman)."""
-    out = _ccw(np.asarray(subject, dtype=float))
+    out: Any = _ccw(np.asarray(subject, dtype=float))
     C = _ccw(np.asarray(clipper, dtype=float))
     for k in range(len(C)):
         a, b = C[k], C[(k + 1) % len(C)]
@@ -65,7 +67,7 @@ def polygon_quadrature(P: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarr
     """Points and weights exact to ``degree`` on a convex polygon (fan triangulation)."""
     if len(P) < 3:
         return np.zeros((0, 2)), np.zeros(0)
-    pts, wts = basix.make_quadrature(basix.CellType.triangle, degree)
+    pts, wts = quadrature(basix.CellType.triangle, degree)
     X, W = [], []
     for k in range(1, len(P) - 1):
         a, b, c = P[0], P[k], P[k + 1]

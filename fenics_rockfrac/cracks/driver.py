@@ -47,7 +47,8 @@ class CrackDriver:
 
     def __init__(self, method: Any) -> None:
         self.scene = method.domain.scene  # the run's scene: its own interfaces come first
-        self.nuc = make_nucleation(method.space)  # strengths from the unmodified mesh
+        # strengths from the unmodified mesh; serial, or through rank 0's copy (same surface)
+        self.nuc: Any = make_nucleation(method.space)
 
     @property
     def events(self) -> list[dict[str, Any]]:

@@ -163,7 +163,7 @@ def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: s
     segs = _segments(table)
     fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
     im = ax.tripcolor(tri, energy, shading="gouraud", cmap="jet")
-    ax.add_collection(LineCollection(segs, colors="k", linewidths=1.0))
+    ax.add_collection(LineCollection(list(segs), colors="k", linewidths=1.0))
     fig.colorbar(im, ax=ax, label="strain energy density (J/m^3)", shrink=0.8)
     ax.set_aspect("equal")
     ax.set_title(f"{title}\nstrain energy density", fontsize=9)
@@ -172,7 +172,7 @@ def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: s
     out.append(outdir / "strain_energy.png")
     ang = segment_angles(table["x0"], table["y0"], table["x1"], table["y1"], reference, center)
     fig, ax = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
-    ax.hist(ang, bins=np.arange(-90, 91, 5), weights=table["length"], color="0.45")
+    ax.hist(ang, bins=list(range(-90, 91, 5)), weights=table["length"], color="0.45")
     if predicted_deg is not None:
         for s in (-1, 1):
             ax.axvline(s * predicted_deg, color="r", ls="--", lw=1.2)
@@ -213,7 +213,7 @@ def draw_network(ax: Any, tri: Any, table: dict[str, np.ndarray], key: str = "D"
 
     ax.triplot(tri, color="0.82", lw=0.25)
     vals = table[key] if table["length"].size else np.zeros(0)
-    lc = LineCollection(_segments(table), array=vals, cmap="plasma", linewidths=1.6)
+    lc = LineCollection(list(_segments(table)), array=vals, cmap="plasma", linewidths=1.6)
     lc.set_clim(0.0, 1.0)
     ax.add_collection(lc)
     ax.set_aspect("equal")

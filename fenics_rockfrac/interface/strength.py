@@ -210,7 +210,9 @@ def fracture_angle(model: str, k: float) -> float:
     """
     if model == "l2":
         return math.pi / 4
-    return math.pi / 4 - 0.5 * math.atan(k)
+    if model in ("mc", "mc-cutoff"):
+        return math.pi / 4 - 0.5 * math.atan(k)
+    raise ValueError(f"no closed-form fracture angle for model {model!r}")
 
 
 def model_parameters(model: str | Callable[..., Any], k: float, strength: float | None = None,

@@ -11,6 +11,8 @@ import basix
 import basix.ufl
 import numpy as np
 
+from fenics_rockfrac.compat import quadrature
+
 __all__ = ["FACET_VERTICES", "ReferenceOperators"]
 
 # basix reference triangle: facet i is opposite vertex i
@@ -34,13 +36,13 @@ class ReferenceOperators:
         el = basix.ufl.element("DG", "triangle", degree).basix_element
         self.element = el
         self.degree = degree
-        pts, wts = basix.make_quadrature(basix.CellType.triangle, 2 * degree)
+        pts, wts = quadrature(basix.CellType.triangle, 2 * degree)
         tab = el.tabulate(1, pts)
         phi = tab[0, :, :, 0]
         self.nb = phi.shape[1]
         self.M = phi.T @ (wts[:, None] * phi)
         self.D = np.array([phi.T @ (wts[:, None] * tab[1 + r, :, :, 0]) for r in range(2)])
-        s, qw = basix.make_quadrature(basix.CellType.interval, 2 * degree + 1)
+        s, qw = quadrature(basix.CellType.interval, 2 * degree + 1)
         s = s[:, 0]
         self.qw = qw
         self.nq = s.size

@@ -135,10 +135,12 @@ class DGStateMethod(Method):
 
     space: DGSpace
     y: np.ndarray
+    _views: StateViews | None = None
+    _views_space: DGSpace | None = None
 
     def views(self) -> StateViews:
         """The state views, updated."""
-        if getattr(self, "_views", None) is None or self._views_space is not self.space:
+        if self._views is None or self._views_space is not self.space:
             from fenics_rockfrac.diagnostics import StateViews
 
             self._views = StateViews(self.space.W)

@@ -35,6 +35,7 @@ from dolfinx.fem import petsc as fpetsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenics_rockfrac import compat
 from fenics_rockfrac.dgspace import plane_wave_state
 from fenics_rockfrac.diagnostics import StateViews
 from fenics_rockfrac.domain import Domain
@@ -106,8 +107,8 @@ class CGNewmark(Method):
             self.M = self._lump(self.M)
         self.K = fpetsc.assemble_matrix(fem.form(CG.stiffness_form(u, w, mat.lam, mat.mu, dx)))
         self.K.assemble()
-        damp = []
-        loads = []
+        damp: list[Any] = []
+        loads: list[Any] = []
         # (bc, function, expression, energy kind of its reaction)
         self.dirichlet: list[tuple[Any, Any, Any, Any]] = []
         hi = {"quadrature_degree": 2 * self.degree + 4}
@@ -121,9 +122,9 @@ class CGNewmark(Method):
             self.terms.append(f"cg:source:{src.kind}[{i}]")
         self.C = None
         if damp:
-            self.C = fpetsc.assemble_matrix(fem.form(sum(damp)))
+            self.C = fpetsc.assemble_matrix(fem.form(_total(damp)))
             self.C.assemble()
-        self.load_form = fem.form(sum(loads)) if loads else None
+        self.load_form = fem.form(_total(loads)) if loads else None
         self.bcs = [d[0] for d in self.dirichlet]
         self.u, self.v, self.a = fem.Function(V), fem.Function(V), fem.Function(V)
         # dofs whose reaction does work (velocity parts) or radiates (exact parts)
@@ -221,7 +222,7 @@ class CGNewmark(Method):
             dofs, nown = bc.dof_indices()
             A.zeroRowsLocal(dofs[:nown].astype(np.int32), 1.0)
         self.A = A
-        ksp = PETSc.KSP().create(self.comm)
+        ksp = compat.ksp(self.comm)
         ksp.setOperators(A)
         ksp.setType("preonly")
         ksp.getPC().setType("lu")
@@ -240,19 +241,19 @@ class CGNewmark(Method):
                 return vec
         _, vec = self._Fc.pop(0)
         for g, gc in self._sources:
-            gc.value = g(t)
-        self.t.value = t
+            compat.set_constant(gc, g(t))
+        compat.set_constant(self.t, t)
         vec.set(0.0)
         if self.load_form is not None:
-            fpetsc.assemble_vector(vec, self.load_form)
-            vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            fpetsc.assemble_vector(vec, self.load_form)  # type: ignore[call-overload, arg-type, unused-ignore]
+            vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type, unused-ignore]
         self._Fc.append((t, vec))
         return vec
 
     def _update_dirichlet(self, t: float) -> None:
-        self.t.value = t
+        compat.set_constant(self.t, t)
         for G, Gc in self._integrals_G:
-            Gc.value = G(t)
+            compat.set_constant(Gc, G(t))
         for _, ud, e, _ in self.dirichlet:
             if ud is not None:
                 ud.interpolate(e)
@@ -279,7 +280,7 @@ class CGNewmark(Method):
         if self.C is not None:
             self.C.mult(self.v.x.petsc_vec, self._tmp)
             r.axpy(-1.0, self._tmp)
-        ksp = PETSc.KSP().create(self.comm)
+        ksp = compat.ksp(self.comm)
         ksp.setOperators(self.M)
         ksp.setType("preonly")
         ksp.getPC().setType("lu")
@@ -342,6 +343,7 @@ class CGNewmark(Method):
 
     def _newmark(self, t: float) -> None:
         """One Newmark / generalised-alpha step from t."""
+        assert self.dt is not None, "setup(dt) first"
         dt, b, g, am, af = self.dt, self.beta, self.gamma, self.am, self.af
         u, v, a = self.u.x.petsc_vec, self.v.x.petsc_vec, self.a.x.petsc_vec
         F1 = self._loads(t + dt)
@@ -422,6 +424,14 @@ class CGNewmark(Method):
     def num_dofs(self) -> int:
         """Global displacement dofs."""
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
+
+
+def _total(forms: list[Any]) -> Any:
+    """The sum of a non-empty list of UFL forms."""
+    out = forms[0]
+    for f in forms[1:]:
+        out = out + f
+    return out
 
 
 def _integral(g: Any, n: int = 64) -> Any:

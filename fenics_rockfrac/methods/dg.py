@@ -21,6 +21,7 @@ from dolfinx import fem, la
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
+from fenics_rockfrac.compat import assemble_into, set_constant
 from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
 from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS, boundary_flux
@@ -72,6 +73,7 @@ class DGSystem:
         self.comm = space.comm
         msh = space.msh
         self.q = space.q
+        self._q_addr = self.q.x.array.ctypes.data  # (x.array is a new view at every call)
         self.t = fem.Constant(msh, 0.0)
         self.dx = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * p})
         self.ds = ufl.Measure("ds", msh, subdomain_data=self.domain.facet_tags,
@@ -94,7 +96,8 @@ class DGSystem:
                                      exclude=exclude)
 
     # --- forms ------------------------------------------------------------------------------
-    def _constant(self, g: Callable[[float], float]) -> Any:
+    def _constant(self, g: Callable[[float], float] | None) -> Any:
+        assert g is not None, "a load part without its time function"
         c = fem.Constant(self.space.msh, g(0.0))
         self._loads.append((g, c))
         return c
@@ -195,15 +198,15 @@ class DGSystem:
     # --- evaluation -------------------------------------------------------------------------
     def set_time(self, t: float) -> None:
         """Update the time constant and every load's time-function value."""
-        self.t.value = t
+        set_constant(self.t, t)
         for g, gc in self._loads:
-            gc.value = g(t)
+            set_constant(gc, g(t))
         if self.interfaces is not None:
             self.interfaces.set_time(t)
 
     def rhs(self, t: float, y: np.ndarray, out: la.Vector) -> float:
         """Out = M^-1 R(t, y) on all local dofs (ghosts updated); returns the power y.R."""
-        if y is not self.q.x.array:  # integrators may stage directly in the state vector
+        if y.ctypes.data != self._q_addr:  # integrators may stage in the state's own memory
             self.q.x.array[:] = y
         self.set_time(t)
         b = self._b
@@ -211,12 +214,12 @@ class DGSystem:
         if self.bulk is not None:
             self.bulk.apply(y, b.array)  # owned cells only, complete: no reverse scatter
             if self.L is not None:  # boundary, source (owned cells) and interface terms
-                fem.assemble_vector(b.array, self.L)
+                assemble_into(b.array, self.L)
                 if self.interfaces is not None:  # interface facets also feed ghost cells
                     b.scatter_reverse(la.InsertMode.add)
         else:
             assert self.L is not None
-            fem.assemble_vector(b.array, self.L)
+            assemble_into(b.array, self.L)
             b.scatter_reverse(la.InsertMode.add)
         mass = self.space.mass
         power = mass.owned_dot(y, b.array)
@@ -230,7 +233,7 @@ class DGSystem:
         b = self._b
         b.array[:] = 0.0
         if self.L is not None:
-            fem.assemble_vector(b.array, self.L)
+            assemble_into(b.array, self.L)
         b.scatter_reverse(la.InsertMode.add)
         out[:] = b.array[: out.size]
 
@@ -261,9 +264,10 @@ class DGSystem:
             out["interface_dissipated"] = ir["interface_dissipated"] + ir["crack_work"]
         return out
 
-    def aux_rate(self) -> np.ndarray | None:
+    def aux_rate(self) -> np.ndarray:
         """Rate of the auxiliary state (the interface gap) at the current stage."""
-        return self.interfaces.aux_rate() if self.interfaces is not None else None
+        assert self.interfaces is not None
+        return self.interfaces.aux_rate()
 
     def refresh_geometry(self) -> None:
         """After vertices moved (same topology and dofs): kernels and mass re-read the cells."""

@@ -98,6 +98,7 @@ class DGRK(DGStateMethod):
         if itf is not None:
             self.space.q.x.array[:] = self.y
             self.system.set_time(t + dt)
+            assert self.rk.aux_increment is not None
             itf.after_step(dt, self.rk.aux_increment)
         self.count_step()
 

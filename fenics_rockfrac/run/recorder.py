@@ -110,8 +110,8 @@ class Recorder:
 
     def errors(self, method: Any, t: float) -> dict[str, float]:
         """Relative errors against the exact solution, where the scene has one."""
-        if not method.domain.has_exact_solution:
-            return {}
+        if not method.domain.has_exact_solution or method.extensions:
+            return {}  # user terms change the equations: the plane wave is no longer exact
         views = method.views()
         if self.error is None:
             deg = int(self.scene.numerics.degree)

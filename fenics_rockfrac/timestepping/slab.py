@@ -26,6 +26,7 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fpetsc
 from petsc4py import PETSc
 
+from fenics_rockfrac import compat
 from fenics_rockfrac.timestepping.rk import EnergyIntegrals
 
 __all__ = ["DGSlab", "time_basis"]
@@ -110,7 +111,7 @@ class DGSlab(EnergyIntegrals):
             blocks.append(row)
         nest = PETSc.Mat().createNest(blocks, comm=self.comm)
         self.S = nest.convert("aij")
-        ksp = PETSc.KSP().create(self.comm)
+        ksp = compat.ksp(self.comm)
         ksp.setOperators(self.S)
         if self.solver == "direct":
             ksp.setType("preonly")
@@ -152,7 +153,7 @@ class DGSlab(EnergyIntegrals):
         blocks[:] = np.outer(tb["psi0"], My.array)
         blocks += (dt * (tb["wg"][:, None] * tb["Pg"])).T @ loads
         self.ksp.solve(self.b, self.x)
-        if self.ksp.getConvergedReason() < 0:
+        if int(self.ksp.getConvergedReason()) < 0:
             raise RuntimeError(f"dg-slab: the slab solve failed ({self.ksp.getConvergedReason()})")
         X = self.x.array.reshape(n, nl)
         # energy rates at the Gauss points of the slab solution (work, radiated, user terms)
