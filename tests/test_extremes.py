@@ -10,7 +10,7 @@ import pytest
 from conftest import ROCK, deep_update
 
 from fenics_rockfrac.run import run_scene
-from fenics_rockfrac.scene import validate
+from fenics_rockfrac.scene import scene_with, validate
 
 DT = 1.0e-7  # below the explicit limit of every mesh here (about 1.8e-7 s)
 
@@ -129,7 +129,7 @@ def test_fully_damaged_everywhere_falls_apart_into_frictional_blocks():
 def test_weibull_modulus_at_its_limits(m):
     from test_paper_scenes import _rectangle
 
-    sc = _rectangle("mc", 0.001, m=m).replace({"scene.t_end": 3e-5})
+    sc = scene_with(_rectangle("mc", 0.001, m=m), {"scene.t_end": 3e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
     for ev in res.cracks.nuc.events:
@@ -141,8 +141,8 @@ def test_tiny_reference_area_nucleates_nearly_everywhere():
     arrives; the run completes and the mesh keeps its quality floor."""
     from test_paper_scenes import _rectangle
 
-    sc = _rectangle("l2", 1e-6, max_per_check=10000, every=5).replace(
-        {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
+    sc = scene_with(_rectangle("l2", 1e-6, max_per_check=10000, every=5),
+                    {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
     nuc = res.cracks.nuc

@@ -22,6 +22,7 @@ from fenics_rockfrac.cracks.network import make_nucleation, set_node_coordinates
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.interface.strength import fracture_angle
 from fenics_rockfrac.io import write_csv
+from fenics_rockfrac.scene import scene_with
 
 __all__ = ["CrackDriver", "angle_center"]
 
@@ -73,8 +74,9 @@ class CrackDriver:
 
     def domain_with_cracks(self, domain: Domain) -> Domain:
         """The run's scene with every crack as an interface, on the domain's mesh."""
-        base = [i for i in self.scene.to_dict().get("interface", [])]
-        return domain.with_scene(self.scene.replace({"interface": base + list(self.nuc.cracks)}))
+        base = list(self.scene.to_dict().get("interface", []))
+        every = base + list(self.nuc.cracks)
+        return domain.with_scene(scene_with(self.scene, {"interface": every}))
 
     # --- checkpoints ------------------------------------------------------------------------
     def state(self) -> dict[str, Any] | None:

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from fenics_rockfrac.methods.registry import METHODS, Capabilities
+from fenics_rockfrac.capabilities import METHODS, Capabilities
 
 if TYPE_CHECKING:
     from fenics_rockfrac.dgspace import DGSpace

@@ -1,154 +1,28 @@
-"""The methods a scene can name, what each supports, and the refusal of everything else.
+"""The method registry: names, capabilities (:mod:`fenics_rockfrac.capabilities`), classes.
 
-Each method declares its capabilities as data (:class:`Capabilities`); the scene validator
-calls :func:`refuse_unsupported`, so a scene that asks a method for something it does not do
-(a source, an interface, nucleation, checkpoints, several MPI ranks, crack-face pressure, a
-boundary kind, a degree, a step above its limit) is refused with one line before any mesh
-exists. The classes themselves are imported only when a run builds one (:func:`method_class`),
-so this module stays below the scene layer.
+``method_class(name)`` imports the class a scene's ``numerics.method`` names;
+``register_method`` adds one (its capabilities are then refused or allowed by the validator
+like the built-ins').
 """
 
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from fenics_rockfrac.errors import SceneError
+from fenics_rockfrac.capabilities import (
+    METHODS,
+    Capabilities,
+    MethodEntry,
+    refuse_unsupported,
+    register_method,
+)
 
-if TYPE_CHECKING:
-    from fenics_rockfrac.scene.schema import Scene
-
-__all__ = ["METHODS", "Capabilities", "method_class", "refuse_unsupported", "register_method",
-           "world_size"]
-
-ALL_BOUNDARIES = frozenset({"free", "traction", "pressure", "velocity", "absorbing",
-                            "symmetry", "exact"})
-
-
-@dataclass(frozen=True)
-class Capabilities:
-    """What a method supports.
-
-    Attributes:
-        sources: ``[[source]]`` (point forces, explosives).
-        interfaces: ``[[interface]]`` (the contact/damage model).
-        nucleation: ``[nucleation] enabled`` (cracks nucleated and grown during the run; the
-            method rebuilds itself on every modified mesh).
-        checkpoints: ``output.checkpoint_every`` / ``checkpoint_seconds`` and ``--resume``.
-        mpi: runs on several MPI ranks.
-        crack_pressure: a crack-face ``pressure`` on interfaces.
-        user_terms: terms added to the semi-discrete form from Python
-            (:mod:`fenics_rockfrac.forms.user`).
-        boundaries: the boundary kinds it implements.
-        degrees: the polynomial degrees it implements.
-        cfl_max: the largest ``numerics.cfl`` (None: no bound), whether it is allowed, and the
-            refusal's message (``{cfl}`` is the value asked for).
-    """
-
-    sources: bool
-    interfaces: bool
-    nucleation: bool
-    checkpoints: bool
-    mpi: bool
-    crack_pressure: bool
-    user_terms: bool
-    boundaries: frozenset[str] = ALL_BOUNDARIES
-    degrees: tuple[int, ...] = (1, 2, 3, 4)
-    cfl_max: tuple[float, bool, str] | None = None  # (bound, inclusive, meaning)
-
-
-@dataclass(frozen=True)
-class MethodEntry:
-    """A registered method: its dotted class path and capabilities."""
-
-    path: str
-    capabilities: Capabilities
-    summary: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-METHODS: dict[str, MethodEntry] = {
-    "dg-rk": MethodEntry(
-        "fenics_rockfrac.methods.dg_rk:DGRK",
-        Capabilities(sources=True, interfaces=True, nucleation=True, checkpoints=True, mpi=True,
-                     crack_pressure=True, user_terms=True,
-                     cfl_max=(1.0, True, "numerics.cfl = {cfl:g} exceeds the explicit stability "
-                              "limit (cfl <= 1 is the fraction of it); use an implicit method "
-                              "(numerics.method = 'dg-slab' or 'cg-newmark') for larger steps")),
-        "DG in space, explicit Runge-Kutta (3 or 4) with compiled kernels"),
-    "dg-slab": MethodEntry(
-        "fenics_rockfrac.methods.dg_slab:DGSlabMethod",
-        Capabilities(sources=True, interfaces=False, nucleation=False, checkpoints=True,
-                     mpi=True, crack_pressure=False, user_terms=True),
-        "spacetime DG slabs dG(q), implicit (linear scenes)"),
-    "cg-newmark": MethodEntry(
-        "fenics_rockfrac.methods.cg_newmark:CGNewmark",
-        Capabilities(sources=True, interfaces=False, nucleation=False, checkpoints=False,
-                     mpi=True, crack_pressure=False, user_terms=False, degrees=(1, 2)),
-        "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)"),
-    "asdg": MethodEntry(
-        "fenics_rockfrac.methods.asdg:ASDG",
-        Capabilities(sources=False, interfaces=True, nucleation=False, checkpoints=False,
-                     mpi=False, crack_pressure=False, user_terms=False,
-                     cfl_max=(1.0, False, "numerics.cfl = {cfl:g}: for method 'asdg' it is the "
-                              "fraction of the causal front slope; use 0 < cfl < 1")),
-        "asynchronous spacetime DG by tent pitching (serial)"),
-}
-
-
-def register_method(name: str, path: str, capabilities: Capabilities, summary: str = "") -> None:
-    """Add a method (``path``: ``"package.module:Class"``) to the registry."""
-    METHODS[name] = MethodEntry(path, capabilities, summary)
+__all__ = ["METHODS", "Capabilities", "MethodEntry", "method_class", "refuse_unsupported",
+           "register_method"]
 
 
 def method_class(name: str) -> Any:
     """The class of a registered method (imported on first use)."""
     mod, _, cls = METHODS[name].path.partition(":")
     return getattr(importlib.import_module(mod), cls)
-
-
-def world_size() -> int:
-    """Ranks of the MPI world this process runs in (1 outside mpiexec), without MPI_Init."""
-    import os
-
-    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS"):
-        if os.environ.get(var, "").isdigit():
-            return int(os.environ[var])
-    return 1
-
-
-def _supporters(what: str) -> str:
-    names = [n for n, e in METHODS.items() if getattr(e.capabilities, what)]
-    return ", ".join(repr(n) for n in names) or "none"
-
-
-def refuse_unsupported(sc: Scene, ranks: int | None = None) -> None:
-    """Raise SceneError for the first thing the scene's method does not support."""
-    name = sc.numerics.method
-    cap = METHODS[name].capabilities
-    head = f"numerics.method = {name!r}"
-    asks = [("sources", bool(sc.source), "[[source]]"),
-            ("interfaces", bool(sc.interface), "[[interface]]"),
-            ("nucleation", sc.nucleation.enabled, "nucleation ([nucleation] enabled)"),
-            ("crack_pressure", any(i.pressure != 0 for i in sc.interface),
-             "crack-face pressure (interface pressure)"),
-            ("checkpoints", bool(sc.output.checkpoint_every or sc.output.checkpoint_seconds),
-             "checkpoints (output.checkpoint_every / checkpoint_seconds)"),
-            ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks")]
-    for what, asked, label in asks:
-        if asked and not getattr(cap, what):
-            raise SceneError(f"{head} does not support {label}; methods that do: "
-                             f"{_supporters(what)}")
-    for i, b in enumerate(sc.boundary):
-        if b.kind not in cap.boundaries:
-            raise SceneError(f"boundary[{i}].kind = {b.kind!r}: method {name!r} supports "
-                             + ", ".join(repr(k) for k in sorted(cap.boundaries)))
-    if sc.numerics.degree not in cap.degrees:
-        raise SceneError(f"numerics.degree = {sc.numerics.degree}: method {name!r} supports "
-                         + ", ".join(str(d) for d in cap.degrees))
-    if cap.cfl_max is not None:
-        bound, inclusive, message = cap.cfl_max
-        cfl = sc.numerics.cfl
-        if cfl > bound or (not inclusive and cfl == bound):
-            raise SceneError(message.format(cfl=cfl))

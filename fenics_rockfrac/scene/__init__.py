@@ -88,6 +88,7 @@ from fenics_rockfrac.scene.toml import (
     parse_set,
     scene_hash,
     scene_to_toml,
+    scene_with,
 )
 from fenics_rockfrac.scene.validate import validate
 
@@ -112,5 +113,6 @@ __all__ = [
     "parse_set",
     "scene_hash",
     "scene_to_toml",
+    "scene_with",
     "validate",
 ]

@@ -320,7 +320,7 @@ class Scene:
 
     Build one with :func:`~fenics_rockfrac.scene.validate` (a dict as read from TOML) or
     :func:`~fenics_rockfrac.scene.load_scene` (a built-in name or a file); derive variants with
-    :meth:`replace`, which validates again.
+    :func:`~fenics_rockfrac.scene.scene_with`, which validates again.
     """
 
     scene: SceneInfo = table(SceneInfo)
@@ -343,20 +343,6 @@ class Scene:
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dicts and lists (absent keys left out), as TOML or JSON would hold it."""
         return _plain(self)
-
-    def replace(self, changes: dict[str, Any]) -> Scene:
-        """A validated copy with dotted keys changed, e.g. ``{"nucleation.model": "l2"}``.
-
-        List entries are addressed by index (``"boundary.0.kind"``); a whole section or list
-        may be given as a value (``{"interface": [...]}``).
-        """
-        from fenics_rockfrac.scene.toml import apply_set
-        from fenics_rockfrac.scene.validate import validate
-
-        data = self.to_dict()
-        for key, value in changes.items():
-            apply_set(data, key.split("."), _plain(value))
-        return validate(data)
 
 
 def _plain(obj: Any) -> Any:

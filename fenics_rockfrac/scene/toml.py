@@ -14,7 +14,7 @@ from fenics_rockfrac.scene.schema import Scene
 from fenics_rockfrac.scene.validate import printable, validate
 
 __all__ = ["apply_set", "builtin_dir", "builtin_names", "builtin_text", "load_scene",
-           "parse_set", "scene_hash", "scene_to_toml"]
+           "parse_set", "scene_hash", "scene_to_toml", "scene_with"]
 
 LIST_SECTIONS = ("boundary", "source", "probes", "interface", "regions")
 
@@ -146,6 +146,18 @@ def scene_to_toml(data: Scene | dict[str, Any]) -> str:
         elif isinstance(v, dict):
             _table(lines, k, v)
     return "\n".join(lines)
+
+
+def scene_with(scene: Scene, changes: dict[str, Any]) -> Scene:
+    """A validated copy with dotted keys changed, e.g. ``{"nucleation.model": "l2"}``.
+
+    List entries are addressed by index (``"boundary.0.kind"``); a whole section or list may
+    be given as a value (``{"interface": [...]}``, tables as dicts).
+    """
+    data = scene.to_dict()
+    for key, value in changes.items():
+        apply_set(data, key.split("."), value)
+    return validate(data)
 
 
 def scene_hash(scene: Scene) -> str:

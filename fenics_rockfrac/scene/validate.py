@@ -132,7 +132,7 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_nucleation(sc)
     _check_initial(sc)
     _check_probes(sc)
-    from fenics_rockfrac.methods.registry import refuse_unsupported
+    from fenics_rockfrac.capabilities import refuse_unsupported
 
     refuse_unsupported(sc)
     return sc
