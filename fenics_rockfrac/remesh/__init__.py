@@ -1,0 +1,54 @@
+"""The geometric core of h-adaptive crack meshing with topology changes (serial, NumPy).
+
+A :class:`TriMesh` (arrays, adjacency, boundary and crack tags, stable vertex and cell ids, a
+parent log) and the edits on it, each returning a :class:`Change` (cids removed and added,
+vids created and moved):
+
+- :meth:`TriMesh.split_edge`, :meth:`TriMesh.split_cell`, :meth:`TriMesh.flip`,
+  :meth:`TriMesh.move_vertex`: the local primitives;
+- :func:`insert_segment`: a straight crack segment as a chain of edges exactly on its ray;
+- :func:`refine_to`, :func:`refine_near`: conforming longest-edge bisection to a size field;
+- :func:`flip_edges`, :func:`smooth`, :func:`repair`: raise the minimum angle;
+- :func:`coarsen`: edge collapse of free vertices toward a target size;
+- :func:`transfer`, :func:`transfer_facet_fields`: conservative transfer of the DG state and
+  of the crack facet fields onto the edited mesh; :func:`state_energy`: energy and momentum.
+
+New vertices get new vids (so per-vertex data keyed by vid, e.g. Weibull strengths, can be
+drawn for them); cells are matched across meshes by cid.
+"""
+
+from fenics_rockfrac.remesh.mesh import (
+    BOUNDARY,
+    CRACK,
+    FREE,
+    Change,
+    TriMesh,
+    rectangle_sides,
+    triangle_areas,
+    triangle_diameters,
+    triangle_min_angles,
+)
+from fenics_rockfrac.remesh.quality import coarsen, flip_edges, repair, smooth
+from fenics_rockfrac.remesh.refine import (
+    refine_cells,
+    refine_near,
+    refine_to,
+    segment_size,
+    tip_size,
+)
+from fenics_rockfrac.remesh.segment import SegmentResult, insert_segment
+from fenics_rockfrac.remesh.transfer import (
+    ancestor_pairs,
+    clip_triangles,
+    dg_element,
+    state_energy,
+    transfer,
+    transfer_facet_fields,
+)
+
+__all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "SegmentResult", "TriMesh", "ancestor_pairs",
+           "clip_triangles", "coarsen", "dg_element", "flip_edges", "insert_segment",
+           "rectangle_sides", "refine_cells", "refine_near", "refine_to", "repair",
+           "segment_size", "smooth", "state_energy", "tip_size", "transfer",
+           "transfer_facet_fields", "triangle_areas", "triangle_diameters",
+           "triangle_min_angles"]

@@ -1,0 +1,310 @@
+"""Mesh quality repair: edge flips, vertex smoothing, edge-collapse coarsening.
+
+Every edit here is accepted only when it raises the smallest angle of the cells it changes
+(flips, smoothing) or keeps it above a floor (coarsening), so the mesh's minimum angle never
+falls. Constrained edges (boundary, crack, material boundary) are never flipped, and vertices
+on them (or locked) never move or vanish: crack geometry and the domain stay exact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from fenics_rockfrac.remesh.mesh import (
+    CRACK,
+    FREE,
+    Change,
+    TriMesh,
+    triangle_areas,
+    triangle_diameters,
+    triangle_min_angles,
+)
+
+__all__ = ["coarsen", "flip_edges", "repair", "smooth"]
+
+_NXT = (1, 2, 0)
+_PRV = (2, 0, 1)
+_GAIN = 1e-6  # degrees: a flip or move must gain at least this (no churn, termination)
+
+
+def _candidate_cells(mesh: TriMesh, floor: float | None, region: np.ndarray | None) -> np.ndarray:
+    """Cells below the floor (all cells without one), restricted to those touching region."""
+    ok = np.ones(mesh.nc, dtype=bool)
+    if floor is not None:
+        ok &= mesh.min_angles() < floor
+    if region is not None:
+        inreg = np.zeros(mesh.nv, dtype=bool)
+        inreg[np.asarray(region, dtype=np.int64)] = True
+        ok &= inreg[mesh.cells].any(axis=1)
+    return np.flatnonzero(ok)
+
+
+def _flip_gain(mesh: TriMesh, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Free interior edges of ``cells`` whose flip raises the pair's smallest angle.
+
+    Returns the edges (k, 2), the pair's smallest angle now, and after the flip (vectorised:
+    the screening that keeps the Python flip loop to the few edges worth trying).
+    """
+    C, nbr = mesh.cells, mesh.nbr
+    c = np.repeat(cells, 3)
+    j = np.tile(np.arange(3), len(cells))
+    n = nbr[c, j]
+    keep = (n >= 0) & (mesh.edge_kind[c, j] == FREE)
+    c, j, n = c[keep], j[keep], n[keep]
+    keep = mesh.mat[c] == mesh.mat[n]
+    c, j, n = c[keep], j[keep], n[keep]
+    k = np.argmax(nbr[n] == c[:, None], axis=1)
+    a, b = C[c, (j + 1) % 3], C[c, (j + 2) % 3]
+    o1, o2 = C[c, j], C[n, k]
+    x = mesh.x
+    T1 = np.stack([x[o1], x[a], x[o2]], axis=1)
+    T2 = np.stack([x[o2], x[b], x[o1]], axis=1)
+    ma = mesh.min_angles()
+    now = np.minimum(ma[c], ma[n])
+    convex = (triangle_areas(T1) > 0) & (triangle_areas(T2) > 0)
+    after = np.where(convex, np.minimum(triangle_min_angles(T1), triangle_min_angles(T2)), -1.0)
+    good = after > now + _GAIN
+    e = np.stack([a, b], axis=1)[good]
+    return e, now[good], after[good]
+
+
+def flip_edges(mesh: TriMesh, min_angle_floor: float | None = None,
+               region: np.ndarray | None = None, max_flips: int = 100000) -> Change:
+    """Flip free interior edges where that raises the smaller of the two cells' min angles.
+
+    The local max-min-angle criterion (Delaunay for a convex quadrilateral), so it ends.
+    With ``min_angle_floor`` only pairs whose smaller angle is below it are flipped (the rest
+    of the mesh, and the state on it, is left alone); ``region`` (vertex indices) limits the
+    start to cells touching it. Flips cascade to the four edges around each flipped one.
+    """
+    e, now, _ = _flip_gain(mesh, _candidate_cells(mesh, min_angle_floor, region))
+    stack = [tuple(int(v) for v in r) for r in e[np.argsort(-now)]]  # worst popped first
+    changes = []
+    while stack and len(changes) < max_flips:
+        a, b = stack.pop()
+        f = mesh.flip_pair(a, b)
+        if f is None:
+            continue
+        c1, c2, o1, o2 = f
+        x = mesh.x
+        now = min(triangle_min_angles(x[mesh.cells[[c1, c2]]]))
+        if min_angle_floor is not None and now >= min_angle_floor:
+            continue
+        after = triangle_min_angles(np.stack([x[[o1, a, o2]], x[[o2, b, o1]]])).min()
+        if after <= now + _GAIN:
+            continue
+        changes.append(mesh.flip(a, b))
+        stack += [(o1, a), (a, o2), (o2, b), (b, o1)]
+    return Change.combine(changes)
+
+
+def _star_quality(xc: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Smallest angle of the closed star around each candidate position (-1 if inverted)."""
+    nxt = np.roll(ring, -1, axis=0)
+    k = len(ring)
+    T = np.empty((len(xc), k, 3, 2))
+    T[:, :, 0] = xc[:, None, :]
+    T[:, :, 1] = ring[None]
+    T[:, :, 2] = nxt[None]
+    A = triangle_areas(T)
+    scale = np.max(np.sum((ring - ring.mean(axis=0)) ** 2, axis=1))
+    q = triangle_min_angles(T).min(axis=1)
+    return np.where(np.all(A > 1e-10 * scale, axis=1), q, -1.0)
+
+
+def _best_position(x0: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, float]:
+    """Max-min-angle position of a free vertex.
+
+    Candidates toward the ring's mean and its centroid, then a compass search around the best
+    (each set evaluated at once).
+    """
+    lap = ring.mean(axis=0)
+    nxt = np.roll(ring, -1, axis=0)
+    w = ring[:, 0] * nxt[:, 1] - ring[:, 1] * nxt[:, 0]
+    cen = ((ring + nxt) * w[:, None]).sum(axis=0) / (3 * w.sum()) if abs(w.sum()) > 0 else lap
+    f = np.linspace(0.0, 1.0, 5)[:, None]
+    cands = np.concatenate([x0 + f * (lap - x0), x0 + f[1:] * (cen - x0)])
+    q = _star_quality(cands, ring)
+    best, qbest = cands[np.argmax(q)], float(q.max())
+    h = float(np.min(np.linalg.norm(ring - x0, axis=1)))
+    ang = np.linspace(0, 2 * math.pi, 8, endpoint=False)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    for r in (0.2, 0.1, 0.05, 0.02, 0.01):
+        for _ in range(3):
+            c = best + r * h * dirs
+            qc = _star_quality(c, ring)
+            if qc.max() <= qbest:
+                break
+            best, qbest = c[np.argmax(qc)], float(qc.max())
+    return best, qbest
+
+
+def _slide_line(mesh: TriMesh, v: int) -> tuple[int, int] | None:
+    """The two crack neighbours of v if v may slide between them, else None.
+
+    v must be interior, unlocked, on exactly two collinear edges of one crack and on no other
+    constraint.
+    """
+    if mesh.locked[v]:
+        return None
+    on_b, cons = mesh.vertex_constraints(v)
+    if on_b or len(cons) != 2 or any(k != CRACK for _, k, _ in cons) or cons[0][2] != cons[1][2]:
+        return None
+    a, b = cons[0][0], cons[1][0]
+    x = mesh.x
+    e, r = x[b] - x[a], x[v] - x[a]
+    if abs(e[0] * r[1] - e[1] * r[0]) > 1e-10 * float(e @ e) or float(r @ e) <= 0:
+        return None
+    return a, b
+
+
+def _best_on_line(xa: np.ndarray, xb: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, float]:
+    """Max-min-angle position on the segment between two crack neighbours.
+
+    Kept off the ends; a sampling, then a finer one around the best.
+    """
+    t = np.linspace(0.15, 0.85, 29)
+    for _ in range(2):
+        c = xa + t[:, None] * (xb - xa)
+        q = _star_quality(c, ring)
+        k = int(np.argmax(q))
+        dt = t[1] - t[0]
+        best, qbest = c[k], float(q[k])
+        t = np.clip(np.linspace(t[k] - dt, t[k] + dt, 21), 0.15, 0.85)
+    return best, qbest
+
+
+def _improve_vertex(mesh: TriMesh, v: int, may_slide: bool) -> Change | None:
+    """Move v (free, or sliding along its crack) to raise its star's smallest angle."""
+    line = _slide_line(mesh, v) if may_slide else None
+    if line is None and not mesh.is_free_vertex(v):
+        return None
+    ring, _, _ = mesh.ring(v)
+    R = mesh.x[ring]
+    now = float(_star_quality(mesh.x[v][None], R)[0])
+    if line is None:
+        p, q = _best_position(mesh.x[v].copy(), R)
+    else:
+        p, q = _best_on_line(mesh.x[line[0]], mesh.x[line[1]], R)
+    if q <= now + _GAIN:
+        return None
+    return mesh.move_vertex(v, p)
+
+
+def smooth(mesh: TriMesh, vertices: np.ndarray | None = None,
+           min_angle_floor: float | None = None, iterations: int = 3,
+           slide: np.ndarray | None = None) -> Change:
+    """Move free interior vertices to raise the smallest angle of their stars.
+
+    Args:
+        mesh: The mesh (modified in place).
+        vertices: Vertex indices to try (default: the vertices of the cells below
+            ``min_angle_floor``, or all vertices without a floor). Vertices on the boundary,
+            a crack or a material boundary, and locked ones, are skipped.
+        min_angle_floor: With ``vertices`` None, which cells need it.
+        iterations: Passes over the vertices.
+        slide: Crack vertices that may slide along their (straight) crack between their two
+            crack neighbours, e.g. the inner vertices of a chain just made by
+            :func:`insert_segment`: the crack stays on its line. Only for cracks whose facet
+            fields are not set yet (a slide moves the edges under the Gauss points).
+
+    A vertex moves only if its star's smallest angle rises (no cell inverts: the star polygon
+    is unchanged, so the cells still tile it).
+    """
+    if vertices is None:
+        vertices = np.unique(mesh.cells[_candidate_cells(mesh, min_angle_floor, None)])
+    sliders = set() if slide is None else {int(v) for v in slide}
+    changes = []
+    for _ in range(iterations):
+        moved = 0
+        for v in (int(u) for u in vertices):
+            ch = _improve_vertex(mesh, v, v in sliders)
+            if ch is not None:
+                changes.append(ch)
+                moved += 1
+        if not moved:
+            break
+    return Change.combine(changes)
+
+
+def repair(mesh: TriMesh, min_angle_floor: float, region: np.ndarray | None = None,
+           rounds: int = 4, slide: np.ndarray | None = None) -> Change:
+    """Flips then smoothing, repeated, on the cells below ``min_angle_floor``.
+
+    ``region`` (vertex indices) limits the work to cells touching those vertices (and their
+    neighbours, as flips cascade); ``slide`` as in :func:`smooth`. Returns the net change.
+    """
+    changes = []
+    for _ in range(rounds):
+        ch1 = flip_edges(mesh, min_angle_floor, region)
+        cells = _candidate_cells(mesh, min_angle_floor, region)
+        ch2 = smooth(mesh, np.unique(mesh.cells[cells]), iterations=2, slide=slide)
+        changes += [ch1, ch2]
+        if len(ch1.added) == 0 and len(ch2.added) == 0:
+            break
+    return Change.combine(changes)
+
+
+def _collapse_ok(mesh: TriMesh, v: int, w: int, floor: float) -> list[int] | None:
+    """The star of v if collapsing v onto w keeps every remaining cell valid and >= floor."""
+    cells, closed = mesh.star(v)
+    if not closed:
+        return None
+    ring, _, _ = mesh.ring(v)
+    C = mesh.cells[cells]
+    keep = ~np.any(C == w, axis=1)
+    if keep.sum() != len(cells) - 2:
+        return None
+    # the link condition: v and w may share only the two opposite vertices as neighbours
+    ring_w, _, _ = mesh.ring(w)
+    if len(set(ring) & set(ring_w)) != 2:
+        return None
+    Q = mesh.x[np.where(C[keep] == v, w, C[keep])]
+    if np.any(triangle_areas(Q) <= 0) or triangle_min_angles(Q).min() < floor:
+        return None
+    return [c for c, k in zip(cells, keep, strict=True)]
+
+
+def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
+    """Collapse edge (v, w) onto w; v is removed (the last vertex takes its index)."""
+    C = mesh.cells[cells]
+    tris = [tuple(int(w) if u == v else int(u) for u in row) for row in C if w not in row]
+    ch = mesh._replace(cells, tris)
+    mesh._delete_vertex(v)
+    return ch
+
+
+def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
+            min_angle_floor: float = 20.0, max_passes: int = 5) -> tuple[Change, np.ndarray]:
+    """Collapse short edges of free vertices toward the target size (edge collapse).
+
+    An edge (v, w) with v free is collapsed onto w when its cells are smaller than
+    ``size`` / 2 (the triangles given to ``size``, as in :func:`refine_to`) and every cell
+    left is valid with its smallest angle >= ``min_angle_floor``. Vertices near cracks stay
+    if they are locked or on a crack. Returns the change and, since vertices are removed,
+    the new index of every old vertex (-1 for removed ones).
+    """
+    vmap = np.arange(mesh.nv)
+    changes = []
+    for _ in range(max_passes):
+        small = triangle_diameters(mesh.triangles()) < 0.5 * size(mesh.triangles())
+        cand = np.unique(mesh.cells[small])
+        done = 0
+        for v in sorted((int(u) for u in cand), reverse=True):  # removal renames the last
+            if v >= mesh.nv or not mesh.is_free_vertex(v):
+                continue
+            ring, _, _ = mesh.ring(v)
+            for w in sorted(ring, key=lambda u, v=v: float(np.sum((mesh.x[u] - mesh.x[v])**2))):
+                cells = _collapse_ok(mesh, v, w, min_angle_floor)
+                if cells is not None:
+                    last = mesh.nv - 1
+                    changes.append(_collapse(mesh, v, w, cells))
+                    vmap[vmap == v], vmap[vmap == last] = -1, v
+                    done += 1
+                    break
+        if not done:
+            break
+    return Change.combine(changes), vmap

@@ -1,0 +1,293 @@
+"""A straight crack segment made a chain of mesh edges: vertices exactly on the ray.
+
+From a vertex, the ray is walked through the triangles it crosses. At each crossing with an
+edge a vertex is put on the ray: a nearby free vertex is moved onto it (its projection), a
+nearby boundary vertex slides along its straight boundary onto it, or the edge is split at
+the crossing itself. The chain ends at the requested length (a vertex inside a triangle, or on
+an edge), at the boundary, or on another crack (a coalescence: the crossing crack edge is split
+there). Every new crack edge joins two vertices that lie on the ray to round-off (vertices
+already on it within ``join_tol`` are used as they are), except a join of a crack vertex within
+``join_angle`` (off by default), which the result reports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.remesh.mesh import BOUNDARY, CRACK, FREE, Change, TriMesh
+
+__all__ = ["SegmentResult", "insert_segment"]
+
+_NXT = (1, 2, 0)
+_PRV = (2, 0, 1)
+
+
+@dataclass
+class SegmentResult:
+    """The chain of crack edges made by :func:`insert_segment`.
+
+    Attributes:
+        vertices: Vertex indices along the chain, the start first.
+        edges: The new crack edges (pairs of vertex indices), in order from the start.
+        length: Distance along the ray of the last vertex.
+        stop: "length", "boundary" or "coalescence" (or "blocked": the ray leaves the
+            domain at the start vertex).
+        joined: Crack id met at a coalescence (None otherwise).
+        moved: vids of existing vertices moved onto the ray.
+        max_offset: Largest distance of a chain vertex from the ray (round-off unless a
+            ``join_angle`` join happened).
+        change: The net change of the cells and vertices.
+    """
+
+    vertices: list[int]
+    edges: list[tuple[int, int]] = field(default_factory=list)
+    length: float = 0.0
+    stop: str = "length"
+    joined: int | None = None
+    moved: list[int] = field(default_factory=list)
+    max_offset: float = 0.0
+    change: Change = field(default_factory=Change)
+
+
+@dataclass
+class _Ray:
+    P0: np.ndarray
+    d: np.ndarray
+
+    def side(self, p: np.ndarray) -> float:
+        """Signed distance of p from the ray's line (positive on the left)."""
+        r = p - self.P0
+        return float(self.d[0] * r[1] - self.d[1] * r[0])
+
+    def along(self, p: np.ndarray) -> float:
+        return float((p - self.P0) @ self.d)
+
+    def at(self, s: float) -> np.ndarray:
+        return self.P0 + s * self.d
+
+
+@dataclass
+class _Opts:
+    length: float
+    crack_id: int
+    snap: float
+    end_snap: float
+    join_tol: float
+    join_angle: float
+    floor: float
+
+
+def _direction(direction: Any) -> np.ndarray:
+    d = (np.array([math.cos(direction), math.sin(direction)]) if np.ndim(direction) == 0
+         else np.asarray(direction, dtype=float))
+    return d / np.linalg.norm(d)
+
+
+def _leave(mesh: TriMesh, v: int, ray: _Ray, join_tol: float) -> tuple[str, int, int] | None:
+    """How the ray leaves vertex v.
+
+    ("edge", w, -1) along edge (v, w), ("cell", c, i) into cell c (v at local index i), or
+    None (the ray leaves the domain).
+    """
+    cells, _ = mesh.star(v)
+    x, C = mesh.x, mesh.cells
+    xv = x[v]
+    for c in cells:
+        i = mesh.local(c, v)
+        u, w = int(C[c, _NXT[i]]), int(C[c, _PRV[i]])
+        for q in (u, w):
+            dq = x[q] - xv
+            if ray.along(x[q]) > ray.along(xv) and abs(ray.side(x[q])) <= join_tol * np.hypot(*dq):
+                return "edge", q, -1
+    for c in cells:
+        i = mesh.local(c, v)
+        u, w = int(C[c, _NXT[i]]), int(C[c, _PRV[i]])
+        if ray.side(x[u]) < 0 < ray.side(x[w]):
+            return "cell", c, i
+    return None
+
+
+def _arrival(mesh: TriMesh, q: int, prev: int) -> tuple[str | None, int | None]:
+    """Whether reaching vertex q ends the chain: on the boundary or on another crack."""
+    on_b, cons = mesh.vertex_constraints(q)
+    if on_b:
+        return "boundary", None
+    for w, kind, lab in cons:
+        if w != prev and kind == CRACK:
+            return "coalescence", lab
+    return None, None
+
+
+def _slide_target(mesh: TriMesh, q: int, ray: _Ray) -> np.ndarray | None:
+    """Where a boundary vertex q sliding along its boundary meets the ray, or None.
+
+    Only on a straight stretch (two collinear edges of one side id), and only if the point
+    lies well between q's boundary neighbours.
+    """
+    ring, _, closed = mesh.ring(q)
+    if closed or mesh.locked[q]:
+        return None
+    on_b, cons = mesh.vertex_constraints(q)
+    bnd = [(w, lab) for w, k, lab in cons if k == BOUNDARY]
+    if len(cons) != 2 or len(bnd) != 2 or bnd[0][1] != bnd[1][1]:
+        return None
+    x = mesh.x
+    a, b = x[bnd[0][0]], x[bnd[1][0]]
+    e = b - a
+    if abs(e[0] * (x[q][1] - a[1]) - e[1] * (x[q][0] - a[0])) > 1e-12 * float(e @ e):
+        return None  # a corner
+    den = float(ray.d[0] * e[1] - ray.d[1] * e[0])
+    if abs(den) < 1e-3:
+        return None  # the ray runs along the boundary
+    r = a - ray.P0
+    t = -float(ray.d[0] * r[1] - ray.d[1] * r[0]) / den
+    if not 0.05 < t < 0.95:
+        return None
+    return a + t * e
+
+
+def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
+                 res: SegmentResult) -> bool:
+    """Try to make vertex q (near the crossing) the next chain vertex; True on success."""
+    x = mesh.x
+    h = float(np.hypot(*(x[q] - x[v])))
+    if abs(ray.side(x[q])) <= o.join_tol * h:
+        return True
+    if mesh.is_free_vertex(q):
+        target = ray.at(ray.along(x[q]))
+    else:
+        target = _slide_target(mesh, q, ray)
+        if target is None:
+            return _join_by_angle(mesh, q, v, ray, o, res)
+    ch = mesh.move_vertex(q, target, o.floor)
+    if ch is None:
+        return False
+    res.change = res.change.merge(ch)
+    res.moved.append(int(mesh.vid[q]))
+    return True
+
+
+def _join_by_angle(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
+                   res: SegmentResult) -> bool:
+    """A crack vertex seen within ``join_angle`` of the ray is joined as it is."""
+    if o.join_angle <= 0 or _arrival(mesh, q, v)[0] != "coalescence":
+        return False
+    dq = mesh.x[q] - mesh.x[v]
+    ang = math.degrees(math.atan2(abs(float(ray.d[0] * dq[1] - ray.d[1] * dq[0])),
+                                  float(ray.d @ dq)))
+    return ang <= o.join_angle
+
+
+def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
+           res: SegmentResult) -> int:
+    """The next chain vertex where the ray leaves cell c = (v, u, w) through edge (u, w)."""
+    x = mesh.x
+    u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
+    fu, fw = ray.side(x[u]), ray.side(x[w])
+    t = fu / (fu - fw)
+    for q, near in ((u, t < o.snap), (w, t > 1 - o.snap)):
+        if near and _near_vertex(mesh, q, v, ray, o, res):
+            return q
+    kind = int(mesh.edge_kind[c, i])
+    tiny = 1e-9
+    if t < tiny or t > 1 - tiny:  # only a constrained vertex off the ray can get here
+        q = u if t < 0.5 else w
+        return q
+    p_edge = x[u] + t * (x[w] - x[u])
+    point = ray.at(ray.along(p_edge)) if kind == FREE else p_edge
+    m, ch = mesh.split_edge(u, w, point)
+    res.change = res.change.merge(ch)
+    return m
+
+
+def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tuple[int, bool]:
+    """Advance the chain by one edge from v; returns the new vertex and whether it ends."""
+    x = mesh.x
+    how = _leave(mesh, v, ray, o.join_tol)
+    if how is None:
+        res.stop = "blocked" if v == res.vertices[0] else "boundary"
+        return v, True
+    kind, a, b = how
+    if kind == "edge":
+        k, lab = mesh.edge_tag(v, a)
+        if k == CRACK:  # the ray runs along an existing crack
+            res.stop, res.joined = "coalescence", lab
+            return v, True
+        if k == BOUNDARY:  # the ray runs along the boundary: a crack must be interior
+            res.stop = "boundary"
+            return v, True
+        h = float(np.hypot(*(x[a] - x[v])))
+        sw = ray.along(x[a])
+        if o.length < sw - max(o.end_snap * h, 1e-9 * h):
+            q, ch = mesh.split_edge(v, a, ray.at(o.length))
+            res.change = res.change.merge(ch)
+            return q, True
+        return a, o.length <= sw + o.end_snap * h
+    c, i = a, b
+    u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
+    h = float(np.hypot(*(x[w] - x[u])))
+    fu, fw = ray.side(x[u]), ray.side(x[w])
+    s_hit = ray.along(x[u] + fu / (fu - fw) * (x[w] - x[u]))
+    if o.length < s_hit - max(o.end_snap * h, 1e-9 * h):
+        m, ch = mesh.split_cell(c, ray.at(o.length))
+        res.change = res.change.merge(ch)
+        return m, True
+    q = _cross(mesh, v, c, i, ray, o, res)
+    return q, o.length <= s_hit + o.end_snap * h
+
+
+def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
+                   *, snap: float = 0.25, end_snap: float = 0.2, join_tol: float = 1e-12,
+                   join_angle: float = 0.0, min_angle_floor: float = 20.0) -> SegmentResult:
+    """Make the segment from vertex ``start`` along ``direction`` a chain of crack edges.
+
+    Args:
+        mesh: The mesh (modified in place).
+        start: Vertex index the segment starts from (e.g. a crack tip).
+        direction: An angle (radians) or a 2-vector.
+        length: Requested length.
+        crack_id: Label of the new crack edges.
+        snap: A crossing within ``snap`` (fraction of the crossed edge) of one of its vertices
+            moves that vertex onto the ray (free vertices: to their projection; boundary
+            vertices: along the boundary) instead of splitting the edge, if the move keeps its
+            cells valid and their smallest angle >= min(``min_angle_floor``, now).
+        end_snap: The chain ends at a crossing (or an existing vertex) within ``end_snap``
+            (fraction of the local edge length) of the requested end, rather than leaving a
+            short last edge; 0 gives the exact length.
+        join_tol: A vertex closer to the ray than ``join_tol`` times the local edge length is
+            on the ray (used as it is).
+        join_angle: A crack vertex near a crossing, seen from the chain within this angle
+            (degrees) of the ray, is joined as it is (coalescence); 0 (default) never.
+        min_angle_floor: Quality floor for the vertex moves (degrees).
+
+    Returns:
+        The chain; the mesh then has the new crack edges tagged ``crack_id``.
+    """
+    ray = _Ray(mesh.x[start].copy(), _direction(direction))
+    o = _Opts(float(length), int(crack_id), snap, end_snap, join_tol, join_angle,
+              min_angle_floor)
+    res = SegmentResult(vertices=[start])
+    v = start
+    while True:
+        q, done = _step(mesh, v, ray, o, res)
+        if q == v:
+            break
+        mesh.set_edge_tag(v, q, CRACK, o.crack_id)
+        res.edges.append((v, q))
+        res.vertices.append(q)
+        stop, lab = _arrival(mesh, q, v)
+        v = q
+        if stop is not None:
+            res.stop, res.joined = stop, lab
+            break
+        if done:
+            res.stop = "length"
+            break
+    x = mesh.x[res.vertices]
+    res.length = ray.along(x[-1]) if len(x) else 0.0
+    res.max_offset = float(np.max(np.abs((x - ray.P0) @ np.array([-ray.d[1], ray.d[0]]))))
+    return res

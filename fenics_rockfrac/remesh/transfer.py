@@ -1,0 +1,333 @@
+"""Conservative transfer of a DG P_p state and of crack facet fields onto an edited mesh.
+
+Cell state. Coefficients are per cell, in the mesh's cell vertex order (counter-clockwise):
+blocks of components, each node-major (by default v: nb x 2, then sigma: nb x 3 = xx, xy, yy),
+nodes those of basix's DG P_p Lagrange element. A new cell whose cid is in the old mesh is the
+same triangle: copied. Every other new cell gets the L2 projection of the old state onto P_p of
+the cell, component by component, integrated exactly over its intersections with the old cells
+it may meet (its ancestors in the old mesh, from the parent log: a new cell lies inside their
+union). Triangle-triangle intersections are clipped (Sutherland-Hodgman) and integrated by
+Gauss rules of degree 2p on a fan of triangles, all vectorised over the (new, old) pairs. A new
+cell with a single ancestor lies inside it, and there the projection is the restriction of the
+old polynomial: it is interpolated at the new nodes (exact, no quadrature).
+
+Why componentwise L2 is the energy projection: the energy inner product weights v by rho and
+sigma by the compliance A, both constant on a cell. If the old cells under a new cell have its
+material (edits never mix materials: edges between materials are constrained), the weights
+commute with the projection, which is then the orthogonal projection in the energy norm: it
+reproduces any polynomial of degree p (a uniform state exactly), keeps int rho v exactly, and
+never adds energy. Where a caller transfers between different material maps, ``rho_old`` /
+``rho_new`` make the v-projection one of the momentum density (rho_old v / rho_new), so momentum
+is still exact; sigma is projected as it is (traction-like, no weight). Energy is then not
+guaranteed to decrease (the compliance changed).
+
+Facet fields. Crack edges carry values at the p + 1 Gauss points of each edge (basix Gauss-
+Jacobi on [0, 1], ordered from the edge's lower-vid vertex). A crack edge split into pieces
+gives each piece the values of its parent at the piece's own Gauss points: by default the
+degree-p Lagrange interpolant of the parent's p + 1 values (exact for fields of degree <= p,
+and the pieces' Gauss rules integrate it exactly, so the integral over the parent is kept), or
+the parent's mean (``mode="constant"``: bounds such as 0 <= D <= 1 kept, profile smeared).
+Interpolation can overshoot between Gauss points, so ``bounds`` clips (e.g. D, eta in [0, 1]);
+clipping gives up exact conservation where it acts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import basix
+import basix.ufl
+import numpy as np
+
+from fenics_rockfrac.remesh.mesh import TriMesh, triangle_areas
+
+__all__ = ["ancestor_pairs", "clip_triangles", "dg_element", "state_energy", "transfer",
+           "transfer_facet_fields"]
+
+_ELEMENTS: dict[int, Any] = {}
+
+
+def dg_element(degree: int) -> Any:
+    """The basix DG P_p Lagrange element on the triangle (cached)."""
+    if degree not in _ELEMENTS:
+        _ELEMENTS[degree] = basix.ufl.element("DG", "triangle", degree).basix_element
+    return _ELEMENTS[degree]
+
+
+def _mass_ref(degree: int) -> np.ndarray:
+    """The mass matrix int phi_i phi_j of the reference triangle (area 1/2)."""
+    el = dg_element(degree)
+    X, w = basix.make_quadrature(basix.CellType.triangle, 2 * degree)
+    phi = el.tabulate(0, X)[0, :, :, 0]
+    return phi.T @ (w[:, None] * phi)
+
+
+def ancestor_pairs(old: TriMesh, new: TriMesh, cells: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(new slot, old slot) pairs: each new cell in ``cells`` with its ancestors in ``old``.
+
+    Walks the parent log of ``new`` back until every cid is one of ``old`` (vectorised per
+    generation). Raises ValueError if ``new`` does not descend from ``old``.
+    """
+    old_sorted = np.sort(old.cid)
+    ns = np.asarray(cells, dtype=np.int64)
+    anc = new.cid[ns]
+    out_n, out_o = [], []
+    while len(ns):
+        pos = np.clip(np.searchsorted(old_sorted, anc), 0, len(old_sorted) - 1)
+        hit = old_sorted[pos] == anc
+        out_n.append(ns[hit])
+        out_o.append(anc[hit])
+        ns, anc = ns[~hit], anc[~hit]
+        if not len(ns):
+            break
+        if np.any(anc >= len(new._plen)) or np.any(new._plen[anc] == 0):
+            raise ValueError("transfer: the new mesh does not descend from the old one")
+        lens = new._plen[anc]
+        start = np.repeat(new._pstart[anc], lens)
+        offs = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
+        ns, anc = np.repeat(ns, lens), new._pflat[start + offs]
+        key = np.unique(np.stack([ns, anc], axis=1), axis=0)  # ancestries merge
+        ns, anc = key[:, 0], key[:, 1]
+    pn = np.concatenate(out_n) if out_n else np.zeros(0, dtype=np.int64)
+    po = old.slot_of_cid(np.concatenate(out_o)) if out_o else np.zeros(0, dtype=np.int64)
+    key = np.unique(np.stack([pn, po], axis=1), axis=0)
+    return key[:, 0], key[:, 1]
+
+
+def clip_triangles(S: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Intersections of triangles S (n, 3, 2) with triangles C (n, 3, 2), both CCW.
+
+    Sutherland-Hodgman against C's three edges, vectorised over the n pairs. Returns the
+    polygons (n, K, 2) (counter-clockwise, padded) and their vertex counts (n,).
+    """
+    n = len(S)
+    poly, count = S.astype(float).copy(), np.full(n, 3)
+    rows = np.arange(n)[:, None]
+    for k in range(3):
+        a, e = C[:, k], C[:, (k + 1) % 3] - C[:, k]
+        K = poly.shape[1]
+        i = np.arange(K)[None, :]
+        valid = i < count[:, None]
+        nxt = np.where(i + 1 < count[:, None], i + 1, 0)
+        side = e[:, None, 0] * (poly[..., 1] - a[:, None, 1]) \
+            - e[:, None, 1] * (poly[..., 0] - a[:, None, 0])
+        sp, sq = side, side[rows, nxt]
+        p, q = poly, poly[rows, nxt]
+        pin, qin = sp >= 0, sq >= 0
+        cross = valid & (pin != qin)
+        den = np.where(cross, sp - sq, 1.0)
+        inter = p + (q - p) * (sp / den)[..., None]
+        vals = np.stack([inter, q], axis=2).reshape(n, 2 * K, 2)
+        mask = np.stack([cross, valid & qin], axis=2).reshape(n, 2 * K)
+        pos = np.cumsum(mask, axis=1) - 1
+        count = mask.sum(axis=1)
+        width = max(int(count.max()) if n else 0, 1)
+        out = np.zeros((n, width, 2))
+        r, c = np.nonzero(mask)
+        out[r, pos[r, c]] = vals[r, c]
+        poly = out
+    return poly, count
+
+
+def _fan_quadrature(poly: np.ndarray, count: np.ndarray,
+                    degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points (n, m, 2) and weights (n, m) exact to ``degree`` on each polygon.
+
+    A fan from the first vertex, with signed areas so that round-off slivers cancel.
+    """
+    X, w = basix.make_quadrature(basix.CellType.triangle, degree)
+    n, K = poly.shape[:2]
+    pts, wts = [], []
+    for k in range(1, K - 1):
+        p0, p1, p2 = poly[:, 0], poly[:, k], poly[:, k + 1]
+        det = 2 * triangle_areas(np.stack([p0, p1, p2], axis=1))
+        det = np.where(k + 1 < count, det, 0.0)
+        pts.append(p0[:, None] + X[None, :, :1] * (p1 - p0)[:, None]
+                   + X[None, :, 1:] * (p2 - p0)[:, None])
+        wts.append(det[:, None] * w[None, :])
+    if not pts:
+        return np.zeros((n, 0, 2)), np.zeros((n, 0))
+    return np.concatenate(pts, axis=1), np.concatenate(wts, axis=1)
+
+
+def _to_ref(T: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Reference coordinates of points X (n, m, 2) in triangles T (n, 3, 2)."""
+    J = np.stack([T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]], axis=2)  # columns: the two edges
+    Ji = np.linalg.inv(J)
+    return np.einsum("nij,nmj->nmi", Ji, X - T[:, None, 0])
+
+
+def _tab(degree: int, R: np.ndarray) -> np.ndarray:
+    """Basis values at reference points R (n, m, 2): (n, m, nb)."""
+    n, m = R.shape[:2]
+    if n * m == 0:
+        return np.zeros((n, m, dg_element(degree).dim))
+    phi = dg_element(degree).tabulate(0, R.reshape(-1, 2))[0, :, :, 0]
+    return phi.reshape(n, m, -1)
+
+
+def _blocks(coeffs: np.ndarray, nb: int, blocks: tuple[int, ...]) -> np.ndarray:
+    """Per-cell coefficients (n, nb * sum(blocks)) -> (n, nb, ncomp)."""
+    parts, o = [], 0
+    for k in blocks:
+        parts.append(coeffs[:, o: o + nb * k].reshape(-1, nb, k))
+        o += nb * k
+    return np.concatenate(parts, axis=2)
+
+
+def _unblocks(U: np.ndarray, blocks: tuple[int, ...]) -> np.ndarray:
+    parts, o = [], 0
+    for k in blocks:
+        parts.append(U[:, :, o: o + k].reshape(len(U), -1))
+        o += k
+    return np.concatenate(parts, axis=1)
+
+
+def _interpolate(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
+                 degree: int) -> np.ndarray:
+    """Old polynomials evaluated at the new cells' nodes (new inside old): (k, nb, ncomp)."""
+    Xref = dg_element(degree).points
+    Tn, To = new.triangles(pn), old.triangles(po)
+    X = Tn[:, None, 0] + Xref[None, :, :1] * (Tn[:, None, 1] - Tn[:, None, 0]) \
+        + Xref[None, :, 1:] * (Tn[:, None, 2] - Tn[:, None, 0])
+    phi = _tab(degree, _to_ref(To, X))
+    return np.einsum("nmb,nbc->nmc", phi, U[po])
+
+
+def _project(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
+             degree: int, targets: np.ndarray) -> np.ndarray:
+    """L2 projection onto the new cells ``targets`` (sorted) from the pairs (pn, po)."""
+    Tn, To = new.triangles(pn), old.triangles(po)
+    poly, count = clip_triangles(To, Tn)
+    X, W = _fan_quadrature(poly, count, 2 * degree)
+    u = np.einsum("nmb,nbc->nmc", _tab(degree, _to_ref(To, X)), U[po])
+    rhs = np.einsum("nm,nmb,nmc->nbc", W, _tab(degree, _to_ref(Tn, X)), u)
+    row = np.searchsorted(targets, pn)
+    acc = np.zeros((len(targets),) + rhs.shape[1:])
+    np.add.at(acc, row, rhs)
+    det = 2 * new.areas()[targets]
+    Minv = np.linalg.inv(_mass_ref(degree))
+    return np.einsum("ab,nbc->nac", Minv, acc) / det[:, None, None]
+
+
+def transfer(old: TriMesh, new: TriMesh, old_coeffs: np.ndarray, degree: int,
+             blocks: tuple[int, ...] = (2, 3), rho_old: np.ndarray | None = None,
+             rho_new: np.ndarray | None = None) -> np.ndarray:
+    """The DG state on ``new`` (new.nc, ncoef) from ``old_coeffs`` (old.nc, ncoef) on ``old``.
+
+    ``new`` must descend from ``old`` (edits on a :meth:`TriMesh.copy` of it). ``rho_old``
+    (old.nc,) and ``rho_new`` (new.nc,) switch the first block (v) to a projection of the
+    momentum density (see the module notes); by default no weights.
+    """
+    nb = dg_element(degree).dim
+    U = _blocks(np.asarray(old_coeffs, dtype=float), nb, blocks)
+    if (rho_old is None) != (rho_new is None):
+        raise ValueError("transfer: give both rho_old and rho_new, or neither")
+    if rho_old is not None:
+        U = U.copy()
+        U[:, :, : blocks[0]] *= np.asarray(rho_old)[:, None, None]
+    out = np.zeros((new.nc,) + U.shape[1:])
+    src = old.slot_of_cid(new.cid)
+    same = src >= 0
+    out[same] = U[src[same]]
+    changed = np.flatnonzero(~same)
+    if len(changed):
+        pn, po = ancestor_pairs(old, new, changed)
+        npar = np.bincount(pn, minlength=new.nc)
+        one = npar[pn] == 1
+        out[pn[one]] = _interpolate(old, new, pn[one], po[one], U, degree)
+        many = np.unique(pn[~one])
+        if len(many):
+            out[many] = _project(old, new, pn[~one], po[~one], U, degree, many)
+    if rho_old is not None:
+        out[:, :, : blocks[0]] /= np.asarray(rho_new)[:, None, None]
+    return _unblocks(out, blocks)
+
+
+def state_energy(mesh: TriMesh, coeffs: np.ndarray, degree: int, lam: Any, mu: Any,
+                 rho: Any) -> dict[str, Any]:
+    """Kinetic and strain energy and momentum of a DG state (v, sigma) on ``mesh``.
+
+    1/2 rho |v|^2 + 1/2 sigma : C^-1 sigma, plane strain isotropic: sigma : C^-1 sigma =
+    (sigma : sigma - nu' tr(sigma)^2) / (2 mu) with nu' = lam / (2 (lam + mu)) (the project's
+    ``forms.compliance``). lam, mu, rho: scalars or per cell. Exact (Gauss rule of degree 2p).
+
+    Returns:
+        kinetic, strain, total (floats) and momentum int rho v (2,).
+    """
+    nc = mesh.nc
+    lam, mu, rho = (np.broadcast_to(np.asarray(a, dtype=float), nc) for a in (lam, mu, rho))
+    nb = dg_element(degree).dim
+    U = _blocks(np.asarray(coeffs, dtype=float), nb, (2, 3))
+    Mr = _mass_ref(degree)
+    det = 2 * mesh.areas()
+    G = np.einsum("nai,ab,nbj->nij", U, Mr, U) * det[:, None, None]  # int u_i u_j per cell
+    kin = 0.5 * float(np.sum(rho * (G[:, 0, 0] + G[:, 1, 1])))
+    nu = lam / (2 * (lam + mu))
+    sxx, sxy, syy = 2, 3, 4
+    ss = G[:, sxx, sxx] + 2 * G[:, sxy, sxy] + G[:, syy, syy]
+    tr2 = G[:, sxx, sxx] + 2 * G[:, sxx, syy] + G[:, syy, syy]
+    strain = 0.5 * float(np.sum((ss - nu * tr2) / (2 * mu)))
+    ones = Mr.sum(axis=1)  # int phi_i on the reference cell
+    mom = np.einsum("n,nai,a->i", rho * det, U[:, :, :2], ones)
+    return {"kinetic": kin, "strain": strain, "total": kin + strain, "momentum": mom}
+
+
+def _gauss(degree: int) -> tuple[np.ndarray, np.ndarray]:
+    X, w = basix.make_quadrature(basix.CellType.interval, 2 * degree + 1)
+    return X[:, 0], w
+
+
+def _lagrange(nodes: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Lagrange basis through ``nodes`` (q,) at points s (..., m): (..., m, q)."""
+    out = np.ones(s.shape + (len(nodes),))
+    for j, xj in enumerate(nodes):
+        for k, xk in enumerate(nodes):
+            if k != j:
+                out[..., j] *= (s - xk) / (xj - xk)
+    return out
+
+
+def transfer_facet_fields(old: TriMesh, new: TriMesh, fields: dict[str, np.ndarray],
+                          degree: int, mode: str = "interpolant",
+                          bounds: dict[str, tuple[float, float]] | None = None,
+                          fill: dict[str, float] | None = None
+                          ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Crack facet fields onto the crack edges of ``new``.
+
+    ``fields[name]`` has p + 1 Gauss values per edge of ``old.crack_edges()``.
+
+    Returns the fields on ``new.crack_edges()`` and a mask of the edges that have no parent
+    (new crack edges, set to ``fill[name]``, default 0).
+    """
+    xi, w = _gauss(degree)
+    oe, _ = old.crack_edges()
+    ne, _ = new.crack_edges()
+    okey = {(int(old.vid[a]), int(old.vid[b])): k for k, (a, b) in enumerate(oe)}
+    src = np.full(len(ne), -1)
+    for k, (a, b) in enumerate(ne):
+        key = (int(new.vid[a]), int(new.vid[b]))
+        while key not in okey and key in new.edge_parent:
+            key = new.edge_parent[key]
+        src[k] = okey.get(key, -1)
+    has = src >= 0
+    pa, pb = old.x[oe[src[has], 0]], old.x[oe[src[has], 1]]  # the parents' ends, lower vid first
+    e = pb - pa
+    ee = np.sum(e * e, axis=1)
+    s0, s1 = np.zeros(len(ne)), np.ones(len(ne))  # where each piece's ends sit on its parent
+    s0[has] = np.sum((new.x[ne[has, 0]] - pa) * e, axis=1) / ee
+    s1[has] = np.sum((new.x[ne[has, 1]] - pa) * e, axis=1) / ee
+    out = {}
+    for name, vals in fields.items():
+        vals = np.asarray(vals, dtype=float)
+        res = np.full((len(ne), len(xi)), (fill or {}).get(name, 0.0))
+        pv = vals[src[has]]
+        if mode == "constant":
+            res[has] = (pv @ w / w.sum())[:, None]
+        else:
+            s = s0[has, None] + xi[None, :] * (s1 - s0)[has, None]
+            res[has] = np.einsum("kmq,kq->km", _lagrange(xi, s), pv)
+        if bounds and name in bounds:
+            res = np.clip(res, *bounds[name])
+        out[name] = res
+    return out, ~has
