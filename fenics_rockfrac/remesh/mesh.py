@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "TriMesh", "triangle_min_angles"]
+__all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "TriMesh", "rectangle_sides", "triangle_areas",
+           "triangle_diameters", "triangle_min_angles", "triangles_overlap"]
 
 FREE, BOUNDARY, CRACK = 0, 1, 2
 _NXT = (1, 2, 0)
@@ -110,6 +111,24 @@ def triangle_diameters(P: np.ndarray) -> np.ndarray:
     return np.sqrt(np.max(np.sum(e * e, axis=-1), axis=-1))
 
 
+def triangles_overlap(S: np.ndarray, T: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """Whether triangles S (k, 3, 2) and T (m, 3, 2) (CCW) overlap with positive area (k, m).
+
+    Separating axes: two convex polygons are disjoint (or only touch) iff an edge line of one
+    has the whole other polygon on its closed outer side.
+    """
+    sep = np.zeros((len(S), len(T)), dtype=bool)
+    for A, B, swap in ((S, T, False), (T, S, True)):
+        scale = np.max(np.ptp(A, axis=1), axis=1) ** 2  # (n,)
+        for i in range(3):
+            a, e = A[:, i], A[:, (i + 1) % 3] - A[:, i]  # (n, 2)
+            r = B[None, :, :, :] - a[:, None, None, :]  # (n, o, 3, 2)
+            side = e[:, None, None, 0] * r[..., 1] - e[:, None, None, 1] * r[..., 0]
+            out = np.all(side <= tol * scale[:, None, None], axis=2)  # (n, o)
+            sep |= out.T if swap else out
+    return ~sep
+
+
 def _neighbours(cells: np.ndarray, nv: int) -> np.ndarray:
     """Neighbour across each edge (opposite local vertex j), -1 on the boundary."""
     nc = len(cells)
@@ -172,8 +191,13 @@ class TriMesh:
         self._plen = np.zeros(nc, dtype=np.int64)
         self._pflat = np.zeros(0, dtype=np.int64)
         self._npflat = 0
+        self._cbox = np.zeros((nc, 4))  # bounding box per cid (xmin, ymin, xmax, ymax)
+        self._log_boxes(self._cid, x[cells])
         self.edge_parent: dict[tuple[int, int], tuple[int, int]] = {}  # split crack edges (vids)
         self._tag_boundary(boundary_label)
+        self._reserve_cells(nc + nc // 4 + 64)  # headroom: the first edits copy nothing
+        for name in ("_x", "_vid", "_locked", "_v2c"):
+            setattr(self, name, _grow(getattr(self, name), nv + nv // 4 + 64))
         if crack_edges is not None and len(crack_edges):
             ce = np.asarray(crack_edges, dtype=np.int64).reshape(-1, 2)
             labels = np.broadcast_to(np.asarray(crack_labels, dtype=np.int64), len(ce))
@@ -452,8 +476,10 @@ class TriMesh:
         outer, inner = self._cavity_edges(old)
         old_cids = self._cid[old].copy()
         old_mat = {int(c): int(m) for c, m in zip(old_cids, self._mat[old], strict=True)}
-        if parents is None:
-            parents = [list(old_cids)] * len(tris)
+        if parents is None:  # the removed cells each new cell overlaps (geometry as it is now)
+            ov = triangles_overlap(self._x[np.asarray(tris, dtype=np.int64)],
+                                   self._x[self._cells[old]])
+            parents = [[int(c) for c in old_cids[row]] for row in ov]
         extra = max(0, len(tris) - len(old))
         slots = list(old[: len(tris)]) + list(range(self.nc, self.nc + extra))
         self._reserve_cells(self.nc + extra)
@@ -483,6 +509,8 @@ class TriMesh:
         if any(outer[e][0] >= 0 for e in outer.keys() - consumed):  # only split boundary
             raise ValueError("TriMesh edit: the new cells do not cover the cavity")
         new_cids = self._new_cids(len(tris), parents)
+        self._log_boxes(np.asarray(new_cids, dtype=np.int64),
+                        self._x[np.asarray(tris, dtype=np.int64)])
         for s, cid, par in zip(slots, new_cids, parents, strict=True):
             self._cid[s] = cid
             self._mat[s] = old_mat[int(par[0])] if par else 0
@@ -513,6 +541,12 @@ class TriMesh:
         self._plen[cids] = lens
         self._pflat[self._npflat: self._npflat + len(flat)] = flat
         self._npflat += len(flat)
+
+    def _log_boxes(self, cids: np.ndarray, P: np.ndarray) -> None:
+        """Record the bounding boxes of new cells (the ancestry walk prunes with them)."""
+        top = int(cids.max()) + 1 if len(cids) else 0
+        self._cbox = _grow(self._cbox, top)
+        self._cbox[cids] = np.concatenate([P.min(axis=1), P.max(axis=1)], axis=1)
 
     def _delete_cells(self, holes: Iterable[int]) -> None:
         """Remove cell slots (descending) by moving the last cell into each hole."""
@@ -646,8 +680,10 @@ class TriMesh:
             now = float(triangle_min_angles(P).min())
             if float(triangle_min_angles(Q).min()) < min(min_angle, now):
                 return None
+        ov = triangles_overlap(Q, P)
+        par = [[int(c) for c in self._cid[cells][row]] for row in ov]
         self._x[v] = p
-        ch = self._replace(cells, [tuple(int(u) for u in self._cells[c]) for c in cells])
+        ch = self._replace(cells, [tuple(int(u) for u in self._cells[c]) for c in cells], par)
         ch.moved_vertices = np.array([self._vid[v]])
         return ch
 

@@ -32,14 +32,14 @@ _GAIN = 1e-6  # degrees: a flip or move must gain at least this (no churn, termi
 
 def _candidate_cells(mesh: TriMesh, floor: float | None, region: np.ndarray | None) -> np.ndarray:
     """Cells below the floor (all cells without one), restricted to those touching region."""
-    ok = np.ones(mesh.nc, dtype=bool)
-    if floor is not None:
-        ok &= mesh.min_angles() < floor
-    if region is not None:
+    cells = np.arange(mesh.nc)
+    if region is not None:  # first, as the angles cost more than the lookup
         inreg = np.zeros(mesh.nv, dtype=bool)
         inreg[np.asarray(region, dtype=np.int64)] = True
-        ok &= inreg[mesh.cells].any(axis=1)
-    return np.flatnonzero(ok)
+        cells = np.flatnonzero(inreg[mesh.cells].any(axis=1))
+    if floor is not None:
+        cells = cells[triangle_min_angles(mesh.triangles(cells)) < floor]
+    return cells
 
 
 def _flip_gain(mesh: TriMesh, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -62,8 +62,7 @@ def _flip_gain(mesh: TriMesh, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray
     x = mesh.x
     T1 = np.stack([x[o1], x[a], x[o2]], axis=1)
     T2 = np.stack([x[o2], x[b], x[o1]], axis=1)
-    ma = mesh.min_angles()
-    now = np.minimum(ma[c], ma[n])
+    now = np.minimum(triangle_min_angles(x[C[c]]), triangle_min_angles(x[C[n]]))
     convex = (triangle_areas(T1) > 0) & (triangle_areas(T2) > 0)
     after = np.where(convex, np.minimum(triangle_min_angles(T1), triangle_min_angles(T2)), -1.0)
     good = after > now + _GAIN

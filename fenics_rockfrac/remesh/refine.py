@@ -36,11 +36,12 @@ _PATTERNS = {
 }
 
 
-def _edge_lengths2(mesh: TriMesh) -> np.ndarray:
-    """Squared length of edge j (opposite local vertex j) of every cell (nc, 3)."""
-    x, C = mesh.x, mesh.cells
-    return np.stack([np.sum((x[C[:, (j + 2) % 3]] - x[C[:, (j + 1) % 3]]) ** 2, axis=1)
-                     for j in range(3)], axis=1)
+def _longest(mesh: TriMesh, cells: np.ndarray) -> np.ndarray:
+    """Local index of the longest edge (opposite local vertex j) of ``cells``."""
+    P = mesh.x[mesh.cells[cells]]
+    e2 = np.stack([np.sum((P[:, (j + 2) % 3] - P[:, (j + 1) % 3]) ** 2, axis=1)
+                   for j in range(3)], axis=1)
+    return np.argmax(e2, axis=1)
 
 
 def _twin(mesh: TriMesh, c: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -49,24 +50,36 @@ def _twin(mesh: TriMesh, c: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.n
     return n, np.argmax(mesh.nbr[n] == c[:, None], axis=1)
 
 
-def _close_marks(mesh: TriMesh, marked: np.ndarray, L: np.ndarray) -> np.ndarray:
-    """Half-edge marks (nc, 3): longest edges of marked cells, closed under propagation."""
+def _close_marks(mesh: TriMesh, marked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half-edge marks (nc, 3): longest edges of marked cells, closed under propagation.
+
+    Works on the front of newly marked half-edges only (a few array operations per step, not
+    a pass over the mesh). Returns the marks and the longest edge of every cell (-1 where
+    not needed).
+    """
     E = np.zeros((mesh.nc, 3), dtype=bool)
-    E[marked, L[marked]] = True
-    rows = np.arange(mesh.nc)
-    while True:
-        c, j = np.nonzero(E & (mesh.nbr >= 0))
-        n, k = _twin(mesh, c, j)
+    L = np.full(mesh.nc, -1)
+    L[marked] = _longest(mesh, marked)
+    c, j = marked, L[marked]
+    E[c, j] = True
+    while len(c):
+        inner = mesh.nbr[c, j] >= 0
+        n, k = _twin(mesh, c[inner], j[inner])
+        fresh = ~E[n, k]
+        n, k = n[fresh], k[fresh]
         E[n, k] = True
-        need = E.any(axis=1) & ~E[rows, L]
-        if not need.any():
-            return E
-        E[need, L[need]] = True
+        n = np.unique(n)
+        todo = n[L[n] < 0]
+        L[todo] = _longest(mesh, todo)
+        c = n[~E[n, L[n]]]
+        j = L[c]
+        E[c, j] = True
+    return E, L
 
 
 def _midpoints(mesh: TriMesh, E: np.ndarray) -> np.ndarray:
     """New vertex index on every marked half-edge (-1 elsewhere); the vertices are added."""
-    c, j = np.nonzero(E)
+    c, j = np.nonzero(E)  # one pass over the marks (cheap next to the geometry)
     n = mesh.nbr[c, j]
     own = (n < 0) | (c < n)
     co, jo = c[own], j[own]
@@ -154,10 +167,10 @@ def _child_neighbours(mesh: TriMesh, tris: np.ndarray, slots: np.ndarray, par: n
 
 
 def _install(mesh: TriMesh, cells: np.ndarray, tris: np.ndarray, par: np.ndarray,
-             pedge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             pedge: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Write the children: the first of each parent in its slot, the others appended.
 
-    Returns the removed and the added cids.
+    Returns the removed and the added cids, and the children's slots.
     """
     n = len(tris)
     order = np.argsort(par, kind="stable")
@@ -184,8 +197,9 @@ def _install(mesh: TriMesh, cells: np.ndarray, tris: np.ndarray, par: np.ndarray
     mesh._next_cid += n
     mesh._cid[slots], mesh._mat[slots] = new_cids, pmat
     mesh._log_parents(new_cids, np.ones(n, dtype=np.int64), pcid)
+    mesh._log_boxes(new_cids, mesh._x[tris])
     mesh._v2c[tris.ravel()] = np.repeat(slots, 3)
-    return np.sort(old_cids), new_cids
+    return np.sort(old_cids), new_cids, slots
 
 
 def refine_cells(mesh: TriMesh, marked: np.ndarray) -> Change:
@@ -198,16 +212,21 @@ def refine_cells(mesh: TriMesh, marked: np.ndarray) -> Change:
         mask = np.zeros(mesh.nc, dtype=bool)
         mask[marked] = True
         marked = mask
-    L = np.argmax(_edge_lengths2(mesh), axis=1)
-    E = _close_marks(mesh, marked, L)
+    return _refine(mesh, np.flatnonzero(marked))[0]
+
+
+def _refine(mesh: TriMesh, marked: np.ndarray) -> tuple[Change, np.ndarray]:
+    """One round on cell indices ``marked``; also returns the slots of the children."""
+    if not len(marked):
+        return Change(), np.zeros(0, dtype=np.int64)
+    E, L = _close_marks(mesh, marked)
     cells = np.flatnonzero(E.any(axis=1))
-    if not len(cells):
-        return Change()
     nv0 = mesh.nv
     M = _midpoints(mesh, E)
     tris, par, pedge = _children(mesh, cells, L, M, E)
-    removed, added = _install(mesh, cells, tris, par, pedge)
-    return Change(removed=removed, added=added, new_vertices=mesh._vid[nv0: mesh.nv].copy())
+    removed, added, slots = _install(mesh, cells, tris, par, pedge)
+    ch = Change(removed=removed, added=added, new_vertices=mesh._vid[nv0: mesh.nv].copy())
+    return ch, slots
 
 
 def refine_to(mesh: TriMesh, size: Size, max_rounds: int = 40) -> Change:
@@ -217,12 +236,14 @@ def refine_to(mesh: TriMesh, size: Size, max_rounds: int = 40) -> Change:
     :func:`tip_size` does), so a cell touching a refinement zone is refined.
     """
     changes = []
+    cand = np.arange(mesh.nc)  # then only the children: other cells do not change
     for _ in range(max_rounds):
-        T = mesh.triangles()
-        marked = triangle_diameters(T) > size(T) * (1 + 1e-12)
-        if not marked.any():
+        T = mesh.triangles(cand)
+        marked = cand[triangle_diameters(T) > size(T) * (1 + 1e-12)]
+        if not len(marked):
             break
-        changes.append(refine_cells(mesh, marked))
+        ch, cand = _refine(mesh, marked)
+        changes.append(ch)
     return Change.combine(changes)
 
 

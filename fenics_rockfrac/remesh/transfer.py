@@ -70,6 +70,8 @@ def ancestor_pairs(old: TriMesh, new: TriMesh, cells: np.ndarray) -> tuple[np.nd
     """
     old_sorted = np.sort(old.cid)
     ns = np.asarray(cells, dtype=np.int64)
+    nbox = np.zeros((new.nc, 4))
+    nbox[ns] = new._cbox[new.cid[ns]]
     anc = new.cid[ns]
     out_n, out_o = [], []
     while len(ns):
@@ -86,12 +88,33 @@ def ancestor_pairs(old: TriMesh, new: TriMesh, cells: np.ndarray) -> tuple[np.nd
         start = np.repeat(new._pstart[anc], lens)
         offs = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
         ns, anc = np.repeat(ns, lens), new._pflat[start + offs]
-        key = np.unique(np.stack([ns, anc], axis=1), axis=0)  # ancestries merge
-        ns, anc = key[:, 0], key[:, 1]
+        if lens.max() > 1:  # only several parents can make ancestries merge, or miss the cell
+            ns, anc = _unique_pairs(ns, anc)
+            box = new._cbox[anc]
+            lo = np.maximum(box[:, :2], nbox[ns, :2])
+            hi = np.minimum(box[:, 2:], nbox[ns, 2:])
+            keep = np.all(hi - lo > -1e-12 * np.ptp(nbox[ns].reshape(-1, 2, 2), axis=1), axis=1)
+            ns, anc = ns[keep], anc[keep]
     pn = np.concatenate(out_n) if out_n else np.zeros(0, dtype=np.int64)
     po = old.slot_of_cid(np.concatenate(out_o)) if out_o else np.zeros(0, dtype=np.int64)
-    key = np.unique(np.stack([pn, po], axis=1), axis=0)
-    return key[:, 0], key[:, 1]
+    pn, po = _unique_pairs(pn, po)
+    keep = _boxes_overlap(new.triangles(pn), old.triangles(po))
+    return pn[keep], po[keep]
+
+
+def _unique_pairs(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct (a, b) pairs of non-negative ints, sorted by a then b."""
+    base = int(b.max()) + 1 if len(b) else 1
+    key = np.unique(a * base + b)
+    return key // base, key % base
+
+
+def _boxes_overlap(S: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Whether the bounding boxes of triangles S and T (n, 3, 2) overlap (with a margin)."""
+    lo = np.maximum(S.min(axis=1), T.min(axis=1))
+    hi = np.minimum(S.max(axis=1), T.max(axis=1))
+    size = np.maximum(np.ptp(S, axis=1).max(axis=1), np.ptp(T, axis=1).max(axis=1))
+    return np.all(hi - lo > -1e-12 * size[:, None], axis=1)
 
 
 def clip_triangles(S: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -130,24 +153,22 @@ def clip_triangles(S: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _fan_quadrature(poly: np.ndarray, count: np.ndarray,
-                    degree: int) -> tuple[np.ndarray, np.ndarray]:
-    """Points (n, m, 2) and weights (n, m) exact to ``degree`` on each polygon.
+                    degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss points and weights exact to ``degree`` on polygons, for the non-empty ones.
 
-    A fan from the first vertex, with signed areas so that round-off slivers cancel.
+    A fan from each polygon's first vertex (signed areas, so that round-off slivers cancel).
+    Returns the polygon of each fan triangle (s,), its points (s, q, 2) and weights (s, q).
     """
     X, w = basix.make_quadrature(basix.CellType.triangle, degree)
-    n, K = poly.shape[:2]
-    pts, wts = [], []
-    for k in range(1, K - 1):
-        p0, p1, p2 = poly[:, 0], poly[:, k], poly[:, k + 1]
-        det = 2 * triangle_areas(np.stack([p0, p1, p2], axis=1))
-        det = np.where(k + 1 < count, det, 0.0)
-        pts.append(p0[:, None] + X[None, :, :1] * (p1 - p0)[:, None]
-                   + X[None, :, 1:] * (p2 - p0)[:, None])
-        wts.append(det[:, None] * w[None, :])
-    if not pts:
-        return np.zeros((n, 0, 2)), np.zeros((n, 0))
-    return np.concatenate(pts, axis=1), np.concatenate(wts, axis=1)
+    K = poly.shape[1]
+    pr, k = np.nonzero(np.arange(1, K - 1)[None, :] + 1 < count[:, None])
+    k = k + 1
+    p0, p1, p2 = poly[pr, 0], poly[pr, k], poly[pr, k + 1]
+    det = 2 * triangle_areas(np.stack([p0, p1, p2], axis=1))
+    keep = det != 0
+    pr, p0, p1, p2, det = pr[keep], p0[keep], p1[keep], p2[keep], det[keep]
+    pts = p0[:, None] + X[None, :, :1] * (p1 - p0)[:, None] + X[None, :, 1:] * (p2 - p0)[:, None]
+    return pr, pts, det[:, None] * w[None, :]
 
 
 def _to_ref(T: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -185,24 +206,25 @@ def _unblocks(U: np.ndarray, blocks: tuple[int, ...]) -> np.ndarray:
 
 def _interpolate(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
                  degree: int) -> np.ndarray:
-    """Old polynomials evaluated at the new cells' nodes (new inside old): (k, nb, ncomp)."""
+    """Old polynomials (U: per pair) at the new cells' nodes (new inside old): (k, nb, nc)."""
     Xref = dg_element(degree).points
     Tn, To = new.triangles(pn), old.triangles(po)
     X = Tn[:, None, 0] + Xref[None, :, :1] * (Tn[:, None, 1] - Tn[:, None, 0]) \
         + Xref[None, :, 1:] * (Tn[:, None, 2] - Tn[:, None, 0])
     phi = _tab(degree, _to_ref(To, X))
-    return np.einsum("nmb,nbc->nmc", phi, U[po])
+    return np.einsum("nmb,nbc->nmc", phi, U)
 
 
 def _project(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
              degree: int, targets: np.ndarray) -> np.ndarray:
-    """L2 projection onto the new cells ``targets`` (sorted) from the pairs (pn, po)."""
+    """L2 projection onto the new cells ``targets`` (sorted) from the pairs (pn, po, U)."""
     Tn, To = new.triangles(pn), old.triangles(po)
     poly, count = clip_triangles(To, Tn)
-    X, W = _fan_quadrature(poly, count, 2 * degree)
-    u = np.einsum("nmb,nbc->nmc", _tab(degree, _to_ref(To, X)), U[po])
-    rhs = np.einsum("nm,nmb,nmc->nbc", W, _tab(degree, _to_ref(Tn, X)), u)
-    row = np.searchsorted(targets, pn)
+    pr, X, W = _fan_quadrature(poly, count, 2 * degree)
+    u = np.einsum("nmb,nbc->nmc", _tab(degree, _to_ref(To[pr], X)), U[pr])
+    phi = _tab(degree, _to_ref(Tn[pr], X)) * W[:, :, None]
+    rhs = np.einsum("nmb,nmc->nbc", phi, u)
+    row = np.searchsorted(targets, pn[pr])
     acc = np.zeros((len(targets),) + rhs.shape[1:])
     np.add.at(acc, row, rhs)
     det = 2 * new.areas()[targets]
@@ -219,29 +241,32 @@ def transfer(old: TriMesh, new: TriMesh, old_coeffs: np.ndarray, degree: int,
     (old.nc,) and ``rho_new`` (new.nc,) switch the first block (v) to a projection of the
     momentum density (see the module notes); by default no weights.
     """
-    nb = dg_element(degree).dim
-    U = _blocks(np.asarray(old_coeffs, dtype=float), nb, blocks)
     if (rho_old is None) != (rho_new is None):
         raise ValueError("transfer: give both rho_old and rho_new, or neither")
-    if rho_old is not None:
-        U = U.copy()
-        U[:, :, : blocks[0]] *= np.asarray(rho_old)[:, None, None]
-    out = np.zeros((new.nc,) + U.shape[1:])
+    raw = np.asarray(old_coeffs, dtype=float)
+    out = np.empty((new.nc, raw.shape[1]))
     src = old.slot_of_cid(new.cid)
     same = src >= 0
-    out[same] = U[src[same]]
+    out[same] = raw[src[same]]  # the same triangles: copied, in the raw layout
     changed = np.flatnonzero(~same)
-    if len(changed):
-        pn, po = ancestor_pairs(old, new, changed)
-        npar = np.bincount(pn, minlength=new.nc)
-        one = npar[pn] == 1
-        out[pn[one]] = _interpolate(old, new, pn[one], po[one], U, degree)
-        many = np.unique(pn[~one])
-        if len(many):
-            out[many] = _project(old, new, pn[~one], po[~one], U, degree, many)
+    if not len(changed):
+        return out
+    pn, po = ancestor_pairs(old, new, changed)
+    U = _blocks(raw[po], dg_element(degree).dim, blocks)  # per pair, only what is needed
     if rho_old is not None:
-        out[:, :, : blocks[0]] /= np.asarray(rho_new)[:, None, None]
-    return _unblocks(out, blocks)
+        U[:, :, : blocks[0]] *= np.asarray(rho_old)[po, None, None]
+    res = np.zeros((len(changed),) + U.shape[1:])
+    one = np.bincount(pn, minlength=new.nc)[pn] == 1
+    row = np.searchsorted(changed, pn)
+    res[row[one]] = _interpolate(old, new, pn[one], po[one], U[one], degree)
+    many = np.unique(pn[~one])
+    if len(many):
+        res[np.searchsorted(changed, many)] = _project(old, new, pn[~one], po[~one], U[~one],
+                                                       degree, many)
+    if rho_old is not None:
+        res[:, :, : blocks[0]] /= np.asarray(rho_new)[changed, None, None]
+    out[changed] = _unblocks(res, blocks)
+    return out
 
 
 def state_energy(mesh: TriMesh, coeffs: np.ndarray, degree: int, lam: Any, mu: Any,
