@@ -158,6 +158,8 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
     if abs(ray.side(x[q])) <= o.join_tol * h:
         return True
     if mesh.is_free_vertex(q):
+        if ray.along(x[q]) <= ray.along(x[v]) + 0.1 * h:
+            return False  # its projection is not ahead of the chain
         target = ray.at(ray.along(x[q]))
     else:
         target = _slide_target(mesh, q, ray)

@@ -204,11 +204,21 @@ def _unblocks(U: np.ndarray, blocks: tuple[int, ...]) -> np.ndarray:
     return np.concatenate(parts, axis=1)
 
 
+def _local(Tn: np.ndarray, To: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both triangles of each pair relative to the new one's first vertex.
+
+    Round-off then scales with the cell size, not with the coordinates: on small cells far
+    from the origin this is what keeps a uniform state to 1e-15 rather than 1e-12.
+    """
+    o = Tn[:, :1].copy()
+    return Tn - o, To - o
+
+
 def _interpolate(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
                  degree: int) -> np.ndarray:
     """Old polynomials (U: per pair) at the new cells' nodes (new inside old): (k, nb, nc)."""
     Xref = dg_element(degree).points
-    Tn, To = new.triangles(pn), old.triangles(po)
+    Tn, To = _local(new.triangles(pn), old.triangles(po))
     X = Tn[:, None, 0] + Xref[None, :, :1] * (Tn[:, None, 1] - Tn[:, None, 0]) \
         + Xref[None, :, 1:] * (Tn[:, None, 2] - Tn[:, None, 0])
     phi = _tab(degree, _to_ref(To, X))
@@ -218,18 +228,22 @@ def _interpolate(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: 
 def _project(old: TriMesh, new: TriMesh, pn: np.ndarray, po: np.ndarray, U: np.ndarray,
              degree: int, targets: np.ndarray) -> np.ndarray:
     """L2 projection onto the new cells ``targets`` (sorted) from the pairs (pn, po, U)."""
-    Tn, To = new.triangles(pn), old.triangles(po)
+    Tn, To = _local(new.triangles(pn), old.triangles(po))
     poly, count = clip_triangles(To, Tn)
     pr, X, W = _fan_quadrature(poly, count, 2 * degree)
     u = np.einsum("nmb,nbc->nmc", _tab(degree, _to_ref(To[pr], X)), U[pr])
-    phi = _tab(degree, _to_ref(Tn[pr], X)) * W[:, :, None]
-    rhs = np.einsum("nmb,nmc->nbc", phi, u)
+    phi = _tab(degree, _to_ref(Tn[pr], X))
+    wphi = phi * W[:, :, None]
     row = np.searchsorted(targets, pn[pr])
-    acc = np.zeros((len(targets),) + rhs.shape[1:])
-    np.add.at(acc, row, rhs)
-    det = 2 * new.areas()[targets]
-    Minv = np.linalg.inv(_mass_ref(degree))
-    return np.einsum("ab,nbc->nac", Minv, acc) / det[:, None, None]
+    nb = phi.shape[2]
+    rhs = np.zeros((len(targets), nb, u.shape[2]))
+    np.add.at(rhs, row, np.einsum("nmb,nmc->nbc", wphi, u))
+    # the mass matrix from the same pieces and points as the right-hand side: whatever the
+    # round-off in the clipped geometry, a polynomial of degree p is then reproduced to the
+    # solve's accuracy (the exact mass matrix would leave the geometric round-off in)
+    M = np.zeros((len(targets), nb, nb))
+    np.add.at(M, row, np.einsum("nmb,nmd->nbd", wphi, phi))
+    return np.linalg.solve(M, rhs)
 
 
 def transfer(old: TriMesh, new: TriMesh, old_coeffs: np.ndarray, degree: int,

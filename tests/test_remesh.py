@@ -1,0 +1,544 @@
+"""The remeshing core: topology edits, crack segments on their ray, refinement, quality repair,
+and the conservative transfer of a DG state (and of crack facet fields) onto the new mesh."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from fenics_rockfrac.remesh import (
+    BOUNDARY,
+    CRACK,
+    TriMesh,
+    clip_triangles,
+    coarsen,
+    dg_element,
+    flip_edges,
+    insert_segment,
+    rectangle_sides,
+    refine_near,
+    repair,
+    segment_size,
+    smooth,
+    state_energy,
+    transfer,
+    transfer_facet_fields,
+)
+from fenics_rockfrac.remesh.refine import refine_to
+
+LAM, MU, RHO = 1.3, 0.8, 2.1
+FLOOR = 20.0
+
+
+# ---- meshes ------------------------------------------------------------------------------------
+@functools.lru_cache
+def _gmsh_square(h: float) -> tuple[np.ndarray, np.ndarray]:
+    import gmsh
+
+    was = gmsh.isInitialized()
+    if not was:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("remesh-square")
+    try:
+        gmsh.model.occ.addRectangle(0, 0, 0, 1, 1)
+        gmsh.model.occ.synchronize()
+        for k in ("Mesh.MeshSizeMin", "Mesh.MeshSizeMax"):
+            gmsh.option.setNumber(k, h)
+        gmsh.option.setNumber("Mesh.Algorithm", 6)
+        gmsh.option.setNumber("Mesh.RandomSeed", 1)
+        gmsh.model.mesh.generate(2)
+        tags, xyz, _ = gmsh.model.mesh.getNodes()
+        _, _, enodes = gmsh.model.mesh.getElements(2)
+    finally:
+        gmsh.model.remove()
+        if not was:
+            gmsh.finalize()
+    idx = np.zeros(int(tags.max()) + 1, dtype=np.int64)
+    idx[tags.astype(np.int64)] = np.arange(len(tags))
+    return xyz.reshape(-1, 3)[:, :2], idx[np.asarray(enodes[0], dtype=np.int64).reshape(-1, 3)]
+
+
+def gmsh_square(h: float = 0.05) -> TriMesh:
+    x, c = _gmsh_square(h)
+    return TriMesh(x, c, boundary_label=rectangle_sides(0, 0, 1, 1))
+
+
+def jittered(n: int = 12, seed: int = 0, jit: float = 0.25) -> TriMesh:
+    """Delaunay of a jittered grid on the unit square (boundary points on the sides)."""
+    g = np.linspace(0, 1, n + 1)
+    p = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    inner = np.all((p > 0) & (p < 1), axis=1)
+    p[inner] += np.random.default_rng(seed).uniform(-jit / n, jit / n, (inner.sum(), 2))
+    return TriMesh(p, Delaunay(p).simplices, boundary_label=rectangle_sides(0, 0, 1, 1))
+
+
+def structured(n: int = 10, diag: str = "right") -> TriMesh:
+    g = np.linspace(0, 1, n + 1)
+    p = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    cells = []
+    for j in range(n):
+        for i in range(n):
+            a, b, c, d = j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, \
+                (j + 1) * (n + 1) + i
+            if diag == "right" or (diag == "alt" and (i + j) % 2 == 0):
+                cells += [(a, b, c), (a, c, d)]
+            else:
+                cells += [(a, b, d), (b, c, d)]
+    return TriMesh(p, np.array(cells), boundary_label=rectangle_sides(0, 0, 1, 1))
+
+
+def centre_vertex(m: TriMesh, at=(0.5, 0.5)) -> int:
+    return int(np.argmin(np.linalg.norm(m.x - np.asarray(at), axis=1)))
+
+
+# ---- states ------------------------------------------------------------------------------------
+def nodes(m: TriMesh, p: int) -> np.ndarray:
+    """Physical positions of the DG nodes of every cell (nc, nb, 2)."""
+    X = dg_element(p).points
+    T = m.triangles()
+    return T[:, None, 0] + X[None, :, :1] * (T[:, None, 1] - T[:, None, 0]) \
+        + X[None, :, 1:] * (T[:, None, 2] - T[:, None, 0])
+
+
+def polynomial_state(m: TriMesh, p: int, deg: int, seed: int = 0) -> np.ndarray:
+    """A random polynomial field of total degree ``deg`` (5 components, mean about 1) at the
+    nodes, in the (v node-major, sigma node-major) layout."""
+    rng = np.random.default_rng(seed)
+    X = nodes(m, p)
+    vals = np.ones(X.shape[:2] + (5,))
+    for comp in range(5):
+        for i in range(deg + 1):
+            for j in range(deg + 1 - i):
+                vals[..., comp] += rng.uniform(-1, 1) * X[..., 0] ** i * X[..., 1] ** j
+    nc = m.nc
+    return np.concatenate([vals[..., :2].reshape(nc, -1), vals[..., 2:].reshape(nc, -1)], axis=1)
+
+
+def random_state(m: TriMesh, p: int, seed: int = 0) -> np.ndarray:
+    """Discontinuous: independent random coefficients per cell (mean 1)."""
+    nb = dg_element(p).dim
+    return 1.0 + np.random.default_rng(seed).uniform(-1, 1, (m.nc, 5 * nb))
+
+
+def uniform_state(m: TriMesh, p: int) -> np.ndarray:
+    nb = dg_element(p).dim
+    row = np.concatenate([np.tile([0.3, -0.4], nb), np.tile([1.0, -2.0, 0.5], nb)])
+    return np.tile(row, (m.nc, 1))
+
+
+def energy(m: TriMesh, U: np.ndarray, p: int) -> dict:
+    return state_energy(m, U, p, LAM, MU, RHO)
+
+
+# ---- checks ------------------------------------------------------------------------------------
+def constrained(m: TriMesh) -> dict[tuple[int, int], np.ndarray]:
+    """Constrained edges as segments (k, 2, 2), grouped by (kind, label)."""
+    c, j = np.nonzero(m.edge_kind != 0)
+    a, b = m.cells[c, (j + 1) % 3], m.cells[c, (j + 2) % 3]
+    keep = (m.edge_kind[c, j] == BOUNDARY) | (a < b)  # interior edges once
+    kind, lab = m.edge_kind[c, j][keep], m.edge_label[c, j][keep]
+    seg = np.stack([m.x[a[keep]], m.x[b[keep]]], axis=1)
+    return {(int(k), int(lb)): seg[(kind == k) & (lab == lb)]
+            for k, lb in {(int(k), int(lb)) for k, lb in zip(kind, lab, strict=True)}}
+
+
+def on_segments(P: np.ndarray, S: np.ndarray, tol: float) -> np.ndarray:
+    """Whether each point P (k, 2) lies on one of the segments S (m, 2, 2)."""
+    a, e = S[:, 0], S[:, 1] - S[:, 0]
+    r = P[:, None, :] - a[None]
+    t = np.sum(r * e, axis=2) / np.sum(e * e, axis=1)
+    d = np.linalg.norm(r - np.clip(t, 0, 1)[..., None] * e, axis=2)
+    return np.any(d < tol, axis=1)
+
+
+def assert_valid(old: TriMesh, new: TriMesh, new_cracks: set[int] = frozenset()) -> None:
+    """Conforming and valid, area kept, and every old constrained edge a union of new ones."""
+    new.check()
+    assert abs(new.areas().sum() - old.areas().sum()) <= 1e-14 * old.areas().sum()
+    h = float(old.diameters().max())
+    before, after = constrained(old), constrained(new)
+    for key, S in before.items():
+        L_old = np.linalg.norm(S[:, 1] - S[:, 0], axis=1).sum()
+        T = after[key]
+        if key[0] == CRACK and key[1] in new_cracks:
+            T = T[on_segments(T.mean(axis=1), S, 1e-12 * h)]  # the old part of this crack
+        L_new = np.linalg.norm(T[:, 1] - T[:, 0], axis=1).sum()
+        assert L_new == pytest.approx(L_old, rel=1e-13), key
+        for end in (0, 1):
+            assert on_segments(T[:, end], S, 1e-12 * h).all(), key
+
+
+def assert_conservative(old: TriMesh, new: TriMesh, p: int) -> dict:
+    """Uniform and degree-p states kept exactly, momentum of any state kept, no energy gained.
+
+    Returns the relative energy change of a random discontinuous and of a smooth state.
+    """
+    U = uniform_state(old, p)
+    V = transfer(old, new, U, p)
+    np.testing.assert_allclose(V, uniform_state(new, p), rtol=1e-13, atol=1e-13 * 2.0)
+    P = polynomial_state(old, p, p, seed=3)
+    np.testing.assert_allclose(transfer(old, new, P, p), polynomial_state(new, p, p, seed=3),
+                               rtol=0, atol=1e-12 * np.abs(P).max())
+    out = {}
+    for name, W in (("random", random_state(old, p, seed=4)),
+                    ("smooth", polynomial_state(old, p, p + 2, seed=5))):
+        e0 = energy(old, W, p)
+        e1 = energy(new, transfer(old, new, W, p), p)
+        scale = RHO * old.areas().sum() * np.abs(W).max()
+        assert np.abs(e1["momentum"] - e0["momentum"]).max() <= 1e-12 * scale, name
+        assert e1["total"] <= e0["total"] * (1 + 1e-13), name
+        out[name] = (e1["total"] - e0["total"]) / e0["total"]
+    return out
+
+
+# ---- the mesh and its primitives ---------------------------------------------------------------
+def test_build_tags_ids_and_reorientation():
+    m = jittered(6)
+    m.check()
+    _, labels = m.boundary_edges()
+    assert set(labels.tolist()) == {1, 2, 3, 4} and len(labels) == 24
+    assert np.all(m.areas() > 0)
+    # clockwise input is reoriented; ids are the input order
+    x, c = m.x.copy(), m.cells[:, ::-1].copy()
+    m2 = TriMesh(x, c, vid=np.arange(len(x)) + 100)
+    m2.check()
+    assert np.all(m2.areas() > 0) and m2.vid[0] == 100
+    v = centre_vertex(m)
+    ring, cells, closed = m.ring(v)
+    assert closed and len(ring) == len(cells) >= 3
+    ang = np.unwrap(np.arctan2(*(m.x[ring] - m.x[v]).T[::-1]))
+    assert np.all(np.diff(ang) > 0)  # counter-clockwise
+
+
+def test_split_edge_interior_boundary_and_crack_keep_tags_and_state():
+    m = structured(4)
+    m.set_edge_tag(6, 12, CRACK, 5)  # a diagonal of the structured mesh
+    old = m.copy()
+    v, ch = m.split_edge(6, 12, 0.3 * m.x[6] + 0.7 * m.x[12])
+    assert len(ch.removed) == 2 and len(ch.added) == 4 and ch.new_vertices.tolist() == [m.vid[v]]
+    assert m.edge_tag(6, v) == (CRACK, 5) and m.edge_tag(v, 12) == (CRACK, 5)
+    assert m.edge_parent[(int(m.vid[6]), int(m.vid[v]))] == (6, 12)
+    b, ch = m.split_edge(1, 2, [1.5 / 4, 0.0])
+    assert m.edge_tag(1, b) == (BOUNDARY, 3) and len(ch.added) == 2
+    f, _ = m.split_edge(7, 8, 0.5 * (m.x[7] + m.x[8]))
+    assert m.edge_tag(7, f) == (0, 0)
+    assert_valid(old, m, {5})
+    for p in (1, 2, 3):
+        W = random_state(old, p)
+        e0, e1 = energy(old, W, p), energy(m, transfer(old, m, W, p), p)
+        # every child lies inside its parent: the transfer is exact, energy included
+        assert e1["total"] == pytest.approx(e0["total"], rel=1e-13)
+    with pytest.raises(ValueError, match="not inside"):
+        m.split_edge(0, 1, [0.1, 0.05])
+
+
+def test_split_cell_flip_and_move_primitives():
+    m = jittered(5, seed=2)
+    old = m.copy()
+    c = 3
+    v, ch = m.split_cell(c, m.triangles([c])[0].mean(axis=0))
+    assert len(ch.added) == 3 and m.parents(int(ch.added[0])).tolist() == [old.cid[c]]
+    a, b = int(m.cells[0, 1]), int(m.cells[0, 2])
+    if m.flip_pair(a, b) is not None:
+        m.flip(a, b)
+    with pytest.raises(ValueError):
+        m.flip(0, 1)  # a boundary edge
+    w = centre_vertex(m)
+    far = m.x[w] + [0.5, 0.0]
+    assert m.move_vertex(w, far) is None  # would invert cells: refused, nothing changed
+    assert m.move_vertex(w, m.x[w] + [0.01, 0.005]) is not None
+    assert_valid(old, m)
+    assert_conservative(old, m, 2)
+
+
+# ---- crack segments ----------------------------------------------------------------------------
+def _check_chain(m: TriMesh, start_xy: np.ndarray, theta: float, res, length: float,
+                 label: int) -> None:
+    d = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-d[1], d[0]])
+    h = float(m.diameters().max())
+    X = m.x[res.vertices]
+    assert np.abs((X - start_xy) @ n).max() <= 1e-12 * h  # every chain vertex on the ray
+    assert np.all(np.diff((X - start_xy) @ d) > 0)  # in order, forward
+    for a, b in res.edges:
+        assert m.edge_tag(a, b) == (CRACK, label)
+    assert res.edges == list(zip(res.vertices[:-1], res.vertices[1:], strict=True))
+    if res.stop == "length":
+        assert abs(res.length - length) <= 0.2 * h
+    else:
+        assert res.stop == "boundary" and res.length < length + 0.2 * h
+        assert m.vertex_constraints(res.vertices[-1])[0]
+
+
+MESHES = {
+    "gmsh": lambda: gmsh_square(0.05),
+    "jittered-0": lambda: jittered(16, seed=0),
+    "jittered-1": lambda: jittered(16, seed=1),
+    "right": lambda: structured(16, "right"),
+    "left": lambda: structured(16, "left"),
+    "alt": lambda: structured(16, "alt"),
+}
+
+
+@pytest.mark.parametrize("mesh", list(MESHES))
+@pytest.mark.parametrize("deg", [45.0, 36.65, 0.0, 90.0, 123.4, 200.0, 315.0])
+def test_insert_segment_lies_on_the_ray_and_repairs_above_the_floor(mesh, deg):
+    if mesh.startswith(("gmsh", "jittered")) and deg not in (45.0, 36.65, 200.0):
+        pytest.skip("a few orientations suffice on the unstructured meshes")
+    m = MESHES[mesh]()
+    q0 = float(m.min_angles().min())
+    old = m.copy()
+    v = centre_vertex(m)
+    start, theta = m.x[v].copy(), math.radians(deg)
+    res = insert_segment(m, v, theta, 0.3, crack_id=7)
+    _check_chain(m, start, theta, res, 0.3, 7)
+    repair(m, FLOOR, slide=np.array(res.vertices[1:-1]))
+    _check_chain(m, start, theta, res, 0.3, 7)  # sliding kept the chain on its ray
+    assert float(m.min_angles().min()) >= min(FLOOR, q0) - 1e-9
+    assert_valid(old, m, {7})
+    assert_conservative(old, m, 2)
+
+
+def test_insert_segment_stops_at_the_boundary():
+    m = gmsh_square(0.05)
+    old = m.copy()
+    v = centre_vertex(m)
+    res = insert_segment(m, v, math.radians(36.65), 5.0, crack_id=1)
+    assert res.stop == "boundary"
+    end = m.x[res.vertices[-1]]
+    assert min(end.min(), 1 - end.max()) <= 1e-15  # on a side
+    _check_chain(m, old.x[v], math.radians(36.65), res, 5.0, 1)
+    assert_valid(old, m, {1})
+
+
+def test_insert_segment_exact_length_and_existing_edges():
+    m = structured(10, "right")
+    v = centre_vertex(m)
+    res = insert_segment(m, v, math.radians(45.0), 0.2 * math.sqrt(2), 1, end_snap=0.0)
+    assert res.change.new_vertices.size == 0 and len(res.edges) == 2  # the diagonals
+    assert res.length == pytest.approx(0.2 * math.sqrt(2), rel=1e-14)
+    m = jittered(10, seed=3)
+    v = centre_vertex(m)
+    res = insert_segment(m, v, 1.0, 0.237, 2, end_snap=0.0)
+    assert res.stop == "length" and res.length == pytest.approx(0.237, rel=1e-13)
+
+
+def test_coalescence_splits_the_other_crack_and_its_facet_fields_follow():
+    p = 2
+    m = gmsh_square(0.05)
+    v = centre_vertex(m, (0.5, 0.2))
+    first = insert_segment(m, v, math.pi / 2, 0.6, crack_id=1)  # vertical, x = 0.5
+    repair(m, FLOOR, slide=np.array(first.vertices[1:-1]))
+    old = m.copy()
+    # facet fields: a linear profile along y (exact under the interpolant), and random values
+    xi = np.array([0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10])
+    edges, _ = old.crack_edges()
+    y = old.x[edges[:, 0], 1][:, None] * (1 - xi) + old.x[edges[:, 1], 1][:, None] * xi
+    fields = {"D": 0.2 + y, "gap": np.random.default_rng(0).uniform(-1, 1, y.shape)}
+    w = centre_vertex(m, (0.2, 0.35))
+    second = insert_segment(m, w, math.radians(20.0), 1.0, crack_id=2)
+    assert second.stop == "coalescence" and second.joined == 1
+    hit = m.x[second.vertices[-1]]
+    assert abs(hit[0] - 0.5) <= 1e-15 and hit[1] > 0.35
+    assert_valid(old, m, {2})
+    new, fresh = transfer_facet_fields(old, m, fields, p)
+    ne, labels = m.crack_edges()
+    assert np.array_equal(fresh, labels == 2)  # only the new crack has no parent data
+    yn = m.x[ne[:, 0], 1][:, None] * (1 - xi) + m.x[ne[:, 1], 1][:, None] * xi
+    np.testing.assert_allclose(new["D"][~fresh], 0.2 + yn[~fresh], rtol=1e-13)
+    # the interpolant keeps each parent edge's integral: so the whole crack's
+    wq = np.array([5, 8, 5]) / 18
+    lo = np.linalg.norm(old.x[edges[:, 1]] - old.x[edges[:, 0]], axis=1)
+    ln = np.linalg.norm(m.x[ne[:, 1]] - m.x[ne[:, 0]], axis=1)
+    assert (new["gap"][~fresh] @ wq) @ ln[~fresh] == pytest.approx((fields["gap"] @ wq) @ lo,
+                                                                   rel=1e-12)
+    const, _ = transfer_facet_fields(old, m, fields, p, mode="constant")
+    assert (const["gap"][~fresh] @ wq) @ ln[~fresh] == pytest.approx((fields["gap"] @ wq) @ lo,
+                                                                     rel=1e-12)
+    assert const["D"].max() <= fields["D"].max() + 1e-15  # no new extremes
+
+
+# ---- refinement --------------------------------------------------------------------------------
+def test_refine_to_h_over_8_around_a_tip_grades_and_keeps_the_state_exactly():
+    m = gmsh_square(0.1)
+    h = float(m.diameters().max())
+    q0 = float(m.min_angles().min())
+    old = m.copy()
+    tip, R = np.array([0.43, 0.57]), 0.1
+    refine_near(m, tips=tip[None], h_tip=h / 8, radius=R, grading=0.5)
+    T = m.triangles()
+    near = np.linalg.norm(T - tip, axis=2).min(axis=1) <= R  # a vertex within the radius
+    assert near.sum() > 100 and m.diameters()[near].max() <= h / 8
+    # grading: across every interior edge the two cells' diameters differ by <= 3x
+    c, j = np.nonzero(m.nbr >= 0)
+    ratio = m.diameters()[c] / m.diameters()[m.nbr[c, j]]
+    assert ratio.max() <= 3.0
+    # longest-edge bisection keeps every angle >= half the initial smallest one
+    assert m.min_angles().min() >= q0 / 2
+    assert_valid(old, m)
+    for p in (1, 2, 3):
+        W = random_state(old, p)
+        e0, e1 = energy(old, W, p), energy(m, transfer(old, m, W, p), p)
+        assert e1["total"] == pytest.approx(e0["total"], rel=1e-13)  # children in parents
+        assert np.allclose(e1["momentum"], e0["momentum"], rtol=1e-13)
+
+
+def test_refine_along_a_crack_bisects_it_and_carries_the_facet_fields():
+    p = 1
+    m = gmsh_square(0.1)
+    v = centre_vertex(m, (0.3, 0.3))
+    res = insert_segment(m, v, math.radians(36.65), 0.4, 3)
+    old = m.copy()
+    edges, _ = old.crack_edges()
+    xi = np.array([0.5 - 0.5 / math.sqrt(3), 0.5 + 0.5 / math.sqrt(3)])
+    X = old.x[edges[:, 0]][:, None] * (1 - xi[:, None]) + old.x[edges[:, 1]][:, None] * xi[:, None]
+    fields = {"s_bar": 1.0 + X[..., 0] - 2 * X[..., 1]}  # linear: carried exactly
+    h = float(old.diameters().max())
+    segs = m.x[np.array(res.edges)]
+    refine_to(m, segment_size(segs, h / 4, 0.05, 0.5))
+    T = m.triangles()
+    from fenics_rockfrac.remesh.refine import _segment_triangle_distance
+
+    d = np.min([_segment_triangle_distance(a, b, T) for a, b in segs], axis=0)
+    assert m.diameters()[d <= 0.05].max() <= h / 4
+    assert_valid(old, m, set())
+    new, fresh = transfer_facet_fields(old, m, fields, p)
+    ne, _ = m.crack_edges()
+    assert len(ne) > len(edges) and not fresh.any()
+    Xn = m.x[ne[:, 0]][:, None] * (1 - xi[:, None]) + m.x[ne[:, 1]][:, None] * xi[:, None]
+    np.testing.assert_allclose(new["s_bar"], 1.0 + Xn[..., 0] - 2 * Xn[..., 1], rtol=1e-13)
+
+
+# ---- quality -----------------------------------------------------------------------------------
+def test_flips_raise_the_minimum_angle_and_leave_no_improving_flip():
+    m = jittered(12, seed=5, jit=0.45)
+    # a bad triangulation of the same points: flip some Delaunay edges the wrong way
+    rng = np.random.default_rng(1)
+    for c in rng.choice(m.nc, 60, replace=False):
+        if c < m.nc:
+            a, b = int(m.cells[c, 1]), int(m.cells[c, 2])
+            if m.flip_pair(a, b) is not None:
+                m.flip(a, b)
+    q_bad = float(m.min_angles().min())
+    old = m.copy()
+    ch = flip_edges(m)
+    assert len(ch.added) > 0 and m.min_angles().min() > q_bad
+    from fenics_rockfrac.remesh.quality import _flip_gain
+
+    assert len(_flip_gain(m, np.arange(m.nc))[0]) == 0  # locally max-min everywhere
+    assert_valid(old, m)
+    for p in (1, 2, 3):
+        assert_conservative(old, m, p)
+
+
+def test_smoothing_moves_only_free_vertices_and_raises_quality():
+    m = jittered(12, seed=6, jit=0.4)
+    v = centre_vertex(m, (0.3, 0.6))
+    res = insert_segment(m, v, 0.3, 0.4, 1)
+    m.locked[centre_vertex(m, (0.7, 0.3))] = True
+    fixed = np.array([u for u in range(m.nv) if not m.is_free_vertex(u)])
+    x_fixed = m.x[fixed].copy()
+    q0 = float(m.min_angles().min())
+    old = m.copy()
+    ch = smooth(m, min_angle_floor=30.0)
+    assert len(ch.moved_vertices) > 0
+    np.testing.assert_array_equal(m.x[fixed], x_fixed)
+    assert float(m.min_angles().min()) >= q0
+    assert_valid(old, m, {1})
+    for p in (1, 2, 3):
+        assert_conservative(old, m, p)
+    assert res.stop == "length"
+
+
+def test_coarsen_collapses_toward_the_target_size_away_from_cracks():
+    m = gmsh_square(0.1)
+    refine_near(m, tips=np.array([[0.5, 0.5]]), h_tip=0.02, radius=0.2)
+    v = centre_vertex(m, (0.5, 0.5))
+    insert_segment(m, v, 0.0, 0.2, 4)
+    n_fine = m.nc
+    old = m.copy()
+    ch, vmap = coarsen(m, lambda T: np.full(len(T), 0.1), min_angle_floor=FLOOR)
+    assert m.nc < 0.7 * n_fine and len(ch.removed) > 0
+    assert float(m.min_angles().min()) >= min(FLOOR, float(old.min_angles().min())) - 1e-9
+    assert_valid(old, m, set())
+    assert np.sum(vmap >= 0) == m.nv
+    assert_conservative(old, m, 2)
+
+
+# ---- transfer ----------------------------------------------------------------------------------
+def test_vectorised_clipping_matches_the_reference_clipper():
+    from fenics_rockfrac.adapt import clip, polygon_area
+
+    rng = np.random.default_rng(0)
+    S = rng.uniform(0, 1, (300, 3, 2))
+    C = rng.uniform(0, 1, (300, 3, 2))
+    for T in (S, C):  # counter-clockwise
+        flip = (T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1]) \
+            - (T[:, 1, 1] - T[:, 0, 1]) * (T[:, 2, 0] - T[:, 0, 0]) < 0
+        T[flip] = T[flip][:, ::-1]
+    S[:20], C[20:40] = C[:20], S[20:40] * 0.5 + 0.25 * S[20:40].mean(axis=1, keepdims=True)
+    poly, count = clip_triangles(S, C)
+    for k in range(len(S)):
+        ref = clip(S[k], C[k])
+        area = polygon_area(poly[k, : count[k]]) if count[k] >= 3 else 0.0
+        assert area == pytest.approx(polygon_area(ref) if len(ref) >= 3 else 0.0, abs=1e-14)
+
+
+@pytest.mark.parametrize("p", [1, 2, 3])
+def test_transfer_on_random_meshes_after_a_combined_sequence(p):
+    """Insert a crack, refine at its tip, repair, coarsen elsewhere: one transfer from the
+    original mesh to the final one keeps everything it should."""
+    m = jittered(14, seed=p)
+    old = m.copy()
+    v = centre_vertex(m, (0.35, 0.4))
+    res = insert_segment(m, v, math.radians(36.65), 0.3, 1)
+    refine_near(m, tips=m.x[[res.vertices[-1]]], h_tip=1 / 14 / 8, radius=0.05)
+    repair(m, FLOOR, slide=np.array(res.vertices[1:-1]))
+    assert_valid(old, m, {1})
+    rel = assert_conservative(old, m, p)
+    assert rel["smooth"] > -1e-3  # a resolved field loses little
+
+
+def test_transfer_weights_momentum_density_across_material_maps():
+    m = jittered(8, seed=9)
+    old = m.copy()
+    insert_segment(m, centre_vertex(m), 0.5, 0.3, 1)
+    flip_edges(m)
+    rho_old = np.where(old.triangles().mean(axis=1)[:, 0] < 0.5, 1.0, 3.0)
+    rho_new = np.where(m.triangles().mean(axis=1)[:, 0] < 0.5, 1.0, 3.0)
+    W = random_state(old, 2)
+    V = transfer(old, m, W, 2, rho_old=rho_old, rho_new=rho_new)
+    e0 = state_energy(old, W, 2, LAM, MU, rho_old)
+    e1 = state_energy(m, V, 2, LAM, MU, rho_new)
+    assert np.abs(e1["momentum"] - e0["momentum"]).max() <= 1e-12 * np.abs(e0["momentum"]).max()
+
+
+def test_state_energy_of_a_uniform_state():
+    m = jittered(5)
+    p = 2
+    U = uniform_state(m, p)
+    e = state_energy(m, U, p, LAM, MU, RHO)
+    s = np.array([1.0, -2.0, 0.5])  # xx, xy, yy
+    nu = LAM / (2 * (LAM + MU))
+    w = (s[0] ** 2 + 2 * s[1] ** 2 + s[2] ** 2 - nu * (s[0] + s[2]) ** 2) / (2 * MU)
+    assert e["strain"] == pytest.approx(0.5 * w, rel=1e-13)
+    assert e["kinetic"] == pytest.approx(0.5 * RHO * 0.25, rel=1e-13)
+    np.testing.assert_allclose(e["momentum"], RHO * np.array([0.3, -0.4]), rtol=1e-13)
+
+
+def test_a_refinement_and_insert_on_20k_cells_is_fast():
+    import time
+
+    m = jittered(100, seed=0, jit=0.2)
+    assert m.nc >= 19000
+    t = time.perf_counter()
+    v = centre_vertex(m)
+    res = insert_segment(m, v, math.radians(36.65), 0.1, 1)
+    refine_near(m, tips=m.x[[res.vertices[-1]]], h_tip=0.01 / 8, radius=0.02)
+    repair(m, FLOOR, region=np.unique(m.cells[m.min_angles() < FLOOR]))
+    assert time.perf_counter() - t < 2.0
