@@ -285,11 +285,12 @@ MESHES = {
 }
 
 
-@pytest.mark.parametrize("mesh", list(MESHES))
-@pytest.mark.parametrize("deg", [45.0, 36.65, 0.0, 90.0, 123.4, 200.0, 315.0])
+CASES = [(mesh, deg) for mesh in MESHES for deg in (45.0, 36.65, 200.0)] + [
+    (mesh, deg) for mesh in ("right", "left", "alt") for deg in (0.0, 90.0, 123.4, 315.0)]
+
+
+@pytest.mark.parametrize("mesh, deg", CASES)
 def test_insert_segment_lies_on_the_ray_and_repairs_above_the_floor(mesh, deg):
-    if mesh.startswith(("gmsh", "jittered")) and deg not in (45.0, 36.65, 200.0):
-        pytest.skip("a few orientations suffice on the unstructured meshes")
     m = MESHES[mesh]()
     q0 = float(m.min_angles().min())
     old = m.copy()
@@ -326,6 +327,73 @@ def test_insert_segment_exact_length_and_existing_edges():
     v = centre_vertex(m)
     res = insert_segment(m, v, 1.0, 0.237, 2, end_snap=0.0)
     assert res.stop == "length" and res.length == pytest.approx(0.237, rel=1e-13)
+
+
+def test_a_vertex_near_the_ray_is_moved_onto_it_and_a_boundary_vertex_slides():
+    m = structured(10, "right")
+    old = m.copy()
+    v = centre_vertex(m)
+    theta = math.atan2(0.11, 0.5)  # ends on x = 1 at y = 0.61, next to the vertex (1, 0.6)
+    res = insert_segment(m, v, theta, 2.0, 1)
+    assert res.stop == "boundary" and len(res.moved) >= 1
+    last = res.vertices[-1]
+    assert m.vid[last] in res.moved and old.x[last].tolist() == pytest.approx([1.0, 0.6])
+    assert m.x[last, 0] == 1.0 and m.x[last, 1] == pytest.approx(0.61, abs=1e-15)
+    _check_chain(m, old.x[v], theta, res, 2.0, 1)
+    moved = np.flatnonzero(np.isin(m.vid, res.moved))
+    assert np.all(np.linalg.norm(m.x[moved] - old.x[moved], axis=1) < 0.25 * 0.1 * 1.5)
+    assert_valid(old, m, {1})
+    assert_conservative(old, m, 2)
+
+
+def test_a_ray_from_the_boundary_pointing_out_is_blocked():
+    m = structured(6)
+    v = centre_vertex(m, (0.0, 0.5))
+    res = insert_segment(m, v, math.pi, 0.3, 1)
+    assert res.stop == "blocked" and res.edges == []
+
+
+def test_join_angle_joins_a_crack_vertex_instead_of_cutting_next_to_it():
+    def two_cracks(join_angle):
+        m = structured(10, "right")
+        first = insert_segment(m, centre_vertex(m, (0.5, 0.2)), math.pi / 2, 0.6, 1)
+        assert first.change.new_vertices.size == 0  # along the vertical edges
+        nv = m.nv
+        w = centre_vertex(m, (0.2, 0.4))
+        return m, nv, insert_segment(m, w, math.atan2(0.01, 0.3), 1.0, 2,
+                                     join_angle=join_angle)
+
+    m, nv, cut = two_cracks(0.0)
+    assert cut.stop == "coalescence" and cut.joined == 1 and cut.max_offset < 1e-15
+    assert m.x[cut.vertices[-1]].tolist() == pytest.approx([0.5, 0.41], abs=1e-15)
+    m, nv, joined = two_cracks(5.0)
+    assert joined.stop == "coalescence" and joined.joined == 1
+    assert m.x[joined.vertices[-1]].tolist() == pytest.approx([0.5, 0.4], abs=1e-15)
+    off = 0.3 * math.sin(math.atan2(0.01, 0.3))  # the joined vertex's distance from the ray
+    assert joined.max_offset == pytest.approx(off, rel=1e-12)  # reported, as documented
+
+
+def test_material_boundaries_are_never_flipped_smoothed_or_mixed():
+    m = structured(8, "alt")
+    m.x[:] += np.random.default_rng(0).uniform(-0.02, 0.02, m.x.shape) * np.all(
+        (m.x > 0) & (m.x < 1) & (np.abs(m.x[:, :1] - 0.5) > 1e-9), axis=1)[:, None]
+    mat = (m.triangles().mean(axis=1)[:, 0] > 0.5).astype(int)
+    m = TriMesh(m.x, m.cells, mat=mat, boundary_label=rectangle_sides(0, 0, 1, 1))
+    on_line = np.flatnonzero(np.abs(m.x[:, 0] - 0.5) < 1e-12)
+    old = m.copy()
+    insert_segment(m, centre_vertex(m, (0.3, 0.3)), 0.6, 0.5, 1)  # crosses x = 0.5
+    flip_edges(m)
+    smooth(m)
+    np.testing.assert_array_equal(m.x[on_line], old.x[on_line])
+    side = m.triangles().mean(axis=1)[:, 0] > 0.5
+    np.testing.assert_array_equal(m.mat, side.astype(int))  # every cell one material
+    rho_o, rho_n = np.where(old.mat == 1, 3.0, 1.0), np.where(m.mat == 1, 3.0, 1.0)
+    for W in (random_state(old, 2), polynomial_state(old, 2, 4)):
+        e0 = state_energy(old, W, 2, LAM, MU, rho_o)
+        e1 = state_energy(m, transfer(old, m, W, 2), 2, LAM, MU, rho_n)
+        assert np.abs(e1["momentum"] - e0["momentum"]).max() <= 1e-12 * np.abs(W).max()
+        assert e1["total"] <= e0["total"] * (1 + 1e-13)
+    assert_valid(old, m, {1})
 
 
 def test_coalescence_splits_the_other_crack_and_its_facet_fields_follow():

@@ -175,10 +175,13 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
 
 def _join_by_angle(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
                    res: SegmentResult) -> bool:
-    """A crack vertex seen within ``join_angle`` of the ray is joined as it is."""
+    """Whether crack vertex q, seen from the start within ``join_angle`` of the ray, joins.
+
+    Seen from the start, so that what is bounded is the deviation of the whole segment.
+    """
     if o.join_angle <= 0 or _arrival(mesh, q, v)[0] != "coalescence":
         return False
-    dq = mesh.x[q] - mesh.x[v]
+    dq = mesh.x[q] - ray.P0
     ang = math.degrees(math.atan2(abs(float(ray.d[0] * dq[1] - ray.d[1] * dq[0])),
                                   float(ray.d @ dq)))
     return ang <= o.join_angle
@@ -239,7 +242,8 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
         res.change = res.change.merge(ch)
         return m, True
     q = _cross(mesh, v, c, i, ray, o, res)
-    return q, o.length <= s_hit + o.end_snap * h
+    # where the chain vertex really is (a vertex moved onto the ray sits off the crossing)
+    return q, abs(o.length - ray.along(mesh.x[q])) <= o.end_snap * h or o.length <= s_hit
 
 
 def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
@@ -262,8 +266,9 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             short last edge; 0 gives the exact length.
         join_tol: A vertex closer to the ray than ``join_tol`` times the local edge length is
             on the ray (used as it is).
-        join_angle: A crack vertex near a crossing, seen from the chain within this angle
-            (degrees) of the ray, is joined as it is (coalescence); 0 (default) never.
+        join_angle: A crack vertex near a crossing, seen from ``start`` within this angle
+            (degrees) of the ray, is joined as it is (coalescence; like ``cracks.SNAP_DEG``);
+            0 (default) never.
         min_angle_floor: Quality floor for the vertex moves (degrees).
 
     Returns:
