@@ -21,6 +21,7 @@ from fenics_rockfrac.remesh import (
     insert_segment,
     rectangle_sides,
     refine_near,
+    reorient,
     repair,
     segment_size,
     smooth,
@@ -213,6 +214,32 @@ def test_build_tags_ids_and_reorientation():
     assert closed and len(ring) == len(cells) >= 3
     ang = np.unwrap(np.arctan2(*(m.x[ring] - m.x[v]).T[::-1]))
     assert np.all(np.diff(ang) > 0)  # counter-clockwise
+
+
+@pytest.mark.parametrize("p", [1, 2, 3])
+def test_clockwise_input_cells_and_their_coefficients_are_reoriented(p):
+    ref = jittered(5, seed=4)
+    x = ref.x.copy()
+    cells = ref.cells.copy()
+    cw = np.arange(len(cells)) % 2 == 0
+    cells[cw] = cells[cw][:, ::-1]  # half the cells clockwise, as DOLFINx may give them
+    X = dg_element(p).points
+    T = x[cells]
+    N = T[:, None, 0] + X[None, :, :1] * (T[:, None, 1] - T[:, None, 0]) \
+        + X[None, :, 1:] * (T[:, None, 2] - T[:, None, 0])
+    f = np.stack([1 + N[..., 0] ** p, N[..., 1], N[..., 0] * N[..., 1], 2 - N[..., 1] ** p,
+                  N[..., 0]], axis=-1)  # 5 components at the input cells' nodes
+    given = np.concatenate([f[..., :2].reshape(len(cells), -1),
+                            f[..., 2:].reshape(len(cells), -1)], axis=1)
+    m = TriMesh(x, cells)
+    assert np.array_equal(m.input_flipped, cw)
+    mine = reorient(given, m.input_flipped, p)
+    N = nodes(m, p)
+    g = np.stack([1 + N[..., 0] ** p, N[..., 1], N[..., 0] * N[..., 1], 2 - N[..., 1] ** p,
+                  N[..., 0]], axis=-1)
+    want = np.concatenate([g[..., :2].reshape(m.nc, -1), g[..., 2:].reshape(m.nc, -1)], axis=1)
+    np.testing.assert_allclose(mine, want, atol=1e-14)
+    np.testing.assert_allclose(reorient(mine, m.input_flipped, p), given, atol=1e-14)
 
 
 def test_split_edge_interior_boundary_and_crack_keep_tags_and_state():

@@ -41,6 +41,8 @@ from fenics_rockfrac.remesh.transfer import (
     ancestor_pairs,
     clip_triangles,
     dg_element,
+    reorient,
+    reversed_nodes,
     state_energy,
     transfer,
     transfer_facet_fields,
@@ -48,7 +50,7 @@ from fenics_rockfrac.remesh.transfer import (
 
 __all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "SegmentResult", "TriMesh", "ancestor_pairs",
            "clip_triangles", "coarsen", "dg_element", "flip_edges", "insert_segment",
-           "rectangle_sides", "refine_cells", "refine_near", "refine_to", "repair",
-           "segment_size", "smooth", "state_energy", "tip_size", "transfer",
+           "rectangle_sides", "refine_cells", "refine_near", "refine_to", "reorient", "repair",
+           "reversed_nodes", "segment_size", "smooth", "state_energy", "tip_size", "transfer",
            "transfer_facet_fields", "triangle_areas", "triangle_diameters",
            "triangle_min_angles"]

@@ -57,6 +57,9 @@ class TriMesh:
         boundary_label: Side id of each boundary edge, from its two end points (m, 2, 2);
             default 0 everywhere. See :func:`rectangle_sides`.
         mat: Material tag per cell (default 0).
+
+    Cells given clockwise are stored reversed (``input_flipped``); DG coefficients are
+    relative to the stored vertex order, see :func:`~fenics_rockfrac.remesh.reorient`.
         vid: Stable vertex ids (default 0..nv-1); new vertices count on from their maximum.
     """
 
@@ -68,6 +71,7 @@ class TriMesh:
         cells = np.asarray(cells, dtype=np.int64).copy()
         neg = triangle_areas(x[cells]) < 0
         cells[neg] = cells[neg][:, ::-1]
+        self.input_flipped = neg  # input cells stored reversed (see transfer.reorient)
         nv, nc = len(x), len(cells)
         self.nv, self.nc = nv, nc
         self._x = x

@@ -41,8 +41,8 @@ import numpy as np
 
 from fenics_rockfrac.remesh.mesh import TriMesh, triangle_areas
 
-__all__ = ["ancestor_pairs", "clip_triangles", "dg_element", "state_energy", "transfer",
-           "transfer_facet_fields"]
+__all__ = ["ancestor_pairs", "clip_triangles", "dg_element", "reorient", "reversed_nodes",
+           "state_energy", "transfer", "transfer_facet_fields"]
 
 _ELEMENTS: dict[int, Any] = {}
 
@@ -280,6 +280,38 @@ def transfer(old: TriMesh, new: TriMesh, old_coeffs: np.ndarray, degree: int,
     if rho_old is not None:
         res[:, :, : blocks[0]] /= np.asarray(rho_new)[changed, None, None]
     out[changed] = _unblocks(res, blocks)
+    return out
+
+
+def reversed_nodes(degree: int) -> np.ndarray:
+    """Where each DG node goes when a cell's vertex order is reversed.
+
+    With vertices (v0, v1, v2) stored as (v2, v1, v0), node k of the old order is node
+    ``perm[k]`` of the new one (an involution).
+    """
+    X = dg_element(degree).points
+    Y = np.stack([X[:, 0], 1 - X[:, 0] - X[:, 1]], axis=1)  # barycentric (l2, l1, l0)
+    d = np.linalg.norm(Y[:, None, :] - X[None, :, :], axis=2)
+    perm = np.argmin(d, axis=1)
+    assert np.allclose(d[np.arange(len(X)), perm], 0), "node set not symmetric"
+    return perm
+
+
+def reorient(coeffs: np.ndarray, flipped: np.ndarray, degree: int,
+             blocks: tuple[int, ...] = (2, 3)) -> np.ndarray:
+    """Coefficients in the input vertex order -> the order the mesh stores (or back).
+
+    ``flipped`` is :attr:`TriMesh.input_flipped`: cells given clockwise are stored reversed,
+    so their nodes are permuted (e.g. DOLFINx cells, whose orientation is arbitrary).
+    """
+    out = np.array(coeffs, dtype=float)
+    f = np.flatnonzero(flipped)
+    if len(f):
+        nb = dg_element(degree).dim
+        U = _blocks(out[f], nb, blocks)
+        V = np.empty_like(U)
+        V[:, reversed_nodes(degree)] = U
+        out[f] = _unblocks(V, blocks)
     return out
 
 
