@@ -260,6 +260,7 @@ def test_split_edge_interior_boundary_and_crack_keep_tags_and_state():
         e0, e1 = energy(old, W, p), energy(m, transfer(old, m, W, p), p)
         # every child lies inside its parent: the transfer is exact, energy included
         assert e1["total"] == pytest.approx(e0["total"], rel=1e-13)
+        assert_conservative(old, m, p)
     with pytest.raises(ValueError, match="not inside"):
         m.split_edge(0, 1, [0.1, 0.05])
 
@@ -481,6 +482,7 @@ def test_refine_to_h_over_8_around_a_tip_grades_and_keeps_the_state_exactly():
         e0, e1 = energy(old, W, p), energy(m, transfer(old, m, W, p), p)
         assert e1["total"] == pytest.approx(e0["total"], rel=1e-13)  # children in parents
         assert np.allclose(e1["momentum"], e0["momentum"], rtol=1e-13)
+        assert_conservative(old, m, p)
 
 
 def test_refine_along_a_crack_bisects_it_and_carries_the_facet_fields():
@@ -561,7 +563,9 @@ def test_coarsen_collapses_toward_the_target_size_away_from_cracks():
     assert m.nc < 0.7 * n_fine and len(ch.removed) > 0
     assert float(m.min_angles().min()) >= min(FLOOR, float(old.min_angles().min())) - 1e-9
     assert_valid(old, m, set())
-    assert np.sum(vmap >= 0) == m.nv
+    kept = vmap >= 0
+    assert kept.sum() == m.nv and np.array_equal(np.sort(vmap[kept]), np.arange(m.nv))
+    np.testing.assert_array_equal(m.vid[vmap[kept]], old.vid[kept])  # the map follows the ids
     assert_conservative(old, m, 2)
 
 

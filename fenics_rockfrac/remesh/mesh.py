@@ -202,11 +202,10 @@ class TriMesh:
     # ---- topology queries -----------------------------------------------------------------
     def local(self, c: int, v: int) -> int:
         """Local index of vertex ``v`` in cell ``c``."""
-        row = self._cells[c]
-        for i in range(3):
-            if row[i] == v:
-                return i
-        raise KeyError(f"vertex {v} is not in cell {c}")
+        try:
+            return self._cells[c].tolist().index(v)  # plain ints: faster than numpy scalars
+        except ValueError:
+            raise KeyError(f"vertex {v} is not in cell {c}") from None
 
     def star(self, v: int) -> tuple[list[int], bool]:
         """Cells around vertex ``v`` in counter-clockwise order, and whether the ring closes.

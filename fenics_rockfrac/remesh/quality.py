@@ -23,7 +23,7 @@ from fenics_rockfrac.remesh.mesh import (
     triangle_min_angles,
 )
 
-__all__ = ["coarsen", "flip_edges", "repair", "smooth"]
+__all__ = ["coarsen", "flip_edges", "grow_region", "repair", "smooth"]
 
 _NXT = (1, 2, 0)
 _PRV = (2, 0, 1)
@@ -131,13 +131,13 @@ def _best_position(x0: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, float]
     h = float(np.min(np.linalg.norm(ring - x0, axis=1)))
     ang = np.linspace(0, 2 * math.pi, 8, endpoint=False)
     dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    for r in (0.2, 0.1, 0.05, 0.02, 0.01):
-        for _ in range(3):
-            c = best + r * h * dirs
-            qc = _star_quality(c, ring)
-            if qc.max() <= qbest:
-                break
-            best, qbest = c[np.argmax(qc)], float(qc.max())
+    steps = (np.array([0.2, 0.1, 0.05, 0.02, 0.01])[:, None, None] * dirs[None]).reshape(-1, 2)
+    for _ in range(4):  # all step sizes at once: few calls, each on 40 candidates
+        c = best + h * steps
+        qc = _star_quality(c, ring)
+        if qc.max() <= qbest:
+            break
+        best, qbest = c[np.argmax(qc)], float(qc.max())
     return best, qbest
 
 
@@ -229,13 +229,26 @@ def smooth(mesh: TriMesh, vertices: np.ndarray | None = None,
     return Change.combine(changes)
 
 
+def grow_region(mesh: TriMesh, vertices: np.ndarray, rings: int) -> np.ndarray:
+    """The vertices within ``rings`` edges of ``vertices`` (vectorised, one pass per ring)."""
+    mask = np.zeros(mesh.nv, dtype=bool)
+    mask[np.asarray(vertices, dtype=np.int64)] = True
+    for _ in range(rings):
+        mask[mesh.cells[mask[mesh.cells].any(axis=1)]] = True
+    return np.flatnonzero(mask)
+
+
 def repair(mesh: TriMesh, min_angle_floor: float, region: np.ndarray | None = None,
-           rounds: int = 4, slide: np.ndarray | None = None) -> Change:
+           rounds: int = 4, slide: np.ndarray | None = None, rings: int = 2) -> Change:
     """Flips then smoothing, repeated, on the cells below ``min_angle_floor``.
 
-    ``region`` (vertex indices) limits the work to cells touching those vertices (and their
-    neighbours, as flips cascade); ``slide`` as in :func:`smooth`. Returns the net change.
+    ``region`` (vertex indices, e.g. a new crack chain) limits the work to cells within
+    ``rings`` rings of those vertices: a smoothed vertex can pass part of its star's defect to
+    a neighbour's cell, which the next round then repairs. ``slide`` as in :func:`smooth`.
+    Returns the net change.
     """
+    if region is not None:
+        region = grow_region(mesh, region, rings)
     changes = []
     for _ in range(rounds):
         ch1 = flip_edges(mesh, min_angle_floor, region)
@@ -247,24 +260,40 @@ def repair(mesh: TriMesh, min_angle_floor: float, region: np.ndarray | None = No
     return Change.combine(changes)
 
 
-def _collapse_ok(mesh: TriMesh, v: int, w: int, floor: float) -> list[int] | None:
-    """The star of v if collapsing v onto w keeps every remaining cell valid and >= floor."""
+def _free_star(mesh: TriMesh, v: int) -> tuple[list[int], list[int]] | None:
+    """Ring and star of v if v may be collapsed, else None (one walk around v).
+
+    v must be interior and unlocked, with only free edges and one material around it.
+    """
+    if mesh.locked[v]:
+        return None
     cells, closed = mesh.star(v)
     if not closed:
         return None
-    ring, _, _ = mesh.ring(v)
+    ring = []
+    for c in cells:
+        i = mesh.local(c, v)
+        if mesh.edge_kind[c, (i + 1) % 3] or mesh.edge_kind[c, (i + 2) % 3]:
+            return None
+        ring.append(int(mesh.cells[c, (i + 1) % 3]))
+    if len(set(mesh.mat[cells].tolist())) != 1:
+        return None
+    return ring, cells
+
+
+def _collapse_ok(mesh: TriMesh, v: int, w: int, ring: list[int], cells: list[int],
+                 floor: float) -> bool:
+    """Whether collapsing v onto w keeps every remaining cell valid and >= floor."""
     C = mesh.cells[cells]
     keep = ~np.any(C == w, axis=1)
     if keep.sum() != len(cells) - 2:
-        return None
+        return False
     # the link condition: v and w may share only the two opposite vertices as neighbours
     ring_w, _, _ = mesh.ring(w)
     if len(set(ring) & set(ring_w)) != 2:
-        return None
+        return False
     Q = mesh.x[np.where(C[keep] == v, w, C[keep])]
-    if np.any(triangle_areas(Q) <= 0) or triangle_min_angles(Q).min() < floor:
-        return None
-    return [c for c, k in zip(cells, keep, strict=True)]
+    return bool(np.all(triangle_areas(Q) > 0) and triangle_min_angles(Q).min() >= floor)
 
 
 def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
@@ -277,31 +306,39 @@ def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
 
 
 def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
-            min_angle_floor: float = 20.0, max_passes: int = 5) -> tuple[Change, np.ndarray]:
+            min_angle_floor: float = 20.0, max_passes: int = 5,
+            tries: int = 3) -> tuple[Change, np.ndarray]:
     """Collapse short edges of free vertices toward the target size (edge collapse).
 
-    An edge (v, w) with v free is collapsed onto w when its cells are smaller than
-    ``size`` / 2 (the triangles given to ``size``, as in :func:`refine_to`) and every cell
-    left is valid with its smallest angle >= ``min_angle_floor``. Vertices near cracks stay
-    if they are locked or on a crack. Returns the change and, since vertices are removed,
-    the new index of every old vertex (-1 for removed ones).
+    A vertex v of a cell smaller than ``size`` / 2 (the triangles given to ``size``, as in
+    :func:`refine_to`) is collapsed onto one of its ``tries`` nearest neighbours w when v is
+    free (interior, unlocked, on no crack or material boundary) and every cell left is valid
+    with its smallest angle >= ``min_angle_floor``. Crack, boundary and locked vertices stay,
+    so cracks keep their geometry (lock the vertices around an active tip to keep its
+    refinement). Returns the change and, since vertices are removed, the new index of every
+    old vertex (-1 for removed ones).
     """
-    vmap = np.arange(mesh.nv)
+    vmap = np.arange(mesh.nv)  # old index -> current index
+    orig = np.arange(mesh.nv)  # current index -> old index
     changes = []
     for _ in range(max_passes):
-        small = triangle_diameters(mesh.triangles()) < 0.5 * size(mesh.triangles())
-        cand = np.unique(mesh.cells[small])
+        T = mesh.triangles()
+        cand = np.unique(mesh.cells[triangle_diameters(T) < 0.5 * size(T)])
         done = 0
-        for v in sorted((int(u) for u in cand), reverse=True):  # removal renames the last
-            if v >= mesh.nv or not mesh.is_free_vertex(v):
+        for v in (int(u) for u in cand[::-1]):  # descending: a removal renames the last
+            star = _free_star(mesh, v) if v < mesh.nv else None
+            if star is None:
                 continue
-            ring, _, _ = mesh.ring(v)
-            for w in sorted(ring, key=lambda u, v=v: float(np.sum((mesh.x[u] - mesh.x[v])**2))):
-                cells = _collapse_ok(mesh, v, w, min_angle_floor)
-                if cells is not None:
+            ring, cells = star
+            d2 = np.sum((mesh.x[ring] - mesh.x[v]) ** 2, axis=1)
+            for w in (ring[k] for k in np.argsort(d2)[:tries]):
+                if _collapse_ok(mesh, v, w, ring, cells, min_angle_floor):
                     last = mesh.nv - 1
                     changes.append(_collapse(mesh, v, w, cells))
-                    vmap[vmap == v], vmap[vmap == last] = -1, v
+                    vmap[orig[v]] = -1
+                    if v != last:  # the last vertex took v's index
+                        vmap[orig[last]] = v
+                        orig[v] = orig[last]
                     done += 1
                     break
         if not done:

@@ -209,6 +209,29 @@ def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
     return m
 
 
+def _end_in_cell(mesh: TriMesh, c: int, E: np.ndarray, res: SegmentResult) -> int:
+    """The end point E as a vertex in cell c, without a degenerate cell.
+
+    The cell is split in three, or, with E within round-off of one of its edges, that edge is
+    split at E.
+    """
+    P = mesh.x[mesh.cells[c]]
+
+    def cross(a: np.ndarray, b: np.ndarray) -> float:
+        return float(a[0] * b[1] - a[1] * b[0])
+
+    area = cross(P[1] - P[0], P[2] - P[0])
+    lam = [cross(P[(i + 2) % 3] - P[(i + 1) % 3], E - P[(i + 1) % 3]) / area for i in range(3)]
+    i = int(np.argmin(lam))
+    if lam[i] > 1e-9:
+        m, ch = mesh.split_cell(c, E)
+    else:
+        m, ch = mesh.split_edge(int(mesh.cells[c, (i + 1) % 3]), int(mesh.cells[c, (i + 2) % 3]),
+                                E)
+    res.change = res.change.merge(ch)
+    return m
+
+
 def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tuple[int, bool]:
     """Advance the chain by one edge from v; returns the new vertex and whether it ends."""
     x = mesh.x
@@ -238,9 +261,7 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
     fu, fw = ray.side(x[u]), ray.side(x[w])
     s_hit = ray.along(x[u] + fu / (fu - fw) * (x[w] - x[u]))
     if o.length < s_hit - max(o.end_snap * h, 1e-9 * h):
-        m, ch = mesh.split_cell(c, ray.at(o.length))
-        res.change = res.change.merge(ch)
-        return m, True
+        return _end_in_cell(mesh, c, ray.at(o.length), res), True
     q = _cross(mesh, v, c, i, ray, o, res)
     # where the chain vertex really is (a vertex moved onto the ray sits off the crossing)
     return q, abs(o.length - ray.along(mesh.x[q])) <= o.end_snap * h or o.length <= s_hit
