@@ -46,6 +46,12 @@ _NXT = (1, 2, 0)
 _PRV = (2, 0, 1)
 
 
+def _require(ok: Any, what: str) -> None:
+    """An AssertionError that ``python -O`` does not strip (the checks are the tests' oracle)."""
+    if not ok:
+        raise AssertionError(what)
+
+
 class TriMesh:
     """A conforming triangle mesh with constraint tags, stable ids and a parent log.
 
@@ -57,10 +63,10 @@ class TriMesh:
         boundary_label: Side id of each boundary edge, from its two end points (m, 2, 2);
             default 0 everywhere. See :func:`rectangle_sides`.
         mat: Material tag per cell (default 0).
+        vid: Stable vertex ids (default 0..nv-1); new vertices count on from their maximum.
 
     Cells given clockwise are stored reversed (``input_flipped``); DG coefficients are
     relative to the stored vertex order, see :func:`~fenics_rockfrac.remesh.reorient`.
-        vid: Stable vertex ids (default 0..nv-1); new vertices count on from their maximum.
     """
 
     def __init__(self, x: np.ndarray, cells: np.ndarray, *,
@@ -372,7 +378,9 @@ class TriMesh:
         Outer edges keep their neighbours and tags; edges between new cells get ``tags`` (by
         sorted vertex pair), else the tag of the same inner edge of the cavity, else free. A
         new edge on neither (a piece of a split boundary edge) must be in ``tags``.
-        ``parents[k]`` are the cids new cell k may intersect (default: all removed cids).
+        ``parents[k]`` are the cids new cell k may intersect (default: the removed cells it
+        overlaps); its material is that of its first parent. The callers check the geometry
+        first: a non-conforming replacement raises with the mesh already changed.
         """
         tags = tags or {}
         outer, inner = self._cavity_edges(old)
@@ -381,7 +389,8 @@ class TriMesh:
         if parents is None:  # the removed cells each new cell overlaps (geometry as it is now)
             ov = triangles_overlap(self._x[np.asarray(tris, dtype=np.int64)],
                                    self._x[self._cells[old]])
-            parents = [[int(c) for c in old_cids[row]] for row in ov]
+            parents = [[int(c) for c in old_cids[row]] or [int(c) for c in old_cids]
+                       for row in ov]  # (all of them if round-off hid every overlap)
         extra = max(0, len(tris) - len(old))
         slots = list(old[: len(tris)]) + list(range(self.nc, self.nc + extra))
         self._reserve_cells(self.nc + extra)
@@ -583,7 +592,8 @@ class TriMesh:
             if float(triangle_min_angles(Q).min()) < min(min_angle, now):
                 return None
         ov = triangles_overlap(Q, P)
-        par = [[int(c) for c in self._cid[cells][row]] for row in ov]
+        cids = [int(c) for c in self._cid[cells]]
+        par = [[c for c, o in zip(cids, row, strict=True) if o] or cids for row in ov]
         self._x[v] = p
         ch = self._replace(cells, [tuple(int(u) for u in self._cells[c]) for c in cells], par)
         ch.moved_vertices = np.array([self._vid[v]])
@@ -597,19 +607,20 @@ class TriMesh:
         symmetry, boundary tags exactly on boundary edges, vertex-to-cell pointers, unique ids.
         """
         nc, c = self.nc, self.cells
-        assert np.all(self.areas() > 0), "a cell is inverted or degenerate"
+        _require(np.all(self.areas() > 0), "a cell is inverted or degenerate")
         nbr = _neighbours(c, self.nv)
-        assert np.array_equal(nbr, self.nbr), "neighbour arrays are stale"
+        _require(np.array_equal(nbr, self.nbr), "neighbour arrays are stale")
         cc, j = np.nonzero(nbr >= 0)
         n = nbr[cc, j]
         k = np.argmax(self.nbr[n] == cc[:, None], axis=1)
-        assert np.array_equal(self.edge_kind[n, k], self.edge_kind[cc, j]), "tags not mirrored"
-        assert np.array_equal(self.edge_label[n, k], self.edge_label[cc, j]), "labels differ"
-        assert np.all((self.edge_kind == BOUNDARY) == (nbr < 0)), "boundary tags misplaced"
+        _require(np.array_equal(self.edge_kind[n, k], self.edge_kind[cc, j]), "tags not mirrored")
+        _require(np.array_equal(self.edge_label[n, k], self.edge_label[cc, j]), "labels differ")
+        _require(np.all((self.edge_kind == BOUNDARY) == (nbr < 0)), "boundary tags misplaced")
         v2c = self._v2c[: self.nv]
-        assert np.all((v2c >= 0) & (v2c < nc)), "a vertex has no cell"
-        assert np.all(np.any(c[v2c] == np.arange(self.nv)[:, None], axis=1)), "stale v2c"
-        assert len(np.unique(self.cid)) == nc and len(np.unique(self.vid)) == self.nv
+        _require(np.all((v2c >= 0) & (v2c < nc)), "a vertex has no cell")
+        _require(np.all(np.any(c[v2c] == np.arange(self.nv)[:, None], axis=1)), "stale v2c")
+        _require(len(np.unique(self.cid)) == nc and len(np.unique(self.vid)) == self.nv,
+                 "ids are not unique")
         used = np.zeros(self.nv, dtype=bool)
         used[c.ravel()] = True
-        assert used.all(), "an orphan vertex"
+        _require(used.all(), "an orphan vertex")

@@ -7,9 +7,14 @@ same triangle: copied. Every other new cell gets the L2 projection of the old st
 the cell, component by component, integrated exactly over its intersections with the old cells
 it may meet (its ancestors in the old mesh, from the parent log: a new cell lies inside their
 union). Triangle-triangle intersections are clipped (Sutherland-Hodgman) and integrated by
-Gauss rules of degree 2p on a fan of triangles, all vectorised over the (new, old) pairs. A new
-cell with a single ancestor lies inside it, and there the projection is the restriction of the
-old polynomial: it is interpolated at the new nodes (exact, no quadrature).
+Gauss rules of degree 2p on a fan of triangles, all vectorised over the (new, old) pairs, in
+coordinates relative to the new cell (round-off then scales with the cell, not the domain). The
+mass matrix is assembled from the same pieces and points as the right-hand side, so a
+polynomial of degree p is reproduced to the solve's round-off whatever the round-off of the
+clipped geometry. A new cell with a single ancestor lies inside it, and there the projection is
+the restriction of the old polynomial: it is interpolated at the new nodes (exact, no
+quadrature). Splits and refinement only ever produce such cells: their transfer loses
+nothing; flips, smoothing, vertex moves and collapses project.
 
 Why componentwise L2 is the energy projection: the energy inner product weights v by rho and
 sigma by the compliance A, both constant on a cell. If the old cells under a new cell have its
