@@ -641,3 +641,44 @@ def test_a_refinement_and_insert_on_20k_cells_is_fast():
     refine_near(m, tips=m.x[[res.vertices[-1]]], h_tip=0.01 / 8, radius=0.02)
     repair(m, FLOOR, region=np.unique(m.cells[m.min_angles() < FLOOR]))
     assert time.perf_counter() - t < 2.0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_random_crack_networks_stay_valid_exact_and_conservative(seed):
+    """Six cracks from random vertices and tips, random directions and lengths, each repaired,
+    some tips refined: every chain on its ray, the mesh valid, the transfers conservative and
+    a constant facet field kept. (Where cracks meet at small angles, or pass closer to each
+    other than h, small angles are the geometry's: no floor is asserted here.)"""
+    rng = np.random.default_rng(seed)
+    m = [jittered(12, seed=seed), structured(10, "alt"), gmsh_square(0.08),
+         jittered(10, seed=seed, jit=0.4)][seed]
+    old = m.copy()
+    tips: list[int] = []
+    h = float(m.diameters().max())
+    first = None
+    for k in range(6):
+        v = tips[int(rng.integers(len(tips)))] if tips and rng.uniform() < 0.3 else \
+            int(rng.integers(m.nv))
+        theta, join = rng.uniform(0, 2 * math.pi), float(rng.choice([0.0, 3.0]))
+        start = m.x[v].copy()
+        res = insert_segment(m, v, theta, rng.uniform(0.02, 0.6), k + 1, join_angle=join,
+                             end_snap=float(rng.choice([0.0, 0.2])))
+        m.check()
+        d = np.array([math.cos(theta), math.sin(theta)])
+        off = np.abs((m.x[res.vertices] - start) @ np.array([-d[1], d[0]])).max()
+        assert off == pytest.approx(res.max_offset, abs=1e-15)
+        if join == 0.0:
+            assert off <= 1e-12 * h
+        if res.vertices[-1] != v:
+            tips.append(res.vertices[-1])
+        repair(m, FLOOR, region=np.array(res.vertices), slide=np.array(res.vertices[1:-1]))
+        if rng.uniform() < 0.5:
+            refine_near(m, tips=m.x[[res.vertices[-1]]], h_tip=h / 8, radius=0.03)
+        if first is None and len(m.crack_edges()[0]):
+            first = m.copy()
+    assert_valid(old, m, set(range(1, 7)))
+    assert_conservative(old, m, 2)
+    if first is not None:  # a constant field on the first cracks stays that constant
+        ne = len(first.crack_edges()[0])
+        new, fresh = transfer_facet_fields(first, m, {"D": np.full((ne, 3), 0.25)}, 2)
+        np.testing.assert_allclose(new["D"][~fresh], 0.25, rtol=1e-13)

@@ -160,11 +160,15 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
     if mesh.is_free_vertex(q):
         if ray.along(x[q]) <= ray.along(x[v]) + 0.1 * h:
             return False  # its projection is not ahead of the chain
+        if ray.along(x[q]) > o.length + o.end_snap * h:
+            return False  # it would overshoot the end
         target = ray.at(ray.along(x[q]))
     else:
         target = _slide_target(mesh, q, ray)
         if target is None:
             return _join_by_angle(mesh, q, v, ray, o, res)
+        if ray.along(target) > o.length + o.end_snap * h:
+            return False
     ch = mesh.move_vertex(q, target, o.floor)
     if ch is None:
         return False
@@ -254,7 +258,7 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
             q, ch = mesh.split_edge(v, a, ray.at(o.length))
             res.change = res.change.merge(ch)
             return q, True
-        return a, o.length <= sw + o.end_snap * h
+        return a, sw >= o.length - max(o.end_snap * h, 1e-9 * h)
     c, i = a, b
     u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
     h = float(np.hypot(*(x[w] - x[u])))
@@ -264,7 +268,7 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
         return _end_in_cell(mesh, c, ray.at(o.length), res), True
     q = _cross(mesh, v, c, i, ray, o, res)
     # where the chain vertex really is (a vertex moved onto the ray sits off the crossing)
-    return q, abs(o.length - ray.along(mesh.x[q])) <= o.end_snap * h or o.length <= s_hit
+    return q, ray.along(mesh.x[q]) >= o.length - max(o.end_snap * h, 1e-9 * h)
 
 
 def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
