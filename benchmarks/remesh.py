@@ -160,19 +160,21 @@ def figure(shots: list[TriMesh], path: Path) -> None:
 
     titles = ["gmsh mesh", "crack inserted, repaired", "tip refined to h/8, grown",
               "coarsened back"]
-    fig, axes = plt.subplots(1, 4, figsize=(16, 4.4))
-    for ax, m, title in zip(axes, shots, titles, strict=True):
-        ax.triplot(m.x[:, 0], m.x[:, 1], m.cells, lw=0.3, color="0.4")
-        e, _ = m.crack_edges()
-        if len(e):
-            ax.add_collection(LineCollection(m.x[e], colors="C3", linewidths=1.6))
-        ax.set_xlim(0.45, 0.95)
-        ax.set_ylim(0.42, 0.82)
-        ax.set_aspect("equal")
-        ax.set_title(f"{title}\nmin angle {m.min_angles().min():.1f} deg, {m.nc} cells",
-                     fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
+    fig, axes = plt.subplots(2, 4, figsize=(16, 8.4))
+    windows = (((0.45, 0.9), (0.42, 0.78)), ((0.70, 0.84), (0.64, 0.75)))  # crack; its tip
+    for row, (xl, yl) in zip(axes, windows, strict=True):
+        for ax, m, title in zip(row, shots, titles, strict=True):
+            ax.triplot(m.x[:, 0], m.x[:, 1], m.cells, lw=0.3, color="0.4")
+            e, _ = m.crack_edges()
+            if len(e):
+                ax.add_collection(LineCollection(m.x[e], colors="C3", linewidths=1.6))
+            ax.set_xlim(*xl)
+            ax.set_ylim(*yl)
+            ax.set_aspect("equal")
+            ax.set_title(f"{title}\nmin angle {m.min_angles().min():.1f} deg, {m.nc} cells",
+                         fontsize=9)
+            ax.set_xticks([])
+            ax.set_yticks([])
     fig.tight_layout()
     fig.savefig(path, dpi=150)
 

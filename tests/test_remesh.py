@@ -470,10 +470,10 @@ def test_refine_to_h_over_8_around_a_tip_grades_and_keeps_the_state_exactly():
     T = m.triangles()
     near = np.linalg.norm(T - tip, axis=2).min(axis=1) <= R  # a vertex within the radius
     assert near.sum() > 100 and m.diameters()[near].max() <= h / 8
-    # grading: across every interior edge the two cells' diameters differ by <= 3x
+    # grading: across every interior edge the two cells' diameters differ by <= 2x
     c, j = np.nonzero(m.nbr >= 0)
     ratio = m.diameters()[c] / m.diameters()[m.nbr[c, j]]
-    assert ratio.max() <= 3.0
+    assert ratio.max() <= 2.0 + 1e-9  # measured: 2.00 for grading 0.25-1, h 0.05-0.2
     # longest-edge bisection keeps every angle >= half the initial smallest one
     assert m.min_angles().min() >= q0 / 2
     assert_valid(old, m)

@@ -6,10 +6,13 @@ every cell with marked edges is bisected on its longest edge and its halves on t
 edges (2, 3 or 4 children). A marked edge is split in both of its cells, so the mesh stays
 conforming; constrained edges may be split, their halves inherit the tag. Each child lies inside
 its one parent, so the transfer onto it is exact. Longest-edge bisection keeps every angle
-above half the smallest angle of the initial mesh (Rosenberg-Stenger); :func:`refine_to`
-repeats rounds until every cell is below the size field, which is what grades the mesh.
+above half the smallest angle of the initial mesh (Rosenberg-Stenger for bisection, Rivara for
+this 4-T partition; the tests check it); :func:`refine_to` repeats rounds until every cell is
+below the size field, which is what grades the mesh (a Lipschitz field: neighbours then differ
+by at most one bisection level, a diameter ratio of 2 in the tests).
 
-Everything is array work over the cells, the Python loop runs only over the split crack edges.
+Everything is array work over the marked cells and their front (no pass over the whole mesh
+after the first size evaluation); the Python loop runs only over the split crack edges.
 """
 
 from __future__ import annotations
@@ -112,7 +115,8 @@ def _log_crack_splits(mesh: TriMesh, c: np.ndarray, j: np.ndarray, a: np.ndarray
         mesh.edge_parent[mesh._vkey(int(mid), int(w))] = parent
 
 
-def _children(mesh: TriMesh, cells: np.ndarray, L: np.ndarray, M: np.ndarray, E: np.ndarray):
+def _children(mesh: TriMesh, cells: np.ndarray, L: np.ndarray, M: np.ndarray,
+              E: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Children of the refined cells (vectorised per pattern).
 
     Returns their vertex triples, their parent cell and, for each child edge, the parent edge
