@@ -617,6 +617,20 @@ def test_transfer_weights_momentum_density_across_material_maps():
     assert np.abs(e1["momentum"] - e0["momentum"]).max() <= 1e-12 * np.abs(e0["momentum"]).max()
 
 
+def test_forget_history_keeps_later_transfers_and_refuses_earlier_ones():
+    m = jittered(8, seed=1)
+    before = m.copy()
+    insert_segment(m, centre_vertex(m), 0.3, 0.3, 1)
+    flip_edges(m)
+    m.forget_history()
+    after = m.copy()
+    smooth(m)
+    refine_near(m, tips=np.array([[0.5, 0.5]]), h_tip=0.02, radius=0.05)
+    assert_conservative(after, m, 2)
+    with pytest.raises(ValueError, match="descend"):
+        transfer(before, m, uniform_state(before, 1), 1)
+
+
 def test_state_energy_of_a_uniform_state():
     m = jittered(5)
     p = 2

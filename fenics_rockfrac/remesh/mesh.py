@@ -182,6 +182,16 @@ class TriMesh:
         found = cid[order][pos] == cids if len(cid) else np.zeros(len(cids), dtype=bool)
         return np.where(found, order[pos], -1)
 
+    def forget_history(self) -> None:
+        """Drop the parent log and the crack-edge split records (memory for long runs).
+
+        The current cells become originals: transfers from snapshots taken before this call
+        are no longer possible (they raise), later ones work as before.
+        """
+        self._plen[:] = 0
+        self._npflat = 0
+        self.edge_parent.clear()
+
     def parents(self, cid: int) -> np.ndarray:
         """The cids of the removed cells that cell ``cid`` may intersect (none: an original)."""
         s = self._pstart[cid]

@@ -11,8 +11,9 @@ this 4-T partition; the tests check it); :func:`refine_to` repeats rounds until 
 below the size field, which is what grades the mesh (a Lipschitz field: neighbours then differ
 by at most one bisection level, a diameter ratio of 2 in the tests).
 
-Everything is array work over the marked cells and their front (no pass over the whole mesh
-after the first size evaluation); the Python loop runs only over the split crack edges.
+Everything is array work: the geometry is computed for the marked cells and their closure
+front only (the size field sees the whole mesh once, then only the children), the whole mesh
+only in cheap boolean passes; the Python loop runs only over the split crack edges.
 """
 
 from __future__ import annotations
