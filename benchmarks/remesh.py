@@ -2,7 +2,7 @@
 
 One crack scenario per mesh: a segment of 20 h along 36.65 deg from the centre, repaired
 (flips and smoothing, the chain's inner vertices sliding on it); the tip refined to h/8 within
-2 h; a growth of 5 h from the tip inside the refined zone; coarsening back toward h once the
+2 h; a growth of 1.5 h from the tip inside the refined zone; coarsening back toward h once the
 tip is taken as inactive. Each step is timed (median of repeats, each on a fresh copy) and
 reported with the smallest angle after it; one transfer of a DG P2 state (a smooth wave and a
 random discontinuous field) from the original mesh to the final one reports the energy change,
@@ -103,7 +103,7 @@ def scenario(m: TriMesh, h: float) -> tuple[dict, list[TriMesh]]:
     out["t_repair_refined"] = time.perf_counter() - tic
     out["min_angle_repair_refined"] = float(m.min_angles().min())
     tic = time.perf_counter()
-    grow = insert_segment(m, tip, THETA, 5 * h, 1)
+    grow = insert_segment(m, tip, THETA, 1.5 * h, 1)
     repair(m, FLOOR, region=np.array(grow.vertices), slide=np.array(grow.vertices[1:-1]))
     out["t_grow_and_repair"] = time.perf_counter() - tic
     out["grow_edges"] = len(grow.edges)
@@ -133,7 +133,7 @@ def transfers(shots: list[TriMesh], p: int = 2) -> dict:
         out[f"{name}_energy_rel_change"] = (e1["total"] - e0["total"]) / e0["total"]
         out[f"{name}_momentum_rel_error"] = float(
             np.abs(e1["momentum"] - e0["momentum"]).max() / (2.1 * np.abs(U).max()))
-        out["t_transfer"] = t
+        out["t_transfer"] = max(t, out.get("t_transfer", 0.0))
     return out
 
 
@@ -161,7 +161,7 @@ def figure(shots: list[TriMesh], path: Path) -> None:
     titles = ["gmsh mesh", "crack inserted, repaired", "tip refined to h/8, grown",
               "coarsened back"]
     fig, axes = plt.subplots(2, 4, figsize=(16, 8.4))
-    windows = (((0.45, 0.9), (0.42, 0.78)), ((0.70, 0.84), (0.64, 0.75)))  # crack; its tip
+    windows = (((0.45, 0.9), (0.42, 0.78)), ((0.69, 0.81), (0.63, 0.72)))  # crack; its tip
     for row, (xl, yl) in zip(axes, windows, strict=True):
         for ax, m, title in zip(row, shots, titles, strict=True):
             ax.triplot(m.x[:, 0], m.x[:, 1], m.cells, lw=0.3, color="0.4")

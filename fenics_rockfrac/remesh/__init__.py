@@ -15,6 +15,19 @@ vids created and moved):
 
 New vertices get new vids (so per-vertex data keyed by vid, e.g. Weibull strengths, can be
 drawn for them); cells are matched across meshes by cid.
+
+A crack step, typically::
+
+    old = mesh.copy()                                   # snapshot: the transfer's source
+    res = insert_segment(mesh, tip, theta, length, crack_id)
+    refine_near(mesh, tips=mesh.x[[res.vertices[-1]]], h_tip=h / 8, radius=2 * h)
+    repair(mesh, 20.0, region=np.array(res.vertices), slide=np.array(res.vertices[1:-1]))
+    y = transfer(old, mesh, y, p)                       # (nc, 5 nb) DG coefficients
+    fields, fresh = transfer_facet_fields(old, mesh, fields, p, fill={"eta": 1.0})
+
+Serial, plain arrays: a caller builds the :class:`TriMesh` from its mesh's vertices and cells
+(DG coefficients in the cells' vertex order, see :func:`reorient`) and rebuilds its mesh from
+``mesh.x`` and ``mesh.cells``.
 """
 
 from fenics_rockfrac.remesh.mesh import (
