@@ -160,11 +160,15 @@ def figure(shots: list[TriMesh], path: Path) -> None:
 
     titles = ["gmsh mesh", "crack inserted, repaired", "tip refined to h/8, grown",
               "coarsened back"]
-    fig, axes = plt.subplots(2, 4, figsize=(16, 8.4))
+    fig, axes = plt.subplots(2, 4, figsize=(13, 7))
     windows = (((0.45, 0.9), (0.42, 0.78)), ((0.69, 0.81), (0.63, 0.72)))  # crack; its tip
     for row, (xl, yl) in zip(axes, windows, strict=True):
         for ax, m, title in zip(row, shots, titles, strict=True):
-            ax.triplot(m.x[:, 0], m.x[:, 1], m.cells, lw=0.3, color="0.4")
+            mid = m.triangles().mean(axis=1)  # only the cells in view: a small file
+            pad = 0.05 * (xl[1] - xl[0])
+            show = (np.abs(mid[:, 0] - np.mean(xl)) < (xl[1] - xl[0]) / 2 + pad) & \
+                (np.abs(mid[:, 1] - np.mean(yl)) < (yl[1] - yl[0]) / 2 + pad)
+            ax.triplot(m.x[:, 0], m.x[:, 1], m.cells[show], lw=0.3, color="0.4")
             e, _ = m.crack_edges()
             if len(e):
                 ax.add_collection(LineCollection(m.x[e], colors="C3", linewidths=1.6))
@@ -176,7 +180,7 @@ def figure(shots: list[TriMesh], path: Path) -> None:
             ax.set_xticks([])
             ax.set_yticks([])
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    fig.savefig(path, dpi=80)
 
 
 def main() -> None:
