@@ -467,15 +467,16 @@ def test_refine_to_h_over_8_around_a_tip_grades_and_keeps_the_state_exactly():
     old = m.copy()
     tip, R = np.array([0.43, 0.57]), 0.1
     refine_near(m, tips=tip[None], h_tip=h / 8, radius=R, grading=0.5)
-    T = m.triangles()
-    near = np.linalg.norm(T - tip, axis=2).min(axis=1) <= R  # a vertex within the radius
+    from fenics_rockfrac.remesh.refine import _point_triangle_distance
+
+    near = _point_triangle_distance(tip, m.triangles()) <= R  # every cell meeting the disk
     assert near.sum() > 100 and m.diameters()[near].max() <= h / 8
     # grading: across every interior edge the two cells' diameters differ by <= 2x
     c, j = np.nonzero(m.nbr >= 0)
     ratio = m.diameters()[c] / m.diameters()[m.nbr[c, j]]
     assert ratio.max() <= 2.0 + 1e-9  # measured: 2.00 for grading 0.25-1, h 0.05-0.2
-    # longest-edge bisection keeps every angle >= half the initial smallest one
-    assert m.min_angles().min() >= q0 / 2
+    # longest-edge bisection keeps every angle >= half the initial smallest one (here: 30 deg)
+    assert m.min_angles().min() >= max(q0 / 2, FLOOR)
     assert_valid(old, m)
     for p in (1, 2, 3):
         W = random_state(old, p)
