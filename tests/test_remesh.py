@@ -572,7 +572,7 @@ def test_coarsen_collapses_toward_the_target_size_away_from_cracks():
 
 # ---- transfer ----------------------------------------------------------------------------------
 def test_vectorised_clipping_matches_the_reference_clipper():
-    from fenics_rockfrac.adapt import clip, polygon_area
+    from fenics_rockfrac.cracks.adapt import clip, polygon_area
 
     rng = np.random.default_rng(0)
     S = rng.uniform(0, 1, (300, 3, 2))

@@ -20,7 +20,7 @@ and vertex data by vid. Views returned by the properties are invalidated by the 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -380,7 +380,7 @@ class TriMesh:
                     outer[(u, w)] = (n, *kl)
         return outer, inner
 
-    def _replace(self, old: list[int], tris: list[tuple[int, int, int]],
+    def _replace(self, old: list[int], tris: Sequence[tuple[int, ...]],
                  parents: list[list[int]] | None = None,
                  tags: dict[tuple[int, int], tuple[int, int]] | None = None) -> Change:
         """Replace cells ``old`` (slots) by ``tris`` covering the same region.

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -81,7 +82,7 @@ def flip_edges(mesh: TriMesh, min_angle_floor: float | None = None,
     """
     e, now, _ = _flip_gain(mesh, _candidate_cells(mesh, min_angle_floor, region))
     stack = [tuple(int(v) for v in r) for r in e[np.argsort(-now)]]  # worst popped first
-    changes = []
+    changes: list[Any] = []
     while stack and len(changes) < max_flips:
         a, b = stack.pop()
         f = mesh.flip_pair(a, b)

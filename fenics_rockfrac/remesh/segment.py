@@ -162,7 +162,7 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
             return False  # its projection is not ahead of the chain
         if ray.along(x[q]) > o.length + o.end_snap * h:
             return False  # it would overshoot the end
-        target = ray.at(ray.along(x[q]))
+        target: np.ndarray | None = ray.at(ray.along(x[q]))
     else:
         target = _slide_target(mesh, q, ray)
         if target is None:

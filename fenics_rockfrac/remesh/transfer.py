@@ -44,6 +44,7 @@ import basix
 import basix.ufl
 import numpy as np
 
+from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.remesh.mesh import TriMesh, triangle_areas
 
 __all__ = ["ancestor_pairs", "clip_triangles", "dg_element", "reorient", "reversed_nodes",
@@ -62,7 +63,7 @@ def dg_element(degree: int) -> Any:
 def _mass_ref(degree: int) -> np.ndarray:
     """The mass matrix int phi_i phi_j of the reference triangle (area 1/2)."""
     el = dg_element(degree)
-    X, w = basix.make_quadrature(basix.CellType.triangle, 2 * degree)
+    X, w = quadrature(basix.CellType.triangle, 2 * degree)
     phi = el.tabulate(0, X)[0, :, :, 0]
     return phi.T @ (w[:, None] * phi)
 
@@ -164,7 +165,7 @@ def _fan_quadrature(poly: np.ndarray, count: np.ndarray,
     A fan from each polygon's first vertex (signed areas, so that round-off slivers cancel).
     Returns the polygon of each fan triangle (s,), its points (s, q, 2) and weights (s, q).
     """
-    X, w = basix.make_quadrature(basix.CellType.triangle, degree)
+    X, w = quadrature(basix.CellType.triangle, degree)
     K = poly.shape[1]
     pr, k = np.nonzero(np.arange(1, K - 1)[None, :] + 1 < count[:, None])
     k = k + 1
@@ -350,7 +351,7 @@ def state_energy(mesh: TriMesh, coeffs: np.ndarray, degree: int, lam: Any, mu: A
 
 
 def _gauss(degree: int) -> tuple[np.ndarray, np.ndarray]:
-    X, w = basix.make_quadrature(basix.CellType.interval, 2 * degree + 1)
+    X, w = quadrature(basix.CellType.interval, 2 * degree + 1)
     return X[:, 0], w
 
 
