@@ -92,9 +92,17 @@ class InterfaceTents:
             out[f"Ss{sign:+.0f}"] = kern.tabulate("interface:slip", X[ii], cmk[ii], fa[ii])
             out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
                                                           tent, key, srt, X, cmk, fa)[1]
-        # geometry: outward spatial normal of the facet, and both bases at its points
+        self._interface_geometry(out, X)
+        return out
+
+    def _interface_geometry(self: Any, out: dict[str, Any], X: np.ndarray) -> None:
+        """Add to ``out`` (facets ii of side f, neighbours j) what mode evaluation needs.
+
+        The outward spatial normal of each facet and both tetrahedra's bases at its points.
+        """
         from fenics_rockfrac.asdg.solver import facet_normal
 
+        ii, f = out["ii"], out["f"]
         out["n"] = facet_normal(X[ii], f)
         R = _FACET_POINTS[f]
         out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
@@ -105,7 +113,6 @@ class InterfaceTents:
         ref = np.linalg.solve(Jj[:, None], (phys - Xj[:, :1, :])[..., None])[..., 0]
         out["tab_nb"] = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
             ii.size, R.shape[0], self.nn)
-        return out
 
     def _modes(self: Any, blocks: list[dict[str, Any]], state: np.ndarray,
                cell: np.ndarray) -> list[np.ndarray]:

@@ -32,6 +32,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.contact import InterfaceTents
+from fenics_rockfrac.asdg.ctents import CompiledTents
 from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
@@ -74,16 +75,20 @@ def plane_wave_exterior(pb: Any) -> Exterior:
     return ext
 
 
-class ASDGSolver(InterfaceTents, BoundaryPower):
+class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
     """Tent-by-tent spacetime DG for the (serial) problem of an :class:`Elastodynamics`.
 
     Args:
         pb: The problem (mesh, mixed space, material, boundary parts).
         safety: Fraction of the causal front slope used by the pitcher.
         exterior: Exterior state for 'exact' boundaries (default: the scene's plane wave).
+        kernel: "c" (tents compiled, :mod:`~fenics_rockfrac.asdg.ctents`) or "numpy" (the
+            reference :meth:`solve`); default: the scene's numerics.kernel ("c" -> "c",
+            otherwise "numpy").
     """
 
-    def __init__(self, pb: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
+    def __init__(self, pb: Any, safety: float = 0.9, exterior: Exterior | None = None,
+                 kernel: str | None = None) -> None:
         if pb.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
         for i, spec in enumerate(pb.scene["interface"]):
@@ -96,6 +101,11 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             if count and part.kind not in SUPPORTED_BOUNDARIES:
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
                                  f"supported; use one of {', '.join(SUPPORTED_BOUNDARIES)}")
+        if kernel is None:
+            kernel = "c" if pb.scene["numerics"].get("kernel", "c") == "c" else "numpy"
+        if kernel not in ("c", "numpy"):
+            raise ValueError(f"aSDG kernel {kernel!r}: use 'c' or 'numpy'")
+        self.kernel = kernel
         self.pb = pb
         self.p = p = pb.degree
         self.x = np.asarray(pb.msh.geometry.x[:, :2], dtype=float)
@@ -277,6 +287,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
 
     def solve(self, batch: Batch) -> None:
         """Assemble and solve every tent of an independent batch; update the traces."""
+        if self.kernel == "c":
+            self._solve_compiled(batch)
+            return
         T = self._tets(batch)
         cell, k, tent, X = T["cell"], T["k"], T["tent"], T["coords"]
         ne, nd = cell.size, self.nd

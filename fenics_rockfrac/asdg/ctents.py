@@ -1,0 +1,436 @@
+"""Compiled tents: a chunk of independent tents tabulated, assembled and solved in one C call.
+
+The C kernel (``_tents.c``, compiled per degree through cffi and cached like the bulk kernel)
+reproduces :meth:`ASDGSolver.solve <fenics_rockfrac.asdg.solver.ASDGSolver.solve>`, the NumPy
+reference, tent by tent:
+
+* element matrices: on an affine spacetime tetrahedron with constant material every form of
+  :mod:`fenics_rockfrac.forms.spacetime` has a constant coefficient, so a facet form is
+  K0 (x) Mh_f (K0: the 5x5 matrix of the same UFL form on DG P0, compiled by FFCx and called
+  from C; Mh_f: the mean of phi_a phi_b over reference facet f), and the volume form is
+  |det J| sum_d (sum_k Jinv[d, k] A_k) (x) S_d (A_k from the volume form with P0 test and P1
+  trial functions on the reference tetrahedron, S_d = int phi_a dphi_b/dX_d). FFCx's
+  degree-p kernels compute the same products by quadrature at 5-20x the cost;
+* neighbour couplings K0n (x) (Mh_f E), E the neighbour's basis at this tetrahedron's facet
+  nodes, evaluated in C from a monomial representation of the basix basis;
+* the tent's system solved by block elimination around its ring (interior vertex) or chain
+  (boundary vertex): O(m ND^3) instead of O((m ND)^3) for the dense system;
+* the new traces on the top facets.
+
+What stays in Python, per chunk and vectorised: the tetrahedra of the chunk, boundary data
+terms (exterior state, prescribed loads: user functions), the boundary energy, and the
+interface mode iteration (the C call takes the modes; tents whose modes changed are solved
+again).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import sys
+from pathlib import Path
+from typing import Any
+
+import basix
+import numpy as np
+
+from fenics_rockfrac.asdg.kernels import reference_points, tabulate_reference
+from fenics_rockfrac.asdg.pitch import Batch
+from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
+
+__all__ = ["FORMS", "SOLVERS", "CompiledTents", "TentReference", "coefficient_forms",
+           "lapack_pointers", "load_module"]
+
+_SRC = Path(__file__).with_name("_tents.c")
+# the C form table (enum in _tents.c), in order
+FORMS = ("volume", "front", "vertical:bonded", "vertical:free", "vertical:absorbing",
+         "vertical:symmetry", "vertical:clamped", "vertical:neighbour", "interface:slip",
+         "interface:slip-neighbour")
+# the self form of each boundary kind (exact: absorbing plus data, see solver.SELF_FORM)
+_KIND_FORM = {"free": "vertical:free", "absorbing": "vertical:absorbing",
+              "symmetry": "vertical:symmetry", "exact": "vertical:absorbing",
+              "traction": "vertical:free", "pressure": "vertical:free",
+              "velocity": "vertical:clamped"}
+# tent solvers: structured with hand-written kernels, structured with LAPACK/BLAS, dense
+SOLVERS = {"structured": 0, "lapack": 1, "dense": 2}
+# boundary kinds with Python work per chunk: data terms (all but absorbing) and boundary
+# energy, in the order the reference sums them (SUPPORTED_BOUNDARIES without free, symmetry)
+_POWER_ORDER = ("absorbing", "exact", "traction", "pressure", "velocity")
+_BCODE = {name: i + 1 for i, name in enumerate(_POWER_ORDER)}
+_CDEF = """
+typedef struct
+{
+    const double *x;
+    const int64_t *cells;
+    const int64_t *across;
+    const int32_t *fform;
+    const double *material;
+    const double *kfric;
+    const double *S;
+    const double *Mh;
+    const int32_t *fnodes;
+    const double *P;
+    const double *Q;
+    const double *Xt;
+    const double *coef;
+    const int32_t *mexp;
+    uintptr_t fn[10];
+    uintptr_t dgetrf, dgetrs, dgemm;
+    int solver;
+} tent_ctx;
+int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const int64_t *cell,
+               const int32_t *kloc, const double *coords, const double *trace,
+               const double *rhs_extra, const double *modes, double *sol, double *trace_out,
+               double *timers);
+"""
+_modules: dict[int, Any] = {}
+
+
+def load_module(degree: int) -> Any:
+    """The tent kernel of a degree, compiled on first use into the cache."""
+    if degree in _modules:
+        return _modules[degree]
+    nn = (degree + 1) * (degree + 2) * (degree + 3) // 6
+    nb = (degree + 1) * (degree + 2) // 2
+    src = f"#define NN {nn}\n#define NB {nb}\n#define NM {nn}\n" + _SRC.read_text()
+    # -march=native: the binary is tied to this processor, so its identity is in the cache key
+    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
+    mod = compile_cached(f"_rockfrac_tents_p{degree}_{tag}", _CDEF, src, _FLAGS)
+    _modules[degree] = mod
+    return mod
+
+
+def coefficient_forms() -> dict[str, Any]:
+    """The forms of :data:`FORMS` on DG P0 (facets) and P0 x P1 (volume): the 5x5 coefficients.
+
+    Built from the term functions of :mod:`fenics_rockfrac.forms.spacetime`, so the compiled
+    tents and the degree-p forms share one definition of the physics.
+    """
+    import basix.ufl
+    import ufl
+
+    from fenics_rockfrac.forms import spacetime as st
+
+    sp = st.SpacetimeSpaces(0)
+    U, W = ufl.TrialFunction(sp.V), ufl.TestFunction(sp.V)
+    N = ufl.FacetNormal(sp.domain)
+    mat, mat_m = sp.material("+"), sp.material("-")
+    # integrands are constant on a facet (P0, constant normal): one point is exact
+    ds = ufl.Measure("ds", sp.domain, metadata={"quadrature_degree": 0})
+    dx = ufl.Measure("dx", sp.domain, metadata={"quadrature_degree": 0})
+    V1 = ufl.FunctionSpace(sp.domain, basix.ufl.element("DG", "tetrahedron", 1,
+                                                        shape=(st.NCOMP,)))
+    out = {"volume": st.volume_term(ufl.TrialFunction(V1), W, mat) * dx,
+           "front": st.front_term(U, W, mat, N) * ds}
+    for kind in ("bonded", *st.BOUNDARY_KINDS):
+        out[f"vertical:{kind}"] = st.vertical_self_term(U, W, mat, mat_m, N, kind) * ds
+    out["vertical:neighbour"] = st.vertical_neighbour_term(U, W, mat, mat_m, N) * ds
+    own, other = st.slip_terms(U, U, W, mat, mat_m, N, sp.c[6], sp.c[7])
+    out["interface:slip"], out["interface:slip-neighbour"] = own * ds, other * ds
+    return out
+
+
+@functools.cache
+def _coefficient_kernels() -> tuple[tuple[int, ...], list[Any]]:
+    from dolfinx.jit import ffcx_jit
+    from mpi4py import MPI
+
+    forms = coefficient_forms()
+    fns, keep = [], []
+    for name in FORMS:
+        compiled, module, _ = ffcx_jit(MPI.COMM_SELF, forms[name],
+                                       form_compiler_options={"scalar_type": np.float64})
+        fns.append(int(module.ffi.cast("uintptr_t",
+                                       compiled.form_integrals[0].tabulate_tensor_float64)))
+        keep.append((compiled, module))
+    return tuple(fns), keep
+
+
+@functools.cache
+def lapack_pointers() -> dict[str, int]:
+    """Addresses of dgetrf, dgetrs (scipy.linalg.cython_lapack) and dgemm (cython_blas)."""
+    from scipy.linalg import cython_blas, cython_lapack
+
+    get = ctypes.pythonapi.PyCapsule_GetPointer
+    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    name = ctypes.pythonapi.PyCapsule_GetName
+    name.restype, name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    out = {}
+    for mod, fn in ((cython_lapack, "dgetrf"), (cython_lapack, "dgetrs"), (cython_blas, "dgemm")):
+        cap = mod.__pyx_capi__[fn]
+        out[fn] = int(get(cap, name(cap)))
+    return out
+
+
+class TentReference:
+    """Reference-only data of the compiled tents for degree p (arrays as the C kernel reads).
+
+    Attributes:
+        S: (3, nn, nn) int_ref phi_a dphi_b/dX_d.
+        Mh: (4, nn, nn) mean of phi_a phi_b over reference facet f (opposite vertex f).
+        fnodes: (4, nb) the nodes on facet f, ascending.
+        Xt: (nn, 3) the nodes.
+        coef, mexp: phi_b = sum_m coef[b, m] prod_i X_i^mexp[m, i].
+    """
+
+    def __init__(self, p: int) -> None:
+        Xt = reference_points("tetrahedron", p)
+        nn = Xt.shape[0]
+        q, w = basix.make_quadrature(basix.CellType.tetrahedron, 2 * p)
+        el = basix.ufl.element("DG", "tetrahedron", p).basix_element
+        tab = el.tabulate(1, q)[:, :, :, 0]  # (4, nq, nn): value, d/dX, d/dY, d/dZ
+        self.S = np.einsum("q,qa,dqb->dab", w, tab[0], tab[1:])
+        verts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        xi, wf = basix.make_quadrature(basix.CellType.triangle, 2 * p)
+        lam = np.column_stack([1 - Xt.sum(axis=1), Xt])  # barycentric coordinates of the nodes
+        Mh, fnodes = [], []
+        for f in range(4):
+            V = verts[[i for i in range(4) if i != f]]
+            Xf = V[0] + xi[:, :1] * (V[1] - V[0]) + xi[:, 1:] * (V[2] - V[0])
+            ph = tabulate_reference("tetrahedron", p, Xf)
+            Mh.append(np.einsum("q,qa,qb->ab", wf, ph, ph) / wf.sum())
+            fnodes.append(np.flatnonzero(np.abs(lam[:, f]) < 1e-12))
+        self.Mh = np.array(Mh)
+        self.fnodes = np.array(fnodes, dtype=np.int32)
+        if self.fnodes.shape[1] != (p + 1) * (p + 2) // 2:
+            raise RuntimeError("compiled tents: unexpected facet node count")
+        self.Xt = Xt
+        self.mexp = np.array([(i, j, k) for i in range(p + 1) for j in range(p + 1 - i)
+                              for k in range(p + 1 - i - j)], dtype=np.int32)
+        V = np.prod(Xt[:, None, :] ** self.mexp[None, :, :], axis=2)  # (nodes, monomials)
+        self.coef = np.linalg.inv(V).T  # phi_b(X_a) = delta_ab
+        if self.mexp.shape[0] != nn:
+            raise RuntimeError("compiled tents: monomial count differs from the basis size")
+
+
+class CompiledTents:
+    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: the compiled tent path.
+
+    ``tent_solver`` ("structured", "lapack" or "dense"; see :data:`SOLVERS`) selects the tent
+    solve; ``kernel_seconds`` accumulates the C call's tabulation, assembly and solve times.
+    """
+
+    tent_solver = "structured"
+
+    def _compiled(self: Any) -> dict[str, Any]:
+        """The C context (built on first use) and the arrays it points into."""
+        if "ctx" in self._cache:
+            c = self._cache["ctx"]
+            c["ctx"].solver = SOLVERS[self.tent_solver]
+            return c
+        mod = load_module(self.p)
+        ffi = mod.ffi
+        ref = TentReference(self.p)
+        fform = np.full((self.nc, 3), FORMS.index("vertical:bonded"), dtype=np.int32)
+        bnd = self.across < 0
+        for kind, form in _KIND_FORM.items():
+            fform[bnd & (self.kind == kind)] = FORMS.index(form)
+        fform[self.iface >= 0] = -1
+        kfric = np.zeros((self.nc, 3))
+        if self.iface_par["k"].size:
+            on = self.iface >= 0
+            kfric[on] = self.iface_par["k"][self.iface[on]]
+        bcode = np.zeros((self.nc, 3), dtype=np.int8)
+        for kind, code in _BCODE.items():
+            bcode[bnd & (self.kind == kind)] = code
+        keep = {
+            "x": np.ascontiguousarray(self.x, dtype=float),
+            "cells": np.ascontiguousarray(self.cells, dtype=np.int64),
+            "across": np.ascontiguousarray(self.across, dtype=np.int64),
+            "fform": fform, "material": np.ascontiguousarray(self.material, dtype=float),
+            "kfric": kfric, "S": np.ascontiguousarray(ref.S), "Mh": np.ascontiguousarray(ref.Mh),
+            "fnodes": np.ascontiguousarray(ref.fnodes), "P": np.ascontiguousarray(self.P),
+            "Q": np.ascontiguousarray(self.Q), "Xt": np.ascontiguousarray(ref.Xt),
+            "coef": np.ascontiguousarray(ref.coef), "mexp": np.ascontiguousarray(ref.mexp)}
+        ctx = ffi.new("tent_ctx *")
+        for key, arr in keep.items():
+            ctype = {np.dtype(np.int64): "int64_t *", np.dtype(np.int32): "int32_t *"}.get(
+                arr.dtype, "double *")
+            setattr(ctx, key, ffi.from_buffer(ctype, arr))
+        fns, _ = _coefficient_kernels()
+        for i, fn in enumerate(fns):
+            ctx.fn[i] = fn
+        lp = lapack_pointers()
+        ctx.dgetrf, ctx.dgetrs, ctx.dgemm = lp["dgetrf"], lp["dgetrs"], lp["dgemm"]
+        ctx.solver = SOLVERS[self.tent_solver]
+        c = {"mod": mod, "ctx": ctx, "keep": keep, "bcode": bcode,
+             "timers": np.zeros(3)}
+        self._cache["ctx"] = c
+        return c
+
+    @property
+    def kernel_seconds(self: Any) -> dict[str, float]:
+        """Seconds spent in the C call: tabulation, assembly, solve (and trace update)."""
+        t = self._compiled()["timers"]
+        return {"tabulation": float(t[0]), "assembly": float(t[1]), "solve": float(t[2])}
+
+    def _tet_arrays(self: Any, batch: Batch) -> dict[str, np.ndarray]:
+        """The tetrahedra of a batch as :meth:`ASDGSolver._tets` returns them, vectorised."""
+        pt = self.pitcher
+        v = batch.vertices
+        start = pt.patch_ptr[v]
+        cnt = pt.patch_ptr[v + 1] - start
+        ptr = np.zeros(v.size + 1, dtype=np.int64)
+        np.cumsum(cnt, out=ptr[1:])
+        idx = np.arange(ptr[-1]) + np.repeat(start - ptr[:-1], cnt)
+        cell, k = pt.patch_cell[idx], pt.patch_local[idx]
+        tent = np.repeat(np.arange(v.size), cnt)
+        c = self.cells[cell]
+        r = np.arange(cell.size)
+        vv, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
+        t = pt.t
+        coords = np.empty((cell.size, 4, 3))
+        for j, (node, tt) in enumerate(((vv, t[vv]), (a, t[a]), (b, t[b]),
+                                        (vv, batch.t_new[tent]))):
+            coords[:, j, :2] = self.x[node]
+            coords[:, j, 2] = tt
+        return {"cell": cell, "k": k, "tent": tent, "coords": coords, "ptr": ptr}
+
+    def _run_chunk(self: Any, T: dict[str, np.ndarray], extra: np.ndarray | None,
+                   modes: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """One C call over the tents of T: (solutions (ne, nd), new traces (ne, nb, 5))."""
+        c = self._compiled()
+        mod, ctx = c["mod"], c["ctx"]
+        ffi = mod.ffi
+        ne = T["cell"].size
+        sol = np.empty((ne, self.nd))
+        tr = np.empty((ne, self.nb, 5))
+        cell = np.ascontiguousarray(T["cell"], dtype=np.int64)
+        kloc = np.ascontiguousarray(T["k"], dtype=np.int32)
+        coords = np.ascontiguousarray(T["coords"], dtype=float)
+        trace = np.ascontiguousarray(self.trace, dtype=float)
+
+        def buf(a: np.ndarray | None, ctype: str = "double *") -> Any:
+            return ffi.NULL if a is None else ffi.from_buffer(ctype, a)
+
+        status = mod.lib.tent_chunk(
+            ctx, T["ptr"].size - 1, buf(T["ptr"], "int64_t *"), buf(cell, "int64_t *"),
+            buf(kloc, "int32_t *"), buf(coords), buf(trace),
+            buf(None if extra is None else np.ascontiguousarray(extra)),
+            buf(None if modes is None else np.ascontiguousarray(modes)), buf(sol), buf(tr),
+            buf(c["timers"]))
+        if status == -1:
+            raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
+        if status == -2:
+            raise FloatingPointError("aSDG: singular tent system")
+        if status:
+            raise MemoryError("aSDG: compiled tents could not allocate their workspace")
+        return sol, tr
+
+    def _solve_compiled(self: Any, batch: Batch) -> None:
+        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off)."""
+        T = self._tet_arrays(batch)
+        cell, k, X = T["cell"], T["k"], T["coords"]
+        ne = cell.size
+        bcode = self._compiled()["bcode"]
+        extra = None
+        power: list[tuple[int, str, np.ndarray, np.ndarray]] = []
+        itf: list[dict[str, Any]] = []
+        for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
+            code = bcode[cell, lf]
+            special = np.flatnonzero(code)
+            if special.size:
+                const = np.zeros((special.size, 8))
+                const[:, :3] = const[:, 3:6] = self.material[cell[special]]
+                for name in _POWER_ORDER:  # the reference's order: energies sum alike
+                    sub = np.flatnonzero(code[special] == _BCODE[name])
+                    if sub.size == 0:
+                        continue
+                    sel = special[sub]
+                    parts = self.part[cell[sel], lf[sel]]
+                    if name != "absorbing":
+                        if extra is None:
+                            extra = np.zeros((ne, self.nd))
+                        if name == "exact":
+                            extra[sel] -= self._data_term(X[sel], const[sub],
+                                                          np.full(sel.size, f))
+                        else:
+                            extra[sel] -= self._load_term(X[sel], const[sub], f, parts, name)
+                    power.append((f, name, sel, parts))
+            on_itf = self.iface[cell, lf]
+            isel = np.flatnonzero(on_itf >= 0)
+            if isel.size:
+                itf.append(self._interface_facets(isel, f, on_itf, T, lf))
+        if not itf:
+            sol, tr = self._run_chunk(T, extra, None)
+        else:
+            sol, tr = self._solve_modes_compiled(T, extra, itf)
+            self._advance_interfaces(itf, sol, cell)
+        self.trace[cell] = tr
+        self.elements += ne
+        for f, name, sel, parts in power:
+            e = self._boundary_power(X[sel], sol[sel], cell[sel], f, name, parts)
+            if name in ("absorbing", "exact"):
+                self.radiated += e
+            else:
+                self.work += e
+
+    def _interface_facets(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
+                          T: dict[str, np.ndarray], lf: np.ndarray) -> dict[str, Any]:
+        """Interface facets isel (side f) of a chunk: neighbours and mode-evaluation geometry."""
+        cell, tent = T["cell"], T["tent"]
+        nb_cell = self.across[cell[isel], lf[isel]]
+        key = tent * self.nc + cell
+        srt = np.argsort(key)
+        nbkey = tent[isel] * self.nc + nb_cell
+        j = srt[np.searchsorted(key[srt], nbkey)]
+        if not np.array_equal(key[j], nbkey):
+            raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
+        out: dict[str, Any] = {"ii": isel, "itf": on_itf[isel], "f": f, "j": j,
+                               "edge": self.iface_edge[cell[isel], lf[isel]]}
+        self._interface_geometry(out, T["coords"])
+        return out
+
+    def _solve_modes_compiled(self: Any, T: dict[str, np.ndarray], extra: np.ndarray | None,
+                              blocks: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+        """The mode iteration of :meth:`InterfaceTents._solve_with_modes`, tents in C.
+
+        Each iteration solves again only the tents whose modes changed: the others would
+        repeat their solution exactly.
+        """
+        from fenics_rockfrac.asdg.contact import MAX_MODE_ITERATIONS
+
+        cell, k, tent = T["cell"], T["k"], T["tent"]
+        ne = cell.size
+        need = np.unique(np.concatenate([np.concatenate([b["ii"], b["j"]]) for b in blocks]))
+        cprev = np.zeros((ne, self.nn, 5))
+        cprev[need] = self.P[k[need]] @ self.trace[cell[need]]
+        modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
+        self._last_X = T["coords"]
+        M = np.zeros((ne, 2, 4))
+        sol = np.empty((ne, self.nd))
+        tr = np.empty((ne, self.nb, 5))
+        todo = np.arange(T["ptr"].size - 1)  # tents to (re)solve
+        for _ in range(MAX_MODE_ITERATIONS):
+            self.mode_iterations += 1
+            for b, m in zip(blocks, modes, strict=True):
+                M[b["ii"], b["f"] - 1] = m
+            if todo.size == T["ptr"].size - 1:
+                sol, tr = self._run_chunk(T, extra, M)
+            else:
+                S = _sub_tents(T, todo)
+                rows = S["rows"]
+                s2, t2 = self._run_chunk(S, None if extra is None else extra[rows], M[rows])
+                sol[rows], tr[rows] = s2, t2
+            self._last_modes = modes
+            new = self._modes(blocks, sol, cell)
+            changed = [np.any(a != c, axis=1) for a, c in zip(new, modes, strict=True)]
+            if not any(ch.any() for ch in changed):
+                return sol, tr
+            todo = np.unique(np.concatenate([tent[b["ii"][ch]] for b, ch in
+                                             zip(blocks, changed, strict=True)]))
+            modes = new
+        self.mode_unconverged += 1
+        return sol, tr
+
+
+def _sub_tents(T: dict[str, np.ndarray], tents: np.ndarray) -> dict[str, np.ndarray]:
+    """The tetrahedra of some tents of T (ascending), as a chunk of their own."""
+    ptr = T["ptr"]
+    cnt = ptr[tents + 1] - ptr[tents]
+    sub_ptr = np.zeros(tents.size + 1, dtype=np.int64)
+    np.cumsum(cnt, out=sub_ptr[1:])
+    rows = np.arange(sub_ptr[-1]) + np.repeat(ptr[tents] - sub_ptr[:-1], cnt)
+    return {"cell": T["cell"][rows], "k": T["k"][rows], "coords": T["coords"][rows],
+            "tent": T["tent"][rows], "ptr": sub_ptr, "rows": rows}
