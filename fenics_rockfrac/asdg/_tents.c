@@ -37,7 +37,12 @@
 #define WC RUP8(NF + 1)   /* chain right-hand sides: r, coupling to the next */
 #define WR RUP8(2 * NF + 1) /* ring: r, coupling to the next, fill column */
 #define LDX WR
-#define NBK 8 /* LU panel width */
+#ifndef NBK
+#define NBK 8 /* LU panel width (a multiple of 8: the trailing GEMM's columns start there) */
+#endif
+#ifndef NBS
+#define NBS 4 /* block rows of the triangular solves (one GEMM row tile) */
+#endif
 
 typedef void (*tabulate_t)(double *, const double *, const double *, const double *,
                            const int *, const uint8_t *, void *);
@@ -445,39 +450,58 @@ static inline void swap_rows(double *a, double *b, int n)
 }
 
 /* In-place LU with partial pivoting of a diagonal block (ND x ND, row-major, ld NDP, the
- * padding columns zero): panels of NBK columns factored row by row, the trailing matrix
- * updated by one GEMM per panel (LAPACK's dgetrf, right-looking). */
+ * padding columns zero), LAPACK's right-looking dgetrf: each panel of NBK columns is factored
+ * in a column-major copy (contiguous columns: the pivot search, scaling and rank-1 updates
+ * run along them), its row swaps applied to the other columns, and the trailing matrix
+ * updated by one GEMM. */
 static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv, double *work)
 {
+    double pan[NBK][NDP];
     for (int j0 = 0; j0 < ND; j0 += NBK)
     {
-        int je = j0 + NBK < ND ? j0 + NBK : ND;
-        for (int j = j0; j < je; ++j)
+        int je = j0 + NBK < ND ? j0 + NBK : ND, jb = je - j0;
+        for (int i = j0; i < ND; ++i)
+            for (int c = 0; c < jb; ++c)
+                pan[c][i] = A[i * NDP + j0 + c];
+        for (int jj = 0; jj < jb; ++jj)
         {
+            int j = j0 + jj;
+            double *restrict col = pan[jj];
             int p = j;
-            double amax = fabs(A[j * NDP + j]);
+            double amax = fabs(col[j]);
             for (int i = j + 1; i < ND; ++i)
-            {
-                double a = fabs(A[i * NDP + j]);
-                if (a > amax)
-                    amax = a, p = i;
-            }
+                if (fabs(col[i]) > amax)
+                    amax = fabs(col[i]), p = i;
             piv[j] = p;
             if (amax == 0.0)
                 return -1;
             if (p != j)
-                swap_rows(A + j * NDP, A + p * NDP, NDP);
-            const double *rj = A + j * NDP;
-            double inv = 1.0 / rj[j];
+                for (int c = 0; c < jb; ++c)
+                {
+                    double t = pan[c][j];
+                    pan[c][j] = pan[c][p];
+                    pan[c][p] = t;
+                }
+            double inv = 1.0 / col[j];
             for (int i = j + 1; i < ND; ++i)
+                col[i] *= inv;
+            for (int c = jj + 1; c < jb; ++c)
             {
-                double *ri = A + i * NDP;
-                double l = ri[j] * inv;
-                ri[j] = l;
-                for (int c = j + 1; c < je; ++c)
-                    ri[c] -= l * rj[c];
+                double *restrict cc = pan[c];
+                double u = cc[j];
+                for (int i = j + 1; i < ND; ++i)
+                    cc[i] -= col[i] * u;
             }
         }
+        for (int i = j0; i < ND; ++i)
+            for (int c = 0; c < jb; ++c)
+                A[i * NDP + j0 + c] = pan[c][i];
+        for (int j = j0; j < je; ++j) /* the panel's swaps, in order, outside it */
+            if (piv[j] != j)
+            {
+                swap_rows(A + j * NDP, A + piv[j] * NDP, j0);
+                swap_rows(A + j * NDP + je, A + piv[j] * NDP + je, NDP - je);
+            }
         if (je >= ND)
             break;
         /* U12 = L11^{-1} A12, then A22 -= L21 U12 */
@@ -504,9 +528,9 @@ static void lu_solve_blocked(const tent_ctx *ctx, const double *restrict A,
     for (int j = 0; j < ND; ++j)
         if (piv[j] != j)
             swap_rows(B + j * LDX, B + piv[j] * LDX, W);
-    for (int i0 = 0; i0 < ND; i0 += NBK)
+    for (int i0 = 0; i0 < ND; i0 += NBS)
     {
-        int ie = i0 + NBK < ND ? i0 + NBK : ND;
+        int ie = i0 + NBS < ND ? i0 + NBS : ND;
         if (i0 > 0)
             mm(ctx, ie - i0, W, i0, A + i0 * NDP, NDP, B, LDX, NULL, B + i0 * LDX, LDX, -1.0, 1,
                work);
@@ -518,9 +542,9 @@ static void lu_solve_blocked(const tent_ctx *ctx, const double *restrict A,
                     B[i * LDX + c] -= l * B[k * LDX + c];
             }
     }
-    for (int i0 = (ND - 1) / NBK * NBK; i0 >= 0; i0 -= NBK)
+    for (int i0 = (ND - 1) / NBS * NBS; i0 >= 0; i0 -= NBS)
     {
-        int ie = i0 + NBK < ND ? i0 + NBK : ND;
+        int ie = i0 + NBS < ND ? i0 + NBS : ND;
         if (ie < ND)
             mm(ctx, ie - i0, W, ND - ie, A + i0 * NDP + ie, NDP, B + ie * LDX, LDX, NULL,
                B + i0 * LDX, LDX, -1.0, 1, work);
@@ -675,7 +699,8 @@ typedef struct
     int *piv;    /* (m, ND) */
     double *big; /* dense fallback (m ND)^2, or NULL */
     int *bigpiv;
-    double *work; /* BLAS gathers, LAPACK transposes: (NDP, LDX) */
+    double *work;  /* BLAS gathers, LAPACK transposes: (NDP, LDX) */
+    double *scale; /* (m, 2) equilibration of velocity and stress dofs */
 } work_t;
 
 static void fdofs_of(const tent_ctx *ctx, int s, int *out)
@@ -842,6 +867,50 @@ static int solve_dense(const tent_ctx *ctx, work_t *w, int m, const tet_t *tets)
     return 0;
 }
 
+/* Symmetric diagonal scaling of every tent block, W S W with W = 1/sqrt(rho) on velocity
+ * and sqrt(lambda + 2 mu) on stress dofs: in SI units the rows of a block differ by ~rho E
+ * (~1e14 in rock), and this makes every entry ~c/h, so that pivoting and the block
+ * elimination see a balanced matrix (the solution is W x'; the scaling is exact in binary
+ * only up to one rounding per entry). */
+static void equilibrate(const tent_ctx *ctx, work_t *w, int m, const tet_t *tets)
+{
+    for (int j = 0; j < m; ++j)
+    {
+        const double *mt = ctx->material + 3 * tets[j].cell;
+        w->scale[2 * j] = 1.0 / sqrt(mt[0]);
+        w->scale[2 * j + 1] = sqrt(mt[1] + 2.0 * mt[2]);
+    }
+    int fd[2][NF];
+    fdofs_of(ctx, 0, fd[0]);
+    fdofs_of(ctx, 1, fd[1]);
+    for (int j = 0; j < m; ++j)
+    {
+        const double *wj = w->scale + 2 * j;
+        double d[ND];
+        for (int i = 0; i < ND; ++i)
+            d[i] = wj[i % 5 < 2 ? 0 : 1];
+        double *D = w->D + (size_t)j * ND * NDP, *r = w->r + (size_t)j * ND;
+        for (int i = 0; i < ND; ++i)
+        {
+            r[i] *= d[i];
+            for (int k = 0; k < ND; ++k)
+                D[i * NDP + k] *= d[i] * d[k];
+        }
+        for (int s = 0; s < 2; ++s)
+        {
+            int u = tets[j].nb[s];
+            if (u < 0)
+                continue;
+            const double *wu = w->scale + 2 * u;
+            const int *rr = fd[s], *cc = fd[tets[j].nbs[s]];
+            double *C = w->C + ((size_t)j * 2 + s) * NF * NF;
+            for (int a = 0; a < NF; ++a)
+                for (int b = 0; b < NF; ++b)
+                    C[a * NF + b] *= d[rr[a]] * wu[cc[b] % 5 < 2 ? 0 : 1];
+        }
+    }
+}
+
 /* ring or chain order of a tent; 0: ok, 1: neither (use the dense solve) */
 static int order_tent(int m, const tet_t *tets, int *ord, int *pf, int *nx, int *comp_start,
                       int *ring, int *ncomp)
@@ -927,11 +996,12 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
     w.X = malloc(sizeof(double) * (size_t)mmax * ND * LDX);
     w.piv = malloc(sizeof(int) * (size_t)mmax * ND);
     w.work = malloc(sizeof(double) * (size_t)NDP * LDX);
+    w.scale = malloc(sizeof(double) * (size_t)mmax * 2);
     w.big = NULL;
     w.bigpiv = NULL;
     int *ord = malloc(sizeof(int) * (size_t)(5 * mmax + 2));
     int status = 0;
-    if (!tets || !w.D || !w.r || !w.C || !w.X || !w.piv || !w.work || !ord)
+    if (!tets || !w.D || !w.r || !w.C || !w.X || !w.piv || !w.work || !w.scale || !ord)
     {
         status = -3;
         goto done;
@@ -1034,6 +1104,7 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
                 }
             }
         }
+        equilibrate(ctx, &w, m, tets);
         double c2 = now();
         int ncomp = 0;
         int dense = ctx->solver == 2 ||
@@ -1058,7 +1129,10 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
                                          pf + cstart[c], nx + cstart[c], ring[c]);
         for (int j = 0; j < m; ++j)
         {
-            const double *x = w.r + (size_t)j * ND;
+            double *x = w.r + (size_t)j * ND;
+            const double *wj = w.scale + (size_t)j * 2;
+            for (int i = 0; i < ND; ++i) /* back from the equilibrated unknowns */
+                x[i] *= wj[i % 5 < 2 ? 0 : 1];
             memcpy(sol + (size_t)(e0 + j) * ND, x, sizeof(double) * ND);
             const double *Qk = ctx->Q + (size_t)tets[j].k * NB * NN;
             double *to = trace_out + (size_t)(e0 + j) * NB * 5;
@@ -1090,6 +1164,7 @@ done:
     free(w.X);
     free(w.piv);
     free(w.work);
+    free(w.scale);
     free(w.big);
     free(w.bigpiv);
     free(ord);

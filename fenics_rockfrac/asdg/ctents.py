@@ -40,7 +40,7 @@ from fenics_rockfrac.asdg.pitch import Batch
 from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
 
 __all__ = ["FORMS", "SOLVERS", "CompiledTents", "TentReference", "coefficient_forms",
-           "lapack_pointers", "load_module"]
+           "coefficient_matrices", "lapack_pointers", "load_module"]
 
 _SRC = Path(__file__).with_name("_tents.c")
 # the C form table (enum in _tents.c), in order
@@ -85,6 +85,9 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
                double *timers);
 """
 _modules: dict[int, Any] = {}
+# the bulk kernel's flags, with FMA contraction (off by default under -std=c99): the dense
+# kernels are GEMM-bound, and their round-off need not match another machine's bit for bit
+_TENT_FLAGS = [*_FLAGS, "-ffp-contract=fast"]
 
 
 def load_module(degree: int) -> Any:
@@ -95,8 +98,9 @@ def load_module(degree: int) -> Any:
     nb = (degree + 1) * (degree + 2) // 2
     src = f"#define NN {nn}\n#define NB {nb}\n#define NM {nn}\n" + _SRC.read_text()
     # -march=native: the binary is tied to this processor, so its identity is in the cache key
-    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
-    mod = compile_cached(f"_rockfrac_tents_p{degree}_{tag}", _CDEF, src, _FLAGS)
+    tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id() + " ".join(_TENT_FLAGS))
+                         .encode()).hexdigest()[:16]
+    mod = compile_cached(f"_rockfrac_tents_p{degree}_{tag}", _CDEF, src, _TENT_FLAGS)
     _modules[degree] = mod
     return mod
 
@@ -145,6 +149,36 @@ def _coefficient_kernels() -> tuple[tuple[int, ...], list[Any]]:
                                        compiled.form_integrals[0].tabulate_tensor_float64)))
         keep.append((compiled, module))
     return tuple(fns), keep
+
+
+def coefficient_matrices(name: str, coords: np.ndarray, consts: np.ndarray,
+                         facet: np.ndarray | None = None) -> np.ndarray:
+    """The P0 kernel of form ``name`` (:func:`coefficient_forms`) on n tetrahedra.
+
+    Args:
+        name: One of :data:`FORMS`.
+        coords: (n, 4, 3) vertex coordinates.
+        consts: (n, 8) constants, as for :class:`~fenics_rockfrac.asdg.kernels.ElementKernels`.
+        facet: (n,) local facet (facet forms).
+
+    Returns:
+        (n, 5, 5), or (n, 5, 20) for "volume" (P1 trial functions, node-major).
+    """
+    from fenics_rockfrac.asdg.kernels import _loop_module
+
+    loop = _loop_module()
+    ffi = loop.ffi
+    fns, _ = _coefficient_kernels()
+    n = coords.shape[0]
+    cols = 20 if name == "volume" else 5
+    out = np.empty((n, 5, cols))
+    c = np.ascontiguousarray(coords, dtype=float)
+    k = np.ascontiguousarray(consts, dtype=float)
+    f = None if facet is None else np.ascontiguousarray(facet, dtype=np.int32)
+    loop.lib.tabulate_many(fns[FORMS.index(name)], n, 5 * cols, ffi.from_buffer("double *", out),
+                           ffi.from_buffer("double *", c), ffi.from_buffer("double *", k),
+                           k.shape[1], ffi.NULL if f is None else ffi.from_buffer("int *", f))
+    return out
 
 
 @functools.cache
