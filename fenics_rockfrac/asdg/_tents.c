@@ -94,6 +94,7 @@ typedef struct
 {
     int64_t cell;
     int k;
+    double w[5]; /* equilibration of the five components (see scale_tet) */
     const double *X; /* (4, 3) */
     double J[9], Jinv[9], det;
     int nb[2];  /* tetrahedron across side s (vertical facet s + 1) in the tent, -1: none */
@@ -228,27 +229,71 @@ static void tabulate_interface(const tent_ctx *ctx, tet_t *t, const double *mode
     }
 }
 
+/* Symmetric diagonal scaling of every tent block, W S W with W = 1/sqrt(rho) on velocity
+ * and sqrt(lambda + 2 mu) on stress dofs: in SI units the rows of a block differ by ~rho E
+ * (~1e14 in rock, condition numbers ~1e15), and this makes every entry ~c/h, so that pivoting
+ * and the block elimination see a balanced matrix. Every block entry is a reference number
+ * times an entry [c][e] of a 5x5 coefficient matrix, so the scaling is applied to those
+ * (w_c K[c][e] w_e, the neighbour's w_e in couplings); the solution is W x'. */
+static void scale_tet(const tent_ctx *ctx, tet_t *t)
+{
+    const double *mt = ctx->material + 3 * t->cell;
+    double wv = 1.0 / sqrt(mt[0]), ws = sqrt(mt[1] + 2.0 * mt[2]);
+    for (int c = 0; c < 5; ++c)
+        t->w[c] = c < 2 ? wv : ws;
+}
+
+static void scale5(double *K, const double *wr, const double *wc)
+{
+    for (int c = 0; c < 5; ++c)
+        for (int e = 0; e < 5; ++e)
+            K[5 * c + e] *= wr[c] * wc[e];
+}
+
 /* ---------------------------------------------------------------- assembly */
 
-/* A[(5a+c)][(5b+e)] += K[c][e] M[a][b] over a, b in the facet's nodes */
-static void kron_facet(double *restrict A, const double *restrict K, const double *restrict M,
-                       const int32_t *restrict nodes, double sign)
+/* Reference tables expanded to block rows, built once per call: Sx[d][a][5b+e] = S_d[a][b],
+ * Mx[f][a][5b+e] = Mh_f[a][b] (zero beyond ND), onf[a]: bit f set when node a is on facet f. */
+typedef struct
 {
-    for (int i = 0; i < NB; ++i)
+    double Sx[3][NN][NDP];
+    double Mx[4][NN][NDP];
+    int onf[NN];
+} rows_t;
+
+static void expand_reference(const tent_ctx *ctx, rows_t *R)
+{
+    memset(R, 0, sizeof *R);
+    for (int a = 0; a < NN; ++a)
+        for (int b = 0; b < NN; ++b)
+            for (int e = 0; e < 5; ++e)
+            {
+                for (int d = 0; d < 3; ++d)
+                    R->Sx[d][a][5 * b + e] = ctx->S[(d * NN + a) * NN + b];
+                for (int f = 0; f < 4; ++f)
+                    R->Mx[f][a][5 * b + e] = ctx->Mh[(f * NN + a) * NN + b];
+            }
+    for (int f = 0; f < 4; ++f)
+        for (int i = 0; i < NB; ++i)
+            R->onf[ctx->fnodes[f * NB + i]] |= 1 << f;
+}
+
+/* A 5x5 matrix K expanded along a block row: Kx[c][5b+e] = sign K[c][e] */
+static void expand5(const double *K, double sign, double Kx[5][NDP])
+{
+    for (int c = 0; c < 5; ++c)
     {
-        int a = nodes[i];
-        for (int j = 0; j < NB; ++j)
-        {
-            int b = nodes[j];
-            double mab = sign * M[NN * a + b];
-            for (int c = 0; c < 5; ++c)
-                for (int e = 0; e < 5; ++e)
-                    A[(5 * a + c) * NDP + 5 * b + e] += K[5 * c + e] * mab;
-        }
+        for (int j = 0; j < ND; ++j)
+            Kx[c][j] = sign * K[5 * c + j % 5];
+        for (int j = ND; j < NDP; ++j)
+            Kx[c][j] = 0.0;
     }
 }
 
-static void volume_matrix(const tent_ctx *ctx, const tet_t *t, double *restrict A)
+/* The diagonal block of a tetrahedron, one row at a time:
+ * |det J| sum_d (sum_k Jinv[d][k] A_k) (x) S_d - K0f (x) Mh_3 + sum_s K0s[s] (x) Mh_{s+1},
+ * the facet terms only on the rows of their facet's nodes. */
+static void diagonal_block(const rows_t *R, const tet_t *t, double *restrict A)
 {
     double C[3][25];
     double ad = fabs(t->det);
@@ -256,15 +301,35 @@ static void volume_matrix(const tent_ctx *ctx, const tet_t *t, double *restrict 
         for (int i = 0; i < 25; ++i)
             C[d][i] = ad * (t->Jinv[3 * d] * t->Ak[0][i] + t->Jinv[3 * d + 1] * t->Ak[1][i] +
                             t->Jinv[3 * d + 2] * t->Ak[2][i]);
+    double K[3][25];
+    memcpy(K[0], t->K0f, sizeof K[0]);
+    memcpy(K[1], t->K0s[0], sizeof K[1]);
+    memcpy(K[2], t->K0s[1], sizeof K[2]);
+    for (int d = 0; d < 3; ++d)
+    {
+        scale5(C[d], t->w, t->w);
+        scale5(K[d], t->w, t->w);
+    }
+    double Cx[3][5][NDP], Kx[4][5][NDP];
+    for (int d = 0; d < 3; ++d)
+        expand5(C[d], 1.0, Cx[d]);
+    expand5(K[0], -1.0, Kx[3]);
+    expand5(K[1], 1.0, Kx[1]);
+    expand5(K[2], 1.0, Kx[2]);
     for (int a = 0; a < NN; ++a)
-        for (int b = 0; b < NN; ++b)
+        for (int c = 0; c < 5; ++c)
         {
-            double s0 = ctx->S[a * NN + b], s1 = ctx->S[NN * NN + a * NN + b],
-                   s2 = ctx->S[2 * NN * NN + a * NN + b];
-            for (int c = 0; c < 5; ++c)
-                for (int e = 0; e < 5; ++e)
-                    A[(5 * a + c) * NDP + 5 * b + e] =
-                        C[0][5 * c + e] * s0 + C[1][5 * c + e] * s1 + C[2][5 * c + e] * s2;
+            double *restrict row = A + (5 * a + c) * NDP;
+            const double *s0 = R->Sx[0][a], *s1 = R->Sx[1][a], *s2 = R->Sx[2][a];
+            for (int j = 0; j < NDP; ++j)
+                row[j] = s0[j] * Cx[0][c][j] + s1[j] * Cx[1][c][j] + s2[j] * Cx[2][c][j];
+            for (int f = 1; f < 4; ++f)
+                if (R->onf[a] & (1 << f))
+                {
+                    const double *mf = R->Mx[f][a], *kf = Kx[f][c];
+                    for (int j = 0; j < NDP; ++j)
+                        row[j] += mf[j] * kf[j];
+                }
         }
 }
 
@@ -326,7 +391,9 @@ static void coupling(const tent_ctx *ctx, const tet_t *t, int s, const tet_t *u,
                 v += M[NN * nodes[i] + nodes[l]] * E[l][j];
             ME[i][j] = v;
         }
-    const double *K = t->K0n[s];
+    double K[25];
+    memcpy(K, t->K0n[s], sizeof K);
+    scale5(K, t->w, u->w);
     for (int i = 0; i < NB; ++i)
         for (int c = 0; c < 5; ++c)
             for (int j = 0; j < NB; ++j)
@@ -467,11 +534,13 @@ static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv
         {
             int j = j0 + jj;
             double *restrict col = pan[jj];
+            /* the first row of largest |value| (as idamax): a vectorisable max, then a scan */
+            double amax = 0.0;
+            for (int i = j; i < ND; ++i)
+                amax = fabs(col[i]) > amax ? fabs(col[i]) : amax;
             int p = j;
-            double amax = fabs(col[j]);
-            for (int i = j + 1; i < ND; ++i)
-                if (fabs(col[i]) > amax)
-                    amax = fabs(col[i]), p = i;
+            while (p < ND - 1 && fabs(col[p]) != amax)
+                ++p;
             piv[j] = p;
             if (amax == 0.0)
                 return -1;
@@ -699,8 +768,7 @@ typedef struct
     int *piv;    /* (m, ND) */
     double *big; /* dense fallback (m ND)^2, or NULL */
     int *bigpiv;
-    double *work;  /* BLAS gathers, LAPACK transposes: (NDP, LDX) */
-    double *scale; /* (m, 2) equilibration of velocity and stress dofs */
+    double *work; /* BLAS gathers, LAPACK transposes: (NDP, LDX) */
 } work_t;
 
 static void fdofs_of(const tent_ctx *ctx, int s, int *out)
@@ -711,13 +779,23 @@ static void fdofs_of(const tent_ctx *ctx, int s, int *out)
             out[5 * i + c] = 5 * nodes[i] + c;
 }
 
-/* T[rt[i]][ct[j]] -= P[i][j] (P: NF x NF, ld ldp; T: ld NDP) */
+/* T[rt[i]][ct[j]] -= P[i][j] (P: NF x NF, ld ldp; T: ld NDP); ct holds runs of a node's
+ * five dofs, so the columns go five at a time */
 static void scatter_sub(double *restrict T, const int *rt, const int *ct, const double *restrict P,
                         int ldp)
 {
     for (int i = 0; i < NF; ++i)
-        for (int j = 0; j < NF; ++j)
-            T[rt[i] * NDP + ct[j]] -= P[i * ldp + j];
+    {
+        double *row = T + rt[i] * NDP;
+        const double *pi = P + i * ldp;
+        for (int jn = 0; jn < NB; ++jn)
+        {
+            double *t = row + ct[5 * jn];
+            const double *q = pi + 5 * jn;
+            for (int e = 0; e < 5; ++e)
+                t[e] -= q[e];
+        }
+    }
 }
 
 /* One ring (ring = 1) or chain of tetrahedra ord[0..m-1]: side pf[q] faces q - 1 (ring: q = 0
@@ -811,14 +889,21 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
             u[j] = x1[Uc[j]];
             u[NF + j] = ring ? rl[Clast[j]] : 0.0;
         }
+        /* x = X[:, 0] - X[:, 1:] u, with 8 partial sums (a fixed order: no dependence on
+         * the compiler) so that the dot products vectorise */
         const int nu = ring ? 2 * NF : NF;
+        double uu[LDX] = {0};
+        memcpy(uu + 1, u, sizeof(double) * nu);
         for (int i = 0; i < ND; ++i)
         {
             const double *xi = X + i * LDX;
-            double v = xi[0];
-            for (int j = 0; j < nu; ++j)
-                v -= xi[1 + j] * u[j];
-            xq[i] = v;
+            v8 acc = {0};
+            for (int j = 0; j < LDX; j += 8)
+                acc += ld8(xi + j) * ld8(uu + j);
+            double v = 0.0;
+            for (int c = 0; c < 8; ++c)
+                v += acc[c];
+            xq[i] = xi[0] - v;
         }
     }
     return 0;
@@ -865,50 +950,6 @@ static int solve_dense(const tent_ctx *ctx, work_t *w, int m, const tet_t *tets)
         return -2;
     lu_solve1(n, S, w->bigpiv, w->r);
     return 0;
-}
-
-/* Symmetric diagonal scaling of every tent block, W S W with W = 1/sqrt(rho) on velocity
- * and sqrt(lambda + 2 mu) on stress dofs: in SI units the rows of a block differ by ~rho E
- * (~1e14 in rock), and this makes every entry ~c/h, so that pivoting and the block
- * elimination see a balanced matrix (the solution is W x'; the scaling is exact in binary
- * only up to one rounding per entry). */
-static void equilibrate(const tent_ctx *ctx, work_t *w, int m, const tet_t *tets)
-{
-    for (int j = 0; j < m; ++j)
-    {
-        const double *mt = ctx->material + 3 * tets[j].cell;
-        w->scale[2 * j] = 1.0 / sqrt(mt[0]);
-        w->scale[2 * j + 1] = sqrt(mt[1] + 2.0 * mt[2]);
-    }
-    int fd[2][NF];
-    fdofs_of(ctx, 0, fd[0]);
-    fdofs_of(ctx, 1, fd[1]);
-    for (int j = 0; j < m; ++j)
-    {
-        const double *wj = w->scale + 2 * j;
-        double d[ND];
-        for (int i = 0; i < ND; ++i)
-            d[i] = wj[i % 5 < 2 ? 0 : 1];
-        double *D = w->D + (size_t)j * ND * NDP, *r = w->r + (size_t)j * ND;
-        for (int i = 0; i < ND; ++i)
-        {
-            r[i] *= d[i];
-            for (int k = 0; k < ND; ++k)
-                D[i * NDP + k] *= d[i] * d[k];
-        }
-        for (int s = 0; s < 2; ++s)
-        {
-            int u = tets[j].nb[s];
-            if (u < 0)
-                continue;
-            const double *wu = w->scale + 2 * u;
-            const int *rr = fd[s], *cc = fd[tets[j].nbs[s]];
-            double *C = w->C + ((size_t)j * 2 + s) * NF * NF;
-            for (int a = 0; a < NF; ++a)
-                for (int b = 0; b < NF; ++b)
-                    C[a * NF + b] *= d[rr[a]] * wu[cc[b] % 5 < 2 ? 0 : 1];
-        }
-    }
 }
 
 /* ring or chain order of a tent; 0: ok, 1: neither (use the dense solve) */
@@ -996,17 +1037,24 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
     w.X = malloc(sizeof(double) * (size_t)mmax * ND * LDX);
     w.piv = malloc(sizeof(int) * (size_t)mmax * ND);
     w.work = malloc(sizeof(double) * (size_t)NDP * LDX);
-    w.scale = malloc(sizeof(double) * (size_t)mmax * 2);
     w.big = NULL;
     w.bigpiv = NULL;
     int *ord = malloc(sizeof(int) * (size_t)(5 * mmax + 2));
     int status = 0;
-    if (!tets || !w.D || !w.r || !w.C || !w.X || !w.piv || !w.work || !w.scale || !ord)
+    rows_t *R = NULL;
+    if (!tets || !w.D || !w.r || !w.C || !w.X || !w.piv || !w.work || !ord)
     {
         status = -3;
         goto done;
     }
     int *pf = ord + mmax, *nx = pf + mmax, *cstart = nx + mmax, *ring = cstart + mmax + 1;
+    R = malloc(sizeof(rows_t));
+    if (!R)
+    {
+        status = -3;
+        goto done;
+    }
+    expand_reference(ctx, R);
     double vcache[78] = {NAN};
     double t_tab = 0.0, t_asm = 0.0, t_sol = 0.0;
     for (int it = 0; it < ntent && status == 0; ++it)
@@ -1021,6 +1069,7 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
             t->k = kloc[e0 + j];
             t->X = coords + 12 * (e0 + j);
             geometry(t);
+            scale_tet(ctx, t);
             tabulate_tet(ctx, t, vcache);
             if (modes)
                 tabulate_interface(ctx, t, modes + 8 * (e0 + j));
@@ -1061,12 +1110,9 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
         {
             const tet_t *t = tets + j;
             double *D = w.D + (size_t)j * ND * NDP, *r = w.r + (size_t)j * ND;
-            volume_matrix(ctx, t, D);
-            kron_facet(D, t->K0f, ctx->Mh + 3 * NN * NN, ctx->fnodes + 3 * NB, -1.0);
+            diagonal_block(R, t, D);
             for (int s = 0; s < 2; ++s)
             {
-                kron_facet(D, t->K0s[s], ctx->Mh + (s + 1) * NN * NN, ctx->fnodes + (s + 1) * NB,
-                           1.0);
                 if (t->nb[s] >= 0)
                     coupling(ctx, t, s, tets + t->nb[s], t->nbs[s],
                              w.C + ((size_t)j * 2 + s) * NF * NF);
@@ -1103,8 +1149,9 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
                     r[5 * a + c] -= v;
                 }
             }
+            for (int i = 0; i < ND; ++i)
+                r[i] *= t->w[i % 5];
         }
-        equilibrate(ctx, &w, m, tets);
         double c2 = now();
         int ncomp = 0;
         int dense = ctx->solver == 2 ||
@@ -1130,9 +1177,8 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
         for (int j = 0; j < m; ++j)
         {
             double *x = w.r + (size_t)j * ND;
-            const double *wj = w.scale + (size_t)j * 2;
             for (int i = 0; i < ND; ++i) /* back from the equilibrated unknowns */
-                x[i] *= wj[i % 5 < 2 ? 0 : 1];
+                x[i] *= tets[j].w[i % 5];
             memcpy(sol + (size_t)(e0 + j) * ND, x, sizeof(double) * ND);
             const double *Qk = ctx->Q + (size_t)tets[j].k * NB * NN;
             double *to = trace_out + (size_t)(e0 + j) * NB * 5;
@@ -1164,9 +1210,9 @@ done:
     free(w.X);
     free(w.piv);
     free(w.work);
-    free(w.scale);
     free(w.big);
     free(w.bigpiv);
     free(ord);
+    free(R);
     return status;
 }
