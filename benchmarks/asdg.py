@@ -22,7 +22,15 @@ plane wave and pressure front, the study's mesh sizes), plotted with the study's
 other methods from benchmarks/results/speed_accuracy/study.json (study.json, study.png), so
 that the whole study need not be rerun.
 
-    python benchmarks/asdg.py [--part cost|graded|study|all] [--quick] [--out DIR]
+``--part kernel`` (issue 14): the compiled tents (asdg/ctents.py) on the graded mesh
+(h_max = 0.07, 50:1) and a uniform mesh (h = 0.03), p = 1 and 2, the graded scene's plane
+wave to t_end: us per spacetime element (medians of >= 3 repeats) split into tabulation,
+assembly and solve (timed inside the C call) and the Python rest (pitching, chunk set-up,
+boundary data and energy), the structured solve's flop model against its time, and on the
+graded mesh the tent solvers (structured, LAPACK inside the blocks, dense) and the NumPy
+reference (kernel.json, kernel.png).
+
+    python benchmarks/asdg.py [--part cost|graded|study|kernel|all] [--quick] [--out DIR]
 
 writes asdg.json and asdg.png (cost). Timing varies on shared machines: each cost number is
 the minimum of the repeats, and the JSON keeps all repeats.
@@ -303,10 +311,183 @@ def part_cost(out: Path, quick: bool, repeats: int, sizes: list[int] | None = No
     plot(rows, out / f"{name}.png")
 
 
+def uniform_scene(p: int, h: float) -> dict:
+    """graded_scene's problem on gmsh's uniform unstructured mesh of size h."""
+    sc = graded_scene(p, "asdg", 0.9)
+    sc = {k: dict(v) if isinstance(v, dict) else v for k, v in sc.items()}
+    sc["geometry"].update(h=h, mesh="unstructured")
+    sc["scene"]["name"] = "uniform-asdg"
+    return validate(sc)
+
+
+def structured_flops(m: int, ring: bool, p: int) -> float:
+    """Nominal flops of the compiled tent solve (ctents: ring/chain block LU), no padding.
+
+    Per block but the last: LU (2/3 nd^3), the solve of its right-hand sides [r | U | F]
+    (2 nd^2 per column: 1 + nf, ring 1 + 2 nf), and their elimination from the next row
+    (2 nf^2 per column; ring: and from the last row); the last block: LU and one solve.
+    """
+    nn = (p + 1) * (p + 2) * (p + 3) // 6
+    nd, nf = 5 * nn, 5 * (p + 1) * (p + 2) // 2
+    cols = 1 + (2 if ring else 1) * nf
+    step = 2 / 3 * nd**3 + 2 * nd**2 * cols + (2 if ring else 1) * 2 * nf**2 * cols
+    return (m - 1) * step + 2 / 3 * nd**3 + 2 * nd**2
+
+
+def run_kernel(pb, target: float, kernel: str = "c", solver: str = "structured") -> dict:
+    """One aSDG run to ``target``: wall time, elements, the C split and the flop model."""
+    import time
+
+    from fenics_rockfrac.asdg.solver import ASDGSolver
+
+    s = ASDGSolver(pb, safety=0.9, kernel=kernel)
+    s.tent_solver = solver
+    pt = s.pitcher
+    interior = np.ones(pt.nv, dtype=bool)  # ring tents: no boundary edge at the vertex
+    bnd = s.across < 0
+    for e in range(3):
+        ends = s.cells[bnd[:, e]][:, [(e + 1) % 3, (e + 2) % 3]]
+        interior[ends.ravel()] = False
+    m = np.diff(pt.patch_ptr)
+    flops_v = np.array([structured_flops(int(mm), bool(r), s.p) if mm else 0.0
+                        for mm, r in zip(m, interior, strict=True)])
+    nd = s.nd
+    dense_v = 2 / 3 * (m * nd) ** 3.0
+    pitched = np.zeros(pt.nv)
+    solve = s.solve
+
+    def counting(batch) -> None:
+        np.add.at(pitched, batch.vertices, 1)
+        solve(batch)
+
+    s.solve = counting
+    t0 = time.perf_counter()
+    s.advance(target)
+    wall = time.perf_counter() - t0
+    n = s.elements
+    out = {"elements": n, "tents": s.pitcher.tents, "wall_s": wall,
+           "us_per_element": 1e6 * wall / n,
+           "flops_per_element": float(pitched @ flops_v) / n,
+           "dense_flops_per_element": float(pitched @ dense_v) / n,
+           "ring_fraction": float(pitched @ (interior * m)) / n}
+    if kernel == "c":
+        ks = s.kernel_seconds
+        for key, val in ks.items():
+            out[f"{key}_us"] = 1e6 * val / n
+        out["python_us"] = out["us_per_element"] - sum(1e6 * v / n for v in ks.values())
+        out["solve_gflops"] = out["flops_per_element"] / (1e3 * out["solve_us"])
+    return out
+
+
+def part_kernel(out: Path, quick: bool, repeats: int) -> None:
+    """Compiled tents: us per element and its split on the graded and a uniform mesh."""
+    from fenics_rockfrac.problem import Elastodynamics
+
+    repeats = max(repeats, 3)
+    t_end = graded_scene(1, "asdg", 0.9)["scene"]["t_end"]
+    meshes = {"graded": ("graded h_max = 0.07 (50:1)", lambda p: Elastodynamics(
+        graded_scene(p, "asdg", 0.9), mesh=graded_mesh(0.07))),
+              "uniform": ("uniform h = 0.03", lambda p: Elastodynamics(uniform_scene(p, 0.03)))}
+    horizon = 0.4 * t_end if quick else t_end
+    rows, variants = [], []
+    for mesh, (label, make) in meshes.items():
+        for p in (1, 2):
+            pb = make(p)
+            run_kernel(pb, 0.02)  # JIT and cache warm-up, untimed
+            runs = [run_kernel(pb, horizon) for _ in range(repeats)]
+            med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
+            row = {"mesh": mesh, "label": label, "degree": p, "cells": pb.num_cells,
+                   "h_min": pb.h_min, "t_end": horizon, "repeats": runs, **med,
+                   "load_average": os.getloadavg()}
+            rows.append(row)
+            print(f"{label:28s} p={p} cells {pb.num_cells:5d} elements {row['elements']:7.0f} "
+                  f"{row['us_per_element']:6.1f} us/el (tab {row['tabulation_us']:.2f} asm "
+                  f"{row['assembly_us']:.2f} solve {row['solve_us']:.2f} python "
+                  f"{row['python_us']:.2f}); solve {row['solve_gflops']:.1f} GF/s of "
+                  f"{row['flops_per_element'] / 1e3:.0f} kflop/el", flush=True)
+            if mesh != "graded":
+                continue
+            # what pays: the tent solvers, and the NumPy reference, on a shorter horizon
+            short = 0.1 * t_end if quick else 0.2 * t_end
+            for kernel, solver in (("c", "structured"), ("c", "lapack"), ("c", "dense"),
+                                   ("numpy", "structured")):
+                reps = [run_kernel(pb, short, kernel, solver)
+                        for _ in range(repeats if kernel == "c" else 1 if quick else 3)]
+                v = {"mesh": mesh, "degree": p, "kernel": kernel,
+                     "solver": solver if kernel == "c" else "numpy (stacked dense LAPACK)",
+                     "t_end": short, "us_per_element": float(np.median(
+                         [r["us_per_element"] for r in reps])),
+                     "us_all": [r["us_per_element"] for r in reps]}
+                if kernel == "c":
+                    v["solve_us"] = float(np.median([r["solve_us"] for r in reps]))
+                variants.append(v)
+                print(f"    {kernel:5s} {v['solver']:30s} {v['us_per_element']:7.1f} us/el",
+                      flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "kernel.json").write_text(json.dumps({
+        "quick": quick, "python": sys.version, "cpu": _cpu_name(), "rows": rows,
+        "variants": variants, "targets_us": {"1": 10.0, "2": 60.0}}, indent=1))
+    plot_kernel(rows, variants, out / "kernel.png")
+
+
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):  # pragma: no cover
+        return "unknown"
+
+
+def plot_kernel(rows: list[dict], variants: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True)
+    ax = axes[0]
+    parts = [("tabulation_us", "tabulation (FFCx P0)"), ("assembly_us", "assembly"),
+             ("solve_us", "solve + traces"), ("python_us", "Python: pitch, data, energy")]
+    labels = [f"{r['mesh']}\np = {r['degree']}" for r in rows]
+    x = np.arange(len(rows))
+    bottom = np.zeros(len(rows))
+    for k, (key, lab) in enumerate(parts):
+        val = np.array([max(r[key], 0.0) for r in rows])
+        ax.bar(x, val, bottom=bottom, color=f"C{k}", label=lab)
+        bottom += val
+    for i, r in enumerate(rows):
+        target = 10.0 if r["degree"] == 1 else 60.0
+        ax.plot([i - 0.4, i + 0.4], [target, target], "k--", lw=1)
+        ax.text(i, bottom[i], f"{r['us_per_element']:.1f}", ha="center", va="bottom",
+                fontsize=8)
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("us per spacetime element (median)")
+    ax.set_title("compiled tents (dashed: issue targets)")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    kinds = sorted({(v["kernel"], v["solver"]) for v in variants}, key=lambda k: k[0] != "c")
+    width = 0.8 / max(len(kinds), 1)
+    degrees = sorted({v["degree"] for v in variants})
+    for k, kind in enumerate(kinds):
+        vals = [next((v["us_per_element"] for v in variants if (v["kernel"], v["solver"]) ==
+                      kind and v["degree"] == p), np.nan) for p in degrees]
+        ax.bar(np.arange(len(degrees)) + (k - (len(kinds) - 1) / 2) * width, vals, width,
+               color=f"C{k}", label=f"{kind[0]}: {kind[1]}")
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(degrees)), [f"p = {p}" for p in degrees])
+    ax.set_ylabel("us per spacetime element")
+    ax.set_title("graded mesh: tent solvers and the NumPy reference")
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--part", default="all", choices=["cost", "graded", "study", "all", "large"])
+    ap.add_argument("--part", default="all",
+                    choices=["cost", "graded", "study", "all", "large", "kernel"])
     ap.add_argument("--out", default="benchmarks/results/asdg")
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args(argv)
@@ -320,6 +501,8 @@ def main(argv: list[str] | None = None) -> int:
         part_graded(out, args.quick)
     if args.part in ("study", "all"):
         part_study(out, args.quick)
+    if args.part in ("kernel", "all"):
+        part_kernel(out, args.quick, args.repeats)
     return 0
 
 

@@ -55,7 +55,7 @@ _KIND_FORM = {"free": "vertical:free", "absorbing": "vertical:absorbing",
 # tent solvers: structured with hand-written kernels, structured with LAPACK/BLAS, dense
 SOLVERS = {"structured": 0, "lapack": 1, "dense": 2}
 # boundary kinds with Python work per chunk: data terms (all but absorbing) and boundary
-# energy, in the order the reference sums them (SUPPORTED_BOUNDARIES without free, symmetry)
+# energy (free and symmetry boundaries carry no power)
 _POWER_ORDER = ("absorbing", "exact", "traction", "pressure", "velocity")
 _BCODE = {name: i + 1 for i, name in enumerate(_POWER_ORDER)}
 _CDEF = """
@@ -359,7 +359,9 @@ class CompiledTents:
         ne = cell.size
         bcode = self._compiled()["bcode"]
         extra = None
-        power: list[tuple[int, str, np.ndarray, np.ndarray]] = []
+        # boundary tetrahedra per kind over both vertical facets: one energy evaluation per
+        # kind and chunk (the numpy calls' overhead, not their size, is what costs)
+        groups: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {}
         itf: list[dict[str, Any]] = []
         for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
             code = bcode[cell, lf]
@@ -367,25 +369,29 @@ class CompiledTents:
             if special.size:
                 const = np.zeros((special.size, 8))
                 const[:, :3] = const[:, 3:6] = self.material[cell[special]]
-                for name in _POWER_ORDER:  # the reference's order: energies sum alike
+                for name in _POWER_ORDER:
                     sub = np.flatnonzero(code[special] == _BCODE[name])
                     if sub.size == 0:
                         continue
                     sel = special[sub]
                     parts = self.part[cell[sel], lf[sel]]
-                    if name != "absorbing":
+                    if name not in ("absorbing", "exact"):
                         if extra is None:
                             extra = np.zeros((ne, self.nd))
-                        if name == "exact":
-                            extra[sel] -= self._data_term(X[sel], const[sub],
-                                                          np.full(sel.size, f))
-                        else:
-                            extra[sel] -= self._load_term(X[sel], const[sub], f, parts, name)
-                    power.append((f, name, sel, parts))
+                        extra[sel] -= self._load_term(X[sel], const[sub], f, parts, name)
+                    groups.setdefault(name, []).append((f, sel, parts))
             on_itf = self.iface[cell, lf]
             isel = np.flatnonzero(on_itf >= 0)
             if isel.size:
                 itf.append(self._interface_facets(isel, f, on_itf, T, lf))
+        if "exact" in groups:  # both facets in one call (a corner tetrahedron has two)
+            fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in groups["exact"]])
+            sel = np.concatenate([sel for _, sel, _ in groups["exact"]])
+            const = np.zeros((sel.size, 8))
+            const[:, :3] = const[:, 3:6] = self.material[cell[sel]]
+            if extra is None:
+                extra = np.zeros((ne, self.nd))
+            np.subtract.at(extra, sel, self._data_term(X[sel], const, fs))
         if not itf:
             sol, tr = self._run_chunk(T, extra, None)
         else:
@@ -393,8 +399,11 @@ class CompiledTents:
             self._advance_interfaces(itf, sol, cell)
         self.trace[cell] = tr
         self.elements += ne
-        for f, name, sel, parts in power:
-            e = self._boundary_power(X[sel], sol[sel], cell[sel], f, name, parts)
+        for name, g in groups.items():
+            fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in g])
+            sel = np.concatenate([sel for _, sel, _ in g])
+            parts = np.concatenate([pa for _, _, pa in g])
+            e = self._boundary_power(X[sel], sol[sel], cell[sel], fs, name, parts)
             if name in ("absorbing", "exact"):
                 self.radiated += e
             else:

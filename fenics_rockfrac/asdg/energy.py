@@ -63,20 +63,32 @@ class BoundaryPower:
             self._cache[key] = (xi, w, tabulate_reference("tetrahedron", self.p, X))
         return self._cache[key]
 
-    def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray, f: int,
-                        kind: str, parts: np.ndarray) -> float:
-        """Energy into the body through facets f (kind) of tetrahedra X with states sol."""
+    def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+                        f: int | np.ndarray, kind: str, parts: np.ndarray) -> float:
+        """Energy into the body through facets f (kind) of tetrahedra X with states sol.
+
+        ``f``: the vertical facet (1 or 2) of all the tetrahedra, or one per tetrahedron.
+        """
         from fenics_rockfrac.asdg.solver import facet_normal
 
         if kind in ("free", "symmetry") or X.shape[0] == 0:
             return 0.0
-        xi, w, tab = self._facet_rule(f)
-        Y = X[:, list(_FACET_VERTS[f]), :]  # (ne, 3, 3) facet vertices
+        xi, w, _ = self._facet_rule(1)  # one triangle rule; the facet maps it
+        cs = sol.reshape(-1, self.nn, 5)
+        if np.ndim(f) == 0:
+            Y = X[:, list(_FACET_VERTS[int(f)]), :]  # (ne, 3, 3) facet vertices
+            U = np.einsum("qa,eac->eqc", self._facet_rule(int(f))[2], cs)  # (ne, nq, 5)
+            n = facet_normal(X, int(f))
+        else:  # per tetrahedron: both facets' values, each tetrahedron taking its own
+            one = (np.asarray(f) == 1)[:, None]
+            verts = np.where(one, list(_FACET_VERTS[1]), list(_FACET_VERTS[2]))
+            Y = X[np.arange(X.shape[0])[:, None], verts]
+            U = np.where(one[:, :, None], np.einsum("qa,eac->eqc", self._facet_rule(1)[2], cs),
+                         np.einsum("qa,eac->eqc", self._facet_rule(2)[2], cs))
+            n = np.where(one, facet_normal(X, 1), facet_normal(X, 2))
         e1, e2 = Y[:, 1] - Y[:, 0], Y[:, 2] - Y[:, 0]
         area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
         pts = Y[:, :1] + xi[None, :, :1] * e1[:, None] + xi[None, :, 1:] * e2[:, None]
-        U = np.einsum("qa,eac->eqc", tab, sol.reshape(-1, self.nn, 5))  # (ne, nq, 5)
-        n = facet_normal(X, f)
         nv = np.broadcast_to(n.T[:, :, None], (2, n.shape[0], xi.shape[0]))
         m = self.material[cell]
         Z1 = np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None]
