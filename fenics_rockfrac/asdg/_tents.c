@@ -37,6 +37,8 @@
 #define WC RUP8(NF + 1)   /* chain right-hand sides: r, coupling to the next */
 #define WR RUP8(2 * NF + 1) /* ring: r, coupling to the next, fill column */
 #define LDX WR
+#define LDA (NDP + LDX) /* a diagonal block's row: its ND (padded NDP) columns, then its
+                           right-hand sides, factored together */
 #ifndef NBK
 #define NBK 8 /* LU panel width (a multiple of 8: the trailing GEMM's columns start there) */
 #endif
@@ -319,7 +321,7 @@ static void diagonal_block(const rows_t *R, const tet_t *t, double *restrict A)
     for (int a = 0; a < NN; ++a)
         for (int c = 0; c < 5; ++c)
         {
-            double *restrict row = A + (5 * a + c) * NDP;
+            double *restrict row = A + (5 * a + c) * LDA;
             const double *s0 = R->Sx[0][a], *s1 = R->Sx[1][a], *s2 = R->Sx[2][a];
             for (int j = 0; j < NDP; ++j)
                 row[j] = s0[j] * Cx[0][c][j] + s1[j] * Cx[1][c][j] + s2[j] * Cx[2][c][j];
@@ -516,12 +518,15 @@ static inline void swap_rows(double *a, double *b, int n)
     }
 }
 
-/* In-place LU with partial pivoting of a diagonal block (ND x ND, row-major, ld NDP, the
- * padding columns zero), LAPACK's right-looking dgetrf: each panel of NBK columns is factored
- * in a column-major copy (contiguous columns: the pivot search, scaling and rank-1 updates
- * run along them), its row swaps applied to the other columns, and the trailing matrix
- * updated by one GEMM. */
-static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv, double *work)
+/* In-place LU with partial pivoting of a diagonal block (ND x ND in rows of LDA, the
+ * padding columns zero) carried through its right-hand sides: columns [NDP, ncol) of the rows
+ * get P and L^{-1} as the factorisation proceeds, so that only the backward substitution
+ * remains (the forward one runs in the trailing GEMMs, which are wide). LAPACK's
+ * right-looking dgetrf: each panel of NBK columns is factored in a column-major copy
+ * (contiguous columns: the pivot search, scaling and rank-1 updates run along them), its row
+ * swaps applied to the other columns, then U12 = L11^{-1} A12 and one GEMM A22 -= L21 U12. */
+static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv, int ncol,
+                      double *work)
 {
     double pan[NBK][NDP];
     for (int j0 = 0; j0 < ND; j0 += NBK)
@@ -529,15 +534,23 @@ static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv
         int je = j0 + NBK < ND ? j0 + NBK : ND, jb = je - j0;
         for (int i = j0; i < ND; ++i)
             for (int c = 0; c < jb; ++c)
-                pan[c][i] = A[i * NDP + j0 + c];
+                pan[c][i] = A[i * LDA + j0 + c];
         for (int jj = 0; jj < jb; ++jj)
         {
             int j = j0 + jj;
             double *restrict col = pan[jj];
-            /* the first row of largest |value| (as idamax): a vectorisable max, then a scan */
-            double amax = 0.0;
-            for (int i = j; i < ND; ++i)
-                amax = fabs(col[i]) > amax ? fabs(col[i]) : amax;
+            /* the first row of largest |value| (as idamax): the max in four independent
+             * chains (max is exact in any order), then a scan for its first row */
+            double m4[4] = {0.0, 0.0, 0.0, 0.0};
+            int i = j;
+            for (; i + 4 <= ND; i += 4)
+                for (int u = 0; u < 4; ++u)
+                    m4[u] = fabs(col[i + u]) > m4[u] ? fabs(col[i + u]) : m4[u];
+            for (; i < ND; ++i)
+                m4[0] = fabs(col[i]) > m4[0] ? fabs(col[i]) : m4[0];
+            double amax = m4[0];
+            for (int u = 1; u < 4; ++u)
+                amax = m4[u] > amax ? m4[u] : amax;
             int p = j;
             while (p < ND - 1 && fabs(col[p]) != amax)
                 ++p;
@@ -564,70 +577,69 @@ static int lu_blocked(const tent_ctx *ctx, double *restrict A, int *restrict piv
         }
         for (int i = j0; i < ND; ++i)
             for (int c = 0; c < jb; ++c)
-                A[i * NDP + j0 + c] = pan[c][i];
+                A[i * LDA + j0 + c] = pan[c][i];
         for (int j = j0; j < je; ++j) /* the panel's swaps, in order, outside it */
             if (piv[j] != j)
             {
-                swap_rows(A + j * NDP, A + piv[j] * NDP, j0);
-                swap_rows(A + j * NDP + je, A + piv[j] * NDP + je, NDP - je);
+                swap_rows(A + j * LDA, A + piv[j] * LDA, j0);
+                swap_rows(A + j * LDA + je, A + piv[j] * LDA + je, ncol - je);
             }
-        if (je >= ND)
-            break;
-        /* U12 = L11^{-1} A12, then A22 -= L21 U12 */
+        /* U12 = L11^{-1} A12 (the last panel: only the right-hand sides), in column chunks
+         * held in registers while the panel's rows go down; then A22 -= L21 U12 */
+        int c0 = je;
+        for (; c0 + 32 <= ncol; c0 += 32)
+            for (int i = j0 + 1; i < je; ++i)
+            {
+                double *ri = A + i * LDA + c0;
+                v8 a0 = ld8(ri), a1 = ld8(ri + 8), a2 = ld8(ri + 16), a3 = ld8(ri + 24);
+                for (int k = j0; k < i; ++k)
+                {
+                    double l = A[i * LDA + k];
+                    const double *rk = A + k * LDA + c0;
+                    a0 -= l * ld8(rk), a1 -= l * ld8(rk + 8);
+                    a2 -= l * ld8(rk + 16), a3 -= l * ld8(rk + 24);
+                }
+                memcpy(ri, &a0, sizeof a0), memcpy(ri + 8, &a1, sizeof a1);
+                memcpy(ri + 16, &a2, sizeof a2), memcpy(ri + 24, &a3, sizeof a3);
+            }
         for (int i = j0 + 1; i < je; ++i)
             for (int k = j0; k < i; ++k)
             {
-                double l = A[i * NDP + k];
-                const double *rk = A + k * NDP;
-                double *ri = A + i * NDP;
-                for (int c = je; c < NDP; ++c)
+                double l = A[i * LDA + k];
+                const double *rk = A + k * LDA;
+                double *ri = A + i * LDA;
+                for (int c = c0; c < ncol; ++c)
                     ri[c] -= l * rk[c];
             }
-        mm(ctx, ND - je, NDP - je, je - j0, A + je * NDP + j0, NDP, A + j0 * NDP + je, NDP, NULL,
-           A + je * NDP + je, NDP, -1.0, 1, work);
+        if (je < ND)
+            mm(ctx, ND - je, ncol - je, je - j0, A + je * LDA + j0, LDA, A + j0 * LDA + je, LDA,
+               NULL, A + je * LDA + je, LDA, -1.0, 1, work);
     }
     return 0;
 }
 
-/* B (ND x W, ld LDX, W a multiple of 8) := A^{-1} B with lu_blocked's factors: blocked forward
- * and backward substitution, the off-diagonal blocks by GEMM */
-static void lu_solve_blocked(const tent_ctx *ctx, const double *restrict A,
-                             const int *restrict piv, double *restrict B, int W, double *work)
+/* B (ND x W, ld LDA, W a multiple of 8) := U^{-1} B with lu_blocked's U: blocks of NBS rows
+ * from the bottom, the part above the diagonal block by GEMM */
+static void lu_back_blocked(const tent_ctx *ctx, const double *restrict A, double *restrict B,
+                            int W, double *work)
 {
-    for (int j = 0; j < ND; ++j)
-        if (piv[j] != j)
-            swap_rows(B + j * LDX, B + piv[j] * LDX, W);
-    for (int i0 = 0; i0 < ND; i0 += NBS)
-    {
-        int ie = i0 + NBS < ND ? i0 + NBS : ND;
-        if (i0 > 0)
-            mm(ctx, ie - i0, W, i0, A + i0 * NDP, NDP, B, LDX, NULL, B + i0 * LDX, LDX, -1.0, 1,
-               work);
-        for (int i = i0 + 1; i < ie; ++i)
-            for (int k = i0; k < i; ++k)
-            {
-                double l = A[i * NDP + k];
-                for (int c = 0; c < W; ++c)
-                    B[i * LDX + c] -= l * B[k * LDX + c];
-            }
-    }
     for (int i0 = (ND - 1) / NBS * NBS; i0 >= 0; i0 -= NBS)
     {
         int ie = i0 + NBS < ND ? i0 + NBS : ND;
         if (ie < ND)
-            mm(ctx, ie - i0, W, ND - ie, A + i0 * NDP + ie, NDP, B + ie * LDX, LDX, NULL,
-               B + i0 * LDX, LDX, -1.0, 1, work);
+            mm(ctx, ie - i0, W, ND - ie, A + i0 * LDA + ie, LDA, B + ie * LDA, LDA, NULL,
+               B + i0 * LDA, LDA, -1.0, 1, work);
         for (int i = ie - 1; i >= i0; --i)
         {
             for (int k = i + 1; k < ie; ++k)
             {
-                double u = A[i * NDP + k];
+                double u = A[i * LDA + k];
                 for (int c = 0; c < W; ++c)
-                    B[i * LDX + c] -= u * B[k * LDX + c];
+                    B[i * LDA + c] -= u * B[k * LDA + c];
             }
-            double d = 1.0 / A[i * NDP + i];
+            double d = 1.0 / A[i * LDA + i];
             for (int c = 0; c < W; ++c)
-                B[i * LDX + c] *= d;
+                B[i * LDA + c] *= d;
         }
     }
 }
@@ -646,15 +658,15 @@ static void lu_solve_vec(const double *restrict A, const int *restrict piv, doub
     {
         double v = b[i];
         for (int k = 0; k < i; ++k)
-            v -= A[i * NDP + k] * b[k];
+            v -= A[i * LDA + k] * b[k];
         b[i] = v;
     }
     for (int i = ND - 1; i >= 0; --i)
     {
         double v = b[i];
         for (int k = i + 1; k < ND; ++k)
-            v -= A[i * NDP + k] * b[k];
-        b[i] = v / A[i * NDP + i];
+            v -= A[i * LDA + k] * b[k];
+        b[i] = v / A[i * LDA + i];
     }
 }
 
@@ -716,13 +728,15 @@ static void lu_solve1(int n, const double *restrict A, const int *restrict piv, 
     }
 }
 
-/* LAPACK versions of the block factor and solve: the row-major block is its transpose in
- * column-major order, so factor that and solve with trans = 'T' (B transposed and back) */
-static int factor(const tent_ctx *ctx, double *A, int *piv, double *work)
+/* The block factor and solve: hand-written (the right-hand sides [NDP, ncol) of the rows
+ * forward-substituted during the factorisation), or LAPACK, where the row-major block is its
+ * transpose in column-major order: factor that and solve with trans = 'T' (B transposed and
+ * back). */
+static int factor(const tent_ctx *ctx, double *A, int *piv, int ncol, double *work)
 {
     if (ctx->solver != 1)
-        return lu_blocked(ctx, A, piv, work);
-    int n = ND, lda = NDP, info = 0;
+        return lu_blocked(ctx, A, piv, ncol, work);
+    int n = ND, lda = LDA, info = 0;
     ((dgetrf_t)ctx->dgetrf)(&n, &n, A, &lda, piv, &info);
     return info == 0 ? 0 : -1;
 }
@@ -734,19 +748,20 @@ static void lapack_solve(const tent_ctx *ctx, double *A, int *piv, double *B, in
         for (int c = 0; c < ncol; ++c)
             work[(size_t)c * ND + i] = B[(size_t)i * ldb + c];
     char tr = 'T';
-    int n = ND, lda = NDP, ldw = ND, info = 0;
+    int n = ND, lda = LDA, ldw = ND, info = 0;
     ((dgetrs_t)ctx->dgetrs)(&tr, &n, &ncol, A, &lda, piv, work, &ldw, &info);
     for (int i = 0; i < ND; ++i)
         for (int c = 0; c < ncol; ++c)
             B[(size_t)i * ldb + c] = work[(size_t)c * ND + i];
 }
 
-static void solve_block(const tent_ctx *ctx, double *A, int *piv, double *B, int W, double *work)
+/* after factor: the block's right-hand sides (W columns from NDP) := D^{-1} (their input) */
+static void solve_block(const tent_ctx *ctx, double *A, int *piv, int W, double *work)
 {
     if (ctx->solver == 1)
-        lapack_solve(ctx, A, piv, B, W, LDX, work);
+        lapack_solve(ctx, A, piv, A + NDP, W, LDA, work);
     else
-        lu_solve_blocked(ctx, A, piv, B, W, work);
+        lu_back_blocked(ctx, A, A + NDP, W, work);
 }
 
 static void solve_vec(const tent_ctx *ctx, double *A, int *piv, double *b, double *work)
@@ -761,10 +776,10 @@ static void solve_vec(const tent_ctx *ctx, double *A, int *piv, double *b, doubl
 
 typedef struct
 {
-    double *D;   /* (m, ND, NDP) diagonal blocks, overwritten by their LU */
-    double *r;   /* (m, ND) right-hand sides, then solutions */
-    double *C;   /* (m, 2, NF, NF) couplings per side */
-    double *X;   /* (m, ND, LDX) eliminated right-hand sides */
+    double *D; /* (m, ND, LDA) diagonal blocks (overwritten by their LU) and their eliminated
+                  right-hand sides X = D^{-1} [r | U | F] (columns NDP + [0, LDX)) */
+    double *r; /* (m, ND) right-hand sides, then solutions */
+    double *C; /* (m, 2, NF, NF) couplings per side */
     int *piv;    /* (m, ND) */
     double *big; /* dense fallback (m ND)^2, or NULL */
     int *bigpiv;
@@ -779,14 +794,14 @@ static void fdofs_of(const tent_ctx *ctx, int s, int *out)
             out[5 * i + c] = 5 * nodes[i] + c;
 }
 
-/* T[rt[i]][ct[j]] -= P[i][j] (P: NF x NF, ld ldp; T: ld NDP); ct holds runs of a node's
+/* T[rt[i]][ct[j]] -= P[i][j] (P: NF x NF, ld ldp; T: ld LDA); ct holds runs of a node's
  * five dofs, so the columns go five at a time */
 static void scatter_sub(double *restrict T, const int *rt, const int *ct, const double *restrict P,
                         int ldp)
 {
     for (int i = 0; i < NF; ++i)
     {
-        double *row = T + rt[i] * NDP;
+        double *row = T + rt[i] * LDA;
         const double *pi = P + i * ldp;
         for (int jn = 0; jn < NB; ++jn)
         {
@@ -814,7 +829,7 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
     double Ft[NF * NF], Gt[NF * NF];
     const int last = ord[m - 1];
     const int *Clast = fd[nx[m - 1]]; /* the last tetrahedron's dofs on its facet with 0 */
-    double *Dl = w->D + (size_t)last * ND * NDP, *rl = w->r + (size_t)last * ND;
+    double *Dl = w->D + (size_t)last * ND * LDA, *rl = w->r + (size_t)last * ND;
     if (ring)
     {
         memcpy(Ft, w->C + ((size_t)ord[0] * 2 + pf[0]) * NF * NF, sizeof Ft);
@@ -823,31 +838,32 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
     for (int q = 0; q + 1 < m; ++q)
     {
         int t = ord[q], t1 = ord[q + 1];
-        double *Dq = w->D + (size_t)t * ND * NDP;
+        double *Dq = w->D + (size_t)t * ND * LDA;
         int *pv = w->piv + (size_t)t * ND;
-        if (factor(ctx, Dq, pv, w->work))
-            return -2;
-        double *X = w->X + (size_t)t * ND * LDX;
-        memset(X, 0, sizeof(double) * ND * LDX);
+        double *X = Dq + NDP; /* ld LDA */
+        for (int i = 0; i < ND; ++i)
+            memset(X + i * LDA, 0, sizeof(double) * LDX);
         const double *rq = w->r + (size_t)t * ND;
         for (int i = 0; i < ND; ++i)
-            X[i * LDX] = rq[i];
+            X[i * LDA] = rq[i];
         const double *U = w->C + ((size_t)t * 2 + nx[q]) * NF * NF;
         const int *Ur = fd[nx[q]];
         for (int i = 0; i < NF; ++i)
-            memcpy(X + Ur[i] * LDX + 1, U + i * NF, sizeof(double) * NF);
+            memcpy(X + Ur[i] * LDA + 1, U + i * NF, sizeof(double) * NF);
         if (ring)
         {
             const int *Fr = fd[pf[q]];
             for (int i = 0; i < NF; ++i)
-                memcpy(X + Fr[i] * LDX + 1 + NF, Ft + i * NF, sizeof(double) * NF);
+                memcpy(X + Fr[i] * LDA + 1 + NF, Ft + i * NF, sizeof(double) * NF);
         }
-        solve_block(ctx, Dq, pv, X, W, w->work);
+        if (factor(ctx, Dq, pv, NDP + W, w->work))
+            return -2;
+        solve_block(ctx, Dq, pv, W, w->work);
         /* row q + 1: its coupling L to q (rows: q+1's side pf, columns: q's side nx) */
         const double *L = w->C + ((size_t)t1 * 2 + pf[q + 1]) * NF * NF;
         const int *Lr = fd[pf[q + 1]], *Lc = fd[nx[q]];
-        double *D1 = w->D + (size_t)t1 * ND * NDP, *r1 = w->r + (size_t)t1 * ND;
-        mm(ctx, NF, W, NF, L, NF, X, LDX, Lc, P, LDX, 1.0, 0, w->work);
+        double *D1 = w->D + (size_t)t1 * ND * LDA, *r1 = w->r + (size_t)t1 * ND;
+        mm(ctx, NF, W, NF, L, NF, X, LDA, Lc, P, LDX, 1.0, 0, w->work);
         for (int i = 0; i < NF; ++i)
             r1[Lr[i]] -= P[i * LDX];
         /* U's columns are q+1's dofs on the same facet: rows and columns Lr */
@@ -855,7 +871,7 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
         if (!ring)
             continue;
         /* the last row: its fill Gt couples to q's side pf[q] */
-        mm(ctx, NF, W, NF, Gt, NF, X, LDX, fd[pf[q]], PG, LDX, 1.0, 0, w->work);
+        mm(ctx, NF, W, NF, Gt, NF, X, LDA, fd[pf[q]], PG, LDX, 1.0, 0, w->work);
         for (int i = 0; i < NF; ++i)
             rl[Clast[i]] -= PG[i * LDX];
         scatter_sub(Dl, Clast, Clast, PG + 1 + NF, LDX);
@@ -873,13 +889,13 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
         }
     }
     int *pl = w->piv + (size_t)last * ND;
-    if (factor(ctx, Dl, pl, w->work))
+    if (factor(ctx, Dl, pl, NDP, w->work))
         return -2;
     solve_vec(ctx, Dl, pl, rl, w->work);
     for (int q = m - 2; q >= 0; --q)
     {
         int t = ord[q], t1 = ord[q + 1];
-        const double *X = w->X + (size_t)t * ND * LDX;
+        const double *X = w->D + (size_t)t * ND * LDA + NDP;
         const double *x1 = w->r + (size_t)t1 * ND;
         const int *Uc = fd[pf[q + 1]];
         double *xq = w->r + (size_t)t * ND;
@@ -896,7 +912,7 @@ static int solve_component(const tent_ctx *ctx, work_t *w, int m, const int *ord
         memcpy(uu + 1, u, sizeof(double) * nu);
         for (int i = 0; i < ND; ++i)
         {
-            const double *xi = X + i * LDX;
+            const double *xi = X + i * LDA;
             v8 acc = {0};
             for (int j = 0; j < LDX; j += 8)
                 acc += ld8(xi + j) * ld8(uu + j);
@@ -922,7 +938,7 @@ static int solve_dense(const tent_ctx *ctx, work_t *w, int m, const tet_t *tets)
     {
         for (int i = 0; i < ND; ++i)
             memcpy(S + ((size_t)j * ND + i) * n + (size_t)j * ND,
-                   w->D + ((size_t)j * ND + i) * NDP, sizeof(double) * ND);
+                   w->D + ((size_t)j * ND + i) * LDA, sizeof(double) * ND);
         for (int s = 0; s < 2; ++s)
         {
             int u = tets[j].nb[s];
@@ -1031,10 +1047,9 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
         return 0;
     work_t w;
     tet_t *tets = malloc(sizeof(tet_t) * (size_t)mmax);
-    w.D = calloc((size_t)mmax * ND * NDP, sizeof(double)); /* padding stays 0 */
+    w.D = calloc((size_t)mmax * ND * LDA, sizeof(double)); /* padding stays 0 */
     w.r = malloc(sizeof(double) * (size_t)mmax * ND);
     w.C = malloc(sizeof(double) * (size_t)mmax * 2 * NF * NF);
-    w.X = malloc(sizeof(double) * (size_t)mmax * ND * LDX);
     w.piv = malloc(sizeof(int) * (size_t)mmax * ND);
     w.work = malloc(sizeof(double) * (size_t)NDP * LDX);
     w.big = NULL;
@@ -1042,7 +1057,7 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
     int *ord = malloc(sizeof(int) * (size_t)(5 * mmax + 2));
     int status = 0;
     rows_t *R = NULL;
-    if (!tets || !w.D || !w.r || !w.C || !w.X || !w.piv || !w.work || !ord)
+    if (!tets || !w.D || !w.r || !w.C || !w.piv || !w.work || !ord)
     {
         status = -3;
         goto done;
@@ -1109,7 +1124,7 @@ int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const in
         for (int j = 0; j < m; ++j)
         {
             const tet_t *t = tets + j;
-            double *D = w.D + (size_t)j * ND * NDP, *r = w.r + (size_t)j * ND;
+            double *D = w.D + (size_t)j * ND * LDA, *r = w.r + (size_t)j * ND;
             diagonal_block(R, t, D);
             for (int s = 0; s < 2; ++s)
             {
@@ -1207,7 +1222,6 @@ done:
     free(w.D);
     free(w.r);
     free(w.C);
-    free(w.X);
     free(w.piv);
     free(w.work);
     free(w.big);
