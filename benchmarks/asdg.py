@@ -425,6 +425,7 @@ def part_kernel(out: Path, quick: bool, repeats: int) -> None:
                       flush=True)
     out.mkdir(parents=True, exist_ok=True)
     (out / "kernel.json").write_text(json.dumps({
+        "command": "python benchmarks/asdg.py --part kernel" + (" --quick" if quick else ""),
         "quick": quick, "python": sys.version, "cpu": _cpu_name(), "rows": rows,
         "variants": variants, "targets_us": {"1": 10.0, "2": 60.0}}, indent=1))
     plot_kernel(rows, variants, out / "kernel.png")
@@ -463,9 +464,11 @@ def plot_kernel(rows: list[dict], variants: list[dict], path: Path) -> None:
     ax.set_xticks(x, labels)
     ax.set_ylabel("us per spacetime element (median)")
     ax.set_title("compiled tents (dashed: issue targets)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     ax = axes[1]
-    kinds = sorted({(v["kernel"], v["solver"]) for v in variants}, key=lambda k: k[0] != "c")
+    order = ["structured", "lapack", "dense"]
+    kinds = sorted({(v["kernel"], v["solver"]) for v in variants},
+                   key=lambda k: (k[0] != "c", order.index(k[1]) if k[1] in order else 9))
     width = 0.8 / max(len(kinds), 1)
     degrees = sorted({v["degree"] for v in variants})
     for k, kind in enumerate(kinds):

@@ -14,7 +14,16 @@ reference, tent by tent:
 * neighbour couplings K0n (x) (Mh_f E), E the neighbour's basis at this tetrahedron's facet
   nodes, evaluated in C from a monomial representation of the basix basis;
 * the tent's system solved by block elimination around its ring (interior vertex) or chain
-  (boundary vertex): O(m ND^3) instead of O((m ND)^3) for the dense system;
+  (boundary vertex): O(m ND^3) instead of O((m ND)^3) for the dense system. The couplings
+  only involve the NF = 5 (p + 1)(p + 2)/2 dofs of the shared facet, so the eliminated
+  right-hand sides are ND x (1 + NF) (chain) or ND x (1 + 2 NF) (ring: plus the fill column
+  to the last block), and the Schur updates NF x NF. Each diagonal block is factored (blocked
+  LU with partial pivoting, GEMM updates on a 4x16 register tile) together with its
+  right-hand sides; ``tent_solver = "lapack"`` uses scipy's LAPACK/BLAS (dgetrf, dgetrs,
+  dgemm through their PyCapsules) instead, ``"dense"`` the dense system (both slower at
+  these sizes, see benchmarks/asdg.py --part kernel). The blocks are equilibrated (velocity
+  dofs by 1/sqrt(rho), stress dofs by sqrt(lambda + 2 mu)): in SI units the tent matrices
+  have condition numbers ~1e15, ~1e1 after scaling;
 * the new traces on the top facets.
 
 What stays in Python, per chunk and vectorised: the tetrahedra of the chunk, boundary data
