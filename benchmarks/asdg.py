@@ -464,6 +464,7 @@ def plot_kernel(rows: list[dict], variants: list[dict], path: Path) -> None:
     ax.set_xticks(x, labels)
     ax.set_ylabel("us per spacetime element (median)")
     ax.set_title("compiled tents (dashed: issue targets)")
+    ax.set_ylim(0, 1.5 * max(60.0, float(bottom.max())))  # room for the legend
     ax.legend(fontsize=8, loc="upper left")
     ax = axes[1]
     order = ["structured", "lapack", "dense"]
