@@ -178,3 +178,14 @@ def test_compiled_tents_match_numpy_at_a_damaging_interface():
     assert _rel(got.trace, ref.trace) < ROUND_OFF
     assert np.abs(got.D - ref.D).max() <= ROUND_OFF
     assert got.work == pytest.approx(ref.work, rel=0, abs=ROUND_OFF * _energy_scale(ref))
+
+
+def test_scene_kernel_key_selects_the_tent_path():
+    """numerics.kernel = "c" (default): compiled tents; "numpy" or "ufl": the reference."""
+    for key, expect in (("c", "c"), ("numpy", "numpy"), ("ufl", "numpy")):
+        sc = plane_wave_scene(geometry={"h": 0.5}, numerics={"method": "asdg", "cfl": 0.9,
+                                                             "kernel": key})
+        assert ASDGSolver(Elastodynamics(validate(sc))).kernel == expect
+    with pytest.raises(ValueError, match="kernel"):
+        ASDGSolver(Elastodynamics(validate(plane_wave_scene(
+            geometry={"h": 0.5}, numerics={"method": "asdg", "cfl": 0.9}))), kernel="fast")
