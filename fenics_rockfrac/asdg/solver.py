@@ -17,9 +17,13 @@ with c_prev the stored trace extended constantly in time (exact: a P_p function 
 the tetrahedron), E_ij the extension of the neighbour's polynomial to this tetrahedron's nodes,
 and g the boundary data (exterior state, prescribed traction or velocity) at the nodes of DG
 P_{p+1}. The tent's top facets are outflow: after the solve, the new traces are read off them.
-All tents of a batch (independent by construction) are tabulated together and solved as a
-stack of dense systems. Interface facets (:mod:`~fenics_rockfrac.asdg.contact`) iterate their
-modes per tent; boundary energy (:mod:`~fenics_rockfrac.asdg.energy`) is integrated per tent.
+All tents of a batch (independent by construction) are solved together, in chunks: with
+``kernel="c"`` (the default) one C call per chunk tabulates, assembles and solves every tent
+(:mod:`~fenics_rockfrac.asdg.ctents`: structured block LU around each tent's ring or chain);
+with ``kernel="numpy"`` (the reference, :meth:`ASDGSolver.solve`) the element matrices are
+tabulated together and the tents solved as a stack of dense systems. Interface facets
+(:mod:`~fenics_rockfrac.asdg.contact`) iterate their modes per tent; boundary energy
+(:mod:`~fenics_rockfrac.asdg.energy`) is integrated per tent.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.contact import InterfaceTents
+from fenics_rockfrac.asdg.ctents import CompiledTents
 from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.geometry import Exterior, facet_normal, plane_wave_exterior
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
@@ -48,7 +53,7 @@ SELF_FORM = {k: f"vertical:{v.trace_part}" for k, v in BOUNDARY_KINDS.items()
              if v.trace_part != k}
 
 
-class ASDGSolver(InterfaceTents, BoundaryPower):
+class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
     """Tent-by-tent spacetime DG on a (serial) DG space.
 
     Args:
@@ -56,9 +61,13 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             is the one of the flat-front state).
         safety: Fraction of the causal front slope used by the pitcher.
         exterior: Exterior state for 'exact' boundaries (default: the scene's plane wave).
+        kernel: "c" (tents compiled, :mod:`~fenics_rockfrac.asdg.ctents`) or "numpy" (the
+            reference :meth:`solve`); default: the scene's numerics.kernel ("c" -> "c",
+            otherwise "numpy").
     """
 
-    def __init__(self, space: Any, safety: float = 0.9, exterior: Exterior | None = None) -> None:
+    def __init__(self, space: Any, safety: float = 0.9, exterior: Exterior | None = None,
+                 kernel: str | None = None) -> None:
         domain = space.domain
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
@@ -69,6 +78,11 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
             if part.kind not in SUPPORTED_BOUNDARIES:
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
                                  f"supported; use one of {', '.join(SUPPORTED_BOUNDARIES)}")
+        if kernel is None:
+            kernel = "c" if domain.scene.numerics.kernel == "c" else "numpy"
+        if kernel not in ("c", "numpy"):
+            raise ValueError(f"aSDG kernel {kernel!r}: use 'c' or 'numpy'")
+        self.kernel = kernel
         self.space, self.domain = space, domain
         self.p = p = space.degree
         self.x = np.asarray(domain.msh.geometry.x[:, :2], dtype=float)
@@ -256,6 +270,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower):
 
     def solve(self, batch: Batch) -> None:
         """Assemble and solve every tent of an independent batch; update the traces."""
+        if self.kernel == "c":
+            self._solve_compiled(batch)
+            return
         T = self._tets(batch)
         cell, k, tent, X = T["cell"], T["k"], T["tent"], T["coords"]
         ne, nd = cell.size, self.nd
