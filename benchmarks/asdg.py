@@ -398,7 +398,8 @@ def part_kernel(out: Path, quick: bool, repeats: int) -> None:
                    "h_min": pb.domain.h_min, "t_end": horizon, "repeats": runs, **med,
                    "load_average": os.getloadavg()}
             rows.append(row)
-            print(f"{label:28s} p={p} cells {pb.domain.num_cells:5d} elements {row['elements']:7.0f} "
+            print(f"{label:28s} p={p} cells {pb.domain.num_cells:5d} "
+                  f"elements {row['elements']:7.0f} "
                   f"{row['us_per_element']:6.1f} us/el (tab {row['tabulation_us']:.2f} asm "
                   f"{row['assembly_us']:.2f} solve {row['solve_us']:.2f} python "
                   f"{row['python_us']:.2f}); solve {row['solve_gflops']:.1f} GF/s of "

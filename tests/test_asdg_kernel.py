@@ -7,12 +7,12 @@ interface states agree to round-off: each tent's solve is an LU of a well-condit
 
 import numpy as np
 import pytest
-from conftest import dg_problem, deep_update, plane_wave_scene
+from conftest import deep_update, dg_problem, plane_wave_scene
 
 from fenics_rockfrac.asdg.ctents import TentReference, coefficient_matrices
 from fenics_rockfrac.asdg.kernels import ElementKernels
 from fenics_rockfrac.asdg.solver import ASDGSolver
-from fenics_rockfrac.scene import load_scene, validate
+from fenics_rockfrac.scene import load_scene
 
 ROUND_OFF = 1e-12  # relative, as in test_asdg.py: far below any discretisation error
 
@@ -186,5 +186,5 @@ def test_scene_kernel_key_selects_the_tent_path():
                                                              "kernel": key})
         assert ASDGSolver(dg_problem(sc).space).kernel == expect
     with pytest.raises(ValueError, match="kernel"):
-        ASDGSolver(Elastodynamics(validate(plane_wave_scene(
-            geometry={"h": 0.5}, numerics={"method": "asdg", "cfl": 0.9}))), kernel="fast")
+        ASDGSolver(dg_problem(plane_wave_scene(
+            geometry={"h": 0.5}, numerics={"method": "asdg", "cfl": 0.9})).space, kernel="fast")

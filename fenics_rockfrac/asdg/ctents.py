@@ -46,6 +46,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg.kernels import reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch
+from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
 
 __all__ = ["FORMS", "SOLVERS", "CompiledTents", "TentReference", "coefficient_forms",
@@ -220,12 +221,12 @@ class TentReference:
     def __init__(self, p: int) -> None:
         Xt = reference_points("tetrahedron", p)
         nn = Xt.shape[0]
-        q, w = basix.make_quadrature(basix.CellType.tetrahedron, 2 * p)
+        q, w = quadrature(basix.CellType.tetrahedron, 2 * p)
         el = basix.ufl.element("DG", "tetrahedron", p).basix_element
         tab = el.tabulate(1, q)[:, :, :, 0]  # (4, nq, nn): value, d/dX, d/dY, d/dZ
         self.S = np.einsum("q,qa,dqb->dab", w, tab[0], tab[1:])
         verts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-        xi, wf = basix.make_quadrature(basix.CellType.triangle, 2 * p)
+        xi, wf = quadrature(basix.CellType.triangle, 2 * p)
         lam = np.column_stack([1 - Xt.sum(axis=1), Xt])  # barycentric coordinates of the nodes
         Mh, fnodes = [], []
         for f in range(4):
