@@ -228,6 +228,7 @@ class Domain:
                 inside = ((mid[:, 0] >= box[0]) & (mid[:, 0] <= box[2])
                           & (mid[:, 1] >= box[1]) & (mid[:, 1] <= box[3]))
                 which[inside] = i + 1
+        self.cell_region = which  # material index per local cell (0: base, i: region i)
         vals = {a: np.array([getattr(m, a) for m in self.materials])[which]
                 for a in ("rho", "lam2d", "mu")}
         self.cell_rho, self.cell_lam, self.cell_mu = vals["rho"], vals["lam2d"], vals["mu"]

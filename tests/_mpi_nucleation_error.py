@@ -8,11 +8,11 @@ from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
 
-def broken(self, space, y, t):
+def broken(self, t, y, fields):
     raise ValueError("injected failure in the serial check")
 
 
-network.Nucleation.check = broken
+network.CrackNetwork.check = broken
 sc = load_scene("compression-rectangle", ["geometry.h=0.02", "scene.t_end=5e-6",
                                           "output.png=false", "output.fields=false"])
 try:

@@ -1,4 +1,4 @@
-"""Helper for test_nucleation: vertex stresses of a plane-wave state, gathered to rank 0."""
+"""Helper for test_nucleation: vertex stresses of a plane-wave state on rank 0's serial mesh."""
 
 import sys
 
@@ -7,18 +7,19 @@ from conftest import dg_problem
 from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401
+from fenics_rockfrac.cracks import mirror
 from fenics_rockfrac.cracks.nucleation import vertex_stresses
-from fenics_rockfrac.scene import validate
+from fenics_rockfrac.remesh import TriMesh, reorient
 
 comm = MPI.COMM_WORLD
-sc = validate({"scene": {"t_end": 1.0}, "geometry": {"h": 0.1},
-               "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
-               "initial": {"kind": "plane-wave", "angle": 30.0, "wavelength": 0.7},
-               "numerics": {"degree": 2}})
-pb = dg_problem(sc, comm)
-ids, s = vertex_stresses(pb.space, pb.space.initial_state())
-parts = comm.gather((ids, s), root=0)
+pb = dg_problem({"scene": {"t_end": 1.0}, "geometry": {"h": 0.1},
+                 "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+                 "initial": {"kind": "plane-wave", "angle": 30.0, "wavelength": 0.7},
+                 "numerics": {"degree": 2}}, comm)
+got = mirror.gather_mesh(pb.domain)
+y = mirror.gather_cells(pb.space, pb.space.initial_state())
 if comm.rank == 0:
-    ids = np.concatenate([p[0] for p in parts])
-    order = np.argsort(ids)
-    np.savez(sys.argv[1], ids=ids[order], s=np.concatenate([p[1] for p in parts])[order])
+    x, cells, _, _ = got
+    mesh = TriMesh(x, cells)
+    s = vertex_stresses(mesh, reorient(y, mesh.input_flipped, pb.degree), pb.degree)
+    np.savez(sys.argv[1], ids=np.asarray(mesh.vid), s=s)

@@ -1,4 +1,6 @@
-"""Nucleation in a run: cracks on the critical planes, edges aligned by mesh modification."""
+"""Nucleation and growth in a run, with the mesh refined and its topology changed around the
+cracks: straight cracks on the predicted planes at any mesh orientation, limits reported,
+the same network on one and two ranks."""
 
 import math
 
@@ -9,85 +11,105 @@ from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import validate
 
 P = 2.5e6
+ANGLE = {"l2": 45.0, "mc": 36.65}
 
 
-def _scene(model, t_end=1e-6, **nuc):
+def _scene(model, t_end=1e-6, mesh="unstructured", diagonal="right", **nuc):
+    """The paper's compressed rectangle, started in its uniform loaded state (it stays
+    uniform away from the cracks), with weak rock: cracks nucleate at the first check."""
     return validate({
-        "scene": {"t_end": t_end},  # 1e-6: four steps, one nucleation check (step 2)
-        "geometry": {"width": 0.08, "height": 0.16, "h": 0.02},
+        "scene": {"t_end": t_end},
+        "geometry": {"width": 0.08, "height": 0.16, "h": 0.02, "mesh": mesh,
+                     "diagonal": diagonal},
         "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
-        # the compressed rectangle of the paper, started in its uniform loaded state
         "initial": {"kind": "uniform", "sigma": [0.0, -P, 0.0]},
         "boundary": [{"side": "top", "kind": "pressure", "pressure": P},
                      {"side": "bottom", "kind": "pressure", "pressure": P}],
-        "nucleation": {"enabled": True, "every": 2, "m": 4, "s0": 1e5, "s_min": 1e3,
-                       "A0": 1.0, "model": model, "k": 0.3, "max_per_check": 3, **nuc},
+        "nucleation": {"enabled": True, "m": 4, "s0": 1e5, "s_min": 1e3, "A0": 1.0,
+                       "model": model, "k": 0.3, **nuc},
+        "adapt": {"h_tip": 0.01, "tip_radius": 0.02},
         "numerics": {"degree": 1},
         "output": {"fields": False, "png": False},
     })
 
 
-def _segment_angles(pb):
-    out = []
-    for itf in pb.scene.interface:
-        pts = np.array(itf.polyline)
-        for a, b in zip(pts[:-1], pts[1:], strict=True):
-            d = b - a
-            out.append(abs(90.0 - math.degrees(math.atan2(d[1], d[0])) % 180.0))
-    return np.array(out)
+MESHES = [("l2", "unstructured", "right"), ("l2", "structured", "right"),
+          ("l2", "structured", "left"), ("l2", "structured", "crossed"),
+          ("mc", "unstructured", "right"), ("mc", "structured", "crossed")]
 
 
-@pytest.mark.parametrize("model, want", [("l2", 45.0), ("mc", 36.65)])
-def test_cracks_follow_the_predicted_angle(model, want):
-    res = run_scene(_scene(model), None, progress=False)
-    assert res["nucleations"] >= 3
-    ang = _segment_angles(res.method)
-    assert abs(np.median(ang) - want) < 2.0
-    # the first check sees the uniform state: both edges at its nucleation vertices lie
-    # exactly on the closed-form plane
-    pb = res.method
-    x = pb.domain.msh.geometry.x
-    inp = list(np.asarray(pb.domain.msh.geometry.input_global_indices))
-    events = res.cracks.nuc.events
-    t_first = min(e["t"] for e in events)
-    for e in (e for e in events if e["t"] == t_first):
-        node_id = inp.index(e["vertex"])
-        pts = np.array(e["interface"]["polyline"])
-        k = int(np.argmin(np.linalg.norm(pts - x[node_id, :2], axis=1)))
-        for a, b in ((pts[k - 1], pts[k]), (pts[k], pts[k + 1])):
-            d = b - a
-            got = abs(90.0 - math.degrees(math.atan2(d[1], d[0])) % 180.0)
-            assert got == pytest.approx(want, abs=0.01)
+@pytest.mark.parametrize("model, mesh, diagonal", MESHES, ids=["-".join(m) for m in MESHES])
+def test_cracks_grown_over_several_checks_are_straight_on_the_predicted_plane(model, mesh,
+                                                                              diagonal):
+    """Uniform compression: the cracks of the first check, grown through several checks, are
+    each one straight line at 45 deg (l2) / 36.65 deg (MC) from the load within 1 deg end to
+    end, on unstructured and structured meshes of either diagonal; every segment inserted in
+    the run lies on the plane the criterion gave (to round-off; joins to a vertex within
+    2 deg)."""
+    res = run_scene(_scene(model, t_end=7e-6, mesh=mesh, diagonal=diagonal, max_per_check=1,
+                           branch_margin=1e6), None, progress=False)
+    want = ANGLE[model]
+    assert res["predicted_angle_deg"] == pytest.approx(want, abs=0.005)
+    for seg in res.cracks.segment_log:
+        assert seg["deviation_deg"] < (2.0 if seg["stop"] in ("coalescence", "boundary")
+                                       else 1e-6)
+    first = [k for k, e in enumerate(res.cracks.events) if e["t"] == res.cracks.events[0]["t"]]
+    n_scene = len(res.method.scene.interface) - len(res.cracks.net.cracks)
+    for k in first:
+        pts = np.asarray(res.method.scene.interface[n_scene + k].polyline)
+        assert len(pts) >= 5  # nucleated, then grown at both ends over several checks
+        line = np.linalg.svd(pts - pts.mean(axis=0))[2][0]
+        assert math.degrees(math.acos(abs(line[1]))) == pytest.approx(want, abs=1.0)
     e = res["energies"]
+    assert e["remesh"] <= 0.0
     assert e["total"] <= e["initial"] + e["work"] + 1e-9 * e["initial"]
-    assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
     assert all(0.0 <= s["mean_D"] <= 1.0 for s in res["interfaces"])
+    assert res["limits_hit"].get("max_per_check", 0) >= 1  # the cap bound, and is reported
 
 
 def test_strong_rock_does_not_nucleate():
-    res = run_scene(_scene("mc", s_min=1e9), None, progress=False)
-    assert res["nucleations"] == 0
+    res = run_scene(_scene("mc", t_end=2e-6, s_min=1e9), None, progress=False)
+    assert res["nucleations"] == 0 and res["crack_segments"] == 0
 
 
 def test_same_seed_same_cracks_and_another_seed_differs():
-    a = run_scene(_scene("mc", seed=1), None, progress=False)
-    b = run_scene(_scene("mc", seed=1), None, progress=False)
-    c = run_scene(_scene("mc", seed=2), None, progress=False)
+    a = run_scene(_scene("mc", t_end=2e-6, seed=1, max_per_check=3), None, progress=False)
+    b = run_scene(_scene("mc", t_end=2e-6, seed=1, max_per_check=3), None, progress=False)
+    c = run_scene(_scene("mc", t_end=2e-6, seed=2, max_per_check=3), None, progress=False)
     pa = [i.polyline for i in a.method.scene.interface]
     assert pa == [i.polyline for i in b.method.scene.interface]
     assert pa != [i.polyline for i in c.method.scene.interface]
 
 
+def test_tips_run_no_faster_than_the_speed_limit_and_branch_past_the_margin():
+    """Each crack's length stays within what its two tips could run at the speed limit since
+    it nucleated (plus the initial length of each side); with branch_margin 0 a tip branches
+    at every growth step."""
+    sc = _scene("mc", t_end=6e-6, max_per_check=1, branch_margin=0.0)
+    res = run_scene(sc, None, progress=False)
+    net = res.cracks.net
+    assert res["crack_growths"] >= 2 and res["branchings"] >= 1
+    c_R = res.method.domain.materials[0].c_R
+    t = res["t"]
+    for crack, itf in zip(net.cracks, res.method.scene.interface, strict=True):
+        pts = np.asarray(itf.polyline)
+        length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        sides = 1 if crack.parent is not None else 2
+        assert length <= sides * (net.length + c_R * (t - crack.t)) * (1 + 1e-9)
+    assert res["limits_hit"]["speed"] == res["crack_growths"] + res["branchings"] or \
+        res["limits_hit"]["speed"] >= res["crack_growths"]
+
+
 def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
-    """Rank 0 runs the serial test and modification on a serial copy of the mesh and every
-    rank applies it: the crack network and its statistics equal the serial run's."""
+    """Rank 0 runs the test and the mesh changes on its serial mesh and every rank builds the
+    new distributed mesh from it: the network and its statistics equal the serial run's."""
     import csv
     import json
 
     from conftest import rockfrac
 
     args = ["--set", "nucleation.A0=0.001", "--set", "geometry.h=0.01", "--set",
-            "scene.t_end=4e-5", "--set", "output.png=false", "--set", "output.fields=false",
+            "scene.t_end=3e-5", "--set", "output.png=false", "--set", "output.fields=false",
             "--no-progress"]
     out = {}
     for n in (1, 2):
@@ -95,8 +117,9 @@ def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
         r = rockfrac("run", "compression-rectangle", "--out", str(out[n]), *args, nproc=n)
         assert r.returncode == 0, r.stderr
     a, b = (json.loads((out[n] / "summary.json").read_text()) for n in (1, 2))
-    assert a["nucleations"] >= 10
-    for key in ("nucleations", "crack_growths", "coalescences", "crack_segments", "steps"):
+    assert a["nucleations"] >= 5 and a["cells"] > 322  # refined around the tips
+    for key in ("nucleations", "crack_growths", "coalescences", "branchings", "crack_segments",
+                "steps", "cells"):
         assert a[key] == b[key], key
     for key in ("crack_length", "fully_damaged_fraction", "sliding_fraction"):
         assert b[key] == pytest.approx(a[key], rel=1e-10, abs=1e-12), key
@@ -105,27 +128,6 @@ def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
     for r1, r2 in zip(*rows, strict=True):
         assert np.allclose(np.array(r1, float), np.array(r2, float), rtol=1e-9, atol=1e-12)
     assert b["energies"]["total"] == pytest.approx(a["energies"]["total"], rel=1e-10)
-
-
-def test_cracks_grow_from_their_tips_along_the_critical_plane():
-    sc = _scene("mc", t_end=1.6e-5, max_per_check=1)
-    res = run_scene(sc, None, progress=False)
-    assert res["crack_growths"] >= 1
-    # no tip runs faster than the Rayleigh speed: each tip's grown length by time t stays
-    # below c_R (t - t_nucleation) plus one edge (the test is made before each extension)
-    nuc = res.cracks.nuc
-    c_R = res.method.domain.materials[0].c_R
-    grown: dict = {}
-    for t, c, end, length in nuc.growth_log:
-        grown[(c, end)] = grown.get((c, end), 0.0) + length
-        assert grown[(c, end)] <= c_R * (t - nuc.events[c]["t"]) * (1 + 1e-9)
-    ang = _segment_angles(res.method)
-    # grown segments follow the local critical plane: near 36.65 deg while the state is nearly
-    # the uniform one
-    assert abs(np.median(ang) - 36.65) < 2.0
-    assert res["crack_segments"] == 2 * res["nucleations"] + res["crack_growths"]
-    pts = [np.array(i.polyline) for i in res.method.scene.interface]
-    assert all(len(p) >= 3 for p in pts)
 
 
 def test_an_error_in_rank_0s_serial_check_is_raised_on_every_rank():

@@ -83,6 +83,8 @@ def _on_1_and_2_ranks(script, tmp_path):
 
 @pytest.mark.mpi
 def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
+    """Rank 0's serial mesh, gathered from 1 or 2 ranks, gives every vertex the same patch
+    and the same strength (keyed to its input index)."""
     res = _on_1_and_2_ranks("_mpi_weibull.py", tmp_path)
     np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
     np.testing.assert_allclose(res[2]["A"], res[1]["A"], rtol=1e-13)
@@ -127,18 +129,29 @@ def test_conjugate_plane_choice_is_reproducible():
     np.testing.assert_array_equal(choose_plane(th, conj, 5, perm), a[perm])
 
 
-def test_vertex_stress_of_a_uniform_state_is_exact():
+def _serial_mesh_and_state(sc):
     from conftest import dg_problem
 
+    from fenics_rockfrac.cracks import mirror
+    from fenics_rockfrac.remesh import TriMesh, reorient
+
+    pb = dg_problem(sc)
+    x, cells, _, _ = mirror.gather_mesh(pb.domain)
+    mesh = TriMesh(x, cells)
+    y = reorient(mirror.gather_cells(pb.space, pb.space.initial_state()), mesh.input_flipped,
+                 pb.degree)
+    return mesh, y, pb.degree
+
+
+def test_vertex_stress_of_a_uniform_state_is_exact():
     from fenics_rockfrac.cracks.nucleation import vertex_stresses
 
-
     sig = [1.5e6, -2.0e6, 0.7e6]
-    pb = dg_problem({"scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
-                                  "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
-                                  "initial": {"kind": "uniform", "sigma": sig},
-                                  "numerics": {"degree": 3}})
-    _, s = vertex_stresses(pb.space, pb.space.initial_state())
+    mesh, y, p = _serial_mesh_and_state({
+        "scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
+        "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
+        "initial": {"kind": "uniform", "sigma": sig}, "numerics": {"degree": 3}})
+    s = vertex_stresses(mesh, y, p)
     np.testing.assert_allclose(s, np.tile(sig, (s.shape[0], 1)), rtol=1e-12, atol=1e-6)
 
 

@@ -571,9 +571,45 @@ def test_coarsen_collapses_toward_the_target_size_away_from_cracks():
 
 
 # ---- transfer ----------------------------------------------------------------------------------
-def test_vectorised_clipping_matches_the_reference_clipper():
-    from fenics_rockfrac.cracks.adapt import clip, polygon_area
+# the package's earlier one-polygon-at-a-time clipper, kept here as the reference
+def polygon_area(P: np.ndarray) -> float:
+    """Signed area of a polygon (n, 2), counter-clockwise positive."""
+    x, y = P[:, 0], P[:, 1]
+    return 0.5 * float(x[:-1] @ y[1:] - y[:-1] @ x[1:] + x[-1] * y[0] - y[-1] * x[0])
 
+
+def _ccw(T: np.ndarray) -> np.ndarray:
+    return T if polygon_area(T) > 0 else T[::-1]
+
+
+def clip(subject: np.ndarray, clipper: np.ndarray) -> np.ndarray:
+    """Intersection of a convex polygon with a convex polygon (Sutherland-Hodgman)."""
+    out = _ccw(np.asarray(subject, dtype=float))
+    C = _ccw(np.asarray(clipper, dtype=float))
+    for k in range(len(C)):
+        a, b = C[k], C[(k + 1) % len(C)]
+        if len(out) == 0:
+            break
+        inp, out = out, []
+        e = b - a
+
+        def side(p: np.ndarray, a: np.ndarray = a, e: np.ndarray = e) -> float:
+            return e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0])
+
+        for i in range(len(inp)):
+            p, q = inp[i], inp[(i + 1) % len(inp)]
+            sp, sq = side(p), side(q)
+            if sq >= 0:
+                if sp < 0:
+                    out.append(p + (q - p) * (sp / (sp - sq)))
+                out.append(q)
+            elif sp >= 0:
+                out.append(p + (q - p) * (sp / (sp - sq)))
+        out = np.array(out) if out else np.zeros((0, 2))
+    return out
+
+
+def test_vectorised_clipping_matches_the_reference_clipper():
     rng = np.random.default_rng(0)
     S = rng.uniform(0, 1, (300, 3, 2))
     C = rng.uniform(0, 1, (300, 3, 2))

@@ -1,11 +1,16 @@
 """Crack checks between the steps of a run, and the crack outputs at its end.
 
-Every ``nucleation.every`` steps the pipeline calls :meth:`CrackDriver.check`: the
-nucleation/growth test runs on the method's DG state (:mod:`~fenics_rockfrac.cracks.network`;
-under MPI through rank 0's serial copy); vertices it moved make the method re-read its
-geometry, new or longer cracks give a new :class:`~fenics_rockfrac.domain.Domain` on the same
-mesh (the scene's interfaces plus every crack) that the method rebuilds itself on. The energy
-the conservative transfers changed is ``integrals["remesh"]``.
+At every check (``nucleation.interval`` of physical time apart, default half of
+``adapt.h_tip`` / c_d; or every ``nucleation.every`` steps where given) the pipeline calls
+:meth:`CrackDriver.check`: rank 0 gathers the DG state and the crack facet fields into its
+serial mesh (:mod:`~fenics_rockfrac.cracks.mirror`) and runs the network's test
+(:class:`~fenics_rockfrac.cracks.network.CrackNetwork`: growth, branching, nucleation,
+refinement, repair, conservative transfer). If the mesh changed, every rank builds the new
+distributed mesh from rank 0's arrays, a :class:`~fenics_rockfrac.domain.Domain` on it with
+every crack as an interface, and hands it to the method with the transferred state; the
+facet fields follow by position. Serial and parallel runs make the same decisions (they are
+made once, on rank 0, from the same gathered state). The energy the transfers changed is
+``integrals["remesh"]``.
 """
 
 from __future__ import annotations
@@ -17,14 +22,18 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from fenics_rockfrac.cracks import stats
-from fenics_rockfrac.cracks.network import make_nucleation, set_node_coordinates
+from fenics_rockfrac.cracks import mirror, stats
+from fenics_rockfrac.cracks.network import FIELDS, CrackNetwork
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.interface.strength import fracture_angle
 from fenics_rockfrac.io import write_csv
+from fenics_rockfrac.remesh import TriMesh, rectangle_sides, reorient
 from fenics_rockfrac.scene import scene_with
 
 __all__ = ["CrackDriver", "angle_center"]
+
+PUBLIC = ("events", "growths", "coalescences", "branchings", "limits_hit", "remesh_energy",
+          "min_angle", "segment_log")
 
 
 def angle_center(scene: Any) -> tuple[float, float]:
@@ -38,72 +47,196 @@ def angle_center(scene: Any) -> tuple[float, float]:
     return float(g.origin[0]), float(g.origin[1])
 
 
+def boundary_labels(scene: Any) -> Any:
+    """Side ids of boundary edges.
+
+    The rectangle's four sides (a vertex may slide along one); on the wellbore every edge its
+    own (a chord of a circle is no straight side).
+    """
+    g = scene.geometry
+    if g.kind == "rectangle":
+        x0, y0 = g.origin
+        return rectangle_sides(x0, y0, x0 + g.width, y0 + g.height)
+    return lambda ends: np.arange(1, len(ends) + 1, dtype=np.int64)
+
+
 class CrackDriver:
     """The crack network of a run with ``[nucleation] enabled``.
 
     Args:
-        method: The method (a DG-state method: ``space``, ``y``, ``rebuild``,
-            ``refresh_geometry``); its domain's scene is the run's scene.
+        method: A DG-state method (``space``, ``y``, ``rebuild``); its domain's scene is the
+            run's scene.
     """
 
+    # rank 0's network statistics, mirrored on every rank after each check (:meth:`_sync`)
+    events: list[dict[str, Any]]
+    growths: int
+    coalescences: int
+    branchings: int
+    limits_hit: dict[str, int]
+    remesh_energy: float
+    min_angle: float
+    segment_log: list[dict[str, Any]]
+
     def __init__(self, method: Any) -> None:
-        self.scene = method.domain.scene  # the run's scene: its own interfaces come first
-        # strengths from the unmodified mesh; serial, or through rank 0's copy (same surface)
-        self.nuc: Any = make_nucleation(method.space)
+        self.scene = scene = method.domain.scene
+        self.comm: MPI.Comm = method.domain.comm
+        self.degree = method.space.degree
+        dom = method.domain
+        base = dom.materials[0]
+        self.h = scene.geometry.h
+        self.net: CrackNetwork | None = None
+        self._flipped: np.ndarray | None = None
+        got = mirror.gather_mesh(dom)
+        if self.comm.rank == 0:
+            assert got is not None
+            x, cells, region, edges = got
+            mesh = TriMesh(x, cells, crack_edges=edges[:, :2], crack_labels=edges[:, 2],
+                           boundary_label=boundary_labels(scene), mat=region)
+            mats = np.array([[m.rho, m.lam2d, m.mu] for m in dom.materials])
+            self.net = CrackNetwork(mesh, scene, self.degree, mats, self.h, dom.c_max,
+                                    base.c_R, boundary_labels(scene))
+            self._flipped = mesh.input_flipped.copy()
+        self.interval = float(self.comm.bcast(self.net.interval if self.net else None, 0))
+        self.t_next = self.interval
+        self._sync()
 
-    @property
-    def events(self) -> list[dict[str, Any]]:
-        """The nucleation events."""
-        return self.nuc.events
+    # --- shared view of rank 0's network --------------------------------------------------
+    def _sync(self) -> None:
+        st = {k: getattr(self.net, k) for k in PUBLIC} if self.net is not None else None
+        for k, v in self.comm.bcast(st, root=0).items():
+            setattr(self, k, v)
 
-    def due(self, step: int, nsteps: int) -> bool:
+    def due(self, step: int, nsteps: int, t: float) -> bool:
         """A check after this step (not after the last)."""
-        return step % self.scene.nucleation.every == 0 and step < nsteps
+        if step >= nsteps:
+            return False
+        every = self.scene.nucleation.every
+        if every:
+            return step % every == 0
+        return t >= self.t_next * (1 - 1e-12)
 
+    # --- the check --------------------------------------------------------------------------
     def check(self, method: Any, t: float) -> bool:
-        """Run the test; hand the method its modified domain. True if the mesh changed."""
-        moves0 = self.nuc.moves
-        cracked = self.nuc.check(method.space, method.y, t)
-        moved = cracked or self.nuc.moves != moves0
-        if cracked:
-            method.rebuild(self.domain_with_cracks(method.domain))
-        elif moved:
-            method.refresh_geometry()
-        method.integrals["remesh"] = self.nuc.remesh_energy
-        return moved
+        """Run the network's test at time t; True if the mesh (and the method) changed."""
+        self.t_next = t + self.interval
+        y = mirror.gather_cells(method.space, method.y)
+        itf = method.interfaces
+        pts = mirror.gather_points(itf) if itf is not None else None
+        out: Any = None
+        if self.comm.rank == 0:
+            try:
+                out = self._serial_check(t, y, pts)
+            except Exception as e:  # raised on every rank, not left hanging in a collective
+                import os
+                import traceback
 
-    def domain_with_cracks(self, domain: Domain) -> Domain:
-        """The run's scene with every crack as an interface, on the domain's mesh."""
+                if os.environ.get("ROCKFRAC_DEBUG"):
+                    traceback.print_exc()
+                out = e
+        out = self.comm.bcast(out, root=0)
+        if isinstance(out, Exception):
+            raise out
+        self._sync()
+        if out is None:
+            return False
+        self._rebuild(method, *out)
+        return True
+
+    def _serial_check(self, t: float, y: np.ndarray | None,
+                      pts: tuple[np.ndarray, dict[str, np.ndarray]] | None) -> Any:
+        """Rank 0: the test on the serial mesh; the new mesh's arrays if it changed."""
+        net = self.net
+        assert net is not None and y is not None
+        mesh = net.mesh
+        if self._flipped is not None and self._flipped.any():
+            y = reorient(y, self._flipped, self.degree)  # the TriMesh stores cells ccw
+        changed, y2, f2 = net.check(t, y, self._facet_fields(mesh, pts))
+        if not changed:
+            return None
+        self._flipped = None  # the new DOLFINx mesh takes the TriMesh's orientation
+        tables = net.interface_tables()
+        return (mesh.x.copy(), mesh.cells.copy(), tables, y2,
+                mirror.gauss_points(mesh, self.degree).reshape(-1, 2),
+                {k: f2[k].ravel() for k in FIELDS})
+
+    def _facet_fields(self, mesh: TriMesh,
+                      pts: tuple[np.ndarray, dict[str, np.ndarray]] | None
+                      ) -> dict[str, np.ndarray]:
+        gp = mirror.gauss_points(mesh, self.degree)
+        if pts is None or not len(gp):
+            return {k: np.zeros(gp.shape[:2]) for k in FIELDS}
+        j = mirror.match(pts[0], gp.reshape(-1, 2), self.h)
+        return {k: pts[1][k][j].reshape(gp.shape[:2]) for k in FIELDS}
+
+    def _rebuild(self, method: Any, x: np.ndarray, cells: np.ndarray,
+                 tables: list[dict[str, Any]], coeffs: np.ndarray, gp: np.ndarray,
+                 fields: dict[str, np.ndarray]) -> None:
+        """Every rank: the new distributed mesh, its domain, the method on it, its state."""
+        msh = mirror.build_mesh(self.comm, x, cells)
         base = list(self.scene.to_dict().get("interface", []))
-        every = base + list(self.nuc.cracks)
-        return domain.with_scene(scene_with(self.scene, {"interface": every}))
+        domain = Domain(scene_with(self.scene, {"interface": base + tables}), self.comm, msh)
+        method.rebuild(domain, coeffs=coeffs)
+        itf = method.interfaces
+        if itf is not None and len(gp):
+            mirror.set_points(itf, gp, fields, self.h)
+        method.integrals["remesh"] = self.remesh_energy
 
     # --- checkpoints ------------------------------------------------------------------------
     def state(self) -> dict[str, Any] | None:
-        """What a resumed run needs (JSON-able; rank 0)."""
-        return self.nuc.state()
+        """The network (rank 0; None elsewhere)."""
+        return self.net.state() if self.net is not None else None
 
-    def resume(self, method: Any, meta: dict[str, Any], node_ids: np.ndarray,
-               node_xy: np.ndarray) -> None:
-        """Continue from a checkpoint: the vertices, the network, the domain with the cracks."""
-        set_node_coordinates(method.space, node_ids, node_xy)
-        self.nuc.load_state(method.space, meta, node_ids, node_xy)
-        if self.nuc.cracks:
-            method.rebuild(self.domain_with_cracks(method.domain))
-        else:
-            method.refresh_geometry()
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Rank 0: the serial mesh, for a checkpoint."""
+        if self.net is None:
+            return {}
+        m = self.net.mesh
+        ce, lab = m.crack_edges()
+        return {"crack_x": m.x.copy(), "crack_cells": m.cells.copy(), "crack_vid": m.vid.copy(),
+                "crack_mat": m.mat.copy(), "crack_edges": ce, "crack_labels": lab,
+                "crack_next_vid": np.array(m.next_vid),
+                "crack_flipped": (self._flipped if self._flipped is not None
+                                  else np.zeros(m.nc, dtype=bool))}
+
+    def resume(self, method: Any, meta: dict[str, Any], data: dict[str, Any]) -> None:
+        """Continue from a checkpoint: the serial mesh, the network, the method on it."""
+        out: Any = None
+        if self.comm.rank == 0:
+            assert self.net is not None
+            mesh = TriMesh(data["crack_x"], data["crack_cells"],
+                           crack_edges=data["crack_edges"], crack_labels=data["crack_labels"],
+                           boundary_label=boundary_labels(self.scene), mat=data["crack_mat"],
+                           vid=data["crack_vid"])
+            mesh.next_vid = int(data["crack_next_vid"])  # ids of collapsed vertices stay used
+            self.net.mesh = mesh
+            self.net.load_state(meta)
+            flipped = np.asarray(data["crack_flipped"], dtype=bool)
+            self._flipped = flipped if flipped.any() else None
+            if self.net.cracks:
+                out = (mesh.x.copy(), mesh.cells.copy(), self.net.interface_tables())
+        out = self.comm.bcast(out, root=0)
+        self._sync()
+        if out is not None:
+            x, cells, tables = out
+            msh = mirror.build_mesh(self.comm, x, cells)
+            base = list(self.scene.to_dict().get("interface", []))
+            domain = Domain(scene_with(self.scene, {"interface": base + tables}), self.comm,
+                            msh)
+            method.rebuild(domain, coeffs=None)
 
     # --- outputs ----------------------------------------------------------------------------
     def outputs(self, summary: dict[str, Any], method: Any, outdir: Path | None, t: float,
                 png: bool) -> dict[str, Any]:
         """Crack statistics into the summary; cracks.csv, nucleations.csv and the figures."""
         spec = self.scene.nucleation
-        nuc = self.nuc
         ref, center = spec.angle_from, angle_center(self.scene)
         summary.update({"effective_stress": spec.model, "A0": spec.A0, "seed": spec.seed,
-                        "nucleations": len(nuc.events), "crack_growths": nuc.growths,
-                        "coalescences": nuc.coalescences, "mesh_moves": nuc.moves,
-                        "min_angle_deg": nuc.min_angle if nuc.moves else None,
+                        "nucleations": len(self.events), "crack_growths": self.growths,
+                        "coalescences": self.coalescences, "branchings": self.branchings,
+                        "limits_hit": dict(self.limits_hit),
+                        "min_angle_deg": (self.min_angle if math.isfinite(self.min_angle)
+                                          else None),
                         "min_angle_floor_deg": spec.min_angle})
         table: dict[str, Any] = {"length": np.zeros(0)}
         itf = method.interfaces
@@ -112,6 +245,8 @@ class CrackDriver:
             method.sync_state()
             table = stats.segment_table(itf, first)
             summary.update(stats.crack_summary(table, ref, center))
+            summary["crack_direction_deg"] = stats.whole_crack_directions(
+                itf.specs[first:], ref, center)
         else:
             summary.update({"crack_segments": 0, "crack_length": 0.0,
                             "fully_damaged_fraction": 0.0, "sliding_fraction": 0.0,
@@ -124,9 +259,9 @@ class CrackDriver:
         summary["predicted_angle_deg"] = predicted
         if outdir is None:
             return table
-        if method.domain.comm.rank == 0:
+        if self.comm.rank == 0:
             rows = [[i, e["t"], e["vertex"], e["theta_deg"], e["s_eff"], e["sigma_bar"],
-                     e["strength"]] for i, e in enumerate(nuc.events)]
+                     e["strength"]] for i, e in enumerate(self.events)]
             write_csv(outdir / "nucleations.csv", ["crack", "t", "vertex", "theta_deg", "s_eff",
                                                    "sigma_bar", "strength"],
                       np.array(rows).reshape(-1, 7), MPI.COMM_SELF)

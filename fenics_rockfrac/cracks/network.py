@@ -1,393 +1,494 @@
-"""Cracks nucleated during a run (MODEL.md §7).
+"""The crack network on a serial mesh: nucleation, growth, branching, coalescence (MODEL.md §7).
 
-Weibull strengths, critical planes, edges aligned with them, and the crack inserted as a new
-interface on the same (modified) mesh.
+Works on a :class:`~fenics_rockfrac.remesh.TriMesh` and the DG state in its cell order (rank 0
+keeps both; the run's distributed mesh is rebuilt from them when they change). At a check at
+time t, for the stress at every vertex (the area-weighted mean of the DG traces around it) and
+the critical planes of the cracks' effective stress:
 
-Between solves, every ``nucleation.every`` steps: the stress at every vertex not on a crack
-(from the DG traces around it) gives the largest effective stress over all orientations; where
-it reaches the vertex's Weibull strength a crack nucleates on that plane (one of the two
-conjugate planes, picked by the seed). The Weibull draw is the tensile strength sigma_bar;
-each model compares its s_eff with the matched s_bar of (19)
-(:func:`~fenics_rockfrac.interface.strength.model_strength`: sigma_bar for l2, k sigma_bar for
-MC), so the uniaxial compressive strengths are the paper's 0.6 and 0.8064 sigma_bar (k = 0.3).
-Edges from the vertex are made to lie along the plane on both sides
-(:func:`fenics_rockfrac.adapt.align_edge`: a neighbour moved onto the ray, with a conservative
-transfer), and the two edges become an interface with D = 0 whose damage then follows
-(11)-(13) with the vertex's strength. At later checks each crack tip runs the same test
-on its own critical plane with the crack's own strength (paper §4) and, where it passes, the
-crack grows by one edge along that plane, forward; a tip on the boundary stops, and a tip
-that reaches a vertex of a crack joins it there (coalescence) and stops.
+1. **Growth.** An active tip whose largest effective stress reaches its crack's strength
+   advances along the critical plane closest to the crack's current direction (the two
+   conjugate planes are equally critical: the mirror images about the principal axes), by the
+   distance the tip speed allows since it last moved (``nucleation.max_speed``, default the
+   Rayleigh speed), once that distance reaches half the tip cell size; the segment is a chain
+   of mesh edges exactly on the ray (:func:`~fenics_rockfrac.remesh.insert_segment`: crossed
+   edges split on the ray, nearby free vertices moved onto it). Where the effective stress
+   also exceeds the strength by ``nucleation.branch_margin`` the tip branches: a new crack
+   starts there along the other plane. A tip stops at the boundary, or where it meets another
+   crack (coalescence); a tip below its strength is arrested (it restarts from the time it
+   next passes).
+2. **Nucleation.** Every vertex off the cracks and the boundary, farther than
+   ``adapt.tip_radius`` from an active tip (a tip's neighbourhood belongs to the tip), whose
+   largest effective stress reaches its Weibull strength nucleates a crack on its critical
+   plane (one of the two conjugates, picked by the seed), ``nucleation.length`` along each side.
+   Strengths are (22) for the vertex's current patch area at a uniform u keyed to the
+   vertex's id and the seed: a vertex whose patch is refined keeps its quantile, so the
+   failure probability of a region does not depend on how finely it is meshed.
+3. **Mesh.** Refinement to ``adapt.h_tip`` within ``adapt.tip_radius`` of every active tip and
+   along the cracks that have one, then flips and smoothing toward the angle floor; the DG
+   state and the crack facet fields move by the conservative transfer of
+   :mod:`~fenics_rockfrac.remesh` and the energy change is booked (``remesh_energy``).
 
-Under MPI (:class:`ParallelNucleation`) rank 0 keeps a serial copy of the mesh (the same
-gmsh mesh, cells matched by their original index): at each check it gathers the state, runs
-the serial test and modification there, and every rank applies the moved vertices (by input
-index) and the transferred cells (by original index). The decisions are those of a serial
-run on the same state, so the crack network does not depend on the number of ranks.
+Every limit that binds is counted in ``limits_hit``: ``speed`` (a growth step limited by the
+tip speed), ``max_per_check`` (a cap on nucleations), ``blocked`` (a segment that could not be
+inserted), ``quality`` (a check that left an angle below the floor).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.cracks.adapt import align_edge, facet_nodes
 from fenics_rockfrac.cracks.nucleation import (
     choose_plane,
-    critical_planes,
+    patch_areas,
     vertex_strengths,
     vertex_stresses,
 )
-from fenics_rockfrac.interface.strength import model_parameters, model_strength
+from fenics_rockfrac.interface.strength import (
+    critical_planes,
+    effective_stress,
+    model_parameters,
+    model_strength,
+)
+from fenics_rockfrac.remesh import (
+    BOUNDARY,
+    TriMesh,
+    coarsen,
+    insert_segment,
+    refine_to,
+    repair,
+    state_energy,
+    transfer,
+    transfer_facet_fields,
+    triangle_diameters,
+)
 
-__all__ = ["SNAP_DEG", "Nucleation", "ParallelNucleation", "make_nucleation",
-           "node_coordinates", "set_node_coordinates"]
+__all__ = ["Crack", "CrackNetwork", "Tip"]
 
-SNAP_DEG = 2.0  # a crack vertex this close to a tip's ray is joined as it is (coalescence)
+FIELDS = ("D", "eta", "gap", "s_bar")
+# a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
+# segment would cross an edge is joined as it is, rather than leaving a sliver beside it
+JOIN_DEG = 2.0
 
 
-class Nucleation:
-    """Vertex strengths and the nucleation test of a scene's ``[nucleation]`` table.
+@dataclass
+class Tip:
+    """A crack tip: its vertex id, the direction it grows in, whether it still runs."""
+
+    vid: int
+    direction: tuple[float, float]
+    active: bool = True
+    t_last: float = 0.0
+
+
+@dataclass
+class Crack:
+    """One crack: its interface label, strengths, tips and where it came from."""
+
+    label: int
+    strength: float  # what the model's s_eff is compared with (model_strength of sigma_bar)
+    sigma_bar: float
+    t: float
+    vertex: int  # vid it nucleated at (or branched from)
+    theta_deg: float
+    tips: list[Tip] = field(default_factory=list)
+    parent: int | None = None  # the crack it branched from
+
+
+def _unit(theta: float) -> np.ndarray:
+    return np.array([math.cos(theta), math.sin(theta)])
+
+
+class CrackNetwork:
+    """Cracks nucleated and grown on a serial mesh (see the module docstring).
 
     Args:
-        space: The DG space of the state (its mesh is modified in place by nucleation).
-        spec: The validated ``[nucleation]`` table.
+        mesh: The mesh (cells counter-clockwise; interface edges tagged with their label).
+        scene: The validated scene.
+        degree: DG degree of the state.
+        materials: (rho, lam, mu) per material tag of ``mesh.mat``.
+        h: The scene's cell size (defaults of h_tip).
+        c_d, c_R: Fastest wave speed and the Rayleigh speed of the base material.
+        boundary_label: Side ids of boundary edges (:func:`~fenics_rockfrac.remesh.TriMesh`).
     """
 
-    def __init__(self, space: Any, spec: Any) -> None:
-        if space.comm.size > 1:
-            raise ValueError("Nucleation works on a serial space; use make_nucleation")
-        self.spec = spec
-        ids, A, s = vertex_strengths(space.msh, spec.m, spec.s0, spec.s_min, spec.A0, spec.seed)
-        self._strength_of = _lookup(ids, s)
-        self.on_crack: set[int] = set()  # input (global) ids of crack vertices
-        self._frozen: set[int] = set()  # their geometry nodes (moves keep the node numbering)
-        self.edges: set[frozenset[int]] = set()  # crack segments as pairs of input ids
+    def __init__(self, mesh: TriMesh, scene: Any, degree: int, materials: np.ndarray,
+                 h: float, c_d: float, c_R: float, boundary_label: Any = None) -> None:
+        self.mesh, self.scene, self.degree = mesh, scene, degree
+        self.h = h
+        self.boundary_label = boundary_label
+        self.spec, ad = scene.nucleation, scene.adapt
+        self.materials = np.asarray(materials, dtype=float)
+        self.h_tip = ad.h_tip or 0.5 * h
+        self.radius = ad.tip_radius or 2 * h
+        self.length = self.spec.length or self.h_tip
+        self.v_max = self.spec.max_speed or c_R
+        self.interval = self.spec.interval or 0.5 * self.h_tip / c_d
+        self.first = len(scene.interface)  # scene interfaces keep labels 0..first-1
+        model, k = self.spec.model, self.spec.k
+        self._f = effective_stress(model)
+        self._params = model_parameters(model, k)
+        self.cracks: list[Crack] = []
         self.events: list[dict[str, Any]] = []
-        self.cracks: list[dict[str, Any]] = []  # interface tables, polylines tip_b ... tip_a
-        self.tips: list[list[int]] = []  # per crack: input ids of its two tips (or -1: stopped)
-        self.tip_time: list[list[float]] = []  # per crack: when each tip got where it is
-        self.v_max = spec.max_speed or max(m.c_R for m in space.domain.materials)
-        self.growths = 0
-        self.growth_log: list[tuple[float, int, int, float]] = []  # (t, crack, end, length)
-        self.coalescences = 0
-        self.moves = 0
-        self.remesh_energy = 0.0  # energy changed by the conservative transfers (<= 0)
-        self.min_angle = math.inf  # smallest angle of any modified patch (deg)
+        self.segment_log: list[dict[str, Any]] = []  # every inserted segment vs its plane
+        self.growths = self.coalescences = self.branchings = 0
+        self.limits_hit: dict[str, int] = {}
+        self.remesh_energy = 0.0
+        self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
 
-    def _align(self, space: Any, y: np.ndarray, node: int, theta: float,
-               frozen: set[int], max_length: float = math.inf) -> dict[str, Any]:
-        """:func:`align_edge` with the move's energy change and quality recorded."""
-        r = align_edge(space, y, node, theta, self.spec.min_angle, frozen, snap_deg=SNAP_DEG,
-                       max_length=max_length)
-        if r["moved"] is not None:
-            self.moves += 1
-            self.remesh_energy += r["moved"]["energy_after"] - r["moved"]["energy_before"]
-            self.min_angle = min(self.min_angle, r["moved"]["min_angle"])
-        return r
+    # --- the check --------------------------------------------------------------------------
+    def check(self, t: float, y: np.ndarray,
+              fields: dict[str, np.ndarray]) -> tuple[bool, np.ndarray, dict[str, np.ndarray]]:
+        """Grow, branch and nucleate at time t; refine and repair; transfer y and the fields.
 
-    def state(self) -> dict[str, Any]:
-        """Everything a resumed run needs to continue exactly (JSON-able)."""
-        return {"events": self.events, "cracks": self.cracks, "tips": self.tips,
-                "tip_time": self.tip_time, "growths": self.growths,
-                "growth_log": self.growth_log, "coalescences": self.coalescences,
-                "moves": self.moves, "remesh_energy": self.remesh_energy,
-                "min_angle": self.min_angle if math.isfinite(self.min_angle) else None,
-                "on_crack": sorted(self.on_crack),
-                "edges": sorted(sorted(e) for e in self.edges)}
+        Args:
+            t: The time.
+            y: DG coefficients per cell of the mesh (mesh.nc, 5 nb).
+            fields: Facet fields (D, eta, gap, s_bar) at the Gauss points of every crack edge
+                of the mesh (``mesh.crack_edges()`` order).
 
-    def load_state(self, space: Any, st: dict[str, Any], node_ids: Any = None,
-                   node_xy: Any = None) -> None:
-        """Continue from :meth:`state` (the mesh already holds the checkpoint's vertices)."""
-        self.events = st["events"]
-        self.cracks = st["cracks"]
-        for e, c in zip(self.events, self.cracks, strict=True):
-            e["interface"] = c  # one object, as in the run (growth extends both)
-        self.tips, self.tip_time = st["tips"], st["tip_time"]
-        self.growths, self.coalescences = st["growths"], st["coalescences"]
-        self.growth_log = [tuple(g) for g in st["growth_log"]]
-        self.moves, self.remesh_energy = st["moves"], st["remesh_energy"]
-        self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
-        self.on_crack = set(st["on_crack"])
-        self.edges = {frozenset(e) for e in st["edges"]}
-        inp = np.asarray(space.msh.geometry.input_global_indices)
-        node_of = _lookup(inp, np.arange(inp.size))
-        ids = np.array(st["on_crack"], dtype=np.int64)
-        self._frozen = {int(n) for n in node_of(ids)} if ids.size else set()
-
-    def _mark(self, vid: int, node: int) -> None:
-        self.on_crack.add(vid)
-        self._frozen.add(node)
-
-    def check(self, space: Any, y: np.ndarray, t: float) -> bool:
-        """Grow cracks from their tips, then nucleate new ones; True if the cracks changed.
-
-        Vertices may move without a crack change (an attempt that aligned one side only):
-        :attr:`moves` counts every move.
-
-        Modifies the mesh and y; the crack tables are in :attr:`cracks`.
+        Returns:
+            (changed, y, fields) on the (possibly) modified mesh.
         """
-        spec = self.spec
-        ids, s = vertex_stresses(space, y)
-        model = spec.model
-        th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], model,
-                                         model_parameters(model, spec.k))
-        inp = np.asarray(space.msh.geometry.input_global_indices)
-        node_of = _lookup(inp, np.arange(inp.size))
-        row_of = _lookup(ids, np.arange(ids.size))
-        grew = self._grow(space, y, th, smax, row_of, node_of, inp, t)
-        sigma_bar = self._strength_of(ids)  # the sampled (tensile) strength
-        strength = model_strength(model, spec.k, sigma_bar)  # what s_eff is compared with
-        free = ~np.isin(ids, np.array(sorted(self.on_crack), dtype=np.int64))
-        hit = np.flatnonzero(free & (smax >= strength))
-        if hit.size == 0:
-            return grew
-        plane = choose_plane(th, conj, spec.seed, ids)
-        order = hit[np.argsort(-(smax[hit] - strength[hit]), kind="stable")]
-        nodes = node_of(ids[order])
-        new: list[dict[str, Any]] = []
-        for k, nd in zip(order, nodes, strict=True):
-            if len(new) >= spec.max_per_check:
+        mesh = self.mesh
+        old = mesh.copy()
+        s = vertex_stresses(mesh, y, self.degree)
+        th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], self._f, self._params)
+        touched: list[int] = []
+        self._grow(t, s, touched)
+        self._nucleate(t, th, smax, conj, touched)
+        if not touched:
+            return False, y, fields
+        self._adapt(touched)
+        y_new = transfer(old, mesh, y, self.degree)
+        e_old = self._energy(old, y)
+        self.remesh_energy += self._energy(mesh, y_new) - e_old
+        labels = self.crack_strengths()
+        new_fields, fresh = transfer_facet_fields(
+            old, mesh, fields, self.degree, bounds={"D": (0.0, 1.0), "eta": (0.0, 1.0)},
+            fill={"D": 0.0, "eta": 1.0, "gap": 0.0, "s_bar": 0.0})
+        _, lab = mesh.crack_edges()
+        if np.any(fresh):
+            new_fields["s_bar"][fresh] = np.array([labels.get(int(k), 0.0)
+                                                   for k in lab[fresh]])[:, None]
+        self.mesh = self.fresh_mesh(mesh)
+        return True, y_new, new_fields
+
+    def fresh_mesh(self, mesh: TriMesh) -> TriMesh:
+        """The same mesh built anew from its arrays (rows, ids and tags kept).
+
+        An edited TriMesh keeps free slots and a parent log that decide where its next edits
+        go; a mesh rebuilt from the arrays (as a resumed run does from its checkpoint) has
+        none. Starting every check from the rebuilt one makes a resumed run repeat the
+        uninterrupted run exactly.
+        """
+        ce, lab = mesh.crack_edges()
+        out = TriMesh(mesh.x.copy(), mesh.cells.copy(), crack_edges=ce, crack_labels=lab,
+                      boundary_label=self.boundary_label, mat=mesh.mat.copy(),
+                      vid=mesh.vid.copy())
+        out.next_vid = mesh.next_vid
+        return out
+
+    def _energy(self, mesh: TriMesh, y: np.ndarray) -> float:
+        rho, lam, mu = self.materials[mesh.mat].T
+        return float(state_energy(mesh, y, self.degree, lam, mu, rho)["total"])
+
+    def crack_strengths(self) -> dict[int, float]:
+        """Label -> the strength s_bar of every crack (for the facet field s_bar)."""
+        return {c.label: c.strength for c in self.cracks}
+
+    # --- growth -----------------------------------------------------------------------------
+    def _index(self) -> dict[int, int]:
+        vid = self.mesh.vid
+        return {int(v): i for i, v in enumerate(vid[: self.mesh.nv])}
+
+    def _on_boundary(self) -> np.ndarray:
+        mesh = self.mesh
+        out = np.zeros(mesh.nv, dtype=bool)
+        c, j = np.nonzero(mesh.edge_kind == BOUNDARY)
+        out[mesh.cells[c, (j + 1) % 3]] = True
+        out[mesh.cells[c, (j + 2) % 3]] = True
+        return out
+
+    def tip_stress(self, s: np.ndarray, i: int) -> np.ndarray:
+        """The stress at a tip: the mean of the vertex stresses within ``adapt.tip_radius``.
+
+        A process-zone average, weighted by patch area: the tip vertex's own stress grows
+        without bound as the mesh is refined at a singular tip; the disk's mean does not.
+        """
+        x = self.mesh.x[: s.shape[0]]  # the vertices whose stress the check computed
+        near = np.flatnonzero(np.linalg.norm(x - x[i], axis=1) <= self.radius)
+        w = patch_areas(self.mesh)[near]
+        return (w[:, None] * s[near]).sum(axis=0) / w.sum()
+
+    def _grow(self, t: float, s: np.ndarray, touched: list[int]) -> None:
+        for crack in list(self.cracks):
+            for tip in crack.tips:
+                if tip.active:
+                    self._grow_tip(t, s, crack, tip, touched)
+
+    def _grow_tip(self, t: float, s: np.ndarray, crack: Crack, tip: Tip,
+                  touched: list[int]) -> None:
+        """One tip: the test on its process-zone stress, the step, a branch."""
+        i = self._index()[tip.vid]
+        st = self.tip_stress(s, i)
+        th, sm, cj = (float(a[0]) for a in critical_planes(st[0], st[1], st[2], self._f,
+                                                           self._params))
+        if sm < crack.strength:
+            tip.t_last = t  # arrested: it restarts from when it next passes
+            return
+        reach = self.v_max * (t - tip.t_last)
+        if reach < 0.5 * self.h_tip:
+            return  # not yet half a tip cell since it last moved
+        self._count("speed")  # the step is the distance the tip speed allows
+        d = np.asarray(tip.direction)
+        planes = [_unit(th), _unit(cj)]
+        planes = [p if p @ d >= 0 else -p for p in planes]
+        best = int(np.argmax([p @ d for p in planes]))
+        self._extend(crack, tip, i, planes[best], reach, t, touched)
+        other = planes[1 - best]
+        if (sm >= (1.0 + self.spec.branch_margin) * crack.strength
+                and abs(other @ planes[best]) < math.cos(math.radians(5.0))):
+            self._branch(crack, i, other, reach, t, touched)
+
+    def _insert(self, i: int, d: np.ndarray, length: float, label: int, t: float) -> Any:
+        """insert_segment from vertex i along d; the chain's direction is logged against d."""
+        res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
+                             join_angle=JOIN_DEG)
+        if len(res.vertices) >= 2:
+            x = self.mesh.x
+            e = x[res.vertices[-1]] - x[res.vertices[0]]
+            dev = math.degrees(math.atan2(abs(float(d[0] * e[1] - d[1] * e[0])), float(d @ e)))
+            self.segment_log.append({"t": t, "crack": label - self.first,
+                                     "asked_deg": math.degrees(math.atan2(d[1], d[0])),
+                                     "deviation_deg": dev, "stop": res.stop,
+                                     "length": float(np.linalg.norm(e))})
+        return res
+
+    def _extend(self, crack: Crack, tip: Tip, i: int, d: np.ndarray, reach: float, t: float,
+                touched: list[int]) -> None:
+        res = self._insert(i, d, reach, crack.label, t)
+        if len(res.vertices) < 2:
+            self._count("blocked")  # the tip waits (refinement may open a way)
+            return
+        self.growths += 1
+        touched += res.vertices
+        tip.vid = int(self.mesh.vid[res.vertices[-1]])
+        tip.direction = (float(d[0]), float(d[1]))
+        tip.t_last = t
+        if res.stop in ("boundary", "coalescence", "blocked"):
+            tip.active = False
+            if res.stop == "coalescence":
+                self.coalescences += 1
+
+    def _branch(self, crack: Crack, i: int, d: np.ndarray, reach: float, t: float,
+                touched: list[int]) -> None:
+        label = self.first + len(self.cracks)
+        vid = int(self.mesh.vid[i])
+        new = Crack(label, crack.strength, crack.sigma_bar, t, vid,
+                    math.degrees(math.atan2(d[1], d[0]) % math.pi),
+                    parent=self.cracks.index(crack))
+        tip = Tip(vid, (float(d[0]), float(d[1])), True, t)
+        new.tips = [Tip(vid, (-float(d[0]), -float(d[1])), False, t), tip]
+        res = self._insert(i, d, reach, label, t)
+        if len(res.vertices) < 2:
+            self._count("blocked")
+            return
+        self.cracks.append(new)
+        self.branchings += 1
+        touched += res.vertices
+        tip.vid = int(self.mesh.vid[res.vertices[-1]])
+        if res.stop in ("boundary", "coalescence", "blocked"):
+            tip.active = False
+            self.coalescences += res.stop == "coalescence"
+
+    # --- nucleation -------------------------------------------------------------------------
+    def strengths(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sigma_bar, model strength) of every vertex for its current patch area."""
+        sigma_bar = vertex_strengths(self.mesh, self.spec)
+        return sigma_bar, model_strength(self.spec.model, self.spec.k, sigma_bar)
+
+    def _eligible(self) -> np.ndarray:
+        """Vertices that may nucleate: off cracks and the boundary, away from active tips."""
+        mesh = self.mesh
+        ok = ~self._on_boundary()
+        ce, _ = mesh.crack_edges()
+        ok[ce.ravel()] = False
+        index = self._index()
+        tips = [index[tp.vid] for c in self.cracks for tp in c.tips if tp.active]
+        if tips:
+            x = mesh.x[: mesh.nv]
+            d = np.min(np.linalg.norm(x[:, None, :] - x[tips][None, :, :], axis=2), axis=1)
+            ok &= d > self.radius
+        return ok
+
+    def _nucleate(self, t: float, th: np.ndarray, smax: np.ndarray, conj: np.ndarray,
+                  touched: list[int]) -> None:
+        n0 = smax.size  # the vertices of the check's start (growth may have added some)
+        sigma_bar, strength = (a[:n0] for a in self.strengths())
+        ok = self._eligible()[:n0]
+        hit = np.flatnonzero(ok & (smax >= strength))
+        if not hit.size:
+            return
+        vid = np.asarray(self.mesh.vid[:n0])
+        plane = choose_plane(th, conj, self.spec.seed, vid)
+        order = hit[np.argsort(-(smax[hit] / strength[hit]), kind="stable")]
+        done = 0
+        # vertex indices of the check's start stay valid: edits only append vertices
+        for i in order:
+            if self.spec.max_per_check and done >= self.spec.max_per_check:
+                self._count("max_per_check")
                 break
-            vid = int(ids[k])
-            if vid in self.on_crack:
-                continue
-            node = int(nd)
-            theta = float(plane[k])
-            x = space.msh.geometry.x
-            try:
-                a = self._align(space, y, node, theta, self._frozen)
-                other_a = self._other_end(space, a["facet"], node)
-                b = self._align(space, y, node, theta + math.pi, self._frozen | {other_a})
-                other_b = self._other_end(space, b["facet"], node)
-            except ValueError:
-                continue
-            if other_a == other_b:
-                continue
-            pts = [x[other_b, :2].tolist(), x[node, :2].tolist(), x[other_a, :2].tolist()]
-            ends = [int(inp[other_b]), int(inp[other_a])]
-            # an end on an existing crack joins it there (coalescence): that tip is closed
-            tips = [-1 if e in self.on_crack else e for e in ends]
-            self.coalescences += sum(tp < 0 for tp in tips)
-            for n_ in (node, other_a, other_b):
-                self._mark(int(inp[n_]), n_)
-            self.edges.update({frozenset((ends[0], vid)), frozenset((vid, ends[1]))})
-            itf = {"name": f"crack{len(self.events)}", "polyline": pts, "D": 0.0, "eta": 1.0,
-                   "k": spec.k, "model": model, "strength": float(strength[k]),
-                   "c0": spec.c0, "tau": spec.tau, "a": spec.a}
-            event = {"t": t, "vertex": vid, "theta_deg": math.degrees(theta % math.pi),
-                     "s_eff": float(smax[k]), "strength": float(strength[k]),
-                     "sigma_bar": float(sigma_bar[k]), "interface": itf}
-            self.events.append(event)
-            self.cracks.append(itf)
-            self.tips.append(tips)
-            self.tip_time.append([t, t])
-            new.append(itf)
-        return grew or bool(new)
+            if not self._eligible()[i]:
+                continue  # a crack of this check came too close
+            self._new_crack(t, int(i), float(plane[i]), float(smax[i]), float(sigma_bar[i]),
+                            float(strength[i]), touched)
+            done += 1
 
-    def _grow(self, space: Any, y: np.ndarray, th: np.ndarray, smax: np.ndarray,
-              row_of: Any, node_of: Any, inp: np.ndarray, t: float) -> bool:
-        """Extend each active tip by one edge where its critical plane fails (crack strength).
+    def _new_crack(self, t: float, i: int, theta: float, s_eff: float, sigma_bar: float,
+                   strength: float, touched: list[int]) -> None:
+        label = self.first + len(self.cracks)
+        vid = int(self.mesh.vid[i])
+        crack = Crack(label, strength, sigma_bar, t, vid, math.degrees(theta % math.pi))
+        for d in (_unit(theta), -_unit(theta)):
+            i = self._index()[vid]
+            res = self._insert(i, d, self.length, label, t)
+            tip = Tip(vid, (float(d[0]), float(d[1])), True, t)
+            if len(res.vertices) >= 2:
+                touched += res.vertices
+                tip.vid = int(self.mesh.vid[res.vertices[-1]])
+                if res.stop in ("boundary", "coalescence", "blocked"):
+                    tip.active = False
+                    self.coalescences += res.stop == "coalescence"
+            else:
+                self._count("blocked")
+                tip.active = False
+            crack.tips.append(tip)
+        if not self._chain(label):
+            return  # nothing was inserted
+        self.cracks.append(crack)
+        self.events.append({"t": t, "vertex": vid, "theta_deg": crack.theta_deg,
+                            "s_eff": s_eff, "sigma_bar": sigma_bar, "strength": strength})
 
-        A tip advances no faster than ``v_max`` (nucleation.max_speed, default the Rayleigh
-        speed, the limit of a running crack): only edges no longer than v_max (t - t_tip) are
-        candidates.
+    # --- the mesh ---------------------------------------------------------------------------
+    def size_field(self) -> Any:
+        """Target cell size: h_tip near active tips and along their cracks, h elsewhere.
+
+        h_tip within tip_radius, growing by adapt.grading per unit distance beyond, up to the
+        scene's h. The distance of a triangle is its centroid's distance to points sampled h_tip / 4
+        apart along those cracks (and the tips), less its circumradius bound (half its
+        diameter): never more than the true distance, so no cell is left too large.
         """
-        from dolfinx import mesh as dmesh
+        from scipy.spatial import cKDTree
 
-        bf = dmesh.exterior_facet_indices(space.msh.topology)
-        on_boundary = set(np.unique(facet_nodes(space.msh)[bf]).tolist())
-        grew = False
-        x = space.msh.geometry.x
-        for c, itf in enumerate(self.cracks):
-            for end in (0, 1):
-                tip = self.tips[c][end]
-                if tip < 0:
-                    continue
-                node = int(node_of(tip))
-                if node in on_boundary:
-                    self.tips[c][end] = -1
-                    continue
-                k = int(row_of(tip))
-                if smax[k] < itf["strength"]:
-                    continue
-                reach = self.v_max * (t - self.tip_time[c][end])  # the speed limit
-                pts = itf["polyline"]
-                prev = np.array(pts[1] if end == 0 else pts[-2])
-                fwd = x[node, :2] - prev
-                theta = float(th[k])
-                if math.cos(theta) * fwd[0] + math.sin(theta) * fwd[1] < 0:
-                    theta += math.pi
-                try:
-                    r = self._align(space, y, node, theta, self._frozen, max_length=reach)
-                except ValueError:
-                    continue
-                new_tip = self._other_end(space, r["facet"], node)
-                nid = int(inp[new_tip])
-                edge = frozenset((tip, nid))
-                if edge in self.edges:  # already a crack segment
-                    continue
-                p = x[new_tip, :2].tolist()
-                itf["polyline"] = [p, *pts] if end == 0 else [*pts, p]
-                self.edges.add(edge)
-                self.growths += 1
-                self.growth_log.append((t, c, end, math.dist(p, x[node, :2].tolist())))
-                grew = True
-                if nid in self.on_crack:  # reached a crack: coalescence, the tip closes
-                    self.coalescences += 1
-                    self.tips[c][end] = -1
-                    continue
-                self.tips[c][end] = nid
-                self.tip_time[c][end] = t
-                self._mark(nid, new_tip)
-        return grew
+        mesh = self.mesh
+        index = self._index()
+        tips = [mesh.x[index[tp.vid]] for c in self.cracks for tp in c.tips if tp.active]
+        pts = list(tips)
+        for a, b in self._active_segments():
+            n = max(1, int(np.ceil(np.linalg.norm(b - a) / (0.25 * self.h_tip))))
+            pts += list(a + np.linspace(0, 1, n + 1)[:, None] * (b - a))
+        h, h_tip, r, g = self.h, self.h_tip, self.radius, self.scene.adapt.grading
+        if not pts:
+            return lambda T: np.full(len(T), h)
+        tree = cKDTree(np.array(pts))
 
-    @staticmethod
-    def _other_end(space: Any, facet: int, node: int) -> int:
-        fg = facet_nodes(space.msh)[facet]
-        return int(fg[fg != node][0])
+        def size(T: np.ndarray) -> np.ndarray:
+            d, _ = tree.query(T.mean(axis=1))
+            d = np.maximum(d - 0.5 * triangle_diameters(T), 0.0)
+            return np.minimum(h, h_tip + g * np.maximum(d - r, 0.0))
 
+        return size
 
-PUBLIC = ("events", "cracks", "tips", "growths", "growth_log", "coalescences", "moves",
-          "remesh_energy", "min_angle", "on_crack", "spec")
+    def _adapt(self, touched: list[int]) -> None:
+        """Refine toward the size field, repair the angles, collapse cells far below it."""
+        mesh = self.mesh
+        floor = self.spec.min_angle
+        chains = np.unique(np.array(touched, dtype=np.int64))
+        size = self.size_field() if self.scene.adapt.refine else (
+            lambda T: np.full(len(T), self.h))
+        if self.scene.adapt.refine:
+            refine_to(mesh, size)
+        region = np.unique(np.concatenate([chains, self._low_quality_vertices(floor)]))
+        repair(mesh, floor, region=region)
+        # slivers left by crossings near vertices, and refinement a tip has left behind
+        coarsen(mesh, size, min_angle_floor=floor)
+        q = float(mesh.min_angles().min())
+        self.min_angle = min(self.min_angle, q)
+        if q < floor:
+            self._count("quality")
 
+    def _low_quality_vertices(self, floor: float) -> np.ndarray:
+        bad = np.flatnonzero(self.mesh.min_angles() < floor)
+        return np.unique(self.mesh.cells[bad].ravel())
 
-def make_nucleation(space: Any) -> Nucleation | ParallelNucleation:
-    """The nucleation driver of a run: serial, or through a serial copy on rank 0."""
-    if space.comm.size == 1:
-        return Nucleation(space, space.domain.scene.nucleation)
-    return ParallelNucleation(space)
+    def _active_segments(self) -> np.ndarray:
+        """Segments (n, 2, 2) of the cracks that still have an active tip."""
+        active = {c.label for c in self.cracks if any(tp.active for tp in c.tips)}
+        ce, lab = self.mesh.crack_edges()
+        keep = np.isin(lab, list(active))
+        return self.mesh.x[ce[keep]].reshape(-1, 2, 2)
 
+    def _chain(self, label: int) -> list[int]:
+        """The vertices (indices) of crack ``label`` in order along it."""
+        ce, lab = self.mesh.crack_edges()
+        e = ce[lab == label]
+        if not len(e):
+            return []
+        nbrs: dict[int, list[int]] = {}
+        for a, b in e:
+            nbrs.setdefault(int(a), []).append(int(b))
+            nbrs.setdefault(int(b), []).append(int(a))
+        ends = [v for v, n in nbrs.items() if len(n) == 1]
+        start = min(ends, key=lambda v: int(self.mesh.vid[v])) if ends else int(e[0, 0])
+        out, prev = [start], -1
+        while True:
+            nxt = [w for w in nbrs[out[-1]] if w != prev]
+            if not nxt or nxt[0] == start:
+                break
+            prev = out[-1]
+            out.append(nxt[0])
+        return out
 
-class ParallelNucleation:
-    """Nucleation under MPI: the serial test and mesh modification on rank 0's copy.
+    def interface_tables(self) -> list[dict[str, Any]]:
+        """Every crack as an interface table (a polyline through its chain), labels in order."""
+        sp = self.spec
+        out = []
+        x = self.mesh.x
+        for c in self.cracks:
+            chain = self._chain(c.label)
+            out.append({"name": f"crack{c.label - self.first}",
+                        "polyline": [[float(x[v, 0]), float(x[v, 1])] for v in chain],
+                        "D": 0.0, "eta": 1.0, "k": sp.k, "model": sp.model,
+                        "strength": c.strength, "c0": sp.c0, "tau": sp.tau, "a": sp.a})
+        return out
 
-    Args:
-        space: The distributed DG space (rank 0 builds a serial copy of its scene's mesh).
-    """
+    def _count(self, what: str) -> None:
+        self.limits_hit[what] = self.limits_hit.get(what, 0) + 1
 
-    def __init__(self, space: Any) -> None:
-        from mpi4py import MPI
+    # --- checkpoints ------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """The network (JSON-able); the mesh is stored by the caller."""
+        return {"cracks": [asdict(c) for c in self.cracks], "events": self.events,
+                "segment_log": self.segment_log,
+                "growths": self.growths, "coalescences": self.coalescences,
+                "branchings": self.branchings, "limits_hit": self.limits_hit,
+                "remesh_energy": self.remesh_energy,
+                "min_angle": self.min_angle if math.isfinite(self.min_angle) else None}
 
-        from fenics_rockfrac.dgspace import DGSpace
-        from fenics_rockfrac.domain import Domain
-
-        self.comm = space.comm
-        self.inner: Nucleation | None = None
-        self.shadow: DGSpace | None = None
-        scene = space.domain.scene
-        if self.comm.rank == 0:
-            self.shadow = DGSpace(Domain.from_scene(scene, MPI.COMM_SELF), space.degree,
-                                  space.kernel)
-            self.inner = Nucleation(self.shadow, scene.nucleation)
-            so = np.asarray(self.shadow.msh.topology.original_cell_index)
-            self._cell_of = np.empty_like(so)
-            self._cell_of[so] = np.arange(so.size)
-        self._sync()
-
-    def state(self) -> dict[str, Any] | None:
-        """The serial driver's state (rank 0; None elsewhere)."""
-        return self.inner.state() if self.inner is not None else None
-
-    def load_state(self, space: Any, st: dict[str, Any], node_ids: np.ndarray,
-                   node_xy: np.ndarray) -> None:
-        """Continue from a checkpoint: rank 0's copy takes the vertices and the state."""
-        if self.inner is not None:
-            assert self.shadow is not None
-            set_node_coordinates(self.shadow, node_ids, node_xy)
-            self.inner.load_state(self.shadow, st)
-        self._sync()
-
-    def _sync(self) -> None:
-        state = {k: getattr(self.inner, k) for k in PUBLIC} if self.inner is not None else None
-        for k, v in self.comm.bcast(state, root=0).items():
-            setattr(self, k, v)
-
-    def check(self, space: Any, y: np.ndarray, t: float) -> bool:
-        """Gather y, run the serial check on rank 0, apply its changes everywhere."""
-        nc = space.domain.num_cells_owned
-        dofs = space.W.dofmap.list[:nc]
-        orig = np.asarray(space.msh.topology.original_cell_index[:nc])
-        parts = self.comm.gather((orig, y[dofs]), root=0)
-        news: Any = None
-        if self.comm.rank == 0:
-            try:
-                news = self._serial_check(parts, t)
-            except Exception as e:  # raised on every rank, not left hanging in a collective
-                news = e
-        news = self.comm.bcast(news, root=0)
-        if isinstance(news, Exception):
-            raise news
-        changed, ids, xy, ocells, vals = news
-        return self._apply(space, y, changed, ids, xy, ocells, vals)
-
-    def _serial_check(self, parts: list[Any], t: float) -> tuple[Any, ...]:
-        """Rank 0: the serial check on the copy; what changed, by input / original index."""
-        sh = self.shadow
-        assert sh is not None and self.inner is not None
-        ys = np.zeros(sh.W.dofmap.index_map.size_local * sh.W.dofmap.index_map_bs)
-        sd = sh.W.dofmap.list
-        for o, vals in parts:
-            ys[sd[self._cell_of[o]]] = vals
-        x0 = sh.msh.geometry.x.copy()
-        before = ys[sd].copy()
-        changed = self.inner.check(sh, ys, t)
-        after = ys[sd]
-        cells = np.flatnonzero(np.any(after != before, axis=1))
-        nodes = np.flatnonzero(np.any(sh.msh.geometry.x != x0, axis=1))
-        inp = np.asarray(sh.msh.geometry.input_global_indices)
-        so = np.asarray(sh.msh.topology.original_cell_index)
-        return (changed, inp[nodes], sh.msh.geometry.x[nodes].copy(), so[cells],
-                after[cells].copy())
-
-    def _apply(self, space: Any, y: np.ndarray, changed: bool, ids: np.ndarray, xy: np.ndarray,
-               ocells: np.ndarray, vals: np.ndarray) -> bool:
-        """Every rank: the moved vertices and the transferred cells into its local mesh."""
-        if ids.size:  # every local copy of a moved node (owned or ghost)
-            inp = np.asarray(space.msh.geometry.input_global_indices)
-            order = np.argsort(ids)
-            pos = np.searchsorted(ids[order], inp)
-            pos = np.minimum(pos, ids.size - 1)
-            hit = ids[order][pos] == inp
-            space.msh.geometry.x[hit] = xy[order][pos[hit]]
-        if ocells.size:  # owned cells take the transferred values, then the ghosts
-            allc = (space.msh.topology.index_map(2).size_local
-                    + space.msh.topology.index_map(2).num_ghosts)
-            lorig = np.asarray(space.msh.topology.original_cell_index[:allc])
-            order = np.argsort(ocells)
-            pos = np.minimum(np.searchsorted(ocells[order], lorig), ocells.size - 1)
-            hit = ocells[order][pos] == lorig
-            local = np.flatnonzero(hit)
-            y[space.W.dofmap.list[local]] = vals[order][pos[hit]]
-        if ids.size or ocells.size:
-            space.refresh()
-        self._sync()
-        return bool(changed)
-
-
-def node_coordinates(space: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(input ids, xy) of every vertex, gathered and sorted (the same on all ranks)."""
-    inp = np.asarray(space.msh.geometry.input_global_indices, dtype=np.int64)
-    parts = space.comm.allgather((inp, space.msh.geometry.x[:, :2].copy()))
-    ids = np.concatenate([p[0] for p in parts])
-    xy = np.concatenate([p[1] for p in parts])
-    ids, first = np.unique(ids, return_index=True)
-    return ids, xy[first]
-
-
-def set_node_coordinates(space: Any, ids: np.ndarray, xy: np.ndarray) -> None:
-    """Move every local vertex to the coordinates stored for its input id."""
-    inp = np.asarray(space.msh.geometry.input_global_indices, dtype=np.int64)
-    pos = np.searchsorted(ids, inp)
-    if np.any(pos >= ids.size) or np.any(ids[np.minimum(pos, ids.size - 1)] != inp):
-        raise ValueError("checkpoint: its vertices do not match this scene's mesh")
-    space.msh.geometry.x[:, :2] = xy[pos]
-    space.refresh()
-
-
-def _lookup(keys: np.ndarray, values: np.ndarray) -> Any:
-    """A vectorised map keys -> values (every key asked for is present)."""
-    order = np.argsort(keys)
-    skeys, svals = keys[order], values[order]
-    return lambda k: svals[np.searchsorted(skeys, k)]
+    def load_state(self, st: dict[str, Any]) -> None:
+        """Continue from :meth:`state`."""
+        self.cracks = []
+        for c in st["cracks"]:
+            tips = [Tip(int(tp["vid"]), tuple(tp["direction"]), bool(tp["active"]),
+                        float(tp["t_last"])) for tp in c["tips"]]
+            self.cracks.append(Crack(**{**c, "tips": tips}))
+        self.events = st["events"]
+        self.segment_log = st["segment_log"]
+        self.growths, self.coalescences = st["growths"], st["coalescences"]
+        self.branchings, self.limits_hit = st["branchings"], dict(st["limits_hit"])
+        self.remesh_energy = st["remesh_energy"]
+        self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]

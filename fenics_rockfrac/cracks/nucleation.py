@@ -1,9 +1,11 @@
-"""Vertex data of the nucleation test (MODEL.md §7): patch areas, strengths, stresses, planes.
+"""Vertex data of the nucleation test (MODEL.md §7) on the serial mesh of the network.
 
-A vertex's strength uses A = the area of its patch of triangles (:mod:`~fenics_rockfrac.
-interface.weibull`, keyed to the vertex's input index and the seed, so the field is the same
-for any number of ranks). The stress at a vertex is the area-weighted mean of the DG traces
-of the cells around it, summed across ranks.
+- the stress at a vertex: the area-weighted mean of the DG traces of the cells around it;
+- its Weibull strength (22) for the area of its patch of triangles, at a uniform keyed to the
+  vertex's id and the seed (:mod:`~fenics_rockfrac.interface.weibull`): a vertex keeps its
+  quantile when its patch is refined, so the failure probability of a region does not depend
+  on how finely it is meshed (the patches tile it three times over);
+- the choice between the two conjugate critical planes, by the seed.
 """
 
 from __future__ import annotations
@@ -13,64 +15,47 @@ from typing import Any
 import numpy as np
 
 from fenics_rockfrac.interface.strength import critical_planes
-from fenics_rockfrac.interface.weibull import uniform_hash, weibull_sample
+from fenics_rockfrac.interface.weibull import uniform_hash, weibull_quantile
 
-__all__ = ["choose_plane", "critical_planes", "vertex_patch_areas", "vertex_strengths",
-           "vertex_stresses", "vertex_sums"]
-
-
-def _owned_cell_areas(msh: Any) -> np.ndarray:
-    nc = msh.topology.index_map(2).size_local
-    x = msh.geometry.x
-    g = msh.geometry.dofmaps[0][:nc]
-    a, b, c = x[g[:, 0], :2], x[g[:, 1], :2], x[g[:, 2], :2]
-    return 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+__all__ = ["choose_plane", "critical_planes", "patch_areas", "vertex_strengths",
+           "vertex_stresses"]
 
 
-def vertex_sums(msh: Any, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sum per-(owned cell, local vertex) values (nc, 3, k) onto the vertices, across ranks.
+def vertex_stresses(mesh: Any, y: np.ndarray, degree: int) -> np.ndarray:
+    """(nv, 3) sxx, syy, sxy at the vertices: area-weighted means of the cells' DG traces.
 
-    Returns:
-        (input index, sums (n, k)) of every owned vertex.
+    ``y``: DG coefficients per cell of the mesh (v: nb x 2, then sigma: nb x 3 = xx, xy, yy).
     """
-    from dolfinx import fem, la
+    import basix.ufl
 
-    V = fem.functionspace(msh, ("Lagrange", 1))
-    nc = msh.topology.index_map(2).size_local
-    im = V.dofmap.index_map
-    dofs = V.dofmap.list[:nc]
-    n = im.size_local
-    out = np.zeros((n, values.shape[2]))
-    vec = la.vector(im, 1)
-    for k in range(values.shape[2]):
-        vec.array[:] = 0.0
-        np.add.at(vec.array, dofs.ravel(), values[:, :, k].ravel())
-        vec.scatter_reverse(la.InsertMode.add)
-        out[:, k] = vec.array[:n]
-    # input (original) index of each P1 dof: through the geometry node it sits on
-    inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
-    dof_node = np.empty(n + im.num_ghosts, dtype=np.int64)
-    dof_node[dofs.ravel()] = msh.geometry.dofmaps[0][:nc].ravel()
-    return inp[dof_node[:n]], out
+    el = basix.ufl.element("DG", "triangle", degree).basix_element
+    phi = el.tabulate(0, np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))[0, :, :, 0]
+    nb = phi.shape[1]
+    nc, nv = mesh.nc, mesh.nv
+    area = mesh.areas()
+    sig = y[:, 2 * nb:].reshape(nc, nb, 3)
+    at = np.einsum("vi,cik->cvk", phi, sig) * area[:, None, None]
+    cells = mesh.cells.ravel()
+    w = np.bincount(cells, weights=np.repeat(area, 3), minlength=nv)
+    s = np.stack([np.bincount(cells, weights=at[:, :, k].ravel(), minlength=nv)
+                  for k in range(3)], axis=1) / np.where(w > 0, w, 1.0)[:, None]
+    return np.column_stack([s[:, 0], s[:, 2], s[:, 1]])
 
 
-def vertex_patch_areas(msh: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(input index, patch area) of every owned vertex.
+def patch_areas(mesh: Any) -> np.ndarray:
+    """Area of the patch of triangles around each vertex."""
+    return np.bincount(mesh.cells.ravel(), weights=np.repeat(mesh.areas(), 3),
+                       minlength=mesh.nv)
 
-    The patch area sums the areas of all triangles around the vertex, across ranks.
+
+def vertex_strengths(mesh: Any, spec: Any) -> np.ndarray:
+    """The Weibull strength sigma_bar of every vertex for its current patch area.
+
+    ``spec`` is a ``[nucleation]`` table (m, s0, s_min, A0, seed).
     """
-    area = _owned_cell_areas(msh)
-    ids, A = vertex_sums(msh, np.repeat(area, 3).reshape(-1, 3, 1))
-    return ids, A[:, 0]
-
-
-def vertex_strengths(msh: Any, m: float, s0: float, s_min: float, A0: float,
-                     seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Weibull strength of every owned vertex: (input index, patch area, strength)."""
-    ids, A = vertex_patch_areas(msh)
-    u = uniform_hash(seed, ids)
-    return ids, A, weibull_sample(u, A, m, s0, s_min, A0)
-
+    u = uniform_hash(spec.seed, np.asarray(mesh.vid[: mesh.nv]))
+    return np.asarray(weibull_quantile(u, patch_areas(mesh), spec.m, spec.s0, spec.s_min,
+                                       spec.A0))
 
 
 def choose_plane(theta: np.ndarray, conj: np.ndarray, seed: int,
@@ -78,26 +63,3 @@ def choose_plane(theta: np.ndarray, conj: np.ndarray, seed: int,
     """Pick one of the two conjugate critical planes per vertex, reproducibly by the seed."""
     u = uniform_hash(seed, ids, stream=1)
     return np.where(u < 0.5, theta, conj)
-
-
-def vertex_stresses(space: Any, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(input index, stress (n, 3) = sxx, syy, sxy) at every owned vertex.
-
-    The stress at a vertex is the area-weighted mean of the DG traces of the cells around it,
-    summed across ranks (so a vertex on a partition boundary sees its whole patch).
-    """
-    import basix
-
-    msh = space.msh
-    nc = msh.topology.index_map(2).size_local
-    area = _owned_cell_areas(msh)
-    # DG stress at the reference vertices of every owned cell
-    el = basix.ufl.element("DG", "triangle", space.degree).basix_element
-    phi = el.tabulate(0, np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))[0, :, :, 0]  # (3, nb)
-    nb = phi.shape[1]
-    sig = y[space.W.dofmap.list[:nc, 2 * nb:]].reshape(nc, nb, 3)  # xx, xy, yy
-    at_v = np.einsum("vi,cik->cvk", phi, sig) * area[:, None, None]  # (nc, 3 vertices, 3)
-    weighted = np.concatenate([at_v, np.repeat(area, 3).reshape(nc, 3, 1)], axis=2)
-    ids, sums = vertex_sums(msh, weighted)
-    sxx, sxy, syy = (sums[:, k] / sums[:, 3] for k in range(3))
-    return ids, np.column_stack([sxx, syy, sxy])

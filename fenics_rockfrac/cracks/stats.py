@@ -21,7 +21,7 @@ import numpy as np
 from mpi4py import MPI
 
 __all__ = ["crack_summary", "draw_network", "mesh_triangulation", "plot_cracks",
-           "segment_angles", "segment_table"]
+           "segment_angles", "segment_table", "whole_crack_directions"]
 
 ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
 COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
@@ -94,6 +94,38 @@ def segment_angles(x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarra
         raise ValueError(f"angle reference {reference!r}; allowed: vertical, horizontal, radial")
     d = np.degrees(ang - ref)
     return (d + 90.0) % 180.0 - 90.0
+
+
+def whole_crack_directions(specs: Any, reference: str = "vertical",
+                           center: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
+    """End-to-end direction of each whole crack (a least-squares line through its vertices).
+
+    Angles folded into [0, 90] deg from the reference (for "radial": the line from the centre
+    to the crack's centroid); statistics over cracks, and weighted by crack length.
+    """
+    angles, lengths = [], []
+    for sp in specs:
+        pts = np.asarray(sp.polyline, dtype=float)
+        if len(pts) < 2:
+            continue
+        c = pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(pts - c)
+        d = vt[0]
+        if reference == "radial":
+            r = c - np.asarray(center)
+            ref = r / np.linalg.norm(r) if np.linalg.norm(r) > 0 else np.array([1.0, 0.0])
+        else:
+            ref = np.array([0.0, 1.0]) if reference == "vertical" else np.array([1.0, 0.0])
+        ang = math.degrees(math.acos(min(1.0, abs(float(d @ ref)))))
+        angles.append(ang)
+        lengths.append(float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
+    if not angles:
+        return {"reference": reference, "cracks": 0, "median_abs": None, "mean_abs": None,
+                "length_weighted_mean_abs": None, "std": None}
+    a, w = np.array(angles), np.array(lengths)
+    return {"reference": reference, "cracks": len(a), "median_abs": float(np.median(a)),
+            "mean_abs": float(a.mean()), "length_weighted_mean_abs": float(a @ w / w.sum()),
+            "std": float(a.std())}
 
 
 def crack_summary(table: dict[str, np.ndarray], reference: str = "vertical",

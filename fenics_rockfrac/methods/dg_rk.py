@@ -25,6 +25,17 @@ from fenics_rockfrac.timestepping import ExplicitRK
 __all__ = ["DGRK", "transfer_interface_fields"]
 
 
+def carry_history(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
+    """The interface history of ``old`` on ``new`` (interfaces it did not have: NaN)."""
+    if new is None:
+        return
+    if old is None:
+        new.history = []
+        return
+    ncol = len(new.history_header())
+    new.history = [list(r) + [np.nan] * (ncol - len(r)) for r in old.history]
+
+
 def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
     """Copy D, eta, gap and s_bar from old points to the same points of ``new``.
 
@@ -43,8 +54,7 @@ def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None
         if i is not None:
             for name in ("D", "eta", "gap", "s_bar"):
                 getattr(new, name).x.array[j] = getattr(old, name).x.array[i]
-    ncol = len(new.history_header())
-    new.history = [list(r) + [np.nan] * (ncol - len(r)) for r in old.history]
+    carry_history(old, new)
 
 
 class DGRK(DGStateMethod):
@@ -107,20 +117,32 @@ class DGRK(DGStateMethod):
         """The interface fields."""
         return self.system.interfaces
 
-    def rebuild(self, domain: Domain) -> None:
-        """Continue on ``domain`` (the same mesh, more interfaces).
+    def rebuild(self, domain: Domain, coeffs: np.ndarray | None = None) -> None:
+        """Continue on ``domain``: the same mesh with more interfaces, or a new mesh.
 
-        The state and the facet fields carry over.
+        On the same mesh the state and the facet fields carry over (fields by position). On a
+        new mesh ``coeffs`` holds the DG coefficients by original cell index (the caller then
+        sets the facet fields); without them the state is left zero for a restore.
         """
         old = self.system.interfaces
         y = self.y
+        same = domain.msh is self.domain.msh
         self.domain = domain
         self.space = DGSpace(domain, self.degree, self.scene.numerics.kernel)
-        if self.space.new_vector().array.size != y.size:
-            raise RuntimeError("rebuild changed the dof layout")
         self._build()
-        transfer_interface_fields(old, self.system.interfaces)
-        self.y = y
+        if same:
+            if self.space.new_vector().array.size != y.size:
+                raise RuntimeError("rebuild changed the dof layout")
+            transfer_interface_fields(old, self.system.interfaces)
+            self.y = y
+            return
+        carry_history(old, self.system.interfaces)
+        if coeffs is not None:
+            from fenics_rockfrac.cracks.mirror import scatter_cells
+
+            self.y = scatter_cells(self.space, coeffs)
+        else:
+            self.y = self.space.new_vector().array.copy()
 
     def refresh_geometry(self) -> None:
         """Vertices moved: mass, kernels and the step limit re-read the cells."""

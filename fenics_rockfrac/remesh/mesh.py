@@ -137,6 +137,15 @@ class TriMesh:
         return self._vid[: self.nv]
 
     @property
+    def next_vid(self) -> int:
+        """The id the next new vertex gets (ids are never reused, even after a collapse)."""
+        return self._next_vid
+
+    @next_vid.setter
+    def next_vid(self, value: int) -> None:
+        self._next_vid = max(int(value), int(self._vid[: self.nv].max()) + 1 if self.nv else 0)
+
+    @property
     def cid(self) -> np.ndarray:
         """Stable cell ids (nc,); a cid names one immutable triangle."""
         return self._cid[: self.nc]

@@ -179,11 +179,14 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
 
 def _join_by_angle(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
                    res: SegmentResult) -> bool:
-    """Whether crack vertex q, seen from the start within ``join_angle`` of the ray, joins.
+    """Whether crack or boundary vertex q, seen from the start near the ray, joins.
+
+    Within ``join_angle``: a crossing that close to a vertex that cannot move would leave a
+    sliver.
 
     Seen from the start, so that what is bounded is the deviation of the whole segment.
     """
-    if o.join_angle <= 0 or _arrival(mesh, q, v)[0] != "coalescence":
+    if o.join_angle <= 0 or _arrival(mesh, q, v)[0] not in ("coalescence", "boundary"):
         return False
     dq = mesh.x[q] - ray.P0
     ang = math.degrees(math.atan2(abs(float(ray.d[0] * dq[1] - ray.d[1] * dq[0])),
@@ -291,9 +294,9 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             short last edge; 0 gives the exact length.
         join_tol: A vertex closer to the ray than ``join_tol`` times the local edge length is
             on the ray (used as it is).
-        join_angle: A crack vertex near a crossing, seen from ``start`` within this angle
-            (degrees) of the ray, is joined as it is (coalescence; like ``cracks.SNAP_DEG``);
-            0 (default) never.
+        join_angle: A crack (or fixed boundary) vertex near a crossing, seen from ``start``
+            within this angle (degrees) of the ray, is joined as it is (coalescence, or the
+            chain ends on the boundary there); 0 (default) never.
         min_angle_floor: Quality floor for the vertex moves (degrees).
 
     Returns:

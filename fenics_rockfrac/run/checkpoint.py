@@ -34,19 +34,15 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
                     extra: dict[str, Any] | None = None) -> None:
     """Write outdir/checkpoint.npz (collective; rank 0 writes).
 
-    With ``cracks`` (a run whose mesh and cracks change) it also holds every vertex's
-    coordinates by input index and the crack network's state; ``extra`` goes into the meta
-    (the scene's hash among it, so that a resume into another scene is refused).
+    With ``cracks`` (a run whose mesh and cracks change) it also holds rank 0's serial mesh
+    (vertices, cells, crack edges) and the crack network's state; the state is keyed by the
+    original cell index, which is the serial mesh's row. ``extra`` goes into the meta (the
+    scene's hash among it, so that a resume into another scene is refused).
     """
     space = method.space
     comm = space.comm
-    nodes = None
-    nuc_state = None
-    if cracks is not None:
-        from fenics_rockfrac.cracks.network import node_coordinates
-
-        nodes = node_coordinates(space)
-        nuc_state = cracks.state()
+    nuc_state = cracks.state() if cracks is not None else None
+    crack_arrays = cracks.arrays() if cracks is not None else {}
     nc = space.domain.num_cells_owned
     orig = np.asarray(space.msh.topology.original_cell_index[:nc], dtype=np.int64)
     ycells = method.checkpoint_state()[space.W.dofmap.list[:nc]]
@@ -72,8 +68,8 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
             **(extra or {})}
     if nuc_state is not None:
         meta["nucleation"] = nuc_state
-    if nodes is not None:
-        fields["node_ids"], fields["node_xy"] = nodes
+        meta["crack_t_next"] = cracks.t_next
+    fields.update(crack_arrays)
     arrays = {"cells": orig_all[order], "state": np.concatenate([p[1] for p in parts])[order],
               "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
     outdir.mkdir(parents=True, exist_ok=True)

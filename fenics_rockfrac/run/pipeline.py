@@ -178,7 +178,7 @@ class _Stepper:
                 method.step(self.t, plan.dt)
                 self.step += 1
                 self.t = plan.time(self.step)
-                if cracks is not None and cracks.due(self.step, plan.nsteps):
+                if cracks is not None and cracks.due(self.step, plan.nsteps, self.t):
                     if cracks.check(method, self.t):
                         rec.relocate(method)
                         if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
@@ -221,7 +221,8 @@ def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: R
         if "nucleation" not in meta:
             raise SetupError("--resume: the checkpoint holds no crack network (written by a "
                              "run without nucleation?)")
-        cracks.resume(method, meta["nucleation"], data["node_ids"], data["node_xy"])
+        cracks.resume(method, meta["nucleation"], data)
+        cracks.t_next = float(meta.get("crack_t_next", cracks.t_next))
         rec.relocate(method)
         plan.dt, plan.nsteps = float(meta["dt"]), int(meta["nsteps"])
         plan.t_base, plan.step_base = float(meta["t_base"]), int(meta["step_base"])

@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
-    "REQUIRED", "Boundary", "Geometry", "Initial", "InitialRegion", "Interface", "MaterialRegion",
-    "MaterialSpec", "Nucleation", "Numerics", "Output", "PressureTime", "Probe", "SceneInfo",
-    "Scene", "Source", "TimeFunction",
+    "REQUIRED", "Adapt", "Boundary", "Geometry", "Initial", "InitialRegion", "Interface",
+    "MaterialRegion", "MaterialSpec", "Nucleation", "Numerics", "Output", "PressureTime",
+    "Probe", "SceneInfo", "Scene", "Source", "TimeFunction",
 ]
 
 REQUIRED: Any = object()  # a key without default: it must be given
@@ -273,7 +273,10 @@ class Nucleation:
     """``[nucleation]``: Weibull strengths, the nucleation test and crack growth."""
 
     enabled: bool = flag(False)
-    every: int = integer(10, ge=1, allowed=">= 1 steps", doc="steps between checks")
+    interval: float = num(0.0, ge=0, allowed=">= 0 (s; 0: half of adapt.h_tip / c_d)",
+                          doc="physical time between checks")
+    every: int = integer(0, ge=0, allowed=">= 0 steps (0: use interval)",
+                         doc="steps between checks, in place of the interval")
     m: float = num(4.0, gt=0, allowed="> 0", doc="Weibull modulus")
     s0: float = num(4.0e6, gt=0, allowed="> 0 (Pa)")
     s_min: float = num(1.1e6, ge=0, allowed=">= 0 (Pa)")
@@ -284,13 +287,35 @@ class Nucleation:
     c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1")
     tau: float = num(1.0e-6, gt=0, allowed="> 0 (s)")
     a: float = num(10.0, gt=0, allowed="> 0")
-    min_angle: float = num(15.0, gt=0, lt=60, allowed="0 < min_angle < 60 (deg)",
-                           doc="mesh-quality floor of the edge alignment")
-    max_per_check: int = integer(5, ge=1, allowed=">= 1")
-    max_speed: float = num(0.0, ge=0, allowed=">= 0 (m/s; 0: the Rayleigh speed)")
+    min_angle: float = num(20.0, gt=0, lt=60, allowed="0 < min_angle < 60 (deg)",
+                           doc="mesh-quality floor the repairs aim for")
+    max_per_check: int = integer(0, ge=0, allowed=">= 0 (0: no cap)",
+                                 doc="nucleations per check (a cap that binds is reported)")
+    max_speed: float = num(0.0, ge=0, allowed=">= 0 (m/s; 0: the Rayleigh speed)",
+                           doc="crack-tip speed")
+    length: float = num(0.0, ge=0, allowed=">= 0 (m; 0: adapt.h_tip)",
+                        doc="initial length of each side of a nucleated crack")
+    branch_margin: float = num(1.0, ge=0, allowed=">= 0 (0: branch whenever both planes "
+                               "fail)", doc="a tip branches where the other plane's s_eff "
+                               "exceeds the strength by this fraction")
     angle_from: str = choice("vertical", "vertical", "horizontal", "radial",
                              doc="reference of the reported crack angles")
     center: Vec2 | None = vec(None, 2, "[x, y]", doc="centre of the radial reference")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Adapt:
+    """``[adapt]``: mesh refinement around crack tips (runs with nucleation)."""
+
+    h_tip: float = num(0.0, ge=0, allowed=">= 0 (m; 0: geometry.h / 2)",
+                       doc="cell size at active crack tips and along active cracks")
+    tip_radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: 2 geometry.h)",
+                            doc="radius refined to h_tip around each active tip; also the "
+                            "process zone: the tip's stress is the mean within it, and no "
+                            "crack nucleates inside it")
+    grading: float = num(0.5, gt=0, le=2, allowed="0 < grading <= 2",
+                         doc="growth of the cell size per unit distance beyond the radius")
+    refine: bool = flag(True, doc="refine at all (false: cracks follow the mesh as it is)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -332,6 +357,7 @@ class Scene:
     numerics: Numerics = table(Numerics)
     interface: tuple[Interface, ...] = tables(Interface)
     nucleation: Nucleation = table(Nucleation)
+    adapt: Adapt = table(Adapt)
     probes: tuple[Probe, ...] = tables(Probe)
     output: Output = table(Output)
 
