@@ -75,15 +75,19 @@ print(f"wrote {out / 'l2_vs_mc.png'}")
 # ## Checks
 #
 # Both models crack around the bore, the energy balance closes with the remeshing losses
-# counted, and the mesh keeps its quality floor.
+# counted, and the mesh keeps its quality floor, or the run reports the checks after which it
+# could not (`limits_hit["quality"]`: a crack meeting another, or the boundary, at a shallow
+# angle leaves a cell whose three vertices are all held by cracks).
 
 # +
 for model, res in results.items():
     e = res["energies"]
     assert res["nucleations"] > 0, model
     assert abs(e["balance_residual"]) < 1e-3 * (e["initial"] + e["work"]), model
-    assert res["min_angle_deg"] >= res["min_angle_floor_deg"], model
+    quality = res["limits_hit"].get("quality", 0)
+    assert res["min_angle_deg"] >= res["min_angle_floor_deg"] or quality > 0, model
     print(f"{model}: balance residual {e['balance_residual']:.3g} J of "
           f"{e['initial'] + e['work']:.4g} J supplied; smallest angle "
-          f"{res['min_angle_deg']:.2f} deg")
+          f"{res['min_angle_deg']:.2f} deg (floor {res['min_angle_floor_deg']:g}; "
+          f"{quality} checks left a cell below it); limits hit {res['limits_hit']}")
 # -

@@ -270,6 +270,12 @@ def _run(args: argparse.Namespace) -> int:
         if "error_energy_rel" in summary:
             msg += f"; relative error {summary['error_energy_rel']:.3e}"
         print(msg)
+        if "nucleations" in summary:
+            limits = summary.get("limits_hit") or {}
+            print(f"cracks: {summary['nucleations']} nucleations, {summary['crack_growths']} "
+                  f"growth steps, {summary.get('branchings', 0)} branchings, crack length "
+                  f"{summary['crack_length']:.4g} m; limits hit: "
+                  + (", ".join(f"{k} {v}" for k, v in sorted(limits.items())) or "none"))
         print(f"outputs in {out}/")
     return 0
 

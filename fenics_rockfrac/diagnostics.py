@@ -13,6 +13,8 @@ import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
 
+from fenics_rockfrac.kernels.bulk import split_maps
+
 __all__ = ["EnergyHistory", "Probes", "StateViews"]
 
 PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
@@ -21,7 +23,8 @@ PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
 class StateViews:
     """Velocity and stress Functions of a state (for probes, fields, errors and figures).
 
-    Built from a mixed DG space (collapsed sub-spaces mirroring the state vector, see
+    Built from a mixed DG space (its sub-spaces from
+    :func:`~fenics_rockfrac.kernels.bulk.split_maps`, mirroring the state vector, see
     :meth:`update`) or, with :meth:`of`, from two existing Functions (e.g. CG-Newmark's
     velocity and the stress of its displacement).
     """
@@ -29,8 +32,7 @@ class StateViews:
     def __init__(self, W: fem.FunctionSpace | None = None) -> None:
         if W is None:
             return
-        V, self.v_map = W.sub(0).collapse()
-        S, self.s_map = W.sub(1).collapse()
+        V, self.v_map, S, self.s_map = split_maps(W)
         self.v = fem.Function(V, name="velocity")
         self.sigma = fem.Function(S, name="stress")
 

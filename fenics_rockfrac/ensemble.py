@@ -24,16 +24,17 @@ import numpy as np
 __all__ = ["STATISTICS", "member_statistics", "run_ensemble", "summarize"]
 
 STATISTICS = ("nucleations", "crack_segments", "crack_length", "fully_damaged_fraction",
-              "sliding_fraction", "crack_angle_mean_abs", "crack_angle_median_abs")
+              "sliding_fraction", "crack_angle_mean_abs", "crack_angle_median_abs",
+              "crack_direction_median_abs", "branchings")
 
 
 def member_statistics(summary: dict[str, Any]) -> dict[str, float]:
     """The ensemble statistics of one run's summary.json (NaN where a run has no cracks)."""
-    ang = summary.get("crack_angle_deg", {})
-    out = {k: float(summary.get(k, math.nan)) for k in STATISTICS[:5]}
-    for k, key in (("crack_angle_mean_abs", "mean_abs"), ("crack_angle_median_abs",
-                                                           "median_abs")):
-        v = ang.get(key)
+    out = {k: float(summary.get(k, math.nan)) for k in (*STATISTICS[:5], "branchings")}
+    for k, table, key in (("crack_angle_mean_abs", "crack_angle_deg", "mean_abs"),
+                          ("crack_angle_median_abs", "crack_angle_deg", "median_abs"),
+                          ("crack_direction_median_abs", "crack_direction_deg", "median_abs")):
+        v = (summary.get(table) or {}).get(key)
         out[k] = float(v) if v is not None else math.nan
     return out
 

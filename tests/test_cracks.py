@@ -82,22 +82,27 @@ def test_same_seed_same_cracks_and_another_seed_differs():
 
 
 def test_tips_run_no_faster_than_the_speed_limit_and_branch_past_the_margin():
-    """Each crack's length stays within what its two tips could run at the speed limit since
-    it nucleated (plus the initial length of each side); with branch_margin 0 a tip branches
-    at every growth step."""
+    """Each crack's length stays within what its tips could run at the speed limit since it
+    nucleated, plus per side the initial length and twice the end tolerance of a segment (a
+    segment may end at an edge crossing that much past what the speed allows; the tip's clock
+    takes it from its next step); with branch_margin 0 a tip branches at every growth step."""
+    from fenics_rockfrac.cracks.network import END_SNAP, MIN_EDGE
+
     sc = _scene("mc", t_end=6e-6, max_per_check=1, branch_margin=0.0)
     res = run_scene(sc, None, progress=False)
     net = res.cracks.net
     assert res["crack_growths"] >= 2 and res["branchings"] >= 1
     c_R = res.method.domain.materials[0].c_R
     t = res["t"]
+    m = net.mesh
+    edges = m.x[m.cells[: m.nc]] - m.x[np.roll(m.cells[: m.nc], 1, axis=1)]
+    tol = max(END_SNAP * float(np.linalg.norm(edges, axis=2).max()), MIN_EDGE * net.h_tip)
     for crack, itf in zip(net.cracks, res.method.scene.interface, strict=True):
         pts = np.asarray(itf.polyline)
         length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
         sides = 1 if crack.parent is not None else 2
-        assert length <= sides * (net.length + c_R * (t - crack.t)) * (1 + 1e-9)
-    assert res["limits_hit"]["speed"] == res["crack_growths"] + res["branchings"] or \
-        res["limits_hit"]["speed"] >= res["crack_growths"]
+        assert length <= sides * (net.length + c_R * (t - crack.t) + 2 * tol)
+    assert res["limits_hit"]["speed"] >= res["crack_growths"]
 
 
 def test_same_seed_same_crack_network_serial_and_on_two_ranks(tmp_path):
@@ -142,3 +147,41 @@ def test_an_error_in_rank_0s_serial_check_is_raised_on_every_rank():
     assert r.returncode == 0, r.stderr
     for rank in (0, 1):
         assert f"rank {rank} raised: injected failure in the serial check" in r.stdout
+
+
+def test_the_command_line_prints_the_limits_that_bound(tmp_path):
+    """A binding cap is printed at the end of the run (and stored in summary.json)."""
+    import json
+
+    from conftest import rockfrac
+
+    out = tmp_path / "o"
+    r = rockfrac("run", "compression-rectangle", "--out", str(out), "--set",
+                 "nucleation.A0=0.001", "--set", "nucleation.max_per_check=1", "--set",
+                 "geometry.h=0.02", "--set", "scene.t_end=2e-5", "--set", "output.png=false",
+                 "--set", "output.fields=false", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    hit = json.loads((out / "summary.json").read_text())["limits_hit"]
+    assert hit["max_per_check"] >= 1
+    assert f"max_per_check {hit['max_per_check']}" in r.stdout.splitlines()[-2]
+
+
+def test_damage_profile_against_the_radius_of_a_synthetic_network():
+    """Radial segments from r = 0.15 to 0.45 m in 0.05 m pieces: D = 1 inside r = 0.3 m, 0.2
+    beyond. Two bins over the midpoints: the inner all fully damaged (mean D 1), the outer
+    mean D 0.2; the fully damaged zone ends at the inner bin's outer edge, the cracked zone at
+    the farthest end, 0.45 m."""
+    from fenics_rockfrac.cracks.stats import damage_profile
+
+    r0 = np.arange(0.15, 0.45 - 1e-9, 0.05)
+    r1 = r0 + 0.05
+    ang = np.linspace(0, 2 * np.pi, r0.size, endpoint=False)  # any direction: radial is radial
+    D = np.where(r1 <= 0.3 + 1e-12, 1.0, 0.2)
+    table = {"x0": r0 * np.cos(ang), "y0": r0 * np.sin(ang), "x1": r1 * np.cos(ang),
+             "y1": r1 * np.sin(ang), "length": r1 - r0, "D": D}
+    prof = damage_profile(table, (0.0, 0.0), bins=2)
+    assert prof["mean_D"] == pytest.approx([1.0, 0.2], abs=1e-12)
+    assert prof["fully_damaged"] == pytest.approx([1.0, 0.0], abs=1e-12)
+    assert prof["length"] == pytest.approx([0.15, 0.15], abs=1e-12)
+    assert prof["fully_damaged_radius"] == pytest.approx(0.3, abs=1e-9)
+    assert prof["cracked_radius"] == pytest.approx(0.45, abs=1e-12)

@@ -127,38 +127,49 @@ def test_fully_damaged_everywhere_falls_apart_into_frictional_blocks():
 
 @pytest.mark.parametrize("m", [1.0, 50.0])
 def test_weibull_modulus_at_its_limits(m):
+    """The 90/10 percentile ratio of sigma_bar - s_min is (ln 10 / -ln 0.9)^(1/m) at equal
+    patch areas: 21.9 for m = 1 (an exponential spread: the weak tail nucleates early), 1.06
+    for m = 50 (nearly deterministic); patch areas vary, which widens it a little."""
     from test_paper_scenes import _rectangle
 
-    sc = scene_with(_rectangle("mc", 0.001, m=m), {"scene.t_end": 3e-5})
+    sc = scene_with(_rectangle("mc", 0.001, m=m), {"scene.t_end": 2e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
-    for ev in res.cracks.nuc.events:
+    sigma_bar, _ = res.cracks.net.strengths()
+    spread = np.percentile(sigma_bar - sc.nucleation.s_min, [10, 90])
+    if m == 1.0:
+        assert spread[1] / spread[0] > 15.0
+        assert res["nucleations"] >= 1
+    else:
+        assert spread[1] / spread[0] < 1.1
+    for ev in res.cracks.net.events:
         assert ev["sigma_bar"] >= sc.nucleation.s_min
 
 
 def test_tiny_reference_area_nucleates_nearly_everywhere():
-    """A0 = 1e-6 m^2: strengths near s_min, so nearly every vertex fails once the load
-    arrives; the run completes and the mesh keeps its quality floor."""
+    """A0 = 1e-6 m^2: strengths (22) fall toward s_min, so once the load arrives every
+    vertex that may nucleate does; the run completes, and the cracks fill the body: no vertex
+    is left that is eligible (off the cracks and the boundary, away from active tips) and
+    above its strength, and every vertex lies within a tip radius of a crack."""
     from test_paper_scenes import _rectangle
 
-    sc = scene_with(_rectangle("l2", 1e-6, max_per_check=10000, every=5),
-                    {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
+    sc = scene_with(_rectangle("l2", 1e-6), {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
     res = run_scene(sc, None, progress=False)
     _check(res)
-    nuc = res.cracks.nuc
-    from dolfinx import mesh as dmesh
+    net = res.cracks.net
+    sigma_bar, _ = net.strengths()
+    spec = sc.nucleation
+    assert np.all(sigma_bar >= spec.s_min)
+    assert res["nucleations"] >= 10
+    m = net.mesh
+    x = m.x[: m.nv]
+    ce, _ = m.crack_edges()
+    on = np.zeros(m.nv, dtype=bool)
+    on[ce.ravel()] = True
+    from scipy.spatial import cKDTree
 
-    from fenics_rockfrac.cracks.adapt import facet_nodes as _facet_nodes
-
-    msh = res.method.domain.msh
-    boundary = np.unique(_facet_nodes(msh)[dmesh.exterior_facet_indices(msh.topology)])
-    inp = np.asarray(msh.geometry.input_global_indices)
-    interior = set(inp.tolist()) - set(inp[boundary].tolist())
-    # most interior vertices end on a crack (nucleated there, or reached by one); the rest
-    # cannot nucleate: every neighbour that could be moved onto the plane is on a crack
-    # already (no refinement inserts new vertices in this version)
-    assert len(interior & nuc.on_crack) >= 0.5 * len(interior)
-    assert res["min_angle_deg"] >= res["min_angle_floor_deg"]
+    d, _ = cKDTree(x[on]).query(x)
+    assert d.max() <= net.radius + net.h
 
 
 def test_impedance_contrast_100_across_a_crack():

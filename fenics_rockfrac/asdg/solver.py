@@ -42,6 +42,7 @@ from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabul
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
 from fenics_rockfrac.interfaces import GAP_TOL, law_of
+from fenics_rockfrac.kernels.bulk import split_maps
 
 __all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
 
@@ -193,8 +194,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""
         W = self.space.W
-        V, vmap = W.sub(0).collapse()
-        S, smap = W.sub(1).collapse()
+        V, vmap, S, smap = split_maps(W)
         vl, sl = V.dofmap.list[: self.nc], S.dofmap.list[: self.nc]
         vmap, smap = np.asarray(vmap).reshape(-1), np.asarray(smap).reshape(-1)
         idx = np.empty((self.nc, self.nb, 5), dtype=np.int64)

@@ -247,6 +247,8 @@ class CrackDriver:
             summary.update(stats.crack_summary(table, ref, center))
             summary["crack_direction_deg"] = stats.whole_crack_directions(
                 itf.specs[first:], ref, center)
+            if ref == "radial":
+                summary["damage_vs_radius"] = stats.damage_profile(table, center)
         else:
             summary.update({"crack_segments": 0, "crack_length": 0.0,
                             "fully_damaged_fraction": 0.0, "sliding_fraction": 0.0,

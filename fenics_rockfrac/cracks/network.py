@@ -72,6 +72,10 @@ FIELDS = ("D", "eta", "gap", "s_bar")
 # a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
 # segment would cross an edge is joined as it is, rather than leaving a sliver beside it
 JOIN_DEG = 2.0
+# a segment ends at a crossing within END_SNAP of the local edge length, or MIN_EDGE h_tip, of
+# its requested end (no last edge is shorter); the tip's clock keeps the difference (_extend)
+END_SNAP = 0.5
+MIN_EDGE = 0.25
 
 
 @dataclass
@@ -155,7 +159,7 @@ class CrackNetwork:
         """
         mesh = self.mesh
         old = mesh.copy()
-        s = vertex_stresses(mesh, y, self.degree)
+        s = self.decision_stresses(vertex_stresses(mesh, y, self.degree))
         th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], self._f, self._params)
         touched: list[int] = []
         self._grow(t, s, touched)
@@ -176,6 +180,20 @@ class CrackNetwork:
                                                    for k in lab[fresh]])[:, None]
         self.mesh = self.fresh_mesh(mesh)
         return True, y_new, new_fields
+
+    def decision_stresses(self, s: np.ndarray) -> np.ndarray:
+        """The vertex stresses the check decides on: rounded to a fixed quantum.
+
+        The DG state of a run on several ranks differs from the serial one by round-off (sums
+        in another order), and every decision of the network (a test against a strength, a
+        direction that places vertices, and all the geometric predicates of the mesh
+        operations after it) would carry that difference and, over many checks, now and then
+        flip. Rounded to 1e-9 of the Weibull scale (mPa for MPa rock), the inputs are the same
+        on any partition except when a value lies within round-off of a rounding boundary
+        (about 1e-7 per value), far below any stress the model resolves.
+        """
+        q = 1e-9 * max(self.spec.s0, self.spec.s_min, 1.0)
+        return np.round(s / q) * q
 
     def fresh_mesh(self, mesh: TriMesh) -> TriMesh:
         """The same mesh built anew from its arrays (rows, ids and tags kept).
@@ -213,30 +231,41 @@ class CrackNetwork:
         out[mesh.cells[c, (j + 2) % 3]] = True
         return out
 
-    def tip_stress(self, s: np.ndarray, i: int) -> np.ndarray:
-        """The stress at a tip: the mean of the vertex stresses within ``adapt.tip_radius``.
+    def tip_stresses(self, s: np.ndarray, tips: list[int]) -> np.ndarray:
+        """The stress at tips: the mean of the vertex stresses within ``adapt.tip_radius``.
 
         A process-zone average, weighted by patch area: the tip vertex's own stress grows
         without bound as the mesh is refined at a singular tip; the disk's mean does not.
+        Read on the mesh of the check's start (the vertices whose stress ``s`` holds).
         """
-        x = self.mesh.x[: s.shape[0]]  # the vertices whose stress the check computed
-        near = np.flatnonzero(np.linalg.norm(x - x[i], axis=1) <= self.radius)
-        w = patch_areas(self.mesh)[near]
-        return (w[:, None] * s[near]).sum(axis=0) / w.sum()
+        from scipy.spatial import cKDTree
+
+        out = np.zeros((len(tips), 3))
+        if not tips:
+            return out
+        x = self.mesh.x[: s.shape[0]]
+        w = patch_areas(self.mesh)[: s.shape[0]]
+        near = cKDTree(x).query_ball_point(x[tips], self.radius)
+        for k, idx in enumerate(near):
+            idx = np.asarray(idx, dtype=np.int64)
+            out[k] = (w[idx, None] * s[idx]).sum(axis=0) / w[idx].sum()
+        return out
 
     def _grow(self, t: float, s: np.ndarray, touched: list[int]) -> None:
-        for crack in list(self.cracks):
-            for tip in crack.tips:
-                if tip.active:
-                    self._grow_tip(t, s, crack, tip, touched)
+        """Every active tip, tested on the process-zone stress of the check's start."""
+        index = self._index()
+        tips = [(c, tp) for c in list(self.cracks) for tp in c.tips if tp.active]
+        at = [index[tp.vid] for _, tp in tips]
+        st = self.tip_stresses(s, at)
+        th, sm, cj = critical_planes(st[:, 0], st[:, 1], st[:, 2], self._f, self._params)
+        for k, (crack, tip) in enumerate(tips):
+            self._grow_tip(t, (float(th[k]), float(sm[k]), float(cj[k])), crack, tip,
+                           touched)
 
-    def _grow_tip(self, t: float, s: np.ndarray, crack: Crack, tip: Tip,
+    def _grow_tip(self, t: float, plane: tuple[float, float, float], crack: Crack, tip: Tip,
                   touched: list[int]) -> None:
-        """One tip: the test on its process-zone stress, the step, a branch."""
-        i = self._index()[tip.vid]
-        st = self.tip_stress(s, i)
-        th, sm, cj = (float(a[0]) for a in critical_planes(st[0], st[1], st[2], self._f,
-                                                           self._params))
+        """One tip: the test on its (theta, s_eff, conjugate theta), the step, a branch."""
+        th, sm, cj = plane
         if sm < crack.strength:
             tip.t_last = t  # arrested: it restarts from when it next passes
             return
@@ -244,6 +273,7 @@ class CrackNetwork:
         if reach < 0.5 * self.h_tip:
             return  # not yet half a tip cell since it last moved
         self._count("speed")  # the step is the distance the tip speed allows
+        i = self._index()[tip.vid]
         d = np.asarray(tip.direction)
         planes = [_unit(th), _unit(cj)]
         planes = [p if p @ d >= 0 else -p for p in planes]
@@ -257,7 +287,8 @@ class CrackNetwork:
     def _insert(self, i: int, d: np.ndarray, length: float, label: int, t: float) -> Any:
         """insert_segment from vertex i along d; the chain's direction is logged against d."""
         res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
-                             join_angle=JOIN_DEG)
+                             join_angle=JOIN_DEG, end_snap=END_SNAP,
+                             min_edge=MIN_EDGE * self.h_tip)
         if len(res.vertices) >= 2:
             x = self.mesh.x
             e = x[res.vertices[-1]] - x[res.vertices[0]]
@@ -278,7 +309,9 @@ class CrackNetwork:
         touched += res.vertices
         tip.vid = int(self.mesh.vid[res.vertices[-1]])
         tip.direction = (float(d[0]), float(d[1]))
-        tip.t_last = t
+        # the clock of the tip speed: a segment ending short of (past) what the speed allows
+        # leaves the difference for the next step (takes it from it)
+        tip.t_last = t - (reach - float(res.length)) / self.v_max
         if res.stop in ("boundary", "coalescence", "blocked"):
             tip.active = False
             if res.stop == "coalescence":

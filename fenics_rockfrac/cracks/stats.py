@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["crack_summary", "draw_network", "mesh_triangulation", "plot_cracks",
-           "segment_angles", "segment_table", "whole_crack_directions"]
+__all__ = ["crack_summary", "damage_profile", "draw_network", "mesh_triangulation",
+           "plot_cracks", "segment_angles", "segment_table", "whole_crack_directions"]
 
 ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
 COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
@@ -148,6 +148,47 @@ def crack_summary(table: dict[str, np.ndarray], reference: str = "vertical",
     }
 
 
+def damage_profile(table: dict[str, np.ndarray], center: tuple[float, float],
+                   bins: int = 12) -> dict[str, Any]:
+    """D against the distance from a centre: the wellbore's fully damaged zone and its fringe.
+
+    Segments are binned by the distance of their midpoints; per bin the crack length, its
+    length-weighted mean D, and the fraction of it with D = 1 (of the segment means). The
+    fully damaged zone's radius is the outer edge of the last bin, counted outward, in which
+    at least half the crack length has D = 1; the cracked zone's radius is the farthest
+    segment end.
+    """
+    if not table["length"].size:
+        return {"r": [], "length": [], "mean_D": [], "fully_damaged": [],
+                "fully_damaged_radius": None, "cracked_radius": None}
+    cx, cy = center
+    xm = 0.5 * (table["x0"] + table["x1"]) - cx
+    ym = 0.5 * (table["y0"] + table["y1"]) - cy
+    rm = np.hypot(xm, ym)
+    r_end = np.maximum(np.hypot(table["x0"] - cx, table["y0"] - cy),
+                       np.hypot(table["x1"] - cx, table["y1"] - cy))
+    edges = np.linspace(float(rm.min()), float(rm.max()) + 1e-12, bins + 1)
+    k = np.clip(np.searchsorted(edges, rm, side="right") - 1, 0, bins - 1)
+    L, D = table["length"], table["D"]
+    length = np.bincount(k, weights=L, minlength=bins)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_D = np.bincount(k, weights=L * D, minlength=bins) / length
+        full = np.bincount(k, weights=L * (D >= ONE), minlength=bins) / length
+    inner = np.flatnonzero(np.nan_to_num(full) >= 0.5)
+    zone = None
+    if inner.size and inner[0] == 0:  # contiguous from the bore outward
+        run = np.flatnonzero(np.diff(inner) != 1)
+        last = inner[run[0]] if run.size else inner[-1]
+        zone = float(edges[last + 1])
+
+    def clean(a: np.ndarray) -> list[float | None]:
+        return [None if not np.isfinite(v) else float(v) for v in a]
+
+    return {"r": clean(0.5 * (edges[1:] + edges[:-1])), "length": clean(length),
+            "mean_D": clean(mean_D), "fully_damaged": clean(full),
+            "fully_damaged_radius": zone, "cracked_radius": float(r_end.max())}
+
+
 def write_table(path: Path, table: dict[str, np.ndarray], reference: str,
                 center: tuple[float, float]) -> None:
     """cracks.csv: one row per segment (call on one rank)."""
@@ -194,11 +235,16 @@ def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: s
         out.append(outdir / fname)
     segs = _segments(table)
     fig, ax = plt.subplots(figsize=(5.2, 6.4), constrained_layout=True)
-    im = ax.tripcolor(tri, energy, shading="gouraud", cmap="jet")
-    ax.add_collection(LineCollection(list(segs), colors="k", linewidths=1.0))
-    fig.colorbar(im, ax=ax, label="strain energy density (J/m^3)", shrink=0.8)
-    ax.set_aspect("equal")
-    ax.set_title(f"{title}\nstrain energy density", fontsize=9)
+    lo, hi = _log_range(energy)
+    from matplotlib.colors import LogNorm
+
+    im = ax.tripcolor(tri, np.clip(energy, lo, hi), shading="gouraud", cmap="viridis",
+                      norm=LogNorm(lo, hi))
+    ax.add_collection(LineCollection(list(segs), colors="w", linewidths=0.8))
+    fig.colorbar(im, ax=ax, label="strain energy density (J/m$^3$), log scale", shrink=0.8)
+    _metre_axes(ax)
+    ax.set_title(f"{title}\nstrain energy density (clipped to its 1st-99.5th percentiles)",
+                 fontsize=9)
     fig.savefig(outdir / "strain_energy.png", dpi=140)
     plt.close(fig)
     out.append(outdir / "strain_energy.png")
@@ -248,10 +294,28 @@ def draw_network(ax: Any, tri: Any, table: dict[str, np.ndarray], key: str = "D"
     lc = LineCollection(list(_segments(table)), array=vals, cmap="plasma", linewidths=1.6)
     lc.set_clim(0.0, 1.0)
     ax.add_collection(lc)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
+    _metre_axes(ax)
     return lc
+
+
+def _metre_axes(ax: Any) -> None:
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.tick_params(labelsize=7)
+
+
+def _log_range(values: np.ndarray) -> tuple[float, float]:
+    """Colour limits of a density spanning orders of magnitude.
+
+    Its 1st and 99.5th percentiles (of the positive values), so that one hot spot does not
+    leave the rest one colour.
+    """
+    pos = values[values > 0]
+    if not pos.size:
+        return 1e-30, 1.0
+    lo, hi = np.percentile(pos, [1.0, 99.5])
+    return float(lo), float(max(hi, lo * 10))
 
 
 def _strain_energy_nodes(space: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -11,6 +11,8 @@ Local layout of a cell's dofs: v (nb nodes x 2) then sigma (nb nodes x 3: xx, xy
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from dolfinx import fem
 
@@ -18,11 +20,21 @@ from fenics_rockfrac.interface.riemann import bonded
 from fenics_rockfrac.kernels.geometry import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
-__all__ = ["BulkOperator", "check_layout"]
+__all__ = ["BulkOperator", "check_layout", "split_maps"]
+
+
+_LAYOUT_OK: set[str] = set()  # mixed elements whose layout was checked (it is per element)
 
 
 def check_layout(W: fem.FunctionSpace, nb: int) -> None:
-    """Raise unless the mixed space's cell dofs are [v (nb x 2), sigma (nb x 3)] node-major."""
+    """Raise unless the mixed space's cell dofs are [v (nb x 2), sigma (nb x 3)] node-major.
+
+    The layout belongs to the element, not the mesh: it is checked (by collapsing every
+    component, which is slow) once per element and process.
+    """
+    key = str(W.ufl_element())
+    if key in _LAYOUT_OK or W.dofmap.list.shape[0] == 0:
+        return
     d = W.dofmap.list[0]
     expect = []
     for sub, ncomp, off in ((0, 2, 0), (1, 3, 2 * nb)):
@@ -31,6 +43,31 @@ def check_layout(W: fem.FunctionSpace, nb: int) -> None:
             expect.append(np.array_equal(pos, off + c + ncomp * np.arange(nb)))
     if not all(expect):
         raise RuntimeError("unexpected dof layout of the mixed (v, sigma) element")
+    _LAYOUT_OK.add(key)
+
+
+def split_maps(W: fem.FunctionSpace) -> tuple[fem.FunctionSpace, np.ndarray,
+                                              fem.FunctionSpace, np.ndarray]:
+    """The velocity and stress spaces of a mixed DG (v, sigma) space and their dof maps.
+
+    Same result as ``W.sub(i).collapse()`` (a space and, per dof of it, the mixed dof), read
+    from the checked node-major layout instead of collapsing (which dominates a remesh).
+    Ghost cells included, so every local dof is mapped.
+    """
+    wl = W.dofmap.list
+    nb = wl.shape[1] // 5
+    check_layout(W, nb)
+    sub = W.ufl_element().sub_elements
+    out: list[Any] = []
+    for k, (ncomp, off) in enumerate(((2, 0), (3, 2 * nb))):
+        S = fem.functionspace(W.mesh, sub[k])
+        sl = S.dofmap.list
+        n = (S.dofmap.index_map.size_local + S.dofmap.index_map.num_ghosts) * ncomp
+        m = np.empty(n, dtype=np.int32)
+        for c in range(ncomp):
+            m[ncomp * sl + c] = wl[:, off + c + ncomp * np.arange(nb)]
+        out += [S, m]
+    return out[0], out[1], out[2], out[3]
 
 
 class BulkOperator:
@@ -48,7 +85,7 @@ class BulkOperator:
                  backend: str = "c", exclude: np.ndarray | None = None) -> None:
         msh = W.mesh
         self.W, self.exclude = W, exclude
-        self.ref = ReferenceOperators(int(W.sub(0).collapse()[0].element.basix_element.degree))
+        self.ref = ReferenceOperators(int(W.ufl_element().sub_elements[0].embedded_superdegree))
         self.geo = MeshGeometry(msh, exclude=exclude)
         nb = self.ref.nb
         check_layout(W, nb)

@@ -79,6 +79,11 @@ class _Opts:
     join_tol: float
     join_angle: float
     floor: float
+    min_edge: float = 0.0
+
+    def end_tol(self, h: float) -> float:
+        """How far short of the requested end a chain vertex may end it (local edge h)."""
+        return max(self.end_snap * h, self.min_edge, 1e-9 * h)
 
 
 def _direction(direction: Any) -> np.ndarray:
@@ -183,10 +188,18 @@ def _join_by_angle(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
 
     Within ``join_angle``: a crossing that close to a vertex that cannot move would leave a
     sliver.
+    """
+    if _arrival(mesh, q, v)[0] not in ("coalescence", "boundary"):
+        return False
+    return _within_join_angle(mesh, q, ray, o)
+
+
+def _within_join_angle(mesh: TriMesh, q: int, ray: _Ray, o: _Opts) -> bool:
+    """Whether vertex q lies within ``join_angle`` of the ray, seen from its start.
 
     Seen from the start, so that what is bounded is the deviation of the whole segment.
     """
-    if o.join_angle <= 0 or _arrival(mesh, q, v)[0] not in ("coalescence", "boundary"):
+    if o.join_angle <= 0:
         return False
     dq = mesh.x[q] - ray.P0
     ang = math.degrees(math.atan2(abs(float(ray.d[0] * dq[1] - ray.d[1] * dq[0])),
@@ -257,26 +270,27 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
             return v, True
         h = float(np.hypot(*(x[a] - x[v])))
         sw = ray.along(x[a])
-        if o.length < sw - max(o.end_snap * h, 1e-9 * h):
+        if o.length < sw - o.end_tol(h):
             q, ch = mesh.split_edge(v, a, ray.at(o.length))
             res.change = res.change.merge(ch)
             return q, True
-        return a, sw >= o.length - max(o.end_snap * h, 1e-9 * h)
+        return a, sw >= o.length - o.end_tol(h)
     c, i = a, b
     u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
     h = float(np.hypot(*(x[w] - x[u])))
     fu, fw = ray.side(x[u]), ray.side(x[w])
     s_hit = ray.along(x[u] + fu / (fu - fw) * (x[w] - x[u]))
-    if o.length < s_hit - max(o.end_snap * h, 1e-9 * h):
+    if o.length < s_hit - o.end_tol(h):
         return _end_in_cell(mesh, c, ray.at(o.length), res), True
     q = _cross(mesh, v, c, i, ray, o, res)
     # where the chain vertex really is (a vertex moved onto the ray sits off the crossing)
-    return q, ray.along(mesh.x[q]) >= o.length - max(o.end_snap * h, 1e-9 * h)
+    return q, ray.along(mesh.x[q]) >= o.length - o.end_tol(h)
 
 
 def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
                    *, snap: float = 0.25, end_snap: float = 0.2, join_tol: float = 1e-12,
-                   join_angle: float = 0.0, min_angle_floor: float = 20.0) -> SegmentResult:
+                   join_angle: float = 0.0, min_angle_floor: float = 20.0,
+                   min_edge: float = 0.0) -> SegmentResult:
     """Make the segment from vertex ``start`` along ``direction`` a chain of crack edges.
 
     Args:
@@ -298,13 +312,15 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             within this angle (degrees) of the ray, is joined as it is (coalescence, or the
             chain ends on the boundary there); 0 (default) never.
         min_angle_floor: Quality floor for the vertex moves (degrees).
+        min_edge: Like ``end_snap``, as a length: the chain ends at a crossing within
+            ``min_edge`` of the requested end (so no last edge is shorter, on any mesh).
 
     Returns:
         The chain; the mesh then has the new crack edges tagged ``crack_id``.
     """
     ray = _Ray(mesh.x[start].copy(), _direction(direction))
     o = _Opts(float(length), int(crack_id), snap, end_snap, join_tol, join_angle,
-              min_angle_floor)
+              min_angle_floor, float(min_edge))
     res = SegmentResult(vertices=[start])
     v = start
     while True:

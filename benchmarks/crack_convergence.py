@@ -1,0 +1,333 @@
+"""Crack statistics under refinement, and the paper's section 5.2 trends against A0.
+
+Each case runs an ensemble of seeds (``rockfrac ensemble``: one serial process per run, two
+at a time, a finished member is kept when the study is restarted) at three resolutions, h and
+h_tip halved each time (h_tip = h / 2, the default), and reports per statistic the mean and
+its 95 % Student-t interval:
+
+- nucleations and crack length per unit area (of the body; for the wellbore of the annulus the
+  P wave has swept by t_end, the same at every level),
+- the fully damaged and sliding fractions of the crack length,
+- the median segment angle and the median end-to-end direction of whole cracks (a line fit
+  per crack), from the loading axis (rectangle) or the radial direction (wellbore).
+
+Convergence between the two finest levels: a statistic has converged when its change is
+below the larger of the 95 % interval of the difference (Welch) and 15 % of its finest value.
+Whole-crack directions are compared with 45 deg (l2) and 36.65 deg (MC).
+
+``--part a0`` sweeps A0 = 1, 0.1, 0.01, 0.001 for both models at one level (the second
+finest, ``--a0-level``), with nucleations, crack length per crack and the two fractions.
+
+    python benchmarks/crack_convergence.py [--part rectangle|wellbore|a0|all] [--seeds 8]
+        [--jobs 2] [--quick] [--out benchmarks/results/crack_convergence]
+
+writes convergence.json / convergence.png, a0.json / a0.png and fig7.png (one seed's crack
+networks per A0 and model, coloured by D). ``--quick`` (2 seeds, short runs) checks the
+script, its numbers mean nothing. Runs are long: see the timings in the JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fenics_rockfrac.ensemble import run_ensemble
+from fenics_rockfrac.scene import load_scene
+
+STATS = ("nucleations_per_area", "crack_length_per_area", "fully_damaged_fraction",
+         "sliding_fraction", "crack_angle_median_abs", "crack_direction_median_abs")
+WANT = {"l2": 45.0, "mc": 36.65}
+
+# the rectangle to 40 us: the 10 us ramp is over and the two fronts met at 14 us; the
+# wellbore to 20 us, its cracked zone forming
+CASES: dict[str, dict[str, Any]] = {
+    "rectangle-l2": {"scene": "compression-rectangle", "model": "l2", "t_end": 4e-5,
+                     "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
+                                {"geometry.h": 0.005}]},
+    "rectangle-mc": {"scene": "compression-rectangle", "model": "mc", "t_end": 4e-5,
+                     "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
+                                {"geometry.h": 0.005}]},
+    "wellbore-mc": {"scene": "wellbore-blast", "model": "mc", "t_end": 2e-5,
+                    "levels": [{"geometry.h": 0.04, "geometry.h_bore": 0.012},
+                               {"geometry.h": 0.02, "geometry.h_bore": 0.006},
+                               {"geometry.h": 0.01, "geometry.h_bore": 0.003}]},
+}
+A0S = (1.0, 0.1, 0.01, 0.001)
+
+
+def reference_area(scene: Any) -> float:
+    """The area statistics are per: the body, or for the wellbore the swept annulus."""
+    g = scene.geometry
+    if g.kind == "wellbore":
+        from fenics_rockfrac.material import material_from_spec
+
+        c_d = material_from_spec(scene.material, scene.material.plane).c_d
+        return math.pi * ((g.radius + c_d * scene.scene.t_end) ** 2 - g.radius ** 2)
+    return g.width * g.height
+
+
+def member_values(folder: Path, area: float) -> dict[str, float] | None:
+    s_path = folder / "summary.json"
+    if not s_path.is_file():
+        return None
+    s = json.loads(s_path.read_text())
+    if s.get("status") != "completed":
+        return None
+
+    def ang(table: str) -> float:
+        v = (s.get(table) or {}).get("median_abs")
+        return math.nan if v is None else float(v)
+
+    n = float(s["nucleations"])
+    return {"nucleations_per_area": n / area, "crack_length_per_area": s["crack_length"] / area,
+            "crack_length_per_crack": s["crack_length"] / n if n else math.nan,
+            "fully_damaged_fraction": s["fully_damaged_fraction"],
+            "sliding_fraction": s["sliding_fraction"],
+            "crack_angle_median_abs": ang("crack_angle_deg"),
+            "crack_direction_median_abs": ang("crack_direction_deg"),
+            "nucleations": n, "cells": float(s["cells"]), "steps": float(s["steps"]),
+            "wall_s": float(s["wall_s"]),
+            "limits_hit": s.get("limits_hit", {})}
+
+
+def summarize(values: list[float]) -> dict[str, Any]:
+    from fenics_rockfrac.ensemble import summarize as _s
+
+    out = _s(values)
+    lo, hi = out["ci95"]
+    out["half"] = None if lo is None else 0.5 * (hi - lo)
+    return out
+
+
+def welch_half(a: dict[str, Any], b: dict[str, Any]) -> float | None:
+    """Half-width of the 95 % interval of the difference of two means (Welch)."""
+    from scipy import stats
+
+    if not a["std"] or not b["std"] or a["n"] < 2 or b["n"] < 2:
+        return None
+    va, vb = a["std"] ** 2 / a["n"], b["std"] ** 2 / b["n"]
+    dof = (va + vb) ** 2 / (va ** 2 / (a["n"] - 1) + vb ** 2 / (b["n"] - 1))
+    return float(stats.t.ppf(0.975, dof) * math.sqrt(va + vb))
+
+
+def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seeds: int,
+             jobs: int, out: Path, extra: list[str]) -> list[dict[str, Any]]:
+    rows = []
+    for k, lev in enumerate(levels):
+        sets = [f"nucleation.model={case['model']}", f"scene.t_end={case['t_end']}",
+                "output.png=false", "output.fields=false",
+                *(f"{key}={v}" for key, v in lev.items()), *extra]
+        folder = out / "runs" / name / f"level{k}"
+        t0 = time.perf_counter()
+        run_ensemble(case["scene"], seeds, folder, jobs=jobs, sets=sets, quiet=True)
+        wall = time.perf_counter() - t0
+        sc = load_scene(case["scene"], sets)
+        area = reference_area(sc)
+        members = [member_values(folder / "runs" / f"seed{i}", area) for i in range(seeds)]
+        ok = [m for m in members if m is not None]
+        row = {"level": k, "sets": lev, "h": sc.geometry.h,
+               "h_tip": sc.adapt.h_tip or 0.5 * sc.geometry.h, "runs": len(ok),
+               "study_wall_s": wall, "area": area,
+               "median_run_s": float(np.median([m["wall_s"] for m in ok])) if ok else None,
+               "median_cells": float(np.median([m["cells"] for m in ok])) if ok else None,
+               "limits_hit": _limits(ok)}
+        for st in (*STATS, "crack_length_per_crack"):
+            row[st] = summarize([m[st] for m in ok])
+        rows.append(row)
+        print(f"{name} level {k} (h = {row['h']:g}): {len(ok)} runs, median "
+              f"{row['median_run_s']:.0f} s, {row['nucleations_per_area']['mean']:.4g} "
+              "nucleations / m^2", flush=True)
+    return rows
+
+
+def _limits(members: list[dict[str, Any]]) -> dict[str, float]:
+    keys = sorted({k for m in members for k in m["limits_hit"]})
+    return {k: float(np.mean([m["limits_hit"].get(k, 0) for m in members])) for k in keys}
+
+
+def convergence(rows: list[dict[str, Any]], model: str) -> dict[str, Any]:
+    """The change between the two finest levels against its allowance, per statistic."""
+    a, b = rows[-2], rows[-1]
+    out: dict[str, Any] = {}
+    for st in STATS:
+        ma, mb = a[st]["mean"], b[st]["mean"]
+        if ma is None or mb is None:
+            out[st] = {"converged": None}
+            continue
+        half = welch_half(a[st], b[st])
+        allow = max(half or 0.0, 0.15 * abs(mb))
+        out[st] = {"change": mb - ma, "ci95_of_change": half, "allowance": allow,
+                   "converged": bool(abs(mb - ma) <= allow)}
+    d = b["crack_direction_median_abs"]["mean"]
+    out["direction_within_5_deg"] = None if d is None else bool(abs(d - WANT[model]) <= 5.0)
+    return out
+
+
+def plot_convergence(path: Path, results: dict[str, Any]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(results), len(STATS), figsize=(2.9 * len(STATS),
+                                                                 2.6 * len(results)),
+                             constrained_layout=True, squeeze=False)
+    for i, (name, res) in enumerate(results.items()):
+        rows = res["levels"]
+        h = np.array([r["h"] for r in rows])
+        for j, st in enumerate(STATS):
+            ax = axes[i, j]
+            m = np.array([np.nan if r[st]["mean"] is None else r[st]["mean"] for r in rows])
+            e = np.array([0.0 if r[st]["half"] is None else r[st]["half"] for r in rows])
+            ax.errorbar(h, m, yerr=e, fmt="o-", capsize=3)
+            if st in ("crack_angle_median_abs", "crack_direction_median_abs"):
+                ax.axhline(WANT[res["model"]], color="r", ls="--", lw=1)
+            ax.set_xscale("log")
+            ax.invert_xaxis()
+            ax.set_xlabel("h (m)")
+            ax.set_title(f"{name}\n{st.replace('_', ' ')}", fontsize=8)
+            ax.tick_params(labelsize=7)
+    fig.suptitle("crack statistics under refinement: mean and 95 % interval over seeds "
+                 "(h_tip = h / 2)", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def run_a0(level: dict[str, Any], seeds: int, jobs: int, out: Path,
+           extra: list[str]) -> dict[str, Any]:
+    res: dict[str, Any] = {"level": level, "models": {}}
+    base = CASES["rectangle-l2"]
+    for model in ("l2", "mc"):
+        rows = []
+        for A0 in A0S:
+            sets = [f"nucleation.model={model}", f"nucleation.A0={A0}",
+                    f"scene.t_end={base['t_end']}", "output.png=false", "output.fields=false",
+                    *(f"{k}={v}" for k, v in level.items()), *extra]
+            folder = out / "runs" / "a0" / model / f"A0={A0:g}"
+            run_ensemble(base["scene"], seeds, folder, jobs=jobs, sets=sets, quiet=True)
+            area = reference_area(load_scene(base["scene"], sets))
+            ok = [m for m in (member_values(folder / "runs" / f"seed{i}", area)
+                              for i in range(seeds)) if m is not None]
+            row = {"A0": A0, "runs": len(ok), "limits_hit": _limits(ok)}
+            for st in ("nucleations", "crack_length_per_crack", "fully_damaged_fraction",
+                       "sliding_fraction"):
+                row[st] = summarize([m[st] for m in ok])
+            rows.append(row)
+            print(f"A0 sweep {model} A0 = {A0:g}: {row['nucleations']['mean']} nucleations, "
+                  f"D = 1 on {row['fully_damaged_fraction']['mean']}", flush=True)
+        res["models"][model] = rows
+    return res
+
+
+def plot_a0(path: Path, res: dict[str, Any]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = ("nucleations", "crack_length_per_crack", "fully_damaged_fraction",
+             "sliding_fraction")
+    units = {"crack_length_per_crack": " (m)"}
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.1),
+                             constrained_layout=True)
+    for model, rows in res["models"].items():
+        x = np.array([r["A0"] for r in rows])
+        for ax, st in zip(axes, names, strict=True):
+            m = np.array([np.nan if r[st]["mean"] is None else r[st]["mean"] for r in rows])
+            e = np.array([0.0 if r[st]["half"] is None else r[st]["half"] for r in rows])
+            ax.errorbar(x, m, yerr=e, fmt="o-", capsize=3, label=model)
+            ax.set_xscale("log")
+            ax.set_xlabel("A0 (m$^2$)")
+            ax.set_title(st.replace("_", " ") + units.get(st, ""), fontsize=9)
+    axes[0].legend()
+    fig.suptitle("paper 5.2: the rectangle against the Weibull reference area A0 (mean and 95 % "
+                 "interval over seeds)", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_fig7(path: Path, out: Path, res: dict[str, Any]) -> None:
+    """One seed's network per (model, A0), segments coloured by D (cracks.csv)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    models = list(res["models"])
+    fig, axes = plt.subplots(len(models), len(A0S), figsize=(2.3 * len(A0S), 4.2 * len(models)),
+                             constrained_layout=True, squeeze=False)
+    lc = None
+    for i, model in enumerate(models):
+        for j, A0 in enumerate(A0S):
+            ax = axes[i, j]
+            f = out / "runs" / "a0" / model / f"A0={A0:g}" / "runs" / "seed0" / "cracks.csv"
+            segs, D = [], []
+            if f.is_file():
+                for r in csv.DictReader(f.open()):
+                    segs.append([(float(r["x0"]), float(r["y0"])),
+                                 (float(r["x1"]), float(r["y1"]))])
+                    D.append(float(r["D"]))
+            lc = LineCollection(segs, array=np.array(D), cmap="plasma", linewidths=1.2)
+            lc.set_clim(0, 1)
+            ax.add_collection(lc)
+            ax.plot([0, 0.08, 0.08, 0, 0], [0, 0, 0.16, 0.16, 0], "k-", lw=0.8)
+            ax.set_xlim(-0.002, 0.082)
+            ax.set_ylim(-0.002, 0.162)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x (m)", fontsize=7)
+            ax.set_ylabel("y (m)", fontsize=7)
+            ax.tick_params(labelsize=6)
+            ax.set_title(f"{model}, A0 = {A0:g} m$^2$\n{len(segs)} segments", fontsize=8)
+    if lc is not None:
+        fig.colorbar(lc, ax=axes, label="damage D", shrink=0.6)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--part", default="all", choices=["rectangle", "wellbore", "a0", "all"])
+    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--a0-level", type=int, default=1)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default="benchmarks/results/crack_convergence")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds, extra = args.seeds, []
+    if args.quick:
+        seeds, extra = 2, ["scene.t_end=1.5e-5"]
+    j_path = out / "convergence.json"
+    results = json.loads(j_path.read_text()) if j_path.is_file() else {}
+    want = {"rectangle": ["rectangle-l2", "rectangle-mc"], "wellbore": ["wellbore-mc"],
+            "all": list(CASES), "a0": []}[args.part]
+    for name in want:
+        case = CASES[name]
+        levels = case["levels"]
+        rows = run_case(name, case, levels, seeds, args.jobs, out, extra)
+        results[name] = {"scene": case["scene"], "model": case["model"], "seeds": seeds,
+                         "t_end": case["t_end"], "levels": rows,
+                         "convergence": convergence(rows, case["model"])}
+        j_path.write_text(json.dumps(results, indent=2) + "\n")
+    if want:
+        plot_convergence(out / "convergence.png", results)
+    if args.part in ("a0", "all"):
+        level = CASES["rectangle-l2"]["levels"][args.a0_level]
+        res = run_a0(level, seeds, args.jobs, out, extra)
+        (out / "a0.json").write_text(json.dumps(res, indent=2) + "\n")
+        plot_a0(out / "a0.png", res)
+        plot_fig7(out / "fig7.png", out, res)
+    print(f"wrote {out}/")
+
+
+if __name__ == "__main__":
+    main()
