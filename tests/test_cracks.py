@@ -155,11 +155,12 @@ def test_the_command_line_prints_the_limits_that_bound(tmp_path):
 
     from conftest import rockfrac
 
+    from fenics_rockfrac.scene import scene_to_toml
+
+    f = tmp_path / "weak.toml"
+    f.write_text(scene_to_toml(_scene("mc", t_end=2e-6, max_per_check=1)))
     out = tmp_path / "o"
-    r = rockfrac("run", "compression-rectangle", "--out", str(out), "--set",
-                 "nucleation.A0=0.001", "--set", "nucleation.max_per_check=1", "--set",
-                 "geometry.h=0.02", "--set", "scene.t_end=2e-5", "--set", "output.png=false",
-                 "--set", "output.fields=false", "--no-progress")
+    r = rockfrac("run", str(f), "--out", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
     hit = json.loads((out / "summary.json").read_text())["limits_hit"]
     assert hit["max_per_check"] >= 1
