@@ -160,6 +160,9 @@ def _guard_out(out: Path, scene: Any, overwrite: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
+    import warnings
+
+    warnings.formatwarning = _one_line_warning
     args = _parser().parse_args(argv)
     from fenics_rockfrac.errors import InputError
     from fenics_rockfrac.material import MaterialError
@@ -272,6 +275,12 @@ def _run(args: argparse.Namespace) -> int:
         print(msg)
         print(f"outputs in {out}/")
     return 0
+
+
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, line: str | None = None) -> str:
+    """Warnings as one line ``rockfrac: warning: ...`` (no file and line of the code)."""
+    return f"rockfrac: warning: {message}\n"
 
 
 def _say(msg: str) -> None:

@@ -28,6 +28,7 @@ from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS, boundary_flux
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
+from fenics_rockfrac.sources import source_force
 from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["CFL_LIMIT", "DGSystem", "gaussian_source", "stability_limit"]
@@ -50,7 +51,12 @@ def stability_limit(h_min: float, c_max: float, degree: int, rk_order: int) -> f
 
 
 def gaussian_source(src: Any, x: Any, g: Any) -> Any:
-    """Body force density of a point force or an isotropic moment spread by a Gaussian."""
+    """Body force density of a point force or an isotropic moment spread by a Gaussian.
+
+    The continuous density as a UFL expression (for reference and tests): a fixed quadrature
+    degree integrates it badly once the radius is small against the cells, so the methods
+    load :func:`fenics_rockfrac.sources.source_force`, its exact projection.
+    """
     r2 = (x[0] - src.x[0]) ** 2 + (x[1] - src.x[1]) ** 2
     G = ufl.exp(-r2 / src.radius ** 2) / (math.pi * src.radius ** 2)
     if src.kind == "point-force":
@@ -175,7 +181,7 @@ class DGSystem:
         self._boundary_terms(c, terms, work, radiated)
         dxq = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * self.degree + 4})
         for i, src in enumerate(self.domain.scene.source):
-            f = gaussian_source(src, c.x, self._constant(from_spec(src.time)))
+            f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i)
             terms[f"source:{src.kind}[{i}]"] = F.source_term(f, c.w, dxq)
             work.append(ufl.dot(f, c.v) * dxq)
         self._user_power: list[tuple[str, str, fem.Form]] = []

@@ -126,8 +126,7 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_geometry(sc, box)
     _check_material(sc)
     _check_boundaries(sc, box)
-    for i, s in enumerate(sc.source):
-        _check_time(f"source[{i}].time", s.time)
+    _check_sources(sc, box)
     _check_interfaces(sc, box)
     _check_nucleation(sc)
     _check_initial(sc)
@@ -230,6 +229,28 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
         if b.kind == "exact" and sc.initial.kind != "plane-wave":
             raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
                              f" (got {sc.initial.kind!r})")
+
+
+def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
+    """Sources inside the domain, with a radius the adaptive source quadrature can reach."""
+    g = sc.geometry
+    x0, y0, W, H = box
+    for i, s in enumerate(sc.source):
+        key = f"source[{i}]"
+        _check_time(f"{key}.time", s.time)
+        px, py = s.x
+        if g.kind == "wellbore":
+            r = math.hypot(px - g.origin[0], py - g.origin[1])
+            inside = r >= g.radius and (not g.outer_radius or r <= g.outer_radius)
+            where, scale = "outside the bore and inside geometry.outer_radius", g.radius
+        else:
+            inside = x0 <= px <= x0 + W and y0 <= py <= y0 + H
+            where, scale = f"in [{x0}, {x0 + W}] x [{y0}, {y0 + H}]", max(W, H)
+        if not inside:
+            raise SceneError(f"{key}.x = {list(s.x)!r}: must lie in the domain ({where})")
+        if s.radius < 1e-9 * scale:
+            raise SceneError(f"{key}.radius = {s.radius:g}: allowed >= 1e-9 of the domain "
+                             f"size ({1e-9 * scale:g} m)")
 
 
 def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
