@@ -175,7 +175,6 @@ def source_density(src: Any, msh: dmesh.Mesh, degree: int, index: int = 0) -> So
         raise SetupError(f"source[{index}].x = {list(src.x)!r}: no part of its Gaussian "
                          f"(radius {R:g} m) lies in the domain")
     coef = np.einsum("ij,cjk->cik", Minv, b)  # per cell: M_ref^-1 b
-    scale = np.array(src.force, dtype=float) if kind == "point-force" else float(src.moment)
     arr = f.x.array.reshape(-1, 2)
     arr[V.dofmap.list[used]] = coef / total
     # projection error: ||f - f_h||^2 = ||f||^2 - ||f_h||^2 (f_h is the L2 projection)
@@ -185,9 +184,9 @@ def source_density(src: Any, msh: dmesh.Mesh, degree: int, index: int = 0) -> So
                                            coef[own])), op=MPI.SUM)
     err = math.sqrt(max(norm2 - proj2, 0.0) / norm2) if norm2 > 0 else 0.0
     if kind == "point-force":
-        arr[:] = arr[:, :1] * scale[None, :]
+        arr[:] = arr[:, :1] * np.array(src.force, dtype=float)[None, :]
     else:
-        arr *= scale
+        arr *= float(src.moment)
     f.x.scatter_forward()
     # both discrete integrals equal int G dx = 1 for a Gaussian inside the domain
     return SourceDensity(f=f, integral=total / (math.pi * R * R), error=err)
