@@ -167,6 +167,23 @@ class InterfaceGeometry:
         return data.ravel().astype(np.int32)
 
 
+def check_patch_cover(msh: dmesh.Mesh, index: int, spec: Boundary,
+                      facets: np.ndarray) -> None:
+    """The facets picked for a patch must cover its interval exactly (its ends mesh vertices).
+
+    Facets are picked by midpoint: on a mesh whose vertices miss the ends, a narrow patch
+    would get no facet and a partly covered facet the full load.
+    """
+    assert spec.interval is not None
+    a, b = spec.interval
+    got = msh.comm.allreduce(float(facet_lengths(msh, facets).sum()), op=MPI.SUM)
+    want = b - a
+    if abs(got - want) > 1e-8 * max(want, 1e-300) + 1e-12 * abs(b):
+        raise SetupError(f"boundary[{index}].interval = {[a, b]!r}: the mesh's facets on side "
+                         f"{spec.side} cover {got:.6g} m of its {want:.6g} m (its ends are "
+                         "not mesh vertices); put the ends on mesh vertices")
+
+
 def cell_sizes(msh: dmesh.Mesh, ncells: int) -> np.ndarray:
     """Inscribed-circle diameter 4 |K| / perimeter of the first ncells local cells."""
     x = msh.geometry.x
@@ -269,6 +286,7 @@ class Domain:
             mask, s = on_side[b.side]
             if b.interval is not None:
                 mask = mask & (s >= b.interval[0]) & (s <= b.interval[1])
+                check_patch_cover(msh, i, b, bfacets[mask])
             tags[mask] = i + 1
             part = BoundaryPart(index=i, tag=i + 1, kind=b.kind, name=f"{b.kind}[{i}]:{b.side}",
                                 spec=b)
@@ -284,6 +302,10 @@ class Domain:
                                               + [int(np.sum(tags == FREE_TAG))]), op=MPI.SUM)
         for part, c in zip(self.parts, counts[:-1], strict=True):
             part.count = int(c)
+            if part.count == 0 and part.kind in ("traction", "pressure", "velocity"):
+                raise SetupError(f"boundary[{part.index}] ({part.kind} on {part.spec.side}) "
+                                 "gets no facet of the mesh (later parts cover it); a load "
+                                 "is never dropped: remove it or change the intervals")
         self.free_count = int(counts[-1])
         ent, val = bfacets, tags
         self.dS_data: list[tuple[int, np.ndarray]] | None = None

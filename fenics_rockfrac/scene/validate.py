@@ -226,6 +226,8 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
             if not lo <= iv[0] < iv[1] <= lo + L:
                 raise SceneError(f"{key}.interval = {list(iv)!r}: expected [a, b] with "
                                  f"{lo} <= a < b <= {lo + L} along side {b.side}")
+            if g.mesh == "structured":
+                _on_grid_lines(key, b.side, iv, lo, L, g.h)
         if b.kind == "exact" and sc.initial.kind != "plane-wave":
             raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
                              f" (got {sc.initial.kind!r})")
@@ -251,6 +253,19 @@ def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
         if s.radius < 1e-9 * scale:
             raise SceneError(f"{key}.radius = {s.radius:g}: allowed >= 1e-9 of the domain "
                              f"size ({1e-9 * scale:g} m)")
+
+
+def _on_grid_lines(key: str, side: str, iv: tuple[float, float], lo: float, L: float,
+                   h: float) -> None:
+    """A patch of a structured mesh must end on grid lines (facets are whole or not at all)."""
+    n = max(1, math.ceil(L / h - 1e-9))  # the divisions of meshes/rectangle.py
+    for c in iv:
+        k = (c - lo) / L * n
+        if abs(k - round(k)) > 1e-9:
+            raise SceneError(f"{key}.interval = {list(iv)!r}: the end {c:g} is not on a grid "
+                             f"line of the structured mesh (spacing {L / n:g} m along side "
+                             f"{side}); put both ends on grid lines or use geometry.mesh = "
+                             "'unstructured'")
 
 
 def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
@@ -286,8 +301,25 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
                                                                             strict=False)]
         if not inside or min(lengths) <= 0:
             raise SceneError(f"{what}: pieces of positive length inside the domain, please")
+        if sc.geometry.kind == "rectangle":
+            side = _along_side(pts, box)
+            if side:
+                raise SceneError(f"{what}: a piece along the domain boundary (side {side}) is "
+                                 "not an interior interface; use a [[boundary]] part there")
         _check_model(key, itf.model, itf.k, itf.beta)
         _check_time(key + ".time", itf.time)
+
+
+def _along_side(pts: list[Any], box: tuple[float, float, float, float]) -> str:
+    """The side of the box a piece of the polyline lies along ('' if none)."""
+    x0, y0, W, H = box
+    eps = 1e-12 * max(W, H)
+    lines = (("left", 0, x0), ("right", 0, x0 + W), ("bottom", 1, y0), ("top", 1, y0 + H))
+    for a, b in zip(pts, pts[1:], strict=False):
+        for name, k, c in lines:
+            if abs(a[k] - c) <= eps and abs(b[k] - c) <= eps:
+                return name
+    return ""
 
 
 def _check_nucleation(sc: Scene) -> None:
