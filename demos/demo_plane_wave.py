@@ -75,9 +75,10 @@ if comm.rank == 0:
     ax.legend()
     ax.set_title("plane P wave, exact Riemann fluxes")
     fig.savefig(out / "convergence.png", dpi=110)
-    print(f"figures in {out}/: convergence.png, final.png; fields in {out}/fields.bp")
+    print(f"figures in {out}/: convergence.png, final.png; fields in {out}/fields.pvd")
 assert rates[-1] > degree + 0.5
 # -
 
-# The finest run also wrote `fields.bp` (open it in ParaView), `final.png`, `probes.csv`
-# (velocity and stress at the centre over time) and `summary.json` with the energy budget.
+# The finest run also wrote `fields.pvd` (open it in ParaView or with `pyvista.read`),
+# `final.png`, `probes.csv` (velocity and stress at the centre over time) and `summary.json`
+# with the energy budget.

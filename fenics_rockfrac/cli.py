@@ -33,7 +33,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key, e.g. --set numerics.degree=3")
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    r.add_argument("--max-cells", type=int, default=None, metavar="N",
+                   help="refuse meshes estimated above N cells (default: what fits in half "
+                   "of the available memory)")
     sub.add_parser("scenes", help="list the built-in scenes")
+    pl = sub.add_parser("plot", help="probes.png (seismograms) and energy.png (the energy "
+                        "budget) of a run folder")
+    pl.add_argument("dir", help="a run's output folder (with probes.csv and energy.csv)")
     s = sub.add_parser("show", help="print a built-in scene as TOML")
     s.add_argument("scene", help="a built-in scene name")
     sub.add_parser("schema", help="print the JSON Schema of the scene format (for editors)")
@@ -166,72 +172,131 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from fenics_rockfrac.errors import InputError
     from fenics_rockfrac.material import MaterialError
-    from fenics_rockfrac.scene import builtin_names, builtin_text
 
     try:
-        if args.cmd == "scenes":
-            import tomllib
-
-            for name in builtin_names():
-                desc = tomllib.loads(builtin_text(name)).get("scene", {}).get("description", "")
-                print(f"{name:24s} {desc}")
-            return 0
-        if args.cmd == "show":
-            print(builtin_text(args.scene), end="")
-            return 0
-        if args.cmd == "schema":
-            import json
-
-            from fenics_rockfrac.scene.jsonschema import json_schema
-
-            print(json.dumps(json_schema(), indent=1))
-            return 0
-        if args.cmd == "strength":
-            return _strength(args)
-        if args.cmd == "weibull":
-            return _weibull(args)
-        if args.cmd == "ensemble":
-            from fenics_rockfrac.ensemble import run_ensemble
-
-            out = Path(args.out) if args.out else Path("out") / f"{Path(args.scene).stem}-ensemble"
-            t = run_ensemble(args.scene, args.seeds, out, args.jobs, args.set, args.sweep)
-            for val, row in t["values"].items():
-                n = row["nucleations"]
-                ang = row["crack_angle_median_abs"]
-                print(f"{t['sweep_key'] or 'runs'}={val}: {row['runs']} runs, nucleations "
-                      f"{n['mean']}, median |angle| {ang['mean']}")
-            print(f"wrote {out}/ensemble.json, ensemble.png")
-            for f in t["failures"]:
-                print(f"rockfrac: failed member: {f}", file=sys.stderr)
-            return 1 if t["failures"] else 0
-        if args.cmd == "bench":
-            from mpi4py import MPI
-
-            import fenics_rockfrac  # noqa: F401
-            from fenics_rockfrac.study import run_study
-
-            run_study(Path(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
-            if MPI.COMM_WORLD.rank == 0:
-                print(f"wrote {args.out}/study.json, study.png, study.md")
-            return 0
-        return _run(args)
+        return _dispatch(args)
     except (InputError, MaterialError, ValueError) as e:
         _say(f"rockfrac: error: {e}")
         return 2
     except FloatingPointError as e:
         _say(f"rockfrac: run stopped: {e}")
         return 3
+    except BrokenPipeError:  # stdout closed early (rockfrac scenes | head -1): quietly
+        _quiet_stdout()
+        return 141
     except OSError as e:
         _say(f"rockfrac: error: cannot write outputs: {e}")
         return 4
+    except KeyboardInterrupt as e:
+        sig = getattr(e, "signal_name", "Ctrl-C")
+        done = bool(_OUT) and (_OUT[0] / "summary.json").is_file()
+        where = f"; the outputs of what was computed are in {_OUT[0]}/" if done else ""
+        _say(f"rockfrac: interrupted ({sig}){where}")
+        return 143 if sig == "SIGTERM" else 130
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    """Run one command."""
+    from fenics_rockfrac.scene import builtin_names, builtin_text
+
+    if args.cmd == "scenes":
+        import tomllib
+
+        for name in builtin_names():
+            desc = tomllib.loads(builtin_text(name)).get("scene", {}).get("description", "")
+            print(f"{name:24s} {desc}")
+        return 0
+    if args.cmd == "show":
+        print(builtin_text(args.scene), end="")
+        return 0
+    if args.cmd == "schema":
+        import json
+
+        from fenics_rockfrac.scene.jsonschema import json_schema
+
+        print(json.dumps(json_schema(), indent=1))
+        return 0
+    if args.cmd == "strength":
+        return _strength(args)
+    if args.cmd == "plot":
+        from fenics_rockfrac.plots import plot_run
+
+        for f in plot_run(Path(args.dir)):
+            print(f"wrote {f}")
+        return 0
+    if args.cmd == "weibull":
+        return _weibull(args)
+    if args.cmd == "ensemble":
+        from fenics_rockfrac.ensemble import run_ensemble
+
+        out = Path(args.out) if args.out else Path("out") / f"{Path(args.scene).stem}-ensemble"
+        t = run_ensemble(args.scene, args.seeds, out, args.jobs, args.set, args.sweep)
+        for val, row in t["values"].items():
+            n = row["nucleations"]
+            ang = row["crack_angle_median_abs"]
+            print(f"{t['sweep_key'] or 'runs'}={val}: {row['runs']} runs, nucleations "
+                  f"{n['mean']}, median |angle| {ang['mean']}")
+        print(f"wrote {out}/ensemble.json, ensemble.png")
+        for f in t["failures"]:
+            print(f"rockfrac: failed member: {f}", file=sys.stderr)
+        return 1 if t["failures"] else 0
+    if args.cmd == "bench":
+        from mpi4py import MPI
+
+        import fenics_rockfrac  # noqa: F401
+        from fenics_rockfrac.study import run_study
+
+        run_study(Path(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"wrote {args.out}/study.json, study.png, study.md")
+        return 0
+    return _run(args)
+
+
+_OUT: list[Path] = []  # the folder of the run in progress (for the interrupt message)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the run ends with status ``interrupted``."""
+
+    signal_name = "SIGTERM"
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    """Stop the run like Ctrl-C; later SIGTERMs are ignored while the outputs are written."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    f = frame
+    while f is not None:  # already writing the outputs at the end: let it finish
+        if f.f_code.co_name == "_finish" and f.f_code.co_filename.endswith("pipeline.py"):
+            return
+        f = f.f_back
+    raise Terminated()
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null (no second EPIPE when Python flushes it at exit)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 def _run(args: argparse.Namespace) -> int:
     """``rockfrac run``."""
+    import signal
+
     from fenics_rockfrac.errors import SceneError
+    from fenics_rockfrac.run.budget import check_cell_budget
+    from fenics_rockfrac.run.outdir import refuse_package_folder
     from fenics_rockfrac.scene import load_scene
 
-    resume = None
+    if args.max_cells is not None and args.max_cells < 1:
+        raise SceneError(f"--max-cells {args.max_cells}: allowed an integer >= 1")
     if args.resume is not None:
         out = Path(args.resume)
         if args.set:
@@ -246,24 +311,60 @@ def _run(args: argparse.Namespace) -> int:
     else:
         scene = load_scene(args.scene, args.set)
         out = Path(args.out) if args.out else Path("out") / scene.name
+    refuse_package_folder(out)
+    check_cell_budget(scene, args.max_cells)
+    if args.resume is None:
         _guard_out(out, scene, args.overwrite)
     from mpi4py import MPI  # the package import above already ran the MPI bootstrap
 
+    comm = MPI.COMM_WORLD
+    lock = _lock(out, comm)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        _OUT.append(out)
+        return _run_locked(args, scene, out, comm)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if lock is not None:
+            lock.release()
+
+
+def _lock(out: Path, comm: Any) -> Any:
+    """Rank 0 takes the folder's lock; every rank raises the same refusal."""
+    from fenics_rockfrac.run.outdir import OutLock, OutputInUse
+
+    lock, msg = None, None
+    if comm.rank == 0:
+        lock = OutLock(out)
+        try:
+            lock.acquire()
+        except OutputInUse as e:
+            msg = str(e)
+    msg = comm.bcast(msg, root=0)
+    if msg is not None:
+        raise OutputInUse(msg)
+    return lock
+
+
+def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> int:
+    """The run itself, once the folder is ours."""
     from fenics_rockfrac.run import run_scene
 
-    comm = MPI.COMM_WORLD
+    resume = None
     if args.resume is not None:
         from fenics_rockfrac.run.checkpoint import load_checkpoint
 
         resume = load_checkpoint(out)
     elif comm.rank == 0:
         from fenics_rockfrac.io import atomic_write_text
+        from fenics_rockfrac.run.outdir import clear_outputs
         from fenics_rockfrac.scene import scene_to_toml
 
+        clear_outputs(out)  # nothing of an earlier run stays beside the new outputs
         atomic_write_text(out / "scene.toml", scene_to_toml(scene))
     comm.Barrier()
     summary = run_scene(scene, out, comm, progress=not args.no_progress,
-                        resume=resume).summary
+                        resume=resume, max_cells=args.max_cells).summary
     if comm.rank == 0:
         e = summary["energies"]
         msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "

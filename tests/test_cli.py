@@ -43,7 +43,7 @@ def test_run_writes_every_output(tmp_out):
     data = np.loadtxt(tmp_out / "probes.csv", delimiter=",", skiprows=1)
     assert data.shape == (s["steps"] + 1, 6)
     assert (tmp_out / "final.png").stat().st_size > 10_000
-    assert (tmp_out / "fields.bp").is_dir()
+    assert (tmp_out / "fields.pvd").is_file() and (tmp_out / "fields").is_dir()
     assert (tmp_out / "energy.csv").exists()
 
 

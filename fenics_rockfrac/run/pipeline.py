@@ -103,7 +103,7 @@ def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None) -> Any:
 
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None,
-              extensions: Extensions | None = None) -> RunResult:
+              extensions: Extensions | None = None, max_cells: int | None = None) -> RunResult:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
 
     Args:
@@ -113,10 +113,15 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         progress: Show a progress bar (rank 0).
         resume: A checkpoint (:func:`~fenics_rockfrac.run.checkpoint.load_checkpoint`).
         extensions: User terms of the form (:mod:`fenics_rockfrac.forms.user`).
+        max_cells: Refuse a mesh estimated above this many cells, before meshing (None: what
+            fits in half of the available memory, :mod:`fenics_rockfrac.run.budget`).
 
     Returns:
         The :class:`RunResult`.
     """
+    from fenics_rockfrac.run.budget import check_cell_budget
+
+    check_cell_budget(scene, max_cells)
     wall0 = time.perf_counter()
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:

@@ -1,9 +1,12 @@
 """The one writer of a run's outputs, whatever the method.
 
 Probes (seismograms) at every ``output.probe_every`` steps, the energy budget at every step,
-fields for ParaView at every ``output.every`` steps (and at the end), and at the end
-summary.json, probes.csv, energy.csv, interfaces.csv, final.png and the crack outputs. Every
-file is written atomically by rank 0, so a killed run never leaves a half-written table.
+fields for ParaView (fields.pvd, fields/*.vtu) at every ``output.every`` steps (and at the
+end), and at the end summary.json, probes.csv, energy.csv, interfaces.csv, final.png and the
+crack outputs. Every file is written atomically by rank 0, so a killed run never leaves a
+half-written table. At the end every output is tried even when one fails (a full disk): what
+fits is written, summary.json last (with ``output_errors`` naming what could not be
+written), and then the first error is raised (exit status 4).
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ class Recorder:
             self.probes.record(t)
         if self.outdir is not None and self.cfg.fields and not self._end_only:
             views = method.views()
-            self.writer = FieldWriter(self.outdir / "fields.bp", views.v, views.sigma)
+            self.writer = FieldWriter(self.outdir, views.v, views.sigma)
             self.writer.write(t)
 
     def after_step(self, method: Any, step: int, t: float, nsteps: int,
@@ -119,28 +122,53 @@ class Recorder:
         return {"error_energy_rel": self.error(t), "error_velocity_rel": self.error(t, "velocity")}
 
     def write(self, method: Any, summary: dict[str, Any], t: float, nsteps: int) -> None:
-        """Every output file (rank 0 writes; collective where the state is gathered)."""
+        """Every output file (rank 0 writes; collective where the state is gathered).
+
+        Each output is attempted even if an earlier one failed; summary.json is written last
+        and names the failures (``output_errors``); the first failure is then raised as
+        OSError on every rank.
+        """
         outdir = self.outdir
         if outdir is None:
             return
+        errors: list[tuple[str, OSError]] = []
         views = method.views()
-        if self.writer is None and self.cfg.fields and self._end_only:
-            self.writer = FieldWriter(outdir / "fields.bp", views.v, views.sigma)
-        if self.writer is not None:
-            if self.cfg.every == 0 or nsteps % self.cfg.every != 0 or self._end_only:
-                self.writer.write(t)
-            self.writer.close()
-            self.writer = None
-        header, data = self.probes.table()
-        write_csv(outdir / "probes.csv", header, data, self.comm)
-        write_csv(outdir / "energy.csv", EnergyHistory.header, self.hist.array(), self.comm)
-        table = self.interface_table(method)
-        if table is not None:
-            write_csv(outdir / "interfaces.csv", table[0], table[1], self.comm)
-        if self.cfg.png:
-            plot_state(outdir / "final.png", views.v, views.sigma,
-                       f"{self.scene.name} ({method.name})  t = {t:.4g} s")
-        write_json(outdir / "summary.json", _strict(summary), self.comm)
+        writer = self.writer
+
+        def fields() -> None:
+            w = writer
+            if w is None and self.cfg.fields and self._end_only:
+                w = FieldWriter(outdir, views.v, views.sigma)
+            if w is not None and w.last_t != t:  # the end state, unless just written
+                w.write(t)
+
+        def tables() -> None:
+            header, data = self.probes.table()
+            write_csv(outdir / "probes.csv", header, data, self.comm)
+            write_csv(outdir / "energy.csv", EnergyHistory.header, self.hist.array(), self.comm)
+
+        def interfaces() -> None:
+            table = self.interface_table(method)
+            if table is not None:
+                write_csv(outdir / "interfaces.csv", table[0], table[1], self.comm)
+
+        def png() -> None:
+            if self.cfg.png:
+                plot_state(outdir / "final.png", views.v, views.sigma,
+                           f"{self.scene.name} ({method.name})  t = {t:.4g} s",
+                           segments=_segments(method))
+
+        _attempt("fields", fields, errors, self.comm)
+        self.writer = None
+        for name, fn in (("probes.csv, energy.csv", tables), ("interfaces.csv", interfaces),
+                         ("final.png", png)):
+            _attempt(name, fn, errors, self.comm)
+        if errors:
+            summary["output_errors"] = [f"{name}: {e}" for name, e in errors]
+        _attempt("summary.json", lambda: write_json(outdir / "summary.json", _strict(summary),
+                                                    self.comm), errors, self.comm)
+        if errors:
+            raise errors[0][1]
 
     def interface_table(self, method: Any) -> tuple[list[str], np.ndarray] | None:
         """interfaces.csv: the method's own table, or the DG interface history."""
@@ -152,6 +180,28 @@ class Recorder:
             return None
         times = self.hist.array()[1: len(itf.history) + 1, :1]
         return ["t", *itf.history_header()], np.column_stack([times, np.array(itf.history)])
+
+
+def _attempt(name: str, fn: Any, errors: list[tuple[str, OSError]], comm: MPI.Comm) -> None:
+    """Run one output writer; an OSError on any rank is recorded on every rank, not raised."""
+    err: OSError | None = None
+    try:
+        fn()
+    except OSError as e:
+        err = e
+    bad = comm.allgather(None if err is None else (err.errno, str(err)))
+    first = next((b for b in bad if b is not None), None)
+    if first is not None:
+        errors.append((name, err if err is not None else OSError(first[0], first[1])))
+
+
+def _segments(method: Any) -> np.ndarray | None:
+    """The straight pieces (x0, y0, x1, y1) of the domain's interfaces and cracks."""
+    geo = method.domain.interfaces
+    if geo is None:
+        return None
+    pieces = [seg for ps in geo.pieces for seg in ps]
+    return np.array(pieces, dtype=float).reshape(-1, 4) if pieces else None
 
 
 def _strict(obj: Any) -> Any:
