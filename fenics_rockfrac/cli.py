@@ -174,7 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     from fenics_rockfrac.material import MaterialError
 
     try:
-        return _dispatch(args)
+        code = _dispatch(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
     except (InputError, MaterialError, ValueError) as e:
         _say(f"rockfrac: error: {e}")
         return 2

@@ -46,6 +46,25 @@ def plane_wave_state(scene: Any, x: Any, t: Any, mat: Any) -> tuple[Any, Any]:
                       lam=mat.lam, mu=mat.mu)
 
 
+def compiled_or_numpy(kernel: str, degree: int, rank: int = 0) -> str:
+    """``kernel``, or ``"numpy"`` with a one-line warning (rank 0) where "c" cannot compile."""
+    if kernel != "c":
+        return kernel
+    from fenics_rockfrac.kernels._cbulk import KernelBuildError, load_module
+
+    try:
+        load_module(degree)
+    except KernelBuildError as e:
+        import warnings
+
+        if rank == 0:
+            warnings.warn(f"{e}; using numerics.kernel = 'numpy' (the same results, slower; "
+                          "'ufl' also needs no compiler); install a C compiler or set CC for "
+                          "the compiled kernels", RuntimeWarning, stacklevel=3)
+        return "numpy"
+    return kernel
+
+
 class DGSpace:
     """The mixed DG space of a domain and its block-diagonal, energy-weighted mass.
 
@@ -56,7 +75,8 @@ class DGSpace:
     """
 
     def __init__(self, domain: Domain, degree: int, kernel: str = "c") -> None:
-        self.domain, self.degree, self.kernel = domain, degree, kernel
+        self.domain, self.degree = domain, degree
+        self.kernel = compiled_or_numpy(kernel, degree, domain.comm.rank)
         self.comm = domain.comm
         Ve = basix.ufl.element("DG", "triangle", degree, shape=(2,))
         Se = basix.ufl.element("DG", "triangle", degree, shape=(2, 2), symmetry=True)

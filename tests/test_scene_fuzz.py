@@ -76,3 +76,58 @@ def test_random_top_level_tables_fail_cleanly(tree):
         validate(tree)
     except SceneError as e:
         assert "\n" not in str(e)
+
+
+# --- --set paths and probe names (issue 15) ----------------------------------------------
+from fenics_rockfrac.scene.toml import apply_set, parse_set  # noqa: E402
+
+FIELD_NAMES = sorted({f.name for cls in SECTIONS.values() for f in dataclasses.fields(cls)}
+                     | set(SECTIONS) | {"regions", "time", "pressure_time", "bogus"})
+KEY_PARTS = st.one_of(st.sampled_from(FIELD_NAMES), st.sampled_from(["0", "1", "2", "7", "99"]),
+                      st.text(max_size=4))
+RAW_VALUES = st.one_of(
+    st.sampled_from(["1", "-1", "0", "2.5", "1e400", "nan", "inf", "true", "[1, 2]", "[]",
+                     "[[0.1, 0.2], [0.3, 0.4]]", "{kind = 'ramp', t_ramp = 1e-6}", "{}",
+                     "'structured'", "\"dg-slab\"", "'a,b'", "'=x'", "\"a\\nb\"", "[1, 'a']",
+                     "{a = {b = 1}}", "", "=", "[", "'", "1 2"]),
+    st.text(max_size=10))
+
+
+def _one_line_scene_error(fn):
+    try:
+        fn()
+    except SceneError as e:
+        msg = str(e)
+        assert msg and "\n" not in msg and "Traceback" not in msg, msg
+        return False
+    return True
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(base=st.sampled_from(range(len(BASES))), data=st.data())
+def test_random_set_paths_validate_or_fail_in_one_line(base, data):
+    tree = copy.deepcopy(BASES[base])
+    items = []
+    for _ in range(data.draw(st.integers(1, 3))):
+        key = ".".join(data.draw(st.lists(KEY_PARTS, min_size=1, max_size=5)))
+        items.append(f"{key}={data.draw(RAW_VALUES)}")
+
+    def go():
+        for path, value in parse_set(items):
+            apply_set(tree, path, value)
+        validate(tree)
+
+    _one_line_scene_error(go)
+
+
+@settings(max_examples=200, deadline=None)
+@given(names=st.lists(st.text(max_size=6), min_size=1, max_size=4))
+def test_probe_names_are_unique_identifiers_or_refused(names):
+    tree = copy.deepcopy(BASES[0])
+    tree["probes"] = [{"name": n, "x": [0.01 * (i + 1), 0.01]} for i, n in enumerate(names)]
+    if _one_line_scene_error(lambda: validate(tree)):
+        sc = validate(tree)
+        got = [p.name for p in sc.probes]
+        assert len(set(got)) == len(got)
+        for n in got:  # safe as CSV column names and file names
+            assert n[0].isalpha() and n.isprintable() and not set(n) & set(",/\\\n\r=\"' ")

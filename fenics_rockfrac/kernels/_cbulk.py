@@ -1,18 +1,42 @@
-"""Compile (once per source version, cached) and call the C bulk kernel through cffi."""
+"""Compile (once per source version, cached) and call the C bulk kernel through cffi.
+
+The compiled kernels live in the kernel cache, :func:`cache_dir`: ``$ROCKFRAC_CACHE``, else
+``$XDG_CACHE_HOME/fenics_rockfrac``, else ``~/.cache/fenics_rockfrac``. It is created with
+mode 0700, and used only while it (and each library in it) is owned by the user and not
+writable by group or others: a library found there is loaded, so nobody else may be able to
+put one there. Only the exact file built for the source hash is loaded
+(``<name>_<hash><EXT_SUFFIX>``), never a file that merely matches a pattern. Deleting the
+folder is safe: the kernels are rebuilt on first use. Without a working C compiler
+(``$CC``) the build raises :class:`KernelBuildError`; the DG methods then fall back to
+``numerics.kernel = "numpy"`` with a warning.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import importlib.util
 import os
+import stat
 import sys
+import sysconfig
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["CBulk", "load_module"]
+from fenics_rockfrac.errors import SetupError
+
+__all__ = ["CBulk", "KernelBuildError", "KernelCacheError", "cache_dir", "compile_cached",
+           "load_module"]
+
+
+class KernelBuildError(SetupError):
+    """The C kernels cannot be compiled (no working C compiler)."""
+
+
+class KernelCacheError(SetupError):
+    """The kernel cache is not safe to load code from (another owner, writable by others)."""
 
 _SRC = Path(__file__).with_name("_bulk.c")
 _CDEF = """
@@ -28,6 +52,7 @@ void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, con
                  const double *rho_detJ, const double *W, double *energies);
 """
 _modules: dict[int, Any] = {}
+_failed: dict[str, KernelBuildError] = {}  # builds that failed in this process (not retried)
 
 
 _FLAGS = ["-O3", "-march=native", "-fno-fast-math", "-std=c99"]
@@ -44,32 +69,77 @@ def _cpu_id() -> str:
         return platform.processor() + " ".join(_FLAGS)
 
 
-def _cache_dir() -> Path:
+def cache_dir() -> Path:
+    """The kernel cache: $ROCKFRAC_CACHE, $XDG_CACHE_HOME/fenics_rockfrac or ~/.cache/..."""
     root = os.environ.get("ROCKFRAC_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "fenics_rockfrac")
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "fenics_rockfrac")
     return Path(root)
+
+
+def _check_owned(path: Path, what: str) -> None:
+    """Refuse a path that another user owns or that group or others may write."""
+    st = path.stat()
+    if st.st_uid != os.getuid():
+        raise KernelCacheError(f"{what} {path} is owned by uid {st.st_uid}, not by you (uid "
+                               f"{os.getuid()}); code is loaded from there, so set "
+                               "ROCKFRAC_CACHE to a folder of your own")
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise KernelCacheError(f"{what} {path} is writable by group or others (mode "
+                               f"{stat.S_IMODE(st.st_mode):o}); code is loaded from there: "
+                               f"chmod go-w {path} or set ROCKFRAC_CACHE")
+
+
+def _safe_cache() -> Path:
+    """The kernel cache, created 0700, checked to be the user's own."""
+    cache = cache_dir()
+    if not cache.is_dir():
+        cache.mkdir(mode=0o700, parents=True, exist_ok=True)
+    _check_owned(cache.resolve(), "kernel cache")
+    return cache
+
+
+def _build(name: str, cdef: str, src: str, flags: list[str], cache: Path, target: Path) -> None:
+    """Compile in a temporary folder of the cache and rename the library to ``target``."""
+    import cffi
+
+    ffi = cffi.FFI()
+    ffi.cdef(cdef)
+    ffi.set_source(name, src, extra_compile_args=flags)
+    with tempfile.TemporaryDirectory(dir=cache) as tmp:
+        try:
+            so = Path(ffi.compile(tmpdir=tmp, verbose=False))
+        except Exception as e:  # cffi/setuptools raise several kinds; all mean "no build"
+            cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+            why = " ".join(str(e).split())[:200] or type(e).__name__
+            raise KernelBuildError(f"cannot compile the C kernels (compiler {cc!r}: {why})"
+                                   ) from None
+        os.chmod(so, 0o700)
+        os.replace(so, target)
 
 
 def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
     """The cffi module ``name`` (its source hash in the name), built once into the cache.
 
-    The build happens in a temporary folder and the library is renamed into place, so
-    concurrent first uses (test workers, ranks) never load a half-written file.
-    """
-    import cffi
+    Only ``cache_dir() / (name + EXT_SUFFIX)`` is loaded: the exact file built for this
+    source. The build happens in a temporary folder and the library is renamed into place,
+    so concurrent first uses (test workers, ranks) never load a half-written file.
 
-    cache = _cache_dir()
-    cache.mkdir(parents=True, exist_ok=True)
-    found = sorted(cache.glob(f"{name}*.so"))
-    if not found:
-        ffi = cffi.FFI()
-        ffi.cdef(cdef)
-        ffi.set_source(name, src, extra_compile_args=flags)
-        with tempfile.TemporaryDirectory(dir=cache) as tmp:
-            so = Path(ffi.compile(tmpdir=tmp, verbose=False))
-            os.replace(so, cache / so.name)
-        found = sorted(cache.glob(f"{name}*.so"))
-    spec = importlib.util.spec_from_file_location(name, found[0])
+    Raises:
+        KernelBuildError: no working C compiler.
+        KernelCacheError: the cache or the library is not the user's own.
+    """
+    cache = _safe_cache()
+    target = cache / f"{name}{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
+    if not target.is_file():
+        if name in _failed:
+            raise _failed[name]
+        try:
+            _build(name, cdef, src, flags, cache, target)
+        except KernelBuildError as e:
+            _failed[name] = e
+            raise
+    _check_owned(target, "kernel library")
+    spec = importlib.util.spec_from_file_location(name, target)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
