@@ -37,6 +37,7 @@ class Capabilities:
         crack_pressure: a crack-face ``pressure`` on interfaces.
         user_terms: terms added to the semi-discrete form from Python
             (:mod:`fenics_rockfrac.forms.user`).
+        far_stress: an absorbing boundary's ``far_stress`` (the in-situ state outside).
         boundaries: the boundary kinds it implements.
         degrees: the polynomial degrees it implements.
         cfl_max: the largest ``numerics.cfl`` (None: no bound), whether it is allowed, and the
@@ -50,6 +51,7 @@ class Capabilities:
     mpi: bool
     crack_pressure: bool
     user_terms: bool
+    far_stress: bool = True
     boundaries: frozenset[str] = ALL_BOUNDARIES
     degrees: tuple[int, ...] = (1, 2, 3, 4)
     cfl_max: tuple[float, bool, str] | None = None  # (bound, inclusive, meaning)
@@ -82,12 +84,13 @@ METHODS: dict[str, MethodEntry] = {
     "cg-newmark": MethodEntry(
         "fenics_rockfrac.methods.cg_newmark:CGNewmark",
         Capabilities(sources=True, interfaces=False, nucleation=False, checkpoints=False,
-                     mpi=True, crack_pressure=False, user_terms=False, degrees=(1, 2)),
+                     mpi=True, crack_pressure=False, user_terms=False, far_stress=False,
+                     degrees=(1, 2)),
         "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)"),
     "asdg": MethodEntry(
         "fenics_rockfrac.methods.asdg:ASDG",
         Capabilities(sources=False, interfaces=True, nucleation=False, checkpoints=False,
-                     mpi=False, crack_pressure=False, user_terms=False,
+                     mpi=False, crack_pressure=False, user_terms=False, far_stress=False,
                      cfl_max=(1.0, False, "numerics.cfl = {cfl:g}: for method 'asdg' it is the "
                               "fraction of the causal front slope; use 0 < cfl < 1")),
         "asynchronous spacetime DG by tent pitching (serial)"),
@@ -126,7 +129,9 @@ def refuse_unsupported(sc: Any, ranks: int | None = None) -> None:
              "crack-face pressure (interface pressure)"),
             ("checkpoints", bool(sc.output.checkpoint_every or sc.output.checkpoint_seconds),
              "checkpoints (output.checkpoint_every / checkpoint_seconds)"),
-            ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks")]
+            ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks"),
+            ("far_stress", any(any(b.far_stress) for b in sc.boundary if b.kind == "absorbing"),
+             "an absorbing boundary's far_stress (the in-situ state outside)")]
     for what, asked, label in asks:
         if asked and not getattr(cap, what):
             raise SceneError(f"{head} does not support {label}; methods that do: "

@@ -156,8 +156,9 @@ class DGSpace:
         x = ufl.SpatialCoordinate(self.msh)
         if ini.kind == "plane-wave":
             return self.project(*plane_wave_state(self.domain.scene, x, 0.0, self.domain.mat))
-        if ini.kind == "rest":
-            return self.new_vector().array.copy()
+        if ini.kind == "rest" or not any(any(r.v) or any(r.sigma)
+                                         for r in (ini, *ini.regions)):
+            return self.new_vector().array.copy()  # (a zero form cannot be assembled)
 
         def state(r: Any) -> tuple[Any, Any]:
             sxx, syy, sxy = r.sigma

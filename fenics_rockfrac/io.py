@@ -29,6 +29,16 @@ __all__ = ["FieldWriter", "atomic_write_bytes", "atomic_write_text", "plot_state
            "read_fields", "write_csv", "write_json"]
 
 
+def _file_mode() -> int:
+    """The mode a plain open() would give a new file (0666 less the umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_MODE = _file_mode()
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write bytes to path through a temporary file in the same folder and a rename.
 
@@ -39,6 +49,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
+        os.fchmod(fd, _MODE)  # mkstemp's 0600 would hide the outputs from the user's group
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -324,6 +335,7 @@ def _save_png(fig: Any, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp.png")
     try:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        os.chmod(tmp, _MODE)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

@@ -18,8 +18,12 @@ E_{n+1} - E_n = dt/4 (v_n + v_{n+1}).(F_n + F_{n+1} + R_n + R_{n+1})
 - dt/4 (v_n + v_{n+1}).C(v_n + v_{n+1}), so the load work (F, and R on velocity parts), the
 radiated energy (the dashpot, and R on exact parts) are integrated with these weights and the
 scheme's own energy change (``power``) is their sum for average acceleration (no
-dissipation: the balance residual is round-off); for generalised-alpha the dissipation is what
-is left (the algorithmic loss).
+dissipation: the balance residual is round-off). Generalised-alpha has no such identity in E;
+its step's work is what its own forces at the alpha-levels do over the step's displacement,
+du.(F_f + R_f) (and -du.C v_f for the dashpot), and the dissipation is what is left (the
+algorithmic loss, >= 0 with exact boundaries). Its first step from rest gains up to
+2 gamma (1 - af)/(1 - am) - 1 of the work by itself (its velocity overshoot): the health check
+is told (``energy_slack``).
 """
 
 from __future__ import annotations
@@ -83,6 +87,11 @@ class CGNewmark(Method):
         self.am, self.af, self.beta, self.gamma = newmark_parameters(
             num.time_scheme, num.rho_inf)
         self.lumped = num.mass == "lumped"
+        # generalised-alpha's first step from rest puts 2 gamma (1 - af) / (1 - am) times the
+        # load's work into the energy (its velocity overshoot): the health check allows twice
+        # the excess (0 for average acceleration; 0.037 at rho_inf = 0.8, 1 at rho_inf = 0)
+        ratio = 2 * self.gamma * (1 - self.af) / (1 - self.am)
+        self.energy_slack = 2 * max(0.0, ratio - 1.0)
         self.h_min, self.c_max = domain.h_min, domain.c_max
         self.num_cells = domain.num_cells
         self._sources: list[tuple[Any, Any]] = []
@@ -306,26 +315,70 @@ class CGNewmark(Method):
         self._newmark(t)
         new = self._budget_terms(t + dt)
         old = self._budget_state
-        vsum = old["v"] + new["v"]
-        local = [vsum @ (old["F"] + new["F"] + old["Rw"] + new["Rw"]),
-                 vsum @ (old["Rr"] + new["Rr"]), 0.0]
-        if self.C is not None:  # the dashpot: -dt/4 (v0 + v1).C(v0 + v1)
-            self._tmp2.array[:] = vsum
-            self.C.mult(self._tmp2, self._tmp)
-            local[2] = -float(vsum @ self._tmp.array)
-        w, r, c = self.comm.allreduce(np.array(local, dtype=float), op=MPI.SUM)
-        self.integrals["work"] += 0.25 * dt * w
-        self.integrals["radiated"] += 0.25 * dt * (r + c)
+        if self.af == 0.0 and self.am == 0.0:
+            local = self._average_budget(old, new)
+        else:
+            local = self._alpha_budget(old, new)
+        w, r = self.comm.allreduce(local, op=MPI.SUM)
+        self.integrals["work"] += w
+        self.integrals["radiated"] += r
         if self.af == 0.0 and self.am == 0.0:  # average acceleration: dE = work + radiated
             self.integrals["power"] = self.integrals["work"] + self.integrals["radiated"]
         self._budget_state = new
         self.count_step()
 
+    def _average_budget(self, old: dict[str, np.ndarray],
+                        new: dict[str, np.ndarray]) -> np.ndarray:
+        """(work, radiated) of an average-acceleration step: its exact energy identity."""
+        assert self.dt is not None
+        vsum = old["v"] + new["v"]
+        work = vsum @ (old["F"] + new["F"] + old["Rw"] + new["Rw"])
+        rad = vsum @ (old["Rr"] + new["Rr"])
+        if self.C is not None:  # the dashpot: -dt/4 (v0 + v1).C(v0 + v1)
+            rad -= float(vsum @ self._mult(self.C, vsum))
+        return 0.25 * self.dt * np.array([work, rad], dtype=float)
+
+    def _alpha_budget(self, old: dict[str, np.ndarray],
+                      new: dict[str, np.ndarray]) -> np.ndarray:
+        """(work, radiated) of a generalised-alpha step: the scheme's forces times du.
+
+        The step solves M a_m + C v_f + K u_f = F_f + R at the alpha-levels
+        (x_m = (1 - am) x1 + am x0, x_f = (1 - af) x1 + af x0; R: the reactions at the
+        Dirichlet dofs), so du.F_f + du.R is the work the scheme's loads do over the step and
+        -du.C v_f what its dashpot takes; the dissipation left, du.(M a_m + K u_f) - dE, is
+        the scheme's own (>= 0 with exact boundaries).
+        """
+        am, af = self.am, self.af
+
+        def lvl(key: str, alpha: float) -> np.ndarray:
+            return (1 - alpha) * new[key] + alpha * old[key]
+
+        du = new["u"] - old["u"]
+        Ff = lvl("F", af)
+        Cv = self._mult(self.C, lvl("v", af)) if self.C is not None else 0.0 * du
+        work, rad = float(du @ Ff), -float(du @ Cv)
+        if self._reaction_dofs:
+            r = self._mult(self.M, lvl("a", am)) + self._mult(self.K, lvl("u", af)) + Cv - Ff
+            for energy, dofs in self._reaction_dofs.items():
+                part = float(du[dofs] @ r[dofs])
+                if energy == "work":
+                    work += part
+                else:
+                    rad += part
+        return np.array([work, rad], dtype=float)
+
+    def _mult(self, A: PETSc.Mat, x: np.ndarray) -> np.ndarray:
+        """A x for owned entries x (a copy of the owned entries of the product)."""
+        self._tmp2.array[:] = x
+        A.mult(self._tmp2, self._tmp)
+        return self._tmp.array.copy()
+
     def _budget_terms(self, t: float) -> dict[str, np.ndarray]:
         """Owned v, F, and the reactions at velocity (Rw) and exact (Rr) dofs at time t."""
         n = self._tmp.getLocalSize()
         F = self._loads(t)
-        out = {"v": self.v.x.petsc_vec.array[:n].copy(), "F": F.array[:n].copy()}
+        out = {"v": self.v.x.petsc_vec.array[:n].copy(), "F": F.array[:n].copy(),
+               "u": self.u.x.petsc_vec.array[:n].copy(), "a": self.a.x.petsc_vec.array[:n].copy()}
         r = self._r
         if self._reaction_dofs:  # R = M a + C v + K u - F at the Dirichlet dofs
             self.M.mult(self.a.x.petsc_vec, r)

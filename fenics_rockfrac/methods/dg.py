@@ -154,9 +154,15 @@ class DGSystem:
         for part in self.domain.active_parts():
             kind = BOUNDARY_KINDS[part.kind]
             dsi = self.ds(part.tag, metadata=hi_q) if part.kind == "exact" else self.ds(part.tag)
-            flux = kind.riemann(s, c.v, mat.Z1, mat.Z2, n, self._boundary_data(part, c.x, n))
-            {"work": work, "radiated": radiated}.get(kind.energy, []).append(
-                ufl.dot(flux.s, flux.v_plus) * dsi)
+            data = self._boundary_data(part, c.x, n)
+            flux = kind.riemann(s, c.v, mat.Z1, mat.Z2, n, data)
+            if part.kind == "absorbing" and data is not None:  # against a far stress
+                # the static far traction is a load (its work), the rest leaves as waves
+                work.append(ufl.dot(data[0], flux.v_plus) * dsi)
+                radiated.append(ufl.dot(flux.s - data[0], flux.v_plus) * dsi)
+            else:
+                {"work": work, "radiated": radiated}.get(kind.energy, []).append(
+                    ufl.dot(flux.s, flux.v_plus) * dsi)
             terms[f"boundary:{part.name}"] = F.boundary_term(c.v, c.sigma, c.w, c.tau, flux, n,
                                                              dsi)
 

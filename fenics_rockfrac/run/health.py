@@ -3,7 +3,8 @@
 A non-finite energy, or energy above the initial energy plus the work supplied (allowing 0.1 %
 of initial energy + |work| + |radiated| for the time scheme's own balance residual, orders of
 magnitude below that in a healthy run; an unstable run grows exponentially past it within a
-few steps), raises FloatingPointError naming the step, the time and the cell with the largest
+few steps; a method whose scheme gains a known fraction of the work by itself declares it as
+``energy_slack``), raises FloatingPointError naming the step, the time and the cell with the largest
 state value; the last checkpoint is kept.
 """
 
@@ -24,7 +25,8 @@ def check_health(method: Any, energy: float, energy0: float, step: int, t: float
     supplied = energy0 + work + radiated
     scale = energy0 + abs(work) + abs(radiated)
     bad = not math.isfinite(energy)
-    if not bad and energy <= supplied + 1e-3 * scale + 1e-300:
+    slack = 1e-3 + float(getattr(method, "energy_slack", 0.0))
+    if not bad and energy <= supplied + slack * scale + 1e-300:
         return
     what = ("non-finite state" if bad else
             f"energy {energy:.6g} above initial energy + work {supplied:.6g}")

@@ -228,6 +228,9 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
                                  f"{lo} <= a < b <= {lo + L} along side {b.side}")
             if g.mesh == "structured":
                 _on_grid_lines(key, b.side, iv, lo, L, g.h)
+        if any(b.far_stress) and b.kind != "absorbing":
+            raise SceneError(f"{key}.far_stress = {list(b.far_stress)!r}: only an 'absorbing' "
+                             f"part takes a far stress (this one is {b.kind!r})")
         if b.kind == "exact" and sc.initial.kind != "plane-wave":
             raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
                              f" (got {sc.initial.kind!r})")

@@ -1,0 +1,260 @@
+"""Outputs a user can open: fields that pyvista reads back with the computed values, a final
+figure that stays readable on long thin domains, every output that fits on a full disk, and
+CG-Newmark's energy budget, interruption and fields (issue 15.4, 12, 17, 19)."""
+
+import errno
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import deep_update, plane_wave_scene, rockfrac
+
+from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.scene import load_scene, validate
+
+
+def _eval_at_nodes(f, grid):
+    """f at every VTK cell's nodes, evaluated in that cell (serial: VTK cell k = cell k)."""
+    conn = grid.cells_dict
+    (ctype, cells), = conn.items()
+    pts = np.asarray(grid.points)
+    out = np.zeros((pts.shape[0], f.function_space.value_size))
+    for k, nodes in enumerate(cells):
+        out[nodes] = f.eval(pts[nodes], np.full(len(nodes), k, dtype=np.int32))
+    return out
+
+
+@pytest.mark.parametrize("method, degree", [("dg-rk", 2), ("cg-newmark", 2), ("dg-rk", 1)])
+def test_fields_reopen_with_pyvista_with_the_computed_values(tmp_path, method, degree):
+    from fenics_rockfrac.io import read_fields
+
+    sc = validate(plane_wave_scene(geometry={"h": 0.25}, scene={"t_end": 0.1},
+                                   numerics={"method": method, "degree": degree},
+                                   output={"fields": True, "every": 4}))
+    res = run_scene(sc, tmp_path, progress=False)
+    fields = read_fields(tmp_path)
+    times = [t for t, _ in fields]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(0.1)
+    assert len(times) == res["steps"] // 4 + 1 + (res["steps"] % 4 != 0)
+    grid = fields[-1][1]
+    assert grid.n_cells == res["cells"]
+    views = res.method.views()
+    v = _eval_at_nodes(views.v, grid)
+    np.testing.assert_allclose(grid.point_data["velocity"][:, :2], v, rtol=1e-12, atol=1e-14)
+    assert np.all(grid.point_data["velocity"][:, 2] == 0.0)
+    s = _eval_at_nodes(views.sigma, grid)  # (xx, xy, yx, yy) or symmetric (xx, xy, yy)
+    sxx, sxy, syy = (s[:, 0], s[:, 1], s[:, 3]) if s.shape[1] == 4 else s.T
+    scale = np.max(np.abs(s))
+    for name, ref in (("sxx", sxx), ("syy", syy), ("sxy", sxy)):
+        np.testing.assert_allclose(grid.point_data[name], ref, atol=1e-12 * scale)
+    import pyvista
+
+    whole = pyvista.read(tmp_path / "fields.pvd")  # ParaView's way: the collection itself
+    assert whole.n_blocks >= 1
+
+
+# --- 19: the final figure on long thin domains -----------------------------------------------
+@pytest.mark.parametrize("W, H", [(1.0, 0.1), (0.1, 1.0), (1.0, 1.0)])
+def test_final_png_keeps_a_usable_aspect(tmp_path, W, H):
+    from PIL import Image
+
+    from fenics_rockfrac.io import _save_png, state_figure
+
+    rng = np.random.default_rng(1)
+    tri = rng.random((300, 3, 2)) * [W, H]
+    pts = tri.reshape(-1, 2)
+    speed = rng.random(pts.shape[0])
+    mean = rng.standard_normal(pts.shape[0])
+    mean[:3] = 1e6  # outliers: clipped, and the colourbar says so
+    fig = state_figure(pts, speed, mean, "t", segments=np.array([[0.0, 0.0, W, H]]))
+    panels = [ax for ax in fig.axes if ax.get_xlabel() == "x (m)"]
+    bars = [c for ax in panels for c in ax.child_axes]  # the colourbars, inset in the panels
+    assert len(panels) == 2 and len(bars) == 2
+    labels = [ax.get_ylabel() or ax.get_xlabel() for ax in bars]
+    assert any("clipped to the 1-99 %" in lab for lab in labels)
+    assert all(len(ax.lines) == 1 for ax in panels)  # the segment is drawn on both
+    fig.canvas.draw()
+    for ax, cb in zip(panels, bars, strict=True):
+        pa, pc = ax.get_window_extent(), cb.get_window_extent()
+        if W > H:  # stacked panels, horizontal colourbars as wide as the panel
+            assert pc.width == pytest.approx(pa.width, rel=0.1)
+        else:  # side by side, vertical colourbars as tall as the panel
+            assert pc.height == pytest.approx(pa.height, rel=0.1)
+        assert min(pa.width, pa.height) > 50  # pixels: never a sliver
+    out = tmp_path / "final.png"
+    _save_png(fig, out)
+    w, h = Image.open(out).size
+    assert 0.25 < w / h < 4.0 and max(w, h) <= 1500
+
+
+# --- 12: a full disk ends with exit 4, keeping what fits ----------------------------------
+def test_full_disk_while_writing_fields_keeps_every_other_output(tmp_path, monkeypatch,
+                                                                 capsys):
+    import fenics_rockfrac.io as io_mod
+    from fenics_rockfrac.cli import main
+
+    real = io_mod.vtu_text
+    calls = []
+
+    def vtu_text(*a, **k):
+        calls.append(1)
+        if len(calls) >= 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*a, **k)
+
+    monkeypatch.setattr(io_mod, "vtu_text", vtu_text)
+    out = tmp_path / "o"
+    code = main(["run", "plane-wave", "--out", str(out), "--set", "geometry.h=0.25",
+                 "--set", "scene.t_end=2e-5", "--set", "output.every=2", "--no-progress"])
+    assert code == 4
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rockfrac: error: cannot write outputs: ")
+    assert "No space left on device" in err[0]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"].startswith("failed: ") and "No space left" in s["status"]
+    assert any(e.startswith("fields: ") for e in s["output_errors"])
+    for name in ("probes.csv", "energy.csv", "final.png", "fields/fields_000001.vtu"):
+        assert (out / name).is_file(), name
+    assert "fields_000001.vtu" in (out / "fields.pvd").read_text()  # the collection is valid
+    assert not [p for p in out.rglob(".*") if p.name != ".rockfrac.lock"]  # no temp files
+    assert not (out / ".rockfrac.lock").exists()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a small tmpfs needs root")
+def test_full_real_disk_exits_4_in_one_line(tmp_path):
+    small = tmp_path / "small"
+    small.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(small)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        r = rockfrac("run", "plane-wave", "--out", str(small / "o"), "--set", "geometry.h=0.1",
+                     "--set", "scene.t_end=4e-5", "--set", "output.every=1", "--no-progress")
+        assert r.returncode == 4, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "cannot write outputs" in lines[0] and "No space" in lines[0]
+        left = [p.name for p in (small / "o").rglob("*") if p.name.startswith(".")]
+        assert left == [], left  # no temporary file, and the lock is gone
+        if (small / "o" / "summary.json").exists():  # what was written is complete
+            json.loads((small / "o" / "summary.json").read_text())
+    finally:
+        subprocess.run(["umount", str(small)], check=False)
+
+
+# --- 4: CG-Newmark's budget, interruption and fields ----------------------------------------
+def _cg(scheme, **upd):
+    return validate(plane_wave_scene(geometry={"h": 0.1}, **deep_update({"numerics": {
+        "method": "cg-newmark", "degree": 2, "time_scheme": scheme, "cfl": 0.5}}, upd)))
+
+
+def test_cg_newmark_budget_closes_with_exact_boundaries():
+    res = run_scene(_cg("newmark"), None, progress=False)
+    e = res["energies"]
+    assert e["radiated"] != 0.0  # the plane wave crosses the exact boundaries
+    assert abs(e["balance_residual"]) < 1e-12 * e["initial"]
+    assert abs(e["dissipated"]) < 1e-12 * e["initial"]
+    h = res.history  # t, kinetic, strain, work, radiated, dissipated at every step
+    resid = h[:, 1] + h[:, 2] - h[0, 1] - h[0, 2] - h[:, 3] - h[:, 4] + h[:, 5]
+    assert np.max(np.abs(resid)) < 1e-12 * e["initial"]
+    res = run_scene(_cg("generalized-alpha", numerics={"rho_inf": 0.5}), None, progress=False)
+    d = res.history[:, 5]
+    assert np.all(d >= -1e-12 * res["energies"]["initial"]) and d[-1] > 0
+
+
+LOADED = {"scene": {"t_end": 0.6},
+          "geometry": {"h": 0.1},
+          "material": {"E": 1.0, "nu": 0.3, "rho": 1.0},
+          "boundary": [{"side": "top", "interval": [0.3, 0.6], "kind": "pressure",
+                        "pressure": 0.1, "time": {"kind": "ramp", "t_ramp": 0.1}},
+                       {"side": "bottom", "kind": "absorbing"},
+                       {"side": "left", "kind": "velocity", "value": [0.01, 0.0],
+                        "time": {"kind": "ricker", "f0": 4.0, "t0": 0.25}}],
+          "source": [{"kind": "explosive", "x": [0.5, 0.5], "radius": 0.08, "moment": 0.01,
+                      "time": {"kind": "ricker", "f0": 4.0, "t0": 0.25}}],
+          "numerics": {"method": "cg-newmark", "degree": 2},
+          "output": {"fields": False, "png": False}}
+
+
+@pytest.mark.parametrize("rho_inf", [0.0, 0.8])
+def test_cg_newmark_with_loads_books_them_and_generalized_alpha_runs(rho_inf):
+    """Loads, a dashpot, a velocity part and a source: average acceleration closes the budget
+    to round-off; generalised-alpha (whose first step from rest overshoots the load's work by
+    its own scheme, 1.6 % at rho_inf = 0.8, 44 % at 0) is no longer stopped at step 1 by the
+    health check, and its dissipation (no identity in E: the scheme's forces times du, minus
+    dE) stays a small part of the work."""
+    res = run_scene(validate(LOADED), None, progress=False)
+    e = res["energies"]
+    assert e["work"] > 0 and e["radiated"] < 0
+    assert abs(e["balance_residual"]) < 1e-12 * e["work"]
+    sc = deep_update(LOADED, {"numerics": {"time_scheme": "generalized-alpha",
+                                           "rho_inf": rho_inf}})
+    res = run_scene(validate(sc), None, progress=False)
+    e = res["energies"]
+    assert res["status"] == "completed" and e["dissipated"] > -0.01 * e["work"]
+
+
+def test_cg_newmark_interrupted_writes_every_output(tmp_path, monkeypatch):
+    from fenics_rockfrac.methods.cg_newmark import CGNewmark
+
+    real = CGNewmark.step
+    done = []
+
+    def step(self, t, dt):
+        if len(done) == 3:
+            raise KeyboardInterrupt
+        done.append(t)
+        real(self, t, dt)
+
+    monkeypatch.setattr(CGNewmark, "step", step)
+    sc = _cg("newmark", output={"fields": True, "png": True})
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(sc, tmp_path, progress=False)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["steps"] == 3
+    assert np.loadtxt(tmp_path / "energy.csv", delimiter=",", skiprows=1).shape[0] == 4
+    for name in ("probes.csv", "final.png", "fields.pvd"):
+        assert (tmp_path / name).is_file(), name
+
+
+# --- 5: uniform states, and the far stress of an absorbing boundary ------------------------
+@pytest.mark.parametrize("method", ["dg-rk", "cg-newmark", "dg-slab"])
+def test_uniform_state_at_rest_runs(method):
+    sc = validate({"scene": {"t_end": 1e-5}, "geometry": {"h": 0.5},
+                   "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0},
+                   "initial": {"kind": "uniform", "v": [0.0, 0.0], "sigma": [0.0, 0.0, 0.0]},
+                   "numerics": {"method": method, "degree": 1},
+                   "output": {"fields": False, "png": False}})
+    res = run_scene(sc, None, progress=False)
+    assert res["status"] == "completed" and res["energies"]["total"] == 0.0
+
+
+def test_far_stress_is_a_load_not_radiation():
+    """The wellbore under in-situ stress: the outer boundary absorbs against (s_far, v = 0).
+    Before the wave arrives only DG's exponentially small precursor reaches the outer
+    boundary; s_far . v there is the work of the static far traction (booked as work), the
+    rest, -Z |v*|^2, is radiated: never positive. Booked whole as radiated, the precursor
+    showed up as +-0.3 J of 'radiation' before any wave arrived."""
+    sc = load_scene("wellbore-blast", ["nucleation.enabled=false", "output.fields=false",
+                                       "output.png=false", "scene.t_end=4.5e-5"])
+    # the outer radius of the full scene (5.75e-5 s): the front arrives there at about 44 us
+    sc = validate(deep_update(sc.to_dict(), {"geometry": {"outer_radius": 0.15 + 0.171 +
+                                                          0.04}}))
+    res = run_scene(sc, None, progress=False)
+    rad = res.history[:, 4]
+    assert np.all(np.diff(rad) <= 1e-300)  # an absorbing boundary only takes energy out
+    e = res["energies"]
+    assert -1e-9 * e["work"] < e["radiated"] <= 0.0
+
+
+@pytest.mark.parametrize("method", ["cg-newmark", "asdg"])
+def test_far_stress_of_methods_without_it_is_refused(method):
+    from fenics_rockfrac.scene import SceneError
+
+    with pytest.raises(SceneError, match=f"'{method}' does not support an absorbing "
+                                         "boundary's far_stress"):
+        load_scene("wellbore-blast", ["nucleation.enabled=false", "initial.kind=rest",
+                                      f"numerics.method={method}"])
+    with pytest.raises(SceneError, match=r"boundary\[0\].far_stress = .* only an 'absorbing'"):
+        load_scene("wellbore-blast", ["boundary.0.far_stress=[1.0, 1.0, 0.0]"])
