@@ -156,8 +156,8 @@ class DGSpace:
         x = ufl.SpatialCoordinate(self.msh)
         if ini.kind == "plane-wave":
             return self.project(*plane_wave_state(self.domain.scene, x, 0.0, self.domain.mat))
-        if ini.kind == "rest" or not any(any(r.v) or any(r.sigma)
-                                         for r in (ini, *ini.regions)):
+        values = [ini.v, ini.sigma] + [c for r in ini.regions for c in (r.v, r.sigma)]
+        if ini.kind == "rest" or not any(any(c) for c in values):
             return self.new_vector().array.copy()  # (a zero form cannot be assembled)
 
         def state(r: Any) -> tuple[Any, Any]:
