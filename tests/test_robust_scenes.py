@@ -128,3 +128,11 @@ def test_probe_names_are_unique_identifiers(name, why):
     with pytest.raises(SceneError, match=why) as e:
         validate(sc)
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("scene, x", [("bar-impact", [0.3, 0.01]), ("wellbore-blast", [0.1, 0.0])])
+def test_probe_outside_the_domain_is_refused_before_meshing(scene, x):
+    sc = load_scene(scene).to_dict()
+    sc["probes"][0]["x"] = x
+    with pytest.raises(SceneError, match=r"probes\[0\].x = .*: must lie in the domain"):
+        validate(sc)

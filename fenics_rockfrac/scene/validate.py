@@ -130,7 +130,7 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_interfaces(sc, box)
     _check_nucleation(sc)
     _check_initial(sc)
-    _check_probes(sc)
+    _check_probes(sc, box)
     from fenics_rockfrac.capabilities import refuse_unsupported
 
     refuse_unsupported(sc)
@@ -239,18 +239,12 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
 def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
     """Sources inside the domain, with a radius the adaptive source quadrature can reach."""
     g = sc.geometry
-    x0, y0, W, H = box
+    _, _, W, H = box
     for i, s in enumerate(sc.source):
         key = f"source[{i}]"
         _check_time(f"{key}.time", s.time)
-        px, py = s.x
-        if g.kind == "wellbore":
-            r = math.hypot(px - g.origin[0], py - g.origin[1])
-            inside = r >= g.radius and (not g.outer_radius or r <= g.outer_radius)
-            where, scale = "outside the bore and inside geometry.outer_radius", g.radius
-        else:
-            inside = x0 <= px <= x0 + W and y0 <= py <= y0 + H
-            where, scale = f"in [{x0}, {x0 + W}] x [{y0}, {y0 + H}]", max(W, H)
+        inside, where = _inside(sc, box, s.x)
+        scale = g.radius if g.kind == "wellbore" else max(W, H)
         if not inside:
             raise SceneError(f"{key}.x = {list(s.x)!r}: must lie in the domain ({where})")
         if s.radius < 1e-9 * scale:
@@ -340,9 +334,24 @@ def _check_initial(sc: Scene) -> None:
         _check_box(key, r.box)
 
 
-def _check_probes(sc: Scene) -> None:
+def _inside(sc: Scene, box: tuple[float, float, float, float], x: Any) -> tuple[bool, str]:
+    """Whether a point lies in the domain (edges included), and the domain in words."""
+    g = sc.geometry
+    x0, y0, W, H = box
+    if g.kind == "wellbore":
+        r = math.hypot(x[0] - g.origin[0], x[1] - g.origin[1])
+        ok = r >= g.radius and (not g.outer_radius or r <= g.outer_radius)
+        return ok, "outside the bore and inside geometry.outer_radius"
+    ok = x0 <= x[0] <= x0 + W and y0 <= x[1] <= y0 + H
+    return ok, f"in [{x0}, {x0 + W}] x [{y0}, {y0 + H}]"
+
+
+def _check_probes(sc: Scene, box: tuple[float, float, float, float]) -> None:
     seen: set[str] = set()
     for i, p in enumerate(sc.probes):
+        ok, where = _inside(sc, box, p.x)
+        if not ok:
+            raise SceneError(f"probes[{i}].x = {list(p.x)!r}: must lie in the domain ({where})")
         if p.name in seen:
             raise SceneError(f"probes[{i}].name = {p.name!r}: a probe of that name exists "
                              "already; names are unique")
