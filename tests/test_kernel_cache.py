@@ -44,29 +44,35 @@ def test_cache_is_created_private(cache):
 
 
 @pytest.mark.parametrize("mode", [0o777, 0o770, 0o722])
-def test_cache_writable_by_others_is_refused(cache, mode):
+def test_own_cache_writable_by_others_is_closed(cache, mode):
     cache.mkdir()
     os.chmod(cache, mode)
-    with pytest.raises(KernelCacheError, match=r"is writable by group or others .* chmod go-w"):
-        compile_cached("_rockfrac_test_answer_1111", CDEF, SRC, [])
-    assert list(cache.iterdir()) == []  # nothing built, nothing loaded
+    assert compile_cached("_rockfrac_test_answer_1111", CDEF, SRC, []).lib.answer() == 42
+    assert stat.S_IMODE(cache.stat().st_mode) == 0o700
 
 
-def test_library_writable_by_others_is_refused(cache):
+def test_own_library_writable_by_others_is_rebuilt(cache):
     name = "_rockfrac_test_answer_2222"
+    lib = cache / f"{name}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    cache.mkdir(mode=0o700)
+    lib.write_bytes(b"changed by someone else")
+    os.chmod(lib, 0o666)
+    assert compile_cached(name, CDEF, SRC, []).lib.answer() == 42
+    assert not stat.S_IMODE(lib.stat().st_mode) & 0o022
+
+
+@pytest.mark.skipif(os.getuid() != 0, reason="changing a file's owner needs root")
+def test_cache_or_library_of_another_owner_is_refused(cache):
+    name = "_rockfrac_test_answer_3333"
     compile_cached(name, CDEF, SRC, [])
     lib = cache / f"{name}{sysconfig.get_config_var('EXT_SUFFIX')}"
-    os.chmod(lib, 0o666)
-    with pytest.raises(KernelCacheError, match="kernel library .* is writable by group"):
+    os.chown(lib, 65534, 65534)  # planted by another user under the exact name
+    with pytest.raises(KernelCacheError, match="kernel library .* is owned by uid 65534"):
         compile_cached(name, CDEF, SRC, [])
-
-
-@pytest.mark.skipif(os.getuid() != 0, reason="changing a folder's owner needs root")
-def test_cache_of_another_owner_is_refused(cache):
-    cache.mkdir(mode=0o700)
     os.chown(cache, 65534, 65534)
-    with pytest.raises(KernelCacheError, match="is owned by uid 65534, not by you"):
-        compile_cached("_rockfrac_test_answer_3333", CDEF, SRC, [])
+    with pytest.raises(KernelCacheError, match="kernel cache .* is owned by uid 65534, not by "
+                                               "you"):
+        compile_cached("_rockfrac_test_answer_5555", CDEF, SRC, [])
 
 
 def test_missing_compiler_is_one_line(cache, monkeypatch):

@@ -1,10 +1,11 @@
 """Compile (once per source version, cached) and call the C bulk kernel through cffi.
 
 The compiled kernels live in the kernel cache, :func:`cache_dir`: ``$ROCKFRAC_CACHE``, else
-``$XDG_CACHE_HOME/fenics_rockfrac``, else ``~/.cache/fenics_rockfrac``. It is created with
-mode 0700, and used only while it (and each library in it) is owned by the user and not
-writable by group or others: a library found there is loaded, so nobody else may be able to
-put one there. Only the exact file built for the source hash is loaded
+``$XDG_CACHE_HOME/fenics_rockfrac``, else ``~/.cache/fenics_rockfrac``. A library found there
+is loaded, so nobody else may be able to put one there: the cache is created with mode 0700,
+refused if another user owns it (or the library), closed to 0700 if it is the user's but
+group- or world-writable, and a library of the user's that others could have changed is
+rebuilt. Only the exact file built for the source hash is loaded
 (``<name>_<hash><EXT_SUFFIX>``), never a file that merely matches a pattern. Deleting the
 folder is safe: the kernels are rebuilt on first use. Without a working C compiler
 (``$CC``) the build raises :class:`KernelBuildError`; the DG methods then fall back to
@@ -76,25 +77,24 @@ def cache_dir() -> Path:
     return Path(root)
 
 
-def _check_owned(path: Path, what: str) -> None:
-    """Refuse a path that another user owns or that group or others may write."""
+def _check_owned(path: Path, what: str) -> bool:
+    """Refuse a path another user owns; False if group or others may write it (ours)."""
     st = path.stat()
     if st.st_uid != os.getuid():
         raise KernelCacheError(f"{what} {path} is owned by uid {st.st_uid}, not by you (uid "
                                f"{os.getuid()}); code is loaded from there, so set "
                                "ROCKFRAC_CACHE to a folder of your own")
-    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-        raise KernelCacheError(f"{what} {path} is writable by group or others (mode "
-                               f"{stat.S_IMODE(st.st_mode):o}); code is loaded from there: "
-                               f"chmod go-w {path} or set ROCKFRAC_CACHE")
+    return not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
 def _safe_cache() -> Path:
-    """The kernel cache, created 0700, checked to be the user's own."""
+    """The kernel cache, created 0700, the user's own (made 0700 if others could write it)."""
     cache = cache_dir()
     if not cache.is_dir():
         cache.mkdir(mode=0o700, parents=True, exist_ok=True)
-    _check_owned(cache.resolve(), "kernel cache")
+    real = cache.resolve()
+    if not _check_owned(real, "kernel cache"):
+        os.chmod(real, 0o700)  # ours: close it; libraries others planted are not ours (below)
     return cache
 
 
@@ -130,6 +130,8 @@ def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
     """
     cache = _safe_cache()
     target = cache / f"{name}{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
+    if target.is_file() and not _check_owned(target, "kernel library"):
+        target.unlink()  # ours, but others could have changed it: build it again
     if not target.is_file():
         if name in _failed:
             raise _failed[name]
@@ -138,7 +140,6 @@ def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
         except KernelBuildError as e:
             _failed[name] = e
             raise
-    _check_owned(target, "kernel library")
     spec = importlib.util.spec_from_file_location(name, target)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)

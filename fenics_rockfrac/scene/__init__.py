@@ -60,7 +60,8 @@ Keys (units SI):
   limit, m/s; 0 = Rayleigh speed), angle_from (vertical | horizontal | radial: the reference
   of the reported crack angles) and center (of the radial reference)
 - ``[[probes]]`` name (an identifier, unique), x = [x, y]
-- ``[output]`` fields (VTX for ParaView), every (steps between field outputs, 0 = end only),
+- ``[output]`` fields (fields.pvd + fields/*.vtu for ParaView or pyvista), every (steps between
+  field outputs, 0 = end only),
   png, probe_every (steps), checkpoint_every (steps) and checkpoint_seconds (wall time): a
   checkpoint.npz to continue with ``rockfrac run --resume DIR`` (methods with checkpoints)
 """
