@@ -126,12 +126,11 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_geometry(sc, box)
     _check_material(sc)
     _check_boundaries(sc, box)
-    for i, s in enumerate(sc.source):
-        _check_time(f"source[{i}].time", s.time)
+    _check_sources(sc, box)
     _check_interfaces(sc, box)
     _check_nucleation(sc)
     _check_initial(sc)
-    _check_probes(sc)
+    _check_probes(sc, box)
     from fenics_rockfrac.capabilities import refuse_unsupported
 
     refuse_unsupported(sc)
@@ -227,9 +226,43 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
             if not lo <= iv[0] < iv[1] <= lo + L:
                 raise SceneError(f"{key}.interval = {list(iv)!r}: expected [a, b] with "
                                  f"{lo} <= a < b <= {lo + L} along side {b.side}")
+            if g.mesh == "structured":
+                _on_grid_lines(key, b.side, iv, lo, L, g.h)
+        if any(b.far_stress) and b.kind != "absorbing":
+            raise SceneError(f"{key}.far_stress = {list(b.far_stress)!r}: only an 'absorbing' "
+                             f"part takes a far stress (this one is {b.kind!r})")
         if b.kind == "exact" and sc.initial.kind != "plane-wave":
             raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
                              f" (got {sc.initial.kind!r})")
+
+
+def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
+    """Sources inside the domain, with a radius the adaptive source quadrature can reach."""
+    g = sc.geometry
+    _, _, W, H = box
+    for i, s in enumerate(sc.source):
+        key = f"source[{i}]"
+        _check_time(f"{key}.time", s.time)
+        inside, where = _inside(sc, box, s.x)
+        scale = g.radius if g.kind == "wellbore" else max(W, H)
+        if not inside:
+            raise SceneError(f"{key}.x = {list(s.x)!r}: must lie in the domain ({where})")
+        if s.radius < 1e-9 * scale:
+            raise SceneError(f"{key}.radius = {s.radius:g}: allowed >= 1e-9 of the domain "
+                             f"size ({1e-9 * scale:g} m)")
+
+
+def _on_grid_lines(key: str, side: str, iv: tuple[float, float], lo: float, L: float,
+                   h: float) -> None:
+    """A patch of a structured mesh must end on grid lines (facets are whole or not at all)."""
+    n = max(1, math.ceil(L / h - 1e-9))  # the divisions of meshes/rectangle.py
+    for c in iv:
+        k = (c - lo) / L * n
+        if abs(k - round(k)) > 1e-9:
+            raise SceneError(f"{key}.interval = {list(iv)!r}: the end {c:g} is not on a grid "
+                             f"line of the structured mesh (spacing {L / n:g} m along side "
+                             f"{side}); put both ends on grid lines or use geometry.mesh = "
+                             "'unstructured'")
 
 
 def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
@@ -265,8 +298,25 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
                                                                             strict=False)]
         if not inside or min(lengths) <= 0:
             raise SceneError(f"{what}: pieces of positive length inside the domain, please")
+        if sc.geometry.kind == "rectangle":
+            side = _along_side(pts, box)
+            if side:
+                raise SceneError(f"{what}: a piece along the domain boundary (side {side}) is "
+                                 "not an interior interface; use a [[boundary]] part there")
         _check_model(key, itf.model, itf.k, itf.beta)
         _check_time(key + ".time", itf.time)
+
+
+def _along_side(pts: list[Any], box: tuple[float, float, float, float]) -> str:
+    """The side of the box a piece of the polyline lies along ('' if none)."""
+    x0, y0, W, H = box
+    eps = 1e-12 * max(W, H)
+    lines = (("left", 0, x0), ("right", 0, x0 + W), ("bottom", 1, y0), ("top", 1, y0 + H))
+    for a, b in zip(pts, pts[1:], strict=False):
+        for name, k, c in lines:
+            if abs(a[k] - c) <= eps and abs(b[k] - c) <= eps:
+                return name
+    return ""
 
 
 def _check_nucleation(sc: Scene) -> None:
@@ -284,9 +334,24 @@ def _check_initial(sc: Scene) -> None:
         _check_box(key, r.box)
 
 
-def _check_probes(sc: Scene) -> None:
+def _inside(sc: Scene, box: tuple[float, float, float, float], x: Any) -> tuple[bool, str]:
+    """Whether a point lies in the domain (edges included), and the domain in words."""
+    g = sc.geometry
+    x0, y0, W, H = box
+    if g.kind == "wellbore":
+        r = math.hypot(x[0] - g.origin[0], x[1] - g.origin[1])
+        ok = r >= g.radius and (not g.outer_radius or r <= g.outer_radius)
+        return ok, "outside the bore and inside geometry.outer_radius"
+    ok = x0 <= x[0] <= x0 + W and y0 <= x[1] <= y0 + H
+    return ok, f"in [{x0}, {x0 + W}] x [{y0}, {y0 + H}]"
+
+
+def _check_probes(sc: Scene, box: tuple[float, float, float, float]) -> None:
     seen: set[str] = set()
     for i, p in enumerate(sc.probes):
+        ok, where = _inside(sc, box, p.x)
+        if not ok:
+            raise SceneError(f"probes[{i}].x = {list(p.x)!r}: must lie in the domain ({where})")
         if p.name in seen:
             raise SceneError(f"probes[{i}].name = {p.name!r}: a probe of that name exists "
                              "already; names are unique")
