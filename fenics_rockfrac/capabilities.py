@@ -37,6 +37,7 @@ class Capabilities:
         crack_pressure: a crack-face ``pressure`` on interfaces.
         user_terms: terms added to the semi-discrete form from Python
             (:mod:`fenics_rockfrac.forms.user`).
+        lts: ``numerics.lts``: clustered local time stepping.
         boundaries: the boundary kinds it implements.
         degrees: the polynomial degrees it implements.
         cfl_max: the largest ``numerics.cfl`` (None: no bound), whether it is allowed, and the
@@ -50,6 +51,7 @@ class Capabilities:
     mpi: bool
     crack_pressure: bool
     user_terms: bool
+    lts: bool = False
     boundaries: frozenset[str] = ALL_BOUNDARIES
     degrees: tuple[int, ...] = (1, 2, 3, 4)
     cfl_max: tuple[float, bool, str] | None = None  # (bound, inclusive, meaning)
@@ -69,7 +71,7 @@ METHODS: dict[str, MethodEntry] = {
     "dg-rk": MethodEntry(
         "fenics_rockfrac.methods.dg_rk:DGRK",
         Capabilities(sources=True, interfaces=True, nucleation=True, checkpoints=True, mpi=True,
-                     crack_pressure=True, user_terms=True,
+                     crack_pressure=True, user_terms=True, lts=True,
                      cfl_max=(1.0, True, "numerics.cfl = {cfl:g} exceeds the explicit stability "
                               "limit (cfl <= 1 is the fraction of it); use an implicit method "
                               "(numerics.method = 'dg-slab' or 'cg-newmark') for larger steps")),
@@ -126,7 +128,8 @@ def refuse_unsupported(sc: Any, ranks: int | None = None) -> None:
              "crack-face pressure (interface pressure)"),
             ("checkpoints", bool(sc.output.checkpoint_every or sc.output.checkpoint_seconds),
              "checkpoints (output.checkpoint_every / checkpoint_seconds)"),
-            ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks")]
+            ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks"),
+            ("lts", sc.numerics.lts, "local time stepping (numerics.lts)")]
     for what, asked, label in asks:
         if asked and not getattr(cap, what):
             raise SceneError(f"{head} does not support {label}; methods that do: "

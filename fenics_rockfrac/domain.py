@@ -365,4 +365,5 @@ def build_mesh(sc: Scene, comm: MPI.Comm) -> dmesh.Mesh:
     segments = [seg for itf in sc.interface for seg in pieces_of(itf)]
     return rectangle_mesh(comm, g.origin, g.width, g.height, g.h, kind=g.mesh,
                           diagonal=g.diagonal, splits_x=g.splits_x, splits_y=g.splits_y,
-                          breakpoints=bps, segments=segments)
+                          breakpoints=bps, segments=segments, grading=g.grading,
+                          grading_point=g.grading_point)

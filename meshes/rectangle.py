@@ -62,7 +62,11 @@ def gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
 def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h: float,
                     splits_x: Sequence[float], splits_y: Sequence[float],
                     breakpoints: Sequence[tuple[float, float]],
-                    segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
+                    segments: Sequence[Sequence[float]] = (), grading: float = 1.0,
+                    grading_point: Sequence[float] | None = None) -> dmesh.Mesh:
+    h_min = h / grading
+    gx, gy = grading_point if grading_point is not None else (x0 + W / 2, y0 + H / 2)
+
     def build(model: Any) -> None:
         occ = model.occ
         rect = occ.addRectangle(x0, y0, 0.0, W, H)
@@ -80,15 +84,24 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
             tools.append((1, occ.addLine(a, b)))
         if tools:
             occ.fragment([(2, rect)], tools)
+        if grading > 1:  # size h_min at the point, growing linearly to h over 0.3 max(W, H)
+            f = model.mesh.field.add("MathEval")
+            r = f"Sqrt((x - {gx!r})^2 + (y - {gy!r})^2)"
+            model.mesh.field.setString(f, "F", f"{h_min!r} + {h - h_min!r} * Min(1, {r} / "
+                                       f"{0.3 * max(W, H)!r})")
+            model.mesh.field.setAsBackgroundMesh(f)
 
-    return gmsh_mesh(comm, "rectangle", build, {"MeshSizeMax": h, "MeshSizeMin": 0.5 * h})
+    sizes = {"MeshSizeMax": h, "MeshSizeMin": 0.5 * h} if grading <= 1 else {
+        "MeshSizeMax": h, "MeshSizeMin": h_min}
+    return gmsh_mesh(comm, "rectangle", build, sizes)
 
 
 def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height: float,
                    h: float, kind: str = "unstructured", diagonal: str = "right",
                    splits_x: Sequence[float] = (), splits_y: Sequence[float] = (),
                    breakpoints: Sequence[tuple[float, float]] = (),
-                   segments: Sequence[Sequence[float]] = ()) -> dmesh.Mesh:
+                   segments: Sequence[Sequence[float]] = (), grading: float = 1.0,
+                   grading_point: Sequence[float] | None = None) -> dmesh.Mesh:
     """Mesh the rectangle [x0, x0+width] x [y0, y0+height] with triangles of size about h.
 
     Args:
@@ -106,6 +119,10 @@ def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height
         segments: Straight segments [x0, y0, x1, y1] (interfaces) that must be unions of
             element edges (unstructured: embedded by gmsh; structured: must lie on grid lines,
             which the caller checks).
+        grading: Unstructured: ratio of the largest cell size h to the smallest, h / grading
+            at ``grading_point`` (default: the centre), the size growing linearly with the
+            distance from it up to h at 0.3 max(width, height) (1: uniform).
+        grading_point: Where the cells are smallest.
 
     Returns:
         The distributed mesh, ghosted by shared facets (interior-facet integrals need it).
@@ -128,4 +145,4 @@ def rectangle_mesh(comm: MPI.Comm, origin: Sequence[float], width: float, height
             comm, [np.array([x0, y0]), np.array([x0 + width, y0 + height])], [nx, ny],
             dmesh.CellType.triangle, diagonal=diag, ghost_mode=dmesh.GhostMode.shared_facet)
     return _gmsh_rectangle(comm, x0, y0, width, height, h, splits_x, splits_y, breakpoints,
-                           segments)
+                           segments, grading, grading_point)

@@ -94,3 +94,51 @@ def test_rhs_with_an_interface_identical_for_every_kernel_choice():
         outs[kernel] = out.array.copy()
     ref = outs["ufl"]
     assert np.max(np.abs(outs["c"] - ref)) < 1e-11 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("p", [1, 2, 3])
+def test_subset_kernels_equal_numpy_and_sum_to_the_whole(p):
+    """Cells split into three clusters: C == NumPy on every subset (whole facet terms and the
+    flux-register parts), the clusters' whole terms add up to the global operator, and the
+    inverse mass on a cell list is the global one on those cells."""
+    from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
+
+    pb = _problem(p, "c")
+    rho, lam, mu = pb.domain.cell_material
+    y = np.random.default_rng(p).normal(size=pb.space.q.x.array.size)
+    ops = {be: BulkOperator(pb.space.W, np.sqrt(rho * (lam + 2 * mu)), np.sqrt(rho * mu), be)
+           for be in ("numpy", "c")}
+    whole = np.zeros_like(y)
+    ops["c"].apply(y, whole)
+    geo = ops["c"].geo
+    level = np.random.default_rng(0).integers(0, 3, geo.nc)
+    l0, l1 = level[geo.fc[:, 0]], level[geo.fc[:, 1]]
+    got = {}
+    for be, op in ops.items():
+        b, reg = np.zeros_like(y), np.zeros_like(y)
+        for k in range(3):
+            cells = np.flatnonzero(level[: geo.nc_owned] == k).astype(np.int64)
+            sel = np.flatnonzero((l0 == k) | (l1 == k)).astype(np.int64)
+            a, c = l0[sel], l1[sel]
+            m = (np.where(a == k, FULL0, 0) | np.where(c == k, FULL1, 0)
+                 | np.where((a == k) & (c != k), FLUX1, 0)
+                 | np.where((c == k) & (a != k), FLUX0 | FLUX_NEG * (k % 2), 0))
+            op.apply_subset(y, b, cells, sel, m.astype(np.int32), reg, 0.3 + k, add=k != 1)
+        got[be] = (b, reg)
+    scale = np.abs(whole).max()
+    assert np.abs(got["c"][0] - whole).max() < 1e-13 * scale
+    assert np.abs(got["numpy"][0] - whole).max() < 1e-13 * scale
+    assert np.abs(got["c"][1]).max() > 0.1 * scale
+    assert np.abs(got["c"][1] - got["numpy"][1]).max() < 1e-13 * scale
+    full = pb.space.new_vector()
+    cells = np.flatnonzero(level[: geo.nc_owned] == 1).astype(np.int64)
+    d = ops["c"].dofs[cells]
+    for backend in ("c", "numpy"):
+        mb = ReferenceMass(ops["c"].ref, ops["c"].dofs, geo.nc_owned, geo.detJ, rho, lam, mu,
+                           pb.domain.comm, backend)
+        mb.solve(y, full)
+        out = np.zeros_like(y)
+        mb.solve_cells(y, out, cells)
+        assert np.abs(out[d] - full.array[d]).max() < 1e-13 * np.abs(full.array).max()
+        out[d] = 0.0
+        assert not out.any()

@@ -78,13 +78,19 @@ static inline void put_cell(double *b, const int64_t *dofs, int64_t c, double r[
         }
 }
 
-/* Dt[r][j][i] = D_r[i][j] = int phi_i d(phi_j)/dX_r */
-void bulk_volume(int nc_owned, int nb_, const double *y, double *b, const int64_t *dofs,
-                 const double *Dt, const double *detJ, const double *Jinv)
+/* The j-th cell of a subset: cells[j], or j when cells == NULL (the first n cells). Local time
+ * stepping runs every kernel on one cluster's cells and facets through these lists. */
+#define CELL(cells, j) ((cells) ? (cells)[j] : (int64_t)(j))
+
+/* Dt[r][j][i] = D_r[i][j] = int phi_i d(phi_j)/dX_r. add = 0 writes b (no zeroing pass). */
+void bulk_volume(int nc, const int64_t *cells, int nb_, const double *y, double *b,
+                 const int64_t *dofs, const double *Dt, const double *detJ, const double *Jinv,
+                 int add)
 {
     double u[5][NB], d[2][5][NB], r[5][NB];
-    for (int c = 0; c < nc_owned; ++c)
+    for (int j0 = 0; j0 < nc; ++j0)
     {
+        const int64_t c = CELL(cells, j0);
         load_cell(y, dofs, c, u);
         memset(d, 0, sizeof(d));
         for (int rr = 0; rr < 2; ++rr)
@@ -119,7 +125,7 @@ void bulk_volume(int nc_owned, int nb_, const double *y, double *b, const int64_
             r[3][i] = vx_y + vy_x;
             r[4][i] = vy_y;
         }
-        put_cell(b, dofs, c, r, 1);
+        put_cell(b, dofs, c, r, add);
     }
 }
 
@@ -164,16 +170,38 @@ static inline void add_facet(double *b, const int64_t *dofs, int64_t c, const in
     }
 }
 
-void bulk_facets(int nf, int nc_owned, int nb_, int nq_, const double *y, double *b,
-                 const int64_t *dofs, const double *Tf, const int64_t *fnodes, const double *qw,
-                 const int64_t *fc, const int64_t *flf, const int64_t *fo, const double *normal,
+/* Facet modes (local time stepping): bit s (s = 0, 1) adds side s's whole facet term to b; bit
+ * 2 + s adds only its numerical-flux part (the Riemann traction and velocity, without the
+ * side's own trace) times wf to bf, negated when bit 4 is set: the flux register. sel == NULL:
+ * all nf facets; mode == NULL: every facet whole on both sides (the global operator). */
+enum { FULL0 = 1, FULL1 = 2, FLUX0 = 4, FLUX1 = 8, FLUX_NEG = 16 };
+
+/* g (5 x NQ) -> r (5 x NF): the facet-node residual of one side */
+static inline void facet_residual(const double *T, double g[5][NQ], double r[5][NF])
+{
+    memset(r, 0, sizeof(double) * 5 * NF);
+    for (int q = 0; q < NQ; ++q)
+        for (int k = 0; k < 5; ++k)
+        {
+            const double gk = g[k][q];
+            for (int m = 0; m < NF; ++m)
+                r[k][m] += T[q * NF + m] * gk;
+        }
+}
+
+void bulk_facets(int nf, const int64_t *sel, const int32_t *mode, double wf, int nc_owned,
+                 int nb_, int nq_, const double *y, double *b, double *bf, const int64_t *dofs,
+                 const double *Tf, const int64_t *fnodes, const double *qw, const int64_t *fc,
+                 const int64_t *flf, const int64_t *fo, const double *normal,
                  const double *length, const double *zk)
 {
     double u[5][NF], r[5][NF];
     double tr[2][4][NQ]; /* per side: vx, vy, tx, ty at the points */
     double g[5][NQ];
-    for (int f = 0; f < nf; ++f)
+    for (int i0 = 0; i0 < nf; ++i0)
     {
+        const int64_t f = CELL(sel, i0);
+        const int m_f = mode ? mode[i0] : (FULL0 | FULL1);
         const double nx = normal[2 * f], ny = normal[2 * f + 1];
         const double *Ts[2];
         const int64_t *fns[2];
@@ -226,41 +254,54 @@ void bulk_facets(int nf, int nc_owned, int nb_, int nq_, const double *y, double
                 continue;
             const double sg = side == 0 ? 1.0 : -1.0;
             const double mx = sg * nx, my = sg * ny;
-            for (int q = 0; q < NQ; ++q)
+            if (m_f & (FULL0 << side))
             {
-                const double w = qw[q] * length[f];
-                const double dt0 = sg * (Fs[0][q] - tr[side][2][q]) * w;
-                const double dt1 = sg * (Fs[1][q] - tr[side][3][q]) * w;
-                const double dv0 = (Fv[0][q] - tr[side][0][q]) * w;
-                const double dv1 = (Fv[1][q] - tr[side][1][q]) * w;
-                g[0][q] = dt0;
-                g[1][q] = dt1;
-                g[2][q] = mx * dv0;
-                g[3][q] = my * dv0 + mx * dv1;
-                g[4][q] = my * dv1;
-            }
-            const double *T = Ts[side];
-            memset(r, 0, sizeof(r));
-            for (int q = 0; q < NQ; ++q)
-                for (int k = 0; k < 5; ++k)
+                for (int q = 0; q < NQ; ++q)
                 {
-                    const double gk = g[k][q];
-                    for (int m = 0; m < NF; ++m)
-                        r[k][m] += T[q * NF + m] * gk;
+                    const double w = qw[q] * length[f];
+                    const double dt0 = sg * (Fs[0][q] - tr[side][2][q]) * w;
+                    const double dt1 = sg * (Fs[1][q] - tr[side][3][q]) * w;
+                    const double dv0 = (Fv[0][q] - tr[side][0][q]) * w;
+                    const double dv1 = (Fv[1][q] - tr[side][1][q]) * w;
+                    g[0][q] = dt0;
+                    g[1][q] = dt1;
+                    g[2][q] = mx * dv0;
+                    g[3][q] = my * dv0 + mx * dv1;
+                    g[4][q] = my * dv1;
                 }
-            add_facet(b, dofs, c, fns[side], r);
+                facet_residual(Ts[side], g, r);
+                add_facet(b, dofs, c, fns[side], r);
+            }
+            if (m_f & (FLUX0 << side))
+            {
+                const double s = (m_f & FLUX_NEG) ? -wf : wf;
+                for (int q = 0; q < NQ; ++q)
+                {
+                    const double w = qw[q] * length[f] * s;
+                    const double dv0 = Fv[0][q] * w, dv1 = Fv[1][q] * w;
+                    g[0][q] = sg * Fs[0][q] * w;
+                    g[1][q] = sg * Fs[1][q] * w;
+                    g[2][q] = mx * dv0;
+                    g[3][q] = my * dv0 + mx * dv1;
+                    g[4][q] = my * dv1;
+                }
+                facet_residual(Ts[side], g, r);
+                add_facet(bf, dofs, c, fns[side], r);
+            }
         }
     }
 }
 
 /* Block-diagonal mass on affine cells: M_c = detJ_c (M_ref (x) W_c), W_c = rho_c I_2 on v and
  * the 3x3 compliance weight on sigma. out = M^-1 b on owned cells (Minv symmetric). */
-void mass_solve(int nc_owned, int nb_, const double *b, double *out, const int64_t *dofs,
-                const double *Minv, const double *inv_rho_detJ, const double *Winv)
+void mass_solve(int nc, const int64_t *cells, int nb_, const double *b, double *out,
+                const int64_t *dofs, const double *Minv, const double *inv_rho_detJ,
+                const double *Winv)
 {
     double u[5][NB], a[5][NB], r[5][NB];
-    for (int c = 0; c < nc_owned; ++c)
+    for (int j0 = 0; j0 < nc; ++j0)
     {
+        const int64_t c = CELL(cells, j0);
         load_cell(b, dofs, c, u);
         memset(a, 0, sizeof(a));
         for (int j = 0; j < NB; ++j)
@@ -319,4 +360,43 @@ void mass_energy(int nc_owned, int nb_, const double *y, const int64_t *dofs, co
     }
     energies[0] = kin;
     energies[1] = str;
+}
+
+/* Cell-subset vector operations of local time stepping (contiguous DG layout: cell c owns
+ * c*ND .. c*ND + ND - 1). out = x0 + sum_j a[j] x_j over the listed cells, the terms added one
+ * after the other as in a sequence of axpys (x_j == NULL: skipped). out may alias x0. */
+void cells_lincomb(int nc, const int64_t *cells, double *out, const double *x0, const double *a,
+                   const double *x1, const double *x2, const double *x3, const double *x4)
+{
+    const double *xs[4] = {x1, x2, x3, x4};
+    for (int j0 = 0; j0 < nc; ++j0)
+    {
+        const int64_t o = CELL(cells, j0) * ND;
+        double t[ND];
+        for (int k = 0; k < ND; ++k)
+            t[k] = x0[o + k];
+        for (int j = 0; j < 4; ++j)
+        {
+            if (!xs[j] || a[j] == 0.0)
+                continue;
+            const double aj = a[j], *x = xs[j] + o;
+            for (int k = 0; k < ND; ++k)
+                t[k] += aj * x[k];
+        }
+        for (int k = 0; k < ND; ++k)
+            out[o + k] = t[k];
+    }
+}
+
+/* sum over the listed cells of x . y */
+double cells_dot(int nc, const int64_t *cells, const double *x, const double *y)
+{
+    double acc = 0.0;
+    for (int j0 = 0; j0 < nc; ++j0)
+    {
+        const int64_t o = CELL(cells, j0) * ND;
+        for (int k = 0; k < ND; ++k)
+            acc += x[o + k] * y[o + k];
+    }
+    return acc;
 }

@@ -16,14 +16,20 @@ __all__ = ["CBulk", "load_module"]
 
 _SRC = Path(__file__).with_name("_bulk.c")
 _CDEF = """
-void bulk_volume(int nc_owned, int nb, const double *y, double *b, const int64_t *dofs,
-                 const double *Dt, const double *detJ, const double *Jinv);
-void bulk_facets(int nf, int nc_owned, int nb, int nq, const double *y, double *b,
-                 const int64_t *dofs, const double *Tf, const int64_t *fnodes, const double *qw,
-                 const int64_t *fc, const int64_t *flf, const int64_t *fo, const double *normal,
+void bulk_volume(int nc, const int64_t *cells, int nb, const double *y, double *b,
+                 const int64_t *dofs, const double *Dt, const double *detJ, const double *Jinv,
+                 int add);
+void bulk_facets(int nf, const int64_t *sel, const int32_t *mode, double wf, int nc_owned,
+                 int nb, int nq, const double *y, double *b, double *bf, const int64_t *dofs,
+                 const double *Tf, const int64_t *fnodes, const double *qw, const int64_t *fc,
+                 const int64_t *flf, const int64_t *fo, const double *normal,
                  const double *length, const double *zk);
-void mass_solve(int nc_owned, int nb, const double *b, double *out, const int64_t *dofs,
-                const double *Minv, const double *inv_rho_detJ, const double *Winv);
+void mass_solve(int nc, const int64_t *cells, int nb, const double *b, double *out,
+                const int64_t *dofs, const double *Minv, const double *inv_rho_detJ,
+                const double *Winv);
+void cells_lincomb(int nc, const int64_t *cells, double *out, const double *x0, const double *a,
+                   const double *x1, const double *x2, const double *x3, const double *x4);
+double cells_dot(int nc, const int64_t *cells, const double *x, const double *y);
 void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
                  const double *rho_detJ, const double *W, double *energies);
 """
@@ -139,7 +145,18 @@ class CBulk:
         ffi, lib, p = self.mod.ffi, self.mod.lib, self.p
         yp = ffi.from_buffer("double *", y)
         bp = ffi.from_buffer("double *", b)
-        lib.bulk_volume(self.nc_owned, self.nb, yp, bp, p["dofs"], p["D"], p["detJ"], p["Jinv"])
-        lib.bulk_facets(self.nf, self.nc_owned, self.nb, self.nq, yp, bp, p["dofs"], p["Tf"],
-                        p["fnodes"], p["qw"], p["fc"], p["flf"], p["fo"], p["n"], p["length"],
-                        p["zk"])
+        lib.bulk_volume(self.nc_owned, ffi.NULL, self.nb, yp, bp, p["dofs"], p["D"], p["detJ"],
+                        p["Jinv"], 1)
+        lib.bulk_facets(self.nf, ffi.NULL, ffi.NULL, 0.0, self.nc_owned, self.nb, self.nq, yp,
+                        bp, ffi.NULL, p["dofs"], p["Tf"], p["fnodes"], p["qw"], p["fc"],
+                        p["flf"], p["fo"], p["n"], p["length"], p["zk"])
+
+    def apply_subset(self, y: Any, b: Any, cells: Any, nc: int, facets: Any, modes: Any,
+                     nsel: int, bf: Any, wf: float, add: bool) -> None:
+        """The bulk residual of a cell and facet subset (cffi pointers, see BulkOperator)."""
+        lib, p = self.mod.lib, self.p
+        lib.bulk_volume(nc, cells, self.nb, y, b, p["dofs"], p["D"], p["detJ"], p["Jinv"],
+                        int(add))
+        lib.bulk_facets(nsel, facets, modes, wf, self.nc_owned, self.nb, self.nq, y, b, bf,
+                        p["dofs"], p["Tf"], p["fnodes"], p["qw"], p["fc"], p["flf"], p["fo"],
+                        p["n"], p["length"], p["zk"])

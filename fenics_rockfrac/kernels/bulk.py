@@ -18,7 +18,10 @@ from fenics_rockfrac.interface.riemann import bonded
 from fenics_rockfrac.kernels.geometry import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
-__all__ = ["BulkOperator", "check_layout"]
+__all__ = ["FLUX0", "FLUX1", "FLUX_NEG", "FULL0", "FULL1", "BulkOperator", "check_layout"]
+
+# Facet modes of BulkOperator.apply_subset (the same bits as _bulk.c)
+FULL0, FULL1, FLUX0, FLUX1, FLUX_NEG = 1, 2, 4, 8, 16
 
 
 def check_layout(W: fem.FunctionSpace, nb: int) -> None:
@@ -79,10 +82,46 @@ class BulkOperator:
         else:
             self._apply_numpy(y, b)
 
+    def apply_subset(self, y: np.ndarray, b: np.ndarray, cells: np.ndarray,
+                     facets: np.ndarray, modes: np.ndarray, bf: np.ndarray | None = None,
+                     wf: float = 0.0, add: bool = True) -> None:
+        """The bulk residual of a subset of owned cells and facets (local time stepping).
+
+        Args:
+            y: State (full local array, ghosts current where the subset reads them).
+            b: Receives the volume terms of ``cells`` (added, or written when ``add`` is
+                False) and the whole facet terms of the sides that ``modes`` selects.
+            cells: Owned cells (int64).
+            facets: Indices into this operator's interior facets (``geo.fc``), int64.
+            modes: Per facet (int32) bits ``FULL0 | FULL1`` (the side's whole facet term into
+                b), ``FLUX0 | FLUX1`` (only its numerical-flux part, times ``wf``, into
+                ``bf``) and ``FLUX_NEG`` (that part negated).
+            bf: The flux register (full local array), or None when no mode asks for it.
+            wf: Weight of the flux-register contributions (a stage's share of a time step).
+            add: False: b's rows of ``cells`` are overwritten, no zeroing pass needed.
+        """
+        if self.backend == "c":
+            c = self._c
+            ffi = c.mod.ffi
+            c.apply_subset(ffi.from_buffer("double *", y), ffi.from_buffer("double *", b),
+                           ffi.from_buffer("int64_t *", cells), cells.size,
+                           ffi.from_buffer("int64_t *", facets),
+                           ffi.from_buffer("int32_t *", modes), facets.size,
+                           ffi.NULL if bf is None else ffi.from_buffer("double *", bf), wf, add)
+            return
+        R = self._volume_numpy(y, cells)
+        d = self.dofs[cells]
+        if add:
+            b[d] += R
+        else:
+            b[d] = R
+        self._facets_numpy(y, b, facets, modes, bf, wf)
+
     # --- NumPy reference --------------------------------------------------------------------
-    def _apply_numpy(self, y: np.ndarray, b: np.ndarray) -> None:
+    def _volume_numpy(self, y: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Volume residual (len(cells), nd) of the listed cells."""
         ref, geo, nb = self.ref, self.geo, self.nb
-        yc = y[self.dofs]
+        yc = y[self.dofs[cells]]
         v = yc[:, : 2 * nb].reshape(-1, nb, 2)
         s = yc[:, 2 * nb:].reshape(-1, nb, 3)  # xx, xy, yy
         Rv = np.zeros_like(v)
@@ -90,7 +129,7 @@ class BulkOperator:
         # volume: int phi_i d_b f = |det J| sum_r Jinv[r, b] (D_r f)_i
         Ds = np.einsum("rij,cjk->rcik", ref.D, s)
         Dv = np.einsum("rij,cjk->rcik", ref.D, v)
-        Jw = geo.Jinv * geo.detJ[:, None, None]
+        Jw = geo.Jinv[cells] * geo.detJ[cells][:, None, None]
         Sx = np.einsum("cr,rcik->cik", Jw[:, :, 0], Ds)
         Sy = np.einsum("cr,rcik->cik", Jw[:, :, 1], Ds)
         Vx = np.einsum("cr,rcik->cik", Jw[:, :, 0], Dv)
@@ -100,11 +139,19 @@ class BulkOperator:
         Rs[..., 0] += Vx[..., 0]
         Rs[..., 1] += Vy[..., 0] + Vx[..., 1]
         Rs[..., 2] += Vy[..., 1]
-        # interior facets: traces at the Gauss points of each side
-        c0, c1 = geo.fc[:, 0], geo.fc[:, 1]
-        T0 = ref.T[geo.flf[:, 0], geo.fo[:, 0]]  # (nf, nq, nb)
-        T1 = ref.T[geo.flf[:, 1], geo.fo[:, 1]]
-        n = geo.n.T[:, :, None]  # component-first (2, nf, 1)
+        return np.concatenate([Rv.reshape(-1, 2 * nb), Rs.reshape(-1, 3 * nb)], axis=1)
+
+    def _facets_numpy(self, y: np.ndarray, b: np.ndarray, sel: np.ndarray, modes: np.ndarray,
+                      bf: np.ndarray | None = None, wf: float = 0.0) -> None:
+        """Add the selected interior-facet terms to b (whole) and to bf (flux part)."""
+        ref, geo, nb = self.ref, self.geo, self.nb
+        yc = y[self.dofs]
+        v = yc[:, : 2 * nb].reshape(-1, nb, 2)
+        s = yc[:, 2 * nb:].reshape(-1, nb, 3)
+        c0, c1 = geo.fc[sel, 0], geo.fc[sel, 1]
+        T0 = ref.T[geo.flf[sel, 0], geo.fo[sel, 0]]  # (nf, nq, nb)
+        T1 = ref.T[geo.flf[sel, 1], geo.fo[sel, 1]]
+        n = geo.n[sel].T[:, :, None]  # component-first (2, nf, 1)
 
         def traces(T: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             vq = np.einsum("fqi,fik->kfq", T, v[c])
@@ -116,16 +163,27 @@ class BulkOperator:
         v1, t1 = traces(T1, c1)
         F = bonded(t0, t1, v0, v1, self.Z1[c0][:, None], self.Z2[c0][:, None],
                    self.Z1[c1][:, None], self.Z2[c1][:, None], n)
-        w = geo.length[:, None] * ref.qw[None, :]  # (nf, nq)
-        for T, c, dt, dv, sign in ((T0, c0, F.s - t0, F.v_plus - v0, 1.0),
-                                   (T1, c1, -(F.s - t1), F.v_minus - v1, -1.0)):
-            gv = np.einsum("fqi,kfq->fik", T, dt * w)
-            nn = sign * n
-            gs = np.einsum("fqi,kfq->fik", T, np.array(
-                [nn[0] * dv[0], nn[1] * dv[0] + nn[0] * dv[1], nn[1] * dv[1]]) * w)
-            np.add.at(Rv, c, gv)
-            np.add.at(Rs, c, gs)
+        w = geo.length[sel][:, None] * ref.qw[None, :]  # (nf, nq)
         no = geo.nc_owned
-        R = np.concatenate([Rv.reshape(-1, 2 * nb), Rs.reshape(-1, 3 * nb)], axis=1)
-        b[self.dofs[:no]] += R[:no]
+        sign_f = np.where(modes & FLUX_NEG, -wf, wf)[:, None]
+        for side, T, c, fs, tr, fv, vs, sign in (
+                (0, T0, c0, F.s, t0, F.v_plus, v0, 1.0),
+                (1, T1, c1, -F.s, -t1, F.v_minus, v1, -1.0)):
+            nn = sign * n
+            for bit, out, dt, dv, ww in ((FULL0 << side, b, fs - tr, fv - vs, w),
+                                         (FLUX0 << side, bf, fs, fv, w * sign_f)):
+                on = ((modes & bit) != 0) & (c < no)
+                if out is None or not on.any():
+                    continue
+                gv = np.einsum("fqi,kfq->fik", T, dt * ww)
+                gs = np.einsum("fqi,kfq->fik", T, np.array(
+                    [nn[0] * dv[0], nn[1] * dv[0] + nn[0] * dv[1], nn[1] * dv[1]]) * ww)
+                R = np.concatenate([gv.reshape(-1, 2 * nb), gs.reshape(-1, 3 * nb)], axis=1)
+                np.add.at(out, self.dofs[c[on]], R[on])
 
+    def _apply_numpy(self, y: np.ndarray, b: np.ndarray) -> None:
+        no = self.geo.nc_owned
+        cells = np.arange(no)
+        b[self.dofs[:no]] += self._volume_numpy(y, cells)
+        nf = self.geo.fc.shape[0]
+        self._facets_numpy(y, b, np.arange(nf), np.full(nf, FULL0 | FULL1, dtype=np.int32))

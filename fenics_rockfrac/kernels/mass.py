@@ -13,6 +13,8 @@ assembled UFL mass matrix) is the reference this is tested against.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from dolfinx import la
 from mpi4py import MPI
@@ -77,7 +79,7 @@ class ReferenceMass:
         """Out = M^-1 b on owned dofs, then ghosts updated."""
         if self.backend == "c":
             ffi, p = self._mod.ffi, self._p
-            self._mod.lib.mass_solve(self.no, self.nb, ffi.from_buffer("double *", b),
+            self._mod.lib.mass_solve(self.no, ffi.NULL, self.nb, ffi.from_buffer("double *", b),
                                      ffi.from_buffer("double *", out.array), p["dofs"],
                                      p["Minv"], p["inv_rho_detJ"], p["Winv"])
         else:
@@ -90,6 +92,32 @@ class ReferenceMass:
             out.array[self.dofs] = np.concatenate(
                 [xv.reshape(-1, 2 * nb), xs.reshape(-1, 3 * nb)], axis=1)
         out.scatter_forward()
+
+    def solve_cells(self, b: np.ndarray, out: np.ndarray, cells: np.ndarray) -> None:
+        """Out = M^-1 b on the dofs of the listed owned cells only (no ghost update).
+
+        Local time stepping solves one cluster at a time; other cells of ``out`` are untouched.
+        """
+        if self.backend == "c":
+            ffi, p = self._mod.ffi, self._p
+            self._mod.lib.mass_solve(cells.size, ffi.from_buffer("int64_t *", cells), self.nb,
+                                     ffi.from_buffer("double *", b),
+                                     ffi.from_buffer("double *", out), p["dofs"], p["Minv"],
+                                     p["inv_rho_detJ"], p["Winv"])
+            return
+        nb, d = self.nb, self.dofs[cells]
+        bc = b[d]
+        xv = np.einsum("ij,cjk->cik", self.Minv, bc[:, : 2 * nb].reshape(-1, nb, 2))
+        xs = np.einsum("ij,cjk->cik", self.Minv, bc[:, 2 * nb:].reshape(-1, nb, 3))
+        xv *= self.inv_rho_detJ[cells][:, None, None]
+        xs = np.einsum("cik,clk->cil", xs, self.Winv[cells])
+        out[d] = np.concatenate([xv.reshape(-1, 2 * nb), xs.reshape(-1, 3 * nb)], axis=1)
+
+    def solve_cells_ptr(self, nc: int, cells: Any, b: Any, out: Any) -> None:
+        """:meth:`solve_cells` on cffi pointers (C backend; the caller keeps the arrays)."""
+        p = self._p
+        self._mod.lib.mass_solve(nc, cells, self.nb, b, out, p["dofs"], p["Minv"],
+                                 p["inv_rho_detJ"], p["Winv"])
 
     def owned_dot(self, a: np.ndarray, b: np.ndarray) -> float:
         """Sum over owned dofs of a*b, reduced."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,8 @@ from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.timefunctions import from_spec
 
-__all__ = ["CFL_LIMIT", "DGSystem", "gaussian_source", "stability_limit"]
+__all__ = ["CFL_LIMIT", "DGSystem", "RateForms", "UFLForms", "gaussian_source",
+           "stability_limit"]
 
 # Stable Courant numbers dt c_d,max (2p+1) / h_min (h_min: smallest inscribed-circle diameter)
 # per (RK order, degree p). Measured from the eigenvalues of the assembled operator on
@@ -44,9 +46,38 @@ CFL_LIMIT = {
 BULK_TERMS = ("volume", "interior-flux:bonded")
 
 
-def stability_limit(h_min: float, c_max: float, degree: int, rk_order: int) -> float:
-    """Largest explicit step the solver accepts, from ``CFL_LIMIT`` and the smallest cell."""
+def stability_limit(h_min: Any, c_max: Any, degree: int, rk_order: int) -> Any:
+    """Largest explicit step the solver accepts, from ``CFL_LIMIT`` and the smallest cell.
+
+    Elementwise for arrays (each cell's own limit from its size and wave speed).
+    """
     return CFL_LIMIT[rk_order][degree] * h_min / (c_max * (2 * degree + 1))
+
+
+@dataclass
+class UFLForms:
+    """The UFL sums behind the compiled forms (local time stepping restricts them to clusters).
+
+    Attributes:
+        L: Every term the bulk kernel does not evaluate (None: none).
+        work: Power of the loads (boundary parts, sources, user work terms).
+        radiated: Power through absorbing / exact / far-stress boundaries.
+        dissipation: (name, power) of each user dissipation term.
+    """
+
+    L: Any = None
+    work: Any = None
+    radiated: Any = None
+    dissipation: list[tuple[str, Any]] = field(default_factory=list)
+
+
+@dataclass
+class RateForms:
+    """Compiled power forms whose integrals are the energy rates (None: nothing there)."""
+
+    work: fem.Form | None = None
+    radiated: fem.Form | None = None
+    dissipation: list[tuple[str, fem.Form | None]] = field(default_factory=list)
 
 
 def gaussian_source(src: Any, x: Any, g: Any) -> Any:
@@ -178,22 +209,27 @@ class DGSystem:
             f = gaussian_source(src, c.x, self._constant(from_spec(src.time)))
             terms[f"source:{src.kind}[{i}]"] = F.source_term(f, c.w, dxq)
             work.append(ufl.dot(f, c.v) * dxq)
-        self._user_power: list[tuple[str, str, fem.Form]] = []
+        dissipation: list[tuple[str, Any]] = []
         for term in self.extensions.terms:
             form = term.form(c)
             terms[f"user:{term.name}"] = form
             power = term_power(form, c)
-            self._user_power.append((term.name, term.energy, fem.form(power)))
-            if term.energy == "work":
-                work.append(power)
+            (work.append(power) if term.energy == "work" else dissipation.append(
+                (term.name, power)))
         self.term_forms = terms
         self.terms = list(terms)
         em = itf.forms_entity_maps if itf is not None else None
         self.entity_maps = em
         rest = [f for k, f in terms.items() if self.kernel == "ufl" or k not in BULK_TERMS]
-        self.L: fem.Form | None = fem.form(sum(rest), entity_maps=em) if rest else None
-        self.work_form = fem.form(sum(work)) if work else None
-        self.radiated_form = fem.form(sum(radiated)) if radiated else None
+        self.ufl_forms = u = UFLForms(L=sum(rest) if rest else None,
+                                      work=sum(work) if work else None,
+                                      radiated=sum(radiated) if radiated else None,
+                                      dissipation=dissipation)
+        self.L: fem.Form | None = fem.form(u.L, entity_maps=em) if rest else None
+        self.rate_forms = RateForms(
+            work=fem.form(u.work) if work else None,
+            radiated=fem.form(u.radiated) if radiated else None,
+            dissipation=[(name, fem.form(f)) for name, f in dissipation])
 
     # --- evaluation -------------------------------------------------------------------------
     def set_time(self, t: float) -> None:
@@ -242,23 +278,28 @@ class DGSystem:
         du = ufl.TrialFunction(self.space.W)
         return ufl.derivative(sum(self.term_forms.values()), self.q, du)
 
-    def rates(self) -> dict[str, float]:
+    def rates(self, forms: RateForms | None = None, interfaces: bool = True) -> dict[str, float]:
         """Energy rates at the current state, reduced over ranks.
 
         Load work (including crack-face pressure and user work terms), radiated power, the
         power of each user dissipation term and, with interfaces, the friction dissipation and
         all dissipation on interface facets.
+
+        Args:
+            forms: The power forms (default: the whole domain's; local time stepping passes
+                a cluster's).
+            interfaces: Include the interface rates (False: zero; a cluster without them).
         """
-        vals = [fem.assemble_scalar(f) if f is not None else 0.0
-                for f in (self.work_form, self.radiated_form)]
-        vals += [fem.assemble_scalar(f) for _, e, f in self._user_power if e == "dissipation"]
+        f = forms if forms is not None else self.rate_forms
+        vals = [fem.assemble_scalar(g) if g is not None else 0.0
+                for g in (f.work, f.radiated, *(d for _, d in f.dissipation))]
         red = self.comm.allreduce(np.array(vals, dtype=float), op=MPI.SUM)
         out = {"work": float(red[0]), "radiated": float(red[1])}
-        diss = [name for name, e, _ in self._user_power if e == "dissipation"]
-        for k, name in enumerate(diss):
+        for k, (name, _) in enumerate(f.dissipation):
             out[f"term:{name}"] = -float(red[2 + k])  # energy taken out (>= 0 when damping)
         if self.interfaces is not None:
-            ir = self.interfaces.rates()
+            ir = (self.interfaces.rates() if interfaces else
+                  {"crack_work": 0.0, "friction": 0.0, "interface_dissipated": 0.0})
             out["work"] += ir["crack_work"]
             out["friction"] = ir["friction"]
             out["interface_dissipated"] = ir["interface_dissipated"] + ir["crack_work"]

@@ -5,6 +5,13 @@ cell (:func:`~fenics_rockfrac.methods.dg.stability_limit`), or a fixed ``numeric
 above the limit before stepping starts. Interfaces advance their gap with the RK stages and
 their eta and D between steps. With nucleation the method is handed each modified domain and
 rebuilds its system on it (:meth:`DGRK.rebuild`); it stays ``dg-rk`` through every crack.
+
+With ``numerics.lts = true`` the same system is stepped by clustered local time stepping
+(:mod:`fenics_rockfrac.timestepping.lts`): cells are grouped by their own limit, the run's
+step (:meth:`DGRK.target_dt`) is the coarsest cluster's, fixed at the start (shortened to
+divide t_end), and the clusters are re-assigned for that same step whenever the mesh changes
+(:meth:`DGRK.rebuild`, :meth:`DGRK.refresh_geometry`). summary.json then holds ``lts``: the
+clusters, their cells and steps, the cell-steps taken and the ideal speed-ups.
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
+from mpi4py import MPI
 
 from fenics_rockfrac.dgspace import DGSpace
 from fenics_rockfrac.domain import Domain
@@ -21,6 +29,8 @@ from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
 from fenics_rockfrac.methods.dg import DGSystem, stability_limit
 from fenics_rockfrac.timestepping import ExplicitRK
+from fenics_rockfrac.timestepping.clusters import cell_limits
+from fenics_rockfrac.timestepping.lts import LTSRK, cluster_levels, coarse_step
 
 __all__ = ["DGRK", "transfer_interface_fields"]
 
@@ -62,9 +72,6 @@ class DGRK(DGStateMethod):
         num = domain.scene.numerics
         self.degree, self.rk_order = int(num.degree), int(num.rk_order)
         self.space = DGSpace(domain, self.degree, num.kernel)
-        self._build()
-        self.y = self.space.initial_state()
-        self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}
         limit = self.dt_limit
         if num.dt > limit:
             raise SetupError(
@@ -72,28 +79,62 @@ class DGRK(DGStateMethod):
                 f"{limit:.4g} s (RK{self.rk_order}, degree {self.degree}, smallest cell "
                 f"{domain.h_min:.3g} m, c_d = {domain.c_max:.4g} m/s); use numerics.dt <= "
                 f"{limit:.4g} or numerics.dt = 0 with numerics.cfl")
+        self.lts_dt: float | None = None  # the coarsest cluster's step (numerics.lts)
+        self._build()
+        self.y = self.space.initial_state()
+        self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}
 
     def _build(self) -> None:
         self.system = DGSystem(self.space, self.extensions)
         itf = self.system.interfaces
+        self.rk: ExplicitRK | LTSRK
+        if self.scene.numerics.lts:
+            self.rk = self._lts()
+            return
         self.rk = ExplicitRK(self.rk_order, self.space.new_vector, self.system.rhs,
                              self.system.rates, stage=self.space.q.x,
                              aux=self.system.aux_rate if itf is not None else None)
+
+    def _lts(self) -> LTSRK:
+        """The LTS integrator on the current mesh, for the coarse step fixed at the start."""
+        num = self.scene.numerics
+        if self.system.bulk is None:
+            raise SetupError("numerics.lts = true runs the bulk kernel on each cluster; it "
+                             "cannot with a user interior flux (or numerics.kernel = 'ufl')")
+        frac = self._global_dt() / self.dt_limit
+        if self.lts_dt is None:
+            self.lts_dt = coarse_step(self.system, frac, num.lts_rate, num.lts_clusters,
+                                      self.rk_order, self.scene.scene.t_end)
+        level, nk = cluster_levels(self.system, frac, self.lts_dt, num.lts_rate, self.rk_order)
+        return LTSRK(self.system, level, nk, self.lts_dt, num.lts_rate, self.rk_order,
+                     aux=self.system.interfaces is not None)
 
     @property
     def dt_limit(self) -> float:
         """The explicit stability limit on the current mesh."""
         return stability_limit(self.domain.h_min, self.domain.c_max, self.degree, self.rk_order)
 
-    def target_dt(self) -> float:
-        """Cfl x limit, or numerics.dt capped at the limit (a modified mesh can lower it)."""
+    def _global_dt(self) -> float:
         num = self.scene.numerics
         return num.cfl * self.dt_limit if num.dt <= 0 else min(num.dt, self.dt_limit)
 
+    def target_dt(self) -> float:
+        """Cfl x limit, or numerics.dt capped at the limit (a modified mesh can lower it).
+
+        With local time stepping: the coarsest cluster's step, the same through every mesh
+        change (the clusters follow the mesh instead).
+        """
+        if self.lts_dt is not None:
+            return self.lts_dt
+        return self._global_dt()
+
     def step(self, t: float, dt: float) -> None:
-        """One RK step; then the interfaces' gap, eta and D."""
+        """One RK step (or one coarse LTS step); then the interfaces' gap, eta and D."""
         self.rk.integrals = self.integrals
         self.rk.step(t, self.y, dt)
+        if isinstance(self.rk, LTSRK):  # in the integrals, so that checkpoints carry it
+            self.integrals["lts_cell_steps"] = (self.integrals.get("lts_cell_steps", 0.0)
+                                                + self.rk.cell_steps)
         itf = self.system.interfaces
         if itf is not None:
             self.space.q.x.array[:] = self.y
@@ -123,14 +164,41 @@ class DGRK(DGStateMethod):
         self.y = y
 
     def refresh_geometry(self) -> None:
-        """Vertices moved: mass, kernels and the step limit re-read the cells."""
+        """Vertices moved: mass, kernels and the step limit re-read the cells.
+
+        With local time stepping the clusters are re-assigned (same coarse step).
+        """
         self.system.refresh_geometry()
+        if self.lts_dt is not None:
+            self.rk = self._lts()
 
     def model_terms(self) -> list[str]:
         """The assembled terms."""
         return self.system.model_terms()
 
     def summary(self) -> dict[str, Any]:
-        """dt_limit, degree, rk_order, dofs."""
-        return {"dt_limit": self.dt_limit, "degree": self.degree, "rk_order": self.rk_order,
-                "dofs": self.space.num_dofs, "h_min": self.domain.h_min}
+        """dt_limit, degree, rk_order, dofs; with local time stepping ``lts``."""
+        out: dict[str, Any] = {"dt_limit": self.dt_limit, "degree": self.degree,
+                               "rk_order": self.rk_order, "dofs": self.space.num_dofs,
+                               "h_min": self.domain.h_min}
+        if isinstance(self.rk, LTSRK):
+            out["lts"] = self.lts_summary()
+        return out
+
+    def lts_summary(self) -> dict[str, Any]:
+        """The clusters (of the current mesh) and the cell-steps of the run so far.
+
+        ``ideal_speedup_own``: the global step's cell-steps over the sum of every cell's own
+        steps (each cell at its own limit, the bound of any LTS); ``ideal_speedup_clusters``:
+        over the cell-steps of one coarse step of these clusters (what the clusters can
+        achieve at best). Both for one unit of time on the current mesh.
+        """
+        assert isinstance(self.rk, LTSRK)
+        d = self.domain
+        frac = self._global_dt() / self.dt_limit
+        own = 1.0 / (frac * cell_limits(d, self.degree, self.rk_order)[: d.num_cells_owned])
+        own_sum = d.comm.allreduce(float(own.sum()), op=MPI.SUM)
+        glob = d.num_cells / self._global_dt()
+        return {**self.rk.info(), "cell_steps": int(self.integrals.get("lts_cell_steps", 0)),
+                "ideal_speedup_own": glob / own_sum,
+                "ideal_speedup_clusters": glob / (self.rk.cell_steps / self.rk.dt)}

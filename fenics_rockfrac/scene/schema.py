@@ -138,6 +138,11 @@ class Geometry:
     diagonal: str = choice("right", "right", "left", "crossed", doc="structured meshes")
     splits_x: tuple[float, ...] = numbers((), doc="vertical lines embedded in the mesh (x)")
     splits_y: tuple[float, ...] = numbers((), doc="horizontal lines embedded in the mesh (y)")
+    grading: float = num(1.0, ge=1, le=1e4, allowed="1 <= grading <= 1e4 (unstructured "
+                         "rectangles)", doc="largest over smallest cell size: h / grading at "
+                         "grading_point, growing linearly to h over 0.3 max(width, height)")
+    grading_point: Vec2 | None = vec(None, 2, "[x, y]", doc="where the cells are smallest "
+                                     "(default: the centre)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -244,6 +249,12 @@ class Numerics:
     time_scheme: str = choice("newmark", "newmark", "generalized-alpha", doc="cg-newmark")
     rho_inf: float = num(0.8, ge=0, le=1, allowed="0 <= rho_inf <= 1", doc="generalized-alpha")
     mass: str = choice("consistent", "consistent", "lumped", doc="cg-newmark")
+    lts: bool = flag(False, doc="dg-rk: clustered local time stepping (cells grouped by their "
+                     "own stability limit, fenics_rockfrac.timestepping.lts)")
+    lts_rate: int = integer(2, ge=2, le=8, allowed="an integer 2..8", doc="ratio of the steps "
+                            "of neighbouring clusters")
+    lts_clusters: int = integer(0, ge=0, le=30, allowed="an integer 0..30 (0: as many as the "
+                                "grading needs)", doc="most clusters at the start of the run")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -132,6 +132,9 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_nucleation(sc)
     _check_initial(sc)
     _check_probes(sc)
+    if sc.numerics.lts and sc.numerics.kernel == "ufl":
+        raise SceneError("numerics.lts = true: the clusters run the bulk kernel; use "
+                         "numerics.kernel = 'c' or 'numpy'")
     from fenics_rockfrac.capabilities import refuse_unsupported
 
     refuse_unsupported(sc)
@@ -162,6 +165,13 @@ def _check_geometry(sc: Scene, box: tuple[float, float, float, float]) -> None:
                                  f"({lo}, {hi})")
     if g.kind == "rectangle" and g.h > max(W, H):
         raise SceneError(f"geometry.h = {g.h}: must not exceed the domain size {max(W, H)}")
+    if g.grading > 1 and (g.kind != "rectangle" or g.mesh != "unstructured"):
+        raise SceneError(f"geometry.grading = {g.grading:g}: needs kind = 'rectangle' and mesh "
+                         "= 'unstructured'")
+    gp = g.grading_point
+    if gp is not None and not (x0 <= gp[0] <= x0 + W and y0 <= gp[1] <= y0 + H):
+        raise SceneError(f"geometry.grading_point = {list(gp)!r}: must lie in the rectangle "
+                         f"[{x0}, {x0 + W}] x [{y0}, {y0 + H}]")
 
 
 def _check_box(key: str, b: tuple[float, ...]) -> None:

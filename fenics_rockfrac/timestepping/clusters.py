@@ -1,0 +1,423 @@
+"""Cells grouped into time-step clusters, and the right-hand side restricted to one cluster.
+
+Cluster k (0: finest) steps with dt_k = rate^k dt_0. A cell's cluster is the largest k whose
+step its own stability limit allows (:func:`~fenics_rockfrac.methods.dg.stability_limit` with
+the cell's inscribed diameter and its own c_d), then lowered until facet neighbours differ by
+at most one cluster (so that a cluster only meets the next finer and the next coarser one)
+and until all cells on an interface share one cluster. Everything is decided per cell from
+global data (geometry, material) and the min-plus smoothing has a unique fixed point, so the
+clusters do not depend on the partition.
+
+:class:`ClusterOperator` evaluates one cluster: the bulk kernel on its cells and on the interior
+facets that touch them (facet modes of :meth:`~fenics_rockfrac.kernels.BulkOperator.
+apply_subset`), the DOLFINx-assembled terms of :class:`~fenics_rockfrac.methods.dg.DGSystem`
+(boundary parts, sources, user terms, interfaces) through forms whose integration domains are
+the cluster's cells and boundary facets (compiled once per mesh; a cluster without any such
+facet or cell assembles nothing; the interface terms go with the one cluster that holds every
+interface cell), and the inverse mass on its cells.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+import ufl
+from dolfinx import fem, la
+from mpi4py import MPI
+
+from fenics_rockfrac.compat import assemble_into
+from fenics_rockfrac.domain import FREE_TAG, IFACE_TAG, Domain
+from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
+from fenics_rockfrac.kernels.mass import ReferenceMass
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.methods.dg import DGSystem, RateForms
+
+__all__ = ["Cluster", "ClusterForms", "ClusterOperator", "assign_clusters", "build_clusters",
+           "cell_limits"]
+
+EVERY_TAG = 999  # the cluster's whole boundary: ds integrals without a subdomain id
+
+
+def cell_limits(domain: Domain, degree: int, rk_order: int) -> np.ndarray:
+    """Each local cell's own explicit step limit (owned then ghost cells)."""
+    from fenics_rockfrac.methods.dg import stability_limit
+
+    c_d = np.sqrt((domain.cell_lam + 2 * domain.cell_mu) / domain.cell_rho)
+    return np.asarray(stability_limit(domain.cell_size, c_d, degree, rk_order))  # type: ignore[arg-type]
+
+
+def _scatter_cells(domain: Domain, values: np.ndarray) -> np.ndarray:
+    """Owners' values of a per-cell array on the ghost cells."""
+    if domain.comm.size == 1:
+        return values
+    Q = fem.functionspace(domain.msh, ("DG", 0))
+    f = fem.Function(Q)
+    dof = Q.dofmap.list[: values.size, 0]
+    f.x.array[dof] = values
+    f.x.scatter_forward()
+    return np.asarray(f.x.array[dof], dtype=values.dtype)
+
+
+def _smooth(domain: Domain, level: np.ndarray, fc: np.ndarray) -> np.ndarray:
+    """Lower levels until facet neighbours differ by at most one (min-plus fixed point)."""
+    while True:
+        new = level.copy()
+        np.minimum.at(new, fc[:, 0], level[fc[:, 1]] + 1)
+        np.minimum.at(new, fc[:, 1], level[fc[:, 0]] + 1)
+        new = _scatter_cells(domain, new)
+        changed = domain.comm.allreduce(int(np.any(new != level)), op=MPI.MAX)
+        level = new
+        if not changed:
+            return level
+
+
+def interface_cells(domain: Domain) -> np.ndarray:
+    """Local cells with a facet on an interface."""
+    if domain.interfaces is None:
+        return np.zeros(0, dtype=np.int64)
+    f2c = domain.msh.topology.connectivity(1, 2)
+    cells = [f2c.links(int(f)) for f in domain.interfaces.all_facets]
+    return np.unique(np.concatenate(cells)).astype(np.int64) if cells else np.zeros(0, np.int64)
+
+
+def assign_clusters(domain: Domain, fc: np.ndarray, allowed: np.ndarray, dt: float,
+                    rate: int) -> tuple[np.ndarray, int]:
+    """Cluster index per local cell for a coarsest step dt.
+
+    A cell whose own stable step is ``allowed`` goes ``ceil(log_rate(dt / allowed))`` clusters
+    below the coarsest (0 when allowed >= dt), so that its step dt / rate^depth never exceeds
+    its limit; then facet neighbours (``fc``: the bulk kernel's interior facets) are made to
+    differ by at most one cluster and the interface cells are put into the finest cluster
+    among them (both only refine). Cluster k steps with dt / rate^(top - k), top the largest
+    depth.
+
+    Returns:
+        The level per local cell and the number of clusters top + 1.
+    """
+    comm = domain.comm
+    depth = np.ceil(np.log(np.maximum(dt / allowed, 1.0)) / math.log(rate) - 1e-9)
+    depth = np.maximum(depth, 0).astype(np.int64)
+    top = comm.allreduce(int(depth[: domain.num_cells_owned].max(initial=0)), op=MPI.MAX)
+    level = _smooth(domain, top - depth, fc)
+    itf = interface_cells(domain)
+    big = 1 << 30
+    while True:  # the interface cells in one cluster (their facets' terms are one form)
+        lo = comm.allreduce(int(level[itf].min()) if itf.size else big, op=MPI.MIN)
+        if lo == big or comm.allreduce(bool(np.all(level[itf] == lo)), op=MPI.LAND):
+            break
+        level[itf] = lo
+        level = _smooth(domain, level, fc)
+    return level, top + 1
+
+
+# --- forms restricted to a cluster ----------------------------------------------------------
+@dataclass
+class ClusterForms:
+    """The DOLFINx forms of one cluster (None: nothing to assemble there on any rank).
+
+    Attributes:
+        L: Boundary, source, user and (interface cluster) interface terms of the residual.
+        rates: Work, radiated and user-dissipation power forms on the cluster.
+    """
+
+    L: fem.Form | None
+    rates: RateForms
+
+
+def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any],
+              keep_dS: bool) -> Any:
+    """The UFL form with its dx on cell_data, ds on facet_data, interface dS kept or dropped."""
+    out = []
+    for itg in form.integrals():
+        typ, sid = itg.integral_type(), itg.subdomain_id()
+        if typ == "cell":
+            if sid not in ("everywhere", "otherwise"):
+                raise SetupError(f"numerics.lts: a cell integral on subdomain {sid!r} cannot be "
+                                 "restricted to the clusters")
+            out.append(itg.reconstruct(subdomain_id=1, subdomain_data=cell_data))
+        elif typ == "exterior_facet":
+            sid = EVERY_TAG if sid in ("everywhere", "otherwise") else sid
+            out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
+        elif typ == "interior_facet" and sid == IFACE_TAG:
+            if keep_dS:
+                out.append(itg)
+        else:
+            raise SetupError("numerics.lts: user terms on interior facets (dS) are not "
+                             "supported with local time stepping (their facets would belong "
+                             "to two clusters); use numerics.lts = false")
+    return ufl.Form(out) if out else None
+
+
+def _boundary_data(domain: Domain, owned: np.ndarray) -> tuple[list[Any], int]:
+    """(tag, (cell, local facet) pairs) of the cluster's boundary facets per exterior tag."""
+    msh = domain.msh
+    tags = [FREE_TAG] + [p.tag for p in domain.parts]
+    data, every, count = [], [], 0
+    for tag in tags:
+        ent = domain.facet_tags.find(int(tag))
+        pairs = np.asarray(fem.compute_integration_domains(
+            fem.IntegralType.exterior_facet, msh.topology, ent)).reshape(-1, 2)
+        pairs = pairs[owned[pairs[:, 0]]] if pairs.size else pairs
+        data.append((int(tag), pairs.ravel().astype(np.int32)))
+        every.append(pairs)
+        count += pairs.shape[0]
+    both = np.concatenate(every) if every else np.zeros((0, 2), np.int32)
+    both = both[np.lexsort((both[:, 1], both[:, 0]))] if both.size else both
+    data.append((EVERY_TAG, both.ravel().astype(np.int32)))
+    return data, count
+
+
+def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) -> ClusterForms:
+    """The system's DOLFINx-assembled terms and power forms on a cell cluster.
+
+    Integration domains: the cluster's owned cells (dx) and the boundary facets of those cells
+    (ds, per boundary tag, and all of them for ds without a tag); the interface (dS) terms
+    only in the cluster that holds them. A form whose domain is empty on every rank is None.
+    """
+    from fenics_rockfrac.methods.dg import RateForms
+
+    domain = system.domain
+    owned = np.zeros(domain.num_cells_local, dtype=bool)
+    owned[cells] = True
+    owned[domain.num_cells_owned:] = False
+    facet_data, nfac = _boundary_data(domain, owned)
+    cell_data = [(1, np.sort(cells).astype(np.int32))]
+    n_cells, n_facets = domain.comm.allreduce(np.array([cells.size, nfac]), op=MPI.SUM)
+
+    def restricted(f: Any, maps: Any = None) -> fem.Form | None:
+        if f is None:
+            return None
+        types = {i.integral_type() for i in f.integrals()}
+        has = ((n_cells > 0 and "cell" in types) or (n_facets > 0 and "exterior_facet" in types)
+               or (with_interfaces and "interior_facet" in types))
+        r = _restrict(f, cell_data, facet_data, with_interfaces) if has else None
+        return fem.form(r, entity_maps=maps) if r is not None else None
+
+    u = system.ufl_forms
+    maps = system.entity_maps if with_interfaces else None
+    rates = RateForms(work=restricted(u.work), radiated=restricted(u.radiated),
+                      dissipation=[(name, restricted(f)) for name, f in u.dissipation])
+    return ClusterForms(L=restricted(u.L, maps), rates=rates)
+
+
+# --- one cluster ----------------------------------------------------------------------------
+class H(NamedTuple):
+    """An array with its cffi pointer (None on the NumPy path), made once and reused."""
+
+    a: np.ndarray
+    p: Any
+
+
+@dataclass
+class Cluster:
+    """The cells, facets and forms of one cluster (local indices; owned cells only).
+
+    Attributes:
+        k: Cluster index (0: finest).
+        cells: Owned cells of the cluster.
+        facets: Interior facets (indices into ``bulk.geo.fc``) with a side in the cluster.
+        modes: Facet modes: whole term on the cluster's sides; on a facet to the next
+            coarser cluster that side's numerical flux into the register (+); on a facet to
+            the next finer cluster this side's own provisional flux out of it (-).
+        halo_fine: Owned cells of cluster k - 1 next to a cell (owned or ghost) of k.
+        halo_coarse: Owned cells of cluster k + 1 next to a cell of k.
+        reflux: Owned cells of k next to a cell of k - 1 (the register's rows).
+        forms: The cluster's DOLFINx forms.
+        interfaces: True for the cluster that holds every interface facet.
+        h: Handles of the index arrays.
+    """
+
+    k: int
+    cells: np.ndarray
+    facets: np.ndarray
+    modes: np.ndarray
+    halo_fine: np.ndarray
+    halo_coarse: np.ndarray
+    reflux: np.ndarray
+    forms: ClusterForms | None = None
+    interfaces: bool = False
+    h: dict[str, H] = field(default_factory=dict)
+
+    @property
+    def has_rates(self) -> bool:
+        """Whether the cluster has any energy rate to integrate."""
+        assert self.forms is not None
+        r = self.forms.rates
+        return (self.interfaces or r.work is not None or r.radiated is not None
+                or any(f is not None for _, f in r.dissipation))
+
+
+def _facet_modes(level: np.ndarray, fc: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    l0, l1 = level[fc[:, 0]], level[fc[:, 1]]
+    sel = np.flatnonzero((l0 == k) | (l1 == k))
+    a, b = l0[sel], l1[sel]
+    m = np.where(a == k, FULL0, 0) | np.where(b == k, FULL1, 0)
+    m |= np.where((a == k) & (b > k), FLUX1, 0) | np.where((b == k) & (a > k), FLUX0, 0)
+    m |= np.where((a == k) & (b < k), FLUX0 | FLUX_NEG, 0)
+    m |= np.where((b == k) & (a < k), FLUX1 | FLUX_NEG, 0)
+    return sel.astype(np.int64), m.astype(np.int32)
+
+
+def build_clusters(system: DGSystem, level: np.ndarray, nk: int) -> list[Cluster]:
+    """The nk clusters of a level assignment (level per local cell)."""
+    assert system.bulk is not None
+    domain = system.domain
+    fc = system.bulk.geo.fc
+    no = domain.num_cells_owned
+    itf = interface_cells(domain)
+    k_itf = domain.comm.allreduce(int(level[itf].min()) if itf.size else -1, op=MPI.MAX)
+    out = []
+    for k in range(nk):
+        cells = np.flatnonzero(level[:no] == k).astype(np.int64)
+        facets, modes = _facet_modes(level, fc, k)
+
+        def near(j: int, k: int = k) -> np.ndarray:
+            """Owned cells of cluster j with a facet neighbour in cluster k."""
+            hit = np.zeros(level.size, dtype=bool)
+            for s in (0, 1):
+                m = (level[fc[:, s]] == k) & (level[fc[:, 1 - s]] == j)
+                hit[fc[m, 1 - s]] = True
+            return np.flatnonzero(hit[:no]).astype(np.int64)
+
+        cl = Cluster(k, cells, facets, modes, near(k - 1), near(k + 1),
+                     near(k, k - 1) if k > 0 else np.zeros(0, np.int64),
+                     interfaces=(k == k_itf))
+        if nk == 1:  # one cluster: the system's own forms, so that it is plain DG-RK
+            cl.forms = ClusterForms(L=system.L, rates=system.rate_forms)
+        else:
+            cl.forms = cluster_forms(system, cells, cl.interfaces)
+        out.append(cl)
+    return out
+
+
+class CellOps:
+    """Vector operations on the dofs of a cell list (C kernel, or NumPy on dof indices).
+
+    Arrays are passed as :class:`H` handles so that the stepping, which reuses the same
+    arrays millions of times, never converts them again (a conversion costs more than the
+    work of most fine clusters).
+    """
+
+    def __init__(self, system: DGSystem) -> None:
+        from fenics_rockfrac.kernels._cbulk import is_contiguous, load_module
+
+        assert system.bulk is not None
+        self.dofs = system.bulk.dofs
+        self.c = system.bulk.backend == "c" and is_contiguous(self.dofs)
+        if self.c:
+            self.mod = load_module(system.degree)
+            self.ffi, self.lib = self.mod.ffi, self.mod.lib
+            self._a = self.h(np.zeros(4))
+            self.null = self.ffi.NULL
+
+    def h(self, a: np.ndarray) -> H:
+        """The handle of a float64, int64 or int32 array."""
+        if not self.c:
+            return H(a, None)
+        kind = {np.dtype(np.int64): "int64_t *", np.dtype(np.int32): "int32_t *"}.get(
+            a.dtype, "double *")
+        return H(a, self.ffi.from_buffer(kind, a))
+
+    def lincomb(self, cells: H, out: H, x0: H, terms: list[tuple[float, H]]) -> None:
+        """Set out = x0 + sum a x over the cells' dofs (the terms added in order)."""
+        if self.c:
+            a, xs, j = self._a.a, [self.null] * 4, 0
+            for aj, xj in terms:
+                if aj != 0.0:
+                    a[j], xs[j] = aj, xj.p
+                    j += 1
+            self.lib.cells_lincomb(cells.a.size, cells.p, out.p, x0.p, self._a.p, *xs)
+            return
+        d = self.dofs[cells.a]
+        t = x0.a[d]
+        for aj, xj in terms:
+            if aj != 0.0:
+                t += aj * xj.a[d]
+        out.a[d] = t
+
+    def dot(self, cells: H, x: H, y: H) -> float:
+        """Sum of x * y over the cells' dofs (local)."""
+        if self.c:
+            return float(self.lib.cells_dot(cells.a.size, cells.p, x.p, y.p))
+        d = self.dofs[cells.a]
+        return float(np.einsum("ij,ij->", x.a[d], y.a[d]))
+
+    def zero(self, cells: H, x: H) -> None:
+        """Zero x on the cells' dofs."""
+        x.a[self.dofs[cells.a]] = 0.0
+
+
+class ClusterOperator:
+    """b = R restricted to one cluster's cells at an evaluation state z (see module doc).
+
+    Args:
+        system: The DG system (C or NumPy bulk kernel).
+        clusters: From :func:`build_clusters`.
+    """
+
+    def __init__(self, system: DGSystem, clusters: list[Cluster]) -> None:
+        if system.bulk is None:
+            raise SetupError("numerics.lts: local time stepping runs the bulk kernel; use "
+                             "numerics.kernel = 'c' or 'numpy' (and no user interior flux)")
+        self.system, self.clusters = system, clusters
+        self.space = system.space
+        self.comm = system.comm
+        self.b = self.space.new_vector()
+        self.serial = self.comm.size == 1
+        self.ops = CellOps(system)
+        self._bh = self.ops.h(self.b.array)
+        for cl in clusters:
+            cl.h = {k: self.ops.h(getattr(cl, k)) for k in (
+                "cells", "facets", "modes", "halo_fine", "halo_coarse", "reflux")}
+
+    def evaluate(self, cl: Cluster, t: float, z: la.Vector, zh: H, register: H, wf: float,
+                 out: H) -> float:
+        """out[cluster dofs] = M^-1 R_k(z); register += wf * flux parts; returns z . R_k.
+
+        z (handle zh of its array) must hold the cluster's stage state on its cells and the
+        neighbours' states on the halo cells (owned rows; ghosts are updated here).
+        """
+        system, ops, b, h = self.system, self.ops, self._bh, cl.h
+        bulk = system.bulk
+        assert bulk is not None and cl.forms is not None
+        if not self.serial:
+            z.scatter_forward()
+        if ops.c:
+            bulk._c.apply_subset(zh.p, b.p, h["cells"].p, cl.cells.size, h["facets"].p,
+                                 h["modes"].p, cl.facets.size, register.p, wf, False)
+        else:
+            bulk.apply_subset(zh.a, b.a, cl.cells, cl.facets, cl.modes, register.a, wf,
+                              add=False)
+        L = cl.forms.L
+        if L is not None or cl.has_rates:
+            system.set_time(t)
+        if L is not None:
+            if cl.interfaces:  # interface facets also feed ghost cells
+                b.a[self.space.mass.n_owned:] = 0.0
+            assemble_into(b.a, L)
+            if cl.interfaces:
+                self.b.scatter_reverse(la.InsertMode.add)
+        power = ops.dot(h["cells"], zh, b)
+        if not self.serial:
+            power = self.comm.allreduce(power, op=MPI.SUM)
+        self.solve(h["cells"], b, out)
+        return power
+
+    def solve(self, cells: H, b: H, out: H) -> None:
+        """Set out = M^-1 b on the cells' dofs."""
+        m = self.space.mass
+        assert isinstance(m, ReferenceMass)
+        if self.ops.c:
+            m.solve_cells_ptr(cells.a.size, cells.p, b.p, out.p)
+        else:
+            m.solve_cells(b.a, out.a, cells.a)
+
+    def rates(self, cl: Cluster) -> dict[str, float]:
+        """Energy rates of the cluster at its last evaluation."""
+        assert cl.forms is not None
+        return self.system.rates(cl.forms.rates, interfaces=cl.interfaces)
