@@ -218,6 +218,8 @@ class InterfaceSet:
 
     def set_time(self, t: float) -> None:
         """Update the crack-face pressures."""
+        if not self._p0.any():  # none: the point field stays zero (this runs every stage)
+            return
         g = np.array([gi(t) for gi in self.pressure_g])
         self.pressure.x.array[:] = self._p0 * g[self.iface]
 
@@ -230,7 +232,9 @@ class InterfaceSet:
         vals = np.array([fem.assemble_scalar(self._friction_form),
                          fem.assemble_scalar(self._pressure_form),
                          fem.assemble_scalar(self._idis_form)])
-        f, p, d = self.comm.allreduce(vals, op=MPI.SUM)
+        if self.comm.size > 1:
+            self.comm.Allreduce(MPI.IN_PLACE, vals, op=MPI.SUM)
+        f, p, d = vals
         return {"friction": float(f), "crack_work": float(p), "interface_dissipated": float(d)}
 
     def bonded_tractions(self) -> tuple[np.ndarray, np.ndarray]:

@@ -365,3 +365,15 @@ def test_ssp_rk3_clusters():
     # smooth wave, still a 1e-6 fraction of the energy
     e = runs[True]["energies"]
     assert abs(e["balance_residual"]) < 1e-5 * e["initial"]
+
+
+def test_numpy_reference_equals_the_fused_c_stages():
+    """The NumPy backend (phase by phase on dof indices) and the C kernel (one call per inner
+    stage) give the same run, with a boundary load and an interface in the clusters."""
+    sc = deep_update(BAR, {"scene": {"t_end": 2e-5}, "numerics": {"lts": True}})
+    runs = {k: _run(deep_update(sc, {"numerics": {"kernel": k}})) for k in ("c", "numpy")}
+    a, b = runs["c"], runs["numpy"]
+    assert a["lts"] == b["lts"] and a["lts"]["clusters"] >= 3
+    assert np.abs(a.state - b.state).max() < 1e-11 * np.abs(a.state).max()
+    for key in ("total", "work", "dissipated"):
+        assert b["energies"][key] == pytest.approx(a["energies"][key], rel=1e-10)

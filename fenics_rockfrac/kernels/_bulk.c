@@ -400,3 +400,86 @@ double cells_dot(int nc, const int64_t *cells, const double *x, const double *y)
     }
     return acc;
 }
+
+/* --- local time stepping: one cluster's stage in one call (timestepping/lts_stage.py) ------
+ * The arrays of the integrator and the kernels' data (lts_data, set once per mesh) and one
+ * cluster's index lists (lts_cluster), contiguous DG layout only. A stage is three phases:
+ * the evaluation state on the cluster's cells and halos, the bulk residual of the cluster
+ * (into b, and the flux register R), and the power z . b plus K_i = M^-1 b on its cells.
+ * DOLFINx-assembled terms and the ghost update go between phases; without them one call does
+ * all three (the per-stage Python and cffi overhead is what limits small fine clusters). */
+typedef struct
+{
+    int nc_owned, ns;
+    double *z, *y, *y0, *b, *R, *tmp;
+    double *K[4];
+    const double *Dt, *detJ, *Jinv, *Tf, *qw, *normal, *length, *zk;
+    const int64_t *fnodes, *fc, *flf, *fo;
+    const double *Minv, *inv_rho_detJ, *Winv;
+} lts_data;
+
+typedef struct
+{
+    int nc, nf, nhf, nhc, nrf;
+    const int64_t *cells, *facets, *halo_fine, *halo_coarse, *reflux;
+    const int32_t *modes;
+} lts_cluster;
+
+enum { STAGE_STATE = 1, STAGE_BULK = 2, STAGE_SOLVE = 4 };
+
+/* out = x0 + sum_{j < n} a[j] x[j] on the listed cells (zero terms skipped, added in order) */
+static void lincomb_n(int nc, const int64_t *cells, double *out, const double *x0,
+                      const double *a, double *const *x, int n)
+{
+    double aa[4] = {0.0, 0.0, 0.0, 0.0};
+    const double *xs[4] = {0, 0, 0, 0};
+    for (int j = 0; j < n; ++j)
+    {
+        aa[j] = a[j];
+        xs[j] = x[j];
+    }
+    cells_lincomb(nc, cells, out, x0, aa, xs[0], xs[1], xs[2], xs[3]);
+}
+
+/* Stage i of a cluster. ast: dt A[i][:] (the stage state from y0 and K_0..K_{i-1}); af: the
+ * finer halo's predictor y + af K_0 (0: y); ac: the coarser halo's dense output y0 + sum
+ * ac[j] K_j (all ns stages); wf: the register weight dt b_i. Returns the local power (phase
+ * STAGE_SOLVE), else 0. */
+double lts_stage(const lts_data *d, const lts_cluster *c, int i, const double *ast, double af,
+                 const double *ac, double wf, int phase)
+{
+    if (phase & STAGE_STATE)
+    {
+        lincomb_n(c->nc, c->cells, d->z, d->y0, ast, d->K, i);
+        if (c->nhf)
+            lincomb_n(c->nhf, c->halo_fine, d->z, d->y, &af, d->K, af != 0.0);
+        if (c->nhc)
+            lincomb_n(c->nhc, c->halo_coarse, d->z, d->y0, ac, d->K, d->ns);
+    }
+    if (phase & STAGE_BULK)
+    {
+        bulk_volume(c->nc, c->cells, NB, d->z, d->b, 0, d->Dt, d->detJ, d->Jinv, 0);
+        bulk_facets(c->nf, c->facets, c->modes, wf, d->nc_owned, NB, NQ, d->z, d->b, d->R, 0,
+                    d->Tf, d->fnodes, d->qw, d->fc, d->flf, d->fo, d->normal, d->length, d->zk);
+    }
+    if (!(phase & STAGE_SOLVE))
+        return 0.0;
+    const double power = cells_dot(c->nc, c->cells, d->z, d->b);
+    mass_solve(c->nc, c->cells, NB, d->b, d->K[i], 0, d->Minv, d->inv_rho_detJ, d->Winv);
+    return power;
+}
+
+/* The reflux of a cluster's rows next to the finer cluster: y += M^-1 R there, R = 0; returns
+ * the local energy change (y + Delta/2) . R. */
+double lts_reflux(const lts_data *d, const lts_cluster *c)
+{
+    const int n = c->nrf;
+    const int64_t *rows = c->reflux;
+    mass_solve(n, rows, NB, d->R, d->tmp, 0, d->Minv, d->inv_rho_detJ, d->Winv);
+    const double de = cells_dot(n, rows, d->y, d->R) + 0.5 * cells_dot(n, rows, d->tmp, d->R);
+    const double one = 1.0;
+    lincomb_n(n, rows, d->y, d->y, &one, &d->tmp, 1);
+    for (int j0 = 0; j0 < n; ++j0)
+        memset(d->R + CELL(rows, j0) * ND, 0, sizeof(double) * ND);
+    return de;
+}

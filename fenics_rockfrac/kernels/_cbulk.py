@@ -32,6 +32,24 @@ void cells_lincomb(int nc, const int64_t *cells, double *out, const double *x0, 
 double cells_dot(int nc, const int64_t *cells, const double *x, const double *y);
 void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
                  const double *rho_detJ, const double *W, double *energies);
+typedef struct
+{
+    int nc_owned, ns;
+    double *z, *y, *y0, *b, *R, *tmp;
+    double *K[4];
+    const double *Dt, *detJ, *Jinv, *Tf, *qw, *normal, *length, *zk;
+    const int64_t *fnodes, *fc, *flf, *fo;
+    const double *Minv, *inv_rho_detJ, *Winv;
+} lts_data;
+typedef struct
+{
+    int nc, nf, nhf, nhc, nrf;
+    const int64_t *cells, *facets, *halo_fine, *halo_coarse, *reflux;
+    const int32_t *modes;
+} lts_cluster;
+double lts_stage(const lts_data *d, const lts_cluster *c, int i, const double *ast, double af,
+                 const double *ac, double wf, int phase);
+double lts_reflux(const lts_data *d, const lts_cluster *c);
 """
 _modules: dict[int, Any] = {}
 

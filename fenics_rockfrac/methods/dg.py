@@ -293,7 +293,9 @@ class DGSystem:
         f = forms if forms is not None else self.rate_forms
         vals = [fem.assemble_scalar(g) if g is not None else 0.0
                 for g in (f.work, f.radiated, *(d for _, d in f.dissipation))]
-        red = self.comm.allreduce(np.array(vals, dtype=float), op=MPI.SUM)
+        red = np.array(vals, dtype=float)
+        if self.comm.size > 1:  # (in place on the buffer: no pickling at every stage)
+            self.comm.Allreduce(MPI.IN_PLACE, red, op=MPI.SUM)
         out = {"work": float(red[0]), "radiated": float(red[1])}
         for k, (name, _) in enumerate(f.dissipation):
             out[f"term:{name}"] = -float(red[2 + k])  # energy taken out (>= 0 when damping)

@@ -8,37 +8,35 @@ and until all cells on an interface share one cluster. Everything is decided per
 global data (geometry, material) and the min-plus smoothing has a unique fixed point, so the
 clusters do not depend on the partition.
 
-:class:`ClusterOperator` evaluates one cluster: the bulk kernel on its cells and on the interior
-facets that touch them (facet modes of :meth:`~fenics_rockfrac.kernels.BulkOperator.
-apply_subset`), the DOLFINx-assembled terms of :class:`~fenics_rockfrac.methods.dg.DGSystem`
-(boundary parts, sources, user terms, interfaces) through forms whose integration domains are
-the cluster's cells and boundary facets (compiled once per mesh; a cluster without any such
-facet or cell assembles nothing; the interface terms go with the one cluster that holds every
-interface cell), and the inverse mass on its cells.
+A :class:`Cluster` holds its cells, the interior facets that touch them with their facet
+modes (:meth:`~fenics_rockfrac.kernels.BulkOperator.apply_subset`), its halos and the
+DOLFINx-assembled terms of :class:`~fenics_rockfrac.methods.dg.DGSystem` (boundary parts,
+sources, user terms, interfaces) as forms whose integration domains are the cluster's cells
+and boundary facets (compiled once per mesh; a cluster without any such facet or cell
+assembles nothing; the interface terms go with the one cluster that holds every interface
+cell). :mod:`.lts_stage` evaluates a cluster's stages.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import ufl
-from dolfinx import fem, la
+from dolfinx import fem
 from mpi4py import MPI
 
-from fenics_rockfrac.compat import assemble_into
 from fenics_rockfrac.domain import FREE_TAG, IFACE_TAG, Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
-from fenics_rockfrac.kernels.mass import ReferenceMass
 
 if TYPE_CHECKING:
     from fenics_rockfrac.methods.dg import DGSystem, RateForms
 
-__all__ = ["Cluster", "ClusterForms", "ClusterOperator", "assign_clusters", "build_clusters",
-           "cell_limits"]
+__all__ = ["Cluster", "ClusterForms", "assign_clusters", "build_clusters", "cell_limits",
+           "interface_cells"]
 
 EVERY_TAG = 999  # the cluster's whole boundary: ds integrals without a subdomain id
 
@@ -129,9 +127,13 @@ class ClusterForms:
     rates: RateForms
 
 
-def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any],
+def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any], counts: dict[Any, int],
               keep_dS: bool) -> Any:
-    """The UFL form with its dx on cell_data, ds on facet_data, interface dS kept or dropped."""
+    """The UFL form on a cluster (None when nothing is left).
+
+    Its dx on cell_data, ds on facet_data, the interface dS kept or dropped, and every integral
+    whose domain is empty on all ranks (``counts`` per cell or facet tag) left out.
+    """
     out = []
     for itg in form.integrals():
         typ, sid = itg.integral_type(), itg.subdomain_id()
@@ -139,10 +141,12 @@ def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any],
             if sid not in ("everywhere", "otherwise"):
                 raise SetupError(f"numerics.lts: a cell integral on subdomain {sid!r} cannot be "
                                  "restricted to the clusters")
-            out.append(itg.reconstruct(subdomain_id=1, subdomain_data=cell_data))
+            if counts["cells"] > 0:
+                out.append(itg.reconstruct(subdomain_id=1, subdomain_data=cell_data))
         elif typ == "exterior_facet":
             sid = EVERY_TAG if sid in ("everywhere", "otherwise") else sid
-            out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
+            if counts.get(sid, 0) > 0:
+                out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
         elif typ == "interior_facet" and sid == IFACE_TAG:
             if keep_dS:
                 out.append(itg)
@@ -153,23 +157,24 @@ def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any],
     return ufl.Form(out) if out else None
 
 
-def _boundary_data(domain: Domain, owned: np.ndarray) -> tuple[list[Any], int]:
-    """(tag, (cell, local facet) pairs) of the cluster's boundary facets per exterior tag."""
+def _boundary_data(domain: Domain, owned: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """The cluster's boundary facets as (tag, (cell, local facet) pairs) per exterior tag.
+
+    All of them again under EVERY_TAG (ds without a tag).
+    """
     msh = domain.msh
-    tags = [FREE_TAG] + [p.tag for p in domain.parts]
-    data, every, count = [], [], 0
-    for tag in tags:
+    data, every = [], []
+    for tag in [FREE_TAG] + [p.tag for p in domain.parts]:
         ent = domain.facet_tags.find(int(tag))
         pairs = np.asarray(fem.compute_integration_domains(
             fem.IntegralType.exterior_facet, msh.topology, ent)).reshape(-1, 2)
         pairs = pairs[owned[pairs[:, 0]]] if pairs.size else pairs
         data.append((int(tag), pairs.ravel().astype(np.int32)))
         every.append(pairs)
-        count += pairs.shape[0]
-    both = np.concatenate(every) if every else np.zeros((0, 2), np.int32)
+    both = np.concatenate(every)
     both = both[np.lexsort((both[:, 1], both[:, 0]))] if both.size else both
     data.append((EVERY_TAG, both.ravel().astype(np.int32)))
-    return data, count
+    return data
 
 
 def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) -> ClusterForms:
@@ -177,25 +182,24 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) ->
 
     Integration domains: the cluster's owned cells (dx) and the boundary facets of those cells
     (ds, per boundary tag, and all of them for ds without a tag); the interface (dS) terms
-    only in the cluster that holds them. A form whose domain is empty on every rank is None.
+    only in the cluster that holds them. Integrals over a part of the boundary that the
+    cluster does not touch are dropped, and a form left empty on every rank is None, so a
+    cluster away from loads, sources and interfaces assembles nothing.
     """
     from fenics_rockfrac.methods.dg import RateForms
 
     domain = system.domain
     owned = np.zeros(domain.num_cells_local, dtype=bool)
     owned[cells] = True
-    owned[domain.num_cells_owned:] = False
-    facet_data, nfac = _boundary_data(domain, owned)
+    facet_data = _boundary_data(domain, owned)
+    local = np.array([cells.size] + [d.size // 2 for _, d in facet_data])
+    glob = domain.comm.allreduce(local, op=MPI.SUM)
+    counts: dict[Any, int] = {"cells": int(glob[0])}
+    counts.update({tag: int(n) for (tag, _), n in zip(facet_data, glob[1:], strict=True)})
     cell_data = [(1, np.sort(cells).astype(np.int32))]
-    n_cells, n_facets = domain.comm.allreduce(np.array([cells.size, nfac]), op=MPI.SUM)
 
     def restricted(f: Any, maps: Any = None) -> fem.Form | None:
-        if f is None:
-            return None
-        types = {i.integral_type() for i in f.integrals()}
-        has = ((n_cells > 0 and "cell" in types) or (n_facets > 0 and "exterior_facet" in types)
-               or (with_interfaces and "interior_facet" in types))
-        r = _restrict(f, cell_data, facet_data, with_interfaces) if has else None
+        r = _restrict(f, cell_data, facet_data, counts, with_interfaces) if f is not None else None
         return fem.form(r, entity_maps=maps) if r is not None else None
 
     u = system.ufl_forms
@@ -206,13 +210,6 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) ->
 
 
 # --- one cluster ----------------------------------------------------------------------------
-class H(NamedTuple):
-    """An array with its cffi pointer (None on the NumPy path), made once and reused."""
-
-    a: np.ndarray
-    p: Any
-
-
 @dataclass
 class Cluster:
     """The cells, facets and forms of one cluster (local indices; owned cells only).
@@ -229,7 +226,6 @@ class Cluster:
         reflux: Owned cells of k next to a cell of k - 1 (the register's rows).
         forms: The cluster's DOLFINx forms.
         interfaces: True for the cluster that holds every interface facet.
-        h: Handles of the index arrays.
     """
 
     k: int
@@ -241,7 +237,6 @@ class Cluster:
     reflux: np.ndarray
     forms: ClusterForms | None = None
     interfaces: bool = False
-    h: dict[str, H] = field(default_factory=dict)
 
     @property
     def has_rates(self) -> bool:
@@ -293,131 +288,3 @@ def build_clusters(system: DGSystem, level: np.ndarray, nk: int) -> list[Cluster
             cl.forms = cluster_forms(system, cells, cl.interfaces)
         out.append(cl)
     return out
-
-
-class CellOps:
-    """Vector operations on the dofs of a cell list (C kernel, or NumPy on dof indices).
-
-    Arrays are passed as :class:`H` handles so that the stepping, which reuses the same
-    arrays millions of times, never converts them again (a conversion costs more than the
-    work of most fine clusters).
-    """
-
-    def __init__(self, system: DGSystem) -> None:
-        from fenics_rockfrac.kernels._cbulk import is_contiguous, load_module
-
-        assert system.bulk is not None
-        self.dofs = system.bulk.dofs
-        self.c = system.bulk.backend == "c" and is_contiguous(self.dofs)
-        if self.c:
-            self.mod = load_module(system.degree)
-            self.ffi, self.lib = self.mod.ffi, self.mod.lib
-            self._a = self.h(np.zeros(4))
-            self.null = self.ffi.NULL
-
-    def h(self, a: np.ndarray) -> H:
-        """The handle of a float64, int64 or int32 array."""
-        if not self.c:
-            return H(a, None)
-        kind = {np.dtype(np.int64): "int64_t *", np.dtype(np.int32): "int32_t *"}.get(
-            a.dtype, "double *")
-        return H(a, self.ffi.from_buffer(kind, a))
-
-    def lincomb(self, cells: H, out: H, x0: H, terms: list[tuple[float, H]]) -> None:
-        """Set out = x0 + sum a x over the cells' dofs (the terms added in order)."""
-        if self.c:
-            a, xs, j = self._a.a, [self.null] * 4, 0
-            for aj, xj in terms:
-                if aj != 0.0:
-                    a[j], xs[j] = aj, xj.p
-                    j += 1
-            self.lib.cells_lincomb(cells.a.size, cells.p, out.p, x0.p, self._a.p, *xs)
-            return
-        d = self.dofs[cells.a]
-        t = x0.a[d]
-        for aj, xj in terms:
-            if aj != 0.0:
-                t += aj * xj.a[d]
-        out.a[d] = t
-
-    def dot(self, cells: H, x: H, y: H) -> float:
-        """Sum of x * y over the cells' dofs (local)."""
-        if self.c:
-            return float(self.lib.cells_dot(cells.a.size, cells.p, x.p, y.p))
-        d = self.dofs[cells.a]
-        return float(np.einsum("ij,ij->", x.a[d], y.a[d]))
-
-    def zero(self, cells: H, x: H) -> None:
-        """Zero x on the cells' dofs."""
-        x.a[self.dofs[cells.a]] = 0.0
-
-
-class ClusterOperator:
-    """b = R restricted to one cluster's cells at an evaluation state z (see module doc).
-
-    Args:
-        system: The DG system (C or NumPy bulk kernel).
-        clusters: From :func:`build_clusters`.
-    """
-
-    def __init__(self, system: DGSystem, clusters: list[Cluster]) -> None:
-        if system.bulk is None:
-            raise SetupError("numerics.lts: local time stepping runs the bulk kernel; use "
-                             "numerics.kernel = 'c' or 'numpy' (and no user interior flux)")
-        self.system, self.clusters = system, clusters
-        self.space = system.space
-        self.comm = system.comm
-        self.b = self.space.new_vector()
-        self.serial = self.comm.size == 1
-        self.ops = CellOps(system)
-        self._bh = self.ops.h(self.b.array)
-        for cl in clusters:
-            cl.h = {k: self.ops.h(getattr(cl, k)) for k in (
-                "cells", "facets", "modes", "halo_fine", "halo_coarse", "reflux")}
-
-    def evaluate(self, cl: Cluster, t: float, z: la.Vector, zh: H, register: H, wf: float,
-                 out: H) -> float:
-        """out[cluster dofs] = M^-1 R_k(z); register += wf * flux parts; returns z . R_k.
-
-        z (handle zh of its array) must hold the cluster's stage state on its cells and the
-        neighbours' states on the halo cells (owned rows; ghosts are updated here).
-        """
-        system, ops, b, h = self.system, self.ops, self._bh, cl.h
-        bulk = system.bulk
-        assert bulk is not None and cl.forms is not None
-        if not self.serial:
-            z.scatter_forward()
-        if ops.c:
-            bulk._c.apply_subset(zh.p, b.p, h["cells"].p, cl.cells.size, h["facets"].p,
-                                 h["modes"].p, cl.facets.size, register.p, wf, False)
-        else:
-            bulk.apply_subset(zh.a, b.a, cl.cells, cl.facets, cl.modes, register.a, wf,
-                              add=False)
-        L = cl.forms.L
-        if L is not None or cl.has_rates:
-            system.set_time(t)
-        if L is not None:
-            if cl.interfaces:  # interface facets also feed ghost cells
-                b.a[self.space.mass.n_owned:] = 0.0
-            assemble_into(b.a, L)
-            if cl.interfaces:
-                self.b.scatter_reverse(la.InsertMode.add)
-        power = ops.dot(h["cells"], zh, b)
-        if not self.serial:
-            power = self.comm.allreduce(power, op=MPI.SUM)
-        self.solve(h["cells"], b, out)
-        return power
-
-    def solve(self, cells: H, b: H, out: H) -> None:
-        """Set out = M^-1 b on the cells' dofs."""
-        m = self.space.mass
-        assert isinstance(m, ReferenceMass)
-        if self.ops.c:
-            m.solve_cells_ptr(cells.a.size, cells.p, b.p, out.p)
-        else:
-            m.solve_cells(b.a, out.a, cells.a)
-
-    def rates(self, cl: Cluster) -> dict[str, float]:
-        """Energy rates of the cluster at its last evaluation."""
-        assert cl.forms is not None
-        return self.system.rates(cl.forms.rates, interfaces=cl.interfaces)

@@ -95,12 +95,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from mpi4py import MPI
 
-from fenics_rockfrac.timestepping.clusters import (
-    ClusterOperator,
-    assign_clusters,
-    build_clusters,
-    cell_limits,
-)
+from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.timestepping.clusters import assign_clusters, build_clusters, cell_limits
+from fenics_rockfrac.timestepping.lts_stage import ClusterStages
 from fenics_rockfrac.timestepping.rk import TABLEAUX, EnergyIntegrals
 
 if TYPE_CHECKING:
@@ -175,34 +172,34 @@ class LTSRK(EnergyIntegrals):
                  rate: int = 2, rk_order: int = 4, aux: bool = False) -> None:
         if rk_order not in TABLEAUX:
             raise ValueError(f"numerics.rk_order = {rk_order}")
-        self.system, self.rate, self.nk, self.dt = system, int(rate), nk, dt
+        if system.bulk is None:
+            raise SetupError("numerics.lts: local time stepping runs the bulk kernel; use "
+                             "numerics.kernel = 'c' or 'numpy' (and no user interior flux)")
+        self.system, self.rate, self.nk = system, int(rate), nk
         self.tab = TABLEAUX[rk_order]
-        self.dense = DENSE_OUTPUT[rk_order]
         self.level = level
         self.clusters = build_clusters(system, level, nk)
-        self.op = ClusterOperator(system, self.clusters)
-        self.ops = self.op.ops
-        self.dts = [dt / self.rate ** (nk - 1 - k) for k in range(nk)]
-        n = system.q.x.array.size
-        h = self.ops.h
-        self.z = system.q.x  # the evaluation state: forms read the system's state function
-        self.zh = h(self.z.array)
-        self.y0 = h(np.zeros(n))
-        self.K = [h(np.zeros(n)) for _ in self.tab.b]
-        self.R = h(np.zeros(n))  # flux register (rows of coarse cells next to finer ones)
-        self._tmp = h(np.zeros(n))
-        self.yh = self.zh
+        self.st = ClusterStages(system, self.clusters, self.tab, DENSE_OUTPUT[rk_order],
+                                self.rate)
+        self.dt = 0.0
+        self._set_dt(dt)
         self.t0 = [0.0] * nk
         self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
         self.aux = aux
         self.aux_increment: np.ndarray | None = None
         self._aux_acc: np.ndarray | None = None
-        self._pending: dict[int, tuple[float, dict[str, float], Any]] = {}
+        self._pending: dict[int, tuple[float, Any, Any]] = {}
         self._has_rates = [cl.has_rates for cl in self.clusters]
+        self._aux_k = [aux and cl.interfaces for cl in self.clusters]
         d = system.domain
         steps = self.rate ** (nk - 1 - level[: d.num_cells_owned])
         self.cell_steps = int(d.comm.allreduce(int(steps.sum()), op=MPI.SUM))
         self.sizes = [int(d.comm.allreduce(cl.cells.size, op=MPI.SUM)) for cl in self.clusters]
+
+    def _set_dt(self, dt: float) -> None:
+        self.dt = dt
+        self.dts = [dt / self.rate ** (self.nk - 1 - k) for k in range(self.nk)]
+        self.st.set_steps(self.dts)
 
     # --- the recursion ----------------------------------------------------------------------
     def step(self, t: float, y: np.ndarray, dt: float) -> None:
@@ -211,79 +208,54 @@ class LTSRK(EnergyIntegrals):
             raise ValueError(f"LTS step {dt:.6g} above the clusters' coarsest step "
                              f"{self.dt:.6g}")
         if dt != self.dt:
-            self.dts = [dt / self.rate ** (self.nk - 1 - k) for k in range(self.nk)]
-            self.dt = dt
-        if self.yh.a is not y:
-            self.yh = self.ops.h(y)
+            self._set_dt(dt)
+        self.st.set_state(y)
         self._aux_acc = None
-        self._advance(self.nk - 1, t, False)
-        if not self.op.serial:  # ghosts of the new state (every cluster's rows are owned)
-            self.z.array[:] = y
-            self.z.scatter_forward()
-            y[:] = self.z.array
+        self._advance(self.nk - 1, t, 0, False)
+        st = self.st
+        if not st.serial:  # ghosts of the new state (every cluster's rows are owned)
+            st.z[:] = y
+            st.zvec.scatter_forward()
+            y[:] = st.z
         self.aux_increment = self._aux_acc
 
-    def _advance(self, k: int, t: float, have_first: bool) -> None:
-        cl, tab, ops, y, y0 = self.clusters[k], self.tab, self.ops, self.yh, self.y0
+    def _advance(self, k: int, t: float, s: int, have_first: bool) -> None:
+        """One step of cluster k from t (sub-step s of cluster k + 1), then its finer ones."""
+        st, c = self.st, self.tab.c
         dt = self.dts[k]
         self.t0[k] = t
         if not have_first:
-            ops.lincomb(cl.h["cells"], y0, y, [])
+            st.begin(k)
         if k > 0:  # the finer cluster's first stage: its predictor here, its stage 1 there
-            ops.lincomb(self.clusters[k - 1].h["cells"], y0, y, [])
-            self._pending[k - 1] = self._stage(k - 1, 0, t)
-        stages = [self._pending.pop(k) if have_first else self._stage(k, 0, t)]
-        for i in range(1, len(tab.b)):
-            ops.lincomb(cl.h["cells"], self.zh, y0,
-                        [(dt * tab.A[i, j], self.K[j]) for j in range(i)])
-            stages.append(self._stage(k, i, t + tab.c[i] * dt))
-        ops.lincomb(cl.h["cells"], y, y0,
-                    [(dt * tab.b[i], self.K[i]) for i in range(len(tab.b))])
+            st.begin(k - 1)
+            self._pending[k - 1] = self._stage(k - 1, 0, 0, t)
+        stages = [self._pending.pop(k) if have_first else self._stage(k, 0, s, t)]
+        for i in range(1, len(c)):
+            stages.append(self._stage(k, i, s, t + c[i] * dt))
+        st.finish(k)
         self._account(dt, stages)
         if k > 0:
-            for s in range(self.rate):
-                self._advance(k - 1, t + s * self.dts[k - 1], s == 0)
-            self._reflux(k)
+            for j in range(self.rate):
+                self._advance(k - 1, t + j * self.dts[k - 1], j, j == 0)
+            self.integrals["power"] += st.reflux(k)
 
-    def _stage(self, k: int, i: int, tau: float) -> tuple[float, dict[str, float], Any]:
-        """Evaluate stage i of cluster k at tau into K[i] (z already holds the stage state)."""
-        cl, ops, z = self.clusters[k], self.ops, self.zh
-        if i == 0:
-            ops.lincomb(cl.h["cells"], z, self.y0, [])
-        if cl.halo_fine.size:  # the finer cluster stands at t0[k]: its linear predictor
-            ops.lincomb(cl.h["halo_fine"], z, self.yh,
-                        [(tau - self.t0[k], self.K[0])] if i else [])
-        if cl.halo_coarse.size:  # the coarser cluster's dense output
-            h = self.dts[k + 1]
-            th = (tau - self.t0[k + 1]) / h
-            ops.lincomb(cl.h["halo_coarse"], z, self.y0,
-                        [(h * bj, self.K[j]) for j, bj in enumerate(self.dense(th))])
-        wf = self.dts[k] * self.tab.b[i]
-        power = self.op.evaluate(cl, tau, self.z, z, self.R, wf, self.K[i])
-        rates = self.op.rates(cl) if self._has_rates[k] else {}
-        aux = self.system.aux_rate() if (self.aux and cl.interfaces) else None
+    def _stage(self, k: int, i: int, s: int, tau: float) -> tuple[float, Any, Any]:
+        """Stage i of cluster k: its power, rates and gap rate."""
+        power = self.st.stage(k, i, s, tau)
+        rates = self.st.rates(k) if self._has_rates[k] else None
+        aux = self.system.aux_rate() if self._aux_k[k] else None
         return power, rates, aux
 
-    def _account(self, dt: float, stages: list[tuple[float, dict[str, float], Any]]) -> None:
+    def _account(self, dt: float, stages: list[tuple[float, Any, Any]]) -> None:
         b = self.tab.b
         self.integrals["power"] += dt * sum(bi * st[0] for bi, st in zip(b, stages, strict=True))
-        for key in stages[0][1]:
-            self.integrals[key] = self.integrals.get(key, 0.0) + dt * sum(
-                bi * st[1][key] for bi, st in zip(b, stages, strict=True))
+        if stages[0][1] is not None:
+            for key in stages[0][1]:
+                self.integrals[key] = self.integrals.get(key, 0.0) + dt * sum(
+                    bi * st[1][key] for bi, st in zip(b, stages, strict=True))
         if stages[0][2] is not None:
             inc = dt * sum(bi * st[2] for bi, st in zip(b, stages, strict=True))
             self._aux_acc = inc if self._aux_acc is None else self._aux_acc + inc
-
-    def _reflux(self, k: int) -> None:
-        """The coarse side of the k / k-1 facets takes the finer side's integrated flux."""
-        rows, ops, d, y = self.clusters[k].h["reflux"], self.ops, self._tmp, self.yh
-        self.op.solve(rows, self.R, d)
-        de = ops.dot(rows, y, self.R) + 0.5 * ops.dot(rows, d, self.R)
-        ops.lincomb(rows, y, y, [(1.0, d)])
-        ops.zero(rows, self.R)
-        if not self.op.serial:
-            de = self.system.comm.allreduce(de, op=MPI.SUM)
-        self.integrals["power"] += de
 
     # --- what summary.json reports ------------------------------------------------------------
     def info(self) -> dict[str, Any]:
