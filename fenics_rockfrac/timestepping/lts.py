@@ -188,9 +188,12 @@ class LTSRK(EnergyIntegrals):
         self.aux = aux
         self.aux_increment: np.ndarray | None = None
         self._aux_acc: np.ndarray | None = None
-        self._pending: dict[int, tuple[float, Any, Any]] = {}
+        self._pending: dict[int, Any] = {}
         self._has_rates = [cl.has_rates for cl in self.clusters]
         self._aux_k = [aux and cl.interfaces for cl in self.clusters]
+        self._plain = [not (r or a) for r, a in zip(self._has_rates, self._aux_k, strict=True)]
+        self._b = tuple(float(x) for x in self.tab.b)
+        self._c = tuple(float(x) for x in self.tab.c)
         d = system.domain
         steps = self.rate ** (nk - 1 - level[: d.num_cells_owned])
         self.cell_steps = int(d.comm.allreduce(int(steps.sum()), op=MPI.SUM))
@@ -221,7 +224,7 @@ class LTSRK(EnergyIntegrals):
 
     def _advance(self, k: int, t: float, s: int, have_first: bool) -> None:
         """One step of cluster k from t (sub-step s of cluster k + 1), then its finer ones."""
-        st, c = self.st, self.tab.c
+        st, c, b = self.st, self._c, self._b
         dt = self.dts[k]
         self.t0[k] = t
         if not have_first:
@@ -229,25 +232,33 @@ class LTSRK(EnergyIntegrals):
         if k > 0:  # the finer cluster's first stage: its predictor here, its stage 1 there
             st.begin(k - 1)
             self._pending[k - 1] = self._stage(k - 1, 0, 0, t)
-        stages = [self._pending.pop(k) if have_first else self._stage(k, 0, s, t)]
-        for i in range(1, len(c)):
-            stages.append(self._stage(k, i, s, t + c[i] * dt))
-        st.finish(k)
-        self._account(dt, stages)
+        first = self._pending.pop(k) if have_first else self._stage(k, 0, s, t)
+        if self._plain[k]:  # powers only (most clusters): no lists, no rates
+            p = b[0] * first
+            for i in range(1, len(c)):
+                p += b[i] * st.stage(k, i, s, t + c[i] * dt)
+            self.integrals["power"] += dt * p
+            st.finish(k)
+        else:
+            stages = [first] + [self._stage(k, i, s, t + c[i] * dt) for i in range(1, len(c))]
+            st.finish(k)
+            self._account(dt, stages)
         if k > 0:
             for j in range(self.rate):
                 self._advance(k - 1, t + j * self.dts[k - 1], j, j == 0)
             self.integrals["power"] += st.reflux(k)
 
-    def _stage(self, k: int, i: int, s: int, tau: float) -> tuple[float, Any, Any]:
-        """Stage i of cluster k: its power, rates and gap rate."""
+    def _stage(self, k: int, i: int, s: int, tau: float) -> Any:
+        """Stage i of cluster k: its power, or (power, rates, gap rate) where it has those."""
         power = self.st.stage(k, i, s, tau)
+        if self._plain[k]:
+            return power
         rates = self.st.rates(k) if self._has_rates[k] else None
         aux = self.system.aux_rate() if self._aux_k[k] else None
         return power, rates, aux
 
     def _account(self, dt: float, stages: list[tuple[float, Any, Any]]) -> None:
-        b = self.tab.b
+        b = self._b
         self.integrals["power"] += dt * sum(bi * st[0] for bi, st in zip(b, stages, strict=True))
         if stages[0][1] is not None:
             for key in stages[0][1]:
