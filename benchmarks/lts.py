@@ -84,17 +84,22 @@ def _run(sc, msh, repeats: int) -> dict:
 
 
 def breakdown(sc, msh) -> list[dict]:
-    """One instrumented LTS run: per cluster and stage, C kernel, DOLFINx and Python time."""
+    """One instrumented LTS run: per cluster and stage, C kernel, DOLFINx and Python time.
+
+    A stage is ``ClusterStages.stage`` plus its cluster's rates and gap rate (where it has
+    them); C is every kernel call inside it, DOLFINx the assembly, rates and time functions.
+    """
     from mpi4py import MPI
 
     pc = time.perf_counter
     T: dict = defaultdict(float)
     N: dict = defaultdict(int)
-    cur = [-1]
+    cur = [-1]  # the cluster of the last stage
+    inside = [False]  # in a stage (its C calls count)
     m = DGRK(Domain.from_scene(sc, MPI.COMM_WORLD, mesh=msh))
-    st = m.rk.st
+    st, system = m.rk.st, m.system
 
-    class Timed:  # the C library, every call timed
+    class Timed:  # the C library, every call inside a stage timed
         def __init__(self, lib):
             self._lib = lib
 
@@ -104,21 +109,38 @@ def breakdown(sc, msh) -> list[dict]:
             def g(*a):
                 t = pc()
                 r = f(*a)
-                T[cur[0], "C"] += pc() - t
+                T[cur[0] if inside[0] else -1, "C"] += pc() - t
                 return r
             return g
 
-    st.lib = Timed(st.lib)
-    system = m.system
-    for obj, name in ((system, "set_time"), (system, "rates"), (system, "aux_rate")):
-        f = getattr(obj, name)
+    def timed(f, key, count=False):
+        def g(k, *a):
+            cur[0], inside[0] = k, True
+            t = pc()
+            r = f(k, *a)
+            dt = pc() - t
+            inside[0] = False
+            T[k, "stage"] += dt
+            if key:
+                T[k, key] += dt
+            N[k] += count
+            return r
+        return g
 
-        def g(*a, _f=f, **k):
+    st.lib = Timed(st.lib)
+    st.stage = timed(st.stage, None, count=True)
+    st.rates = timed(st.rates, "DOLFINx")
+    for name in ("set_time", "aux_rate"):
+        f = getattr(system, name)
+
+        def g(*a, _f=f, _after=name == "aux_rate", **k):
             t = pc()
             r = _f(*a, **k)
             T[cur[0], "DOLFINx"] += pc() - t
+            if _after:  # called right after the interface cluster's stage: part of it
+                T[cur[0], "stage"] += pc() - t
             return r
-        setattr(obj, name, g)
+        setattr(system, name, g)
     assemble = lts_stage.assemble_into
 
     def asm(*a):
@@ -126,17 +148,6 @@ def breakdown(sc, msh) -> list[dict]:
         assemble(*a)
         T[cur[0], "DOLFINx"] += pc() - t
     lts_stage.assemble_into = asm
-    stage = m.rk._stage
-
-    def timed_stage(k, i, s, tau):
-        prev, cur[0] = cur[0], k
-        t = pc()
-        r = stage(k, i, s, tau)
-        T[k, "stage"] += pc() - t
-        N[k] += 1
-        cur[0] = prev
-        return r
-    m.rk._stage = timed_stage
     plan = StepPlan(sc.scene.t_end)
     plan.divide(0.0, 0, m.target_dt())
     w = pc()
@@ -156,7 +167,8 @@ def breakdown(sc, msh) -> list[dict]:
                      "fused": bool(st._fused[k])})
     in_stages = sum(r["stages"] * r["us_per_stage"] * 1e-6 for r in rows)
     rows.append({"cluster": "outside stages (step updates, reflux, recursion)",
-                 "seconds": total - in_stages, "share_of_stepping": (total - in_stages) / total})
+                 "seconds": total - in_stages, "C_s": T[-1, "C"],
+                 "share_of_stepping": (total - in_stages) / total})
     return rows
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from fenics_rockfrac.domain import Domain
+from fenics_rockfrac.domain import Domain, build_mesh
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.registry import method_class, refuse_unsupported
@@ -68,7 +68,10 @@ class StepPlan:
 class RunResult:
     """What a run returns: its summary (also summary.json) and the objects behind it.
 
-    ``result["key"]`` reads ``summary["key"]``.
+    ``result["key"]`` reads ``summary["key"]``. ``extra["timings"]``: wall time (s) of the
+    meshing (``mesh_s``), the method's set-up (``method_s``: spaces, forms and their JIT),
+    everything before the first step (``setup_s``, both included) and the stepping
+    (``stepping_s``: steps, records, crack checks, checkpoints), on this rank.
     """
 
     summary: dict[str, Any]
@@ -92,13 +95,19 @@ class RunResult:
         return getattr(self.method, "y", None)
 
 
-def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None) -> Any:
+def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
+           timings: dict[str, float]) -> Any:
     refuse_unsupported(scene, comm.size)
     cls = method_class(scene.numerics.method)
     if extensions and not cls.capabilities().user_terms:
         raise SetupError(f"numerics.method = {scene.numerics.method!r} does not take user "
                          "terms; methods that do: 'dg-rk', 'dg-slab'")
-    return cls(Domain.from_scene(scene, comm), extensions)
+    t0 = time.perf_counter()
+    msh = build_mesh(scene, comm)
+    t1 = time.perf_counter()
+    method = cls(Domain.from_scene(scene, comm, mesh=msh), extensions)
+    timings.update(mesh_s=t1 - t0, method_s=time.perf_counter() - t1)
+    return method
 
 
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
@@ -121,7 +130,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
-    method = _build(scene, comm, extensions)
+    timings: dict[str, float] = {}  # wall time of the phases (RunResult.extra, rank 0's)
+    method = _build(scene, comm, extensions, timings)
     cracks = None
     if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
         from fenics_rockfrac.cracks.driver import CrackDriver
@@ -136,6 +146,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     rec.start(method, t, resumed=resume is not None)
     run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
     status = "running"
+    t_step = time.perf_counter()
+    timings["setup_s"] = t_step - wall0
     try:
         step, t = run.loop(step, t)
         status = "completed"
@@ -147,7 +159,9 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         raise
     finally:
         step, t = run.step, run.t
+        timings["stepping_s"] = time.perf_counter() - t_step
         result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
+        result.extra["timings"] = timings
     return result
 
 
