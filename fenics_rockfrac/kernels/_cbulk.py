@@ -29,7 +29,6 @@ void mass_solve(int nc, const int64_t *cells, int nb, const double *b, double *o
                 const double *Winv);
 void cells_lincomb(int nc, const int64_t *cells, double *out, const double *x0, const double *a,
                    const double *x1, const double *x2, const double *x3, const double *x4);
-double cells_dot(int nc, const int64_t *cells, const double *x, const double *y);
 void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
                  const double *rho_detJ, const double *W, double *energies);
 typedef struct

@@ -13,8 +13,6 @@ assembled UFL mass matrix) is the reference this is tested against.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from dolfinx import la
 from mpi4py import MPI
@@ -112,12 +110,6 @@ class ReferenceMass:
         xv *= self.inv_rho_detJ[cells][:, None, None]
         xs = np.einsum("cik,clk->cil", xs, self.Winv[cells])
         out[d] = np.concatenate([xv.reshape(-1, 2 * nb), xs.reshape(-1, 3 * nb)], axis=1)
-
-    def solve_cells_ptr(self, nc: int, cells: Any, b: Any, out: Any) -> None:
-        """:meth:`solve_cells` on cffi pointers (C backend; the caller keeps the arrays)."""
-        p = self._p
-        self._mod.lib.mass_solve(nc, cells, self.nb, b, out, p["dofs"], p["Minv"],
-                                 p["inv_rho_detJ"], p["Winv"])
 
     def owned_dot(self, a: np.ndarray, b: np.ndarray) -> float:
         """Sum over owned dofs of a*b, reduced."""

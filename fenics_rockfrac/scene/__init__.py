@@ -18,6 +18,9 @@ Keys (units SI):
 - ``[geometry]`` kind = "rectangle"; width, height, origin = [x0, y0]; h (target cell size);
   mesh = "unstructured" (gmsh) | "structured"; diagonal ("right", "left", "crossed") for
   structured meshes; splits_x, splits_y: lines embedded in the mesh (material boundaries);
+  grading (unstructured rectangles, 1..1e4: the largest over the smallest cell size; h /
+  grading at grading_point = [x, y], default the centre, growing linearly to h over 0.3
+  max(width, height); 1 = uniform);
   or kind = "wellbore": a disc with a bore, centre origin, radius (bore), outer_radius (0: as
   far as the fastest wave gets by t_end, plus 2 h), h (size outside), h_bore (size at the bore)
 - ``[material]`` E, nu, rho or lam, mu, rho; plane = "strain" | "stress";
@@ -46,7 +49,10 @@ Keys (units SI):
   generalized-alpha with rho_inf, mass = consistent | lumped); cfl may exceed 1 for the
   implicit methods (it stays a multiple of the explicit DG limit) | "asdg" (asynchronous
   spacetime DG by tent pitching, serial; cfl < 1 is the fraction of the causal front slope,
-  dt > 0 the interval of the flat-front output times)
+  dt > 0 the interval of the flat-front output times); lts = true (dg-rk, kernel c or numpy):
+  clustered local time stepping, each cell group stepping near its own limit; lts_rate (2..8,
+  default 2): the ratio of neighbouring clusters' steps; lts_clusters (0..30, 0 = as many as
+  the grading needs): the most clusters at the start (fenics_rockfrac.timestepping.lts)
 - ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1] or
   polyline = [[x, y], ...] (meshed conformingly), D (initial damage), eta (initial contact
   fraction), k (friction),
