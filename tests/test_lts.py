@@ -269,6 +269,15 @@ def test_lts_refusals():
         validate(plane_wave_scene(numerics={"lts": True, "lts_rate": 1}))
 
 
+def _same_clusters(a, b):
+    """The same clusters (counts exactly; the speed-ups are sums over ranks: round-off)."""
+    for key, v in a.items():
+        if key.startswith("ideal"):
+            assert b[key] == pytest.approx(v, rel=1e-12), key
+        else:
+            assert b[key] == v, key
+
+
 @pytest.mark.mpi
 def test_two_ranks_reproduce_serial(tmp_path):
     runs = {}
@@ -279,13 +288,40 @@ def test_two_ranks_reproduce_serial(tmp_path):
         assert r.returncode == 0, r.stderr
         runs[n] = json.loads((out / "summary.json").read_text())
     s1, s2 = runs[1], runs[2]
-    assert s2["ranks"] == 2 and s1["lts"] == s2["lts"]
+    assert s2["ranks"] == 2
+    _same_clusters(s1["lts"], s2["lts"])
     assert s1["error_energy_rel"] == pytest.approx(s2["error_energy_rel"], rel=1e-10)
     for key, v1 in s1["energies"].items():
         if key == "balance_residual":
             assert abs(v1 - s2["energies"][key]) < 1e-10 * s1["energies"]["total"]
             continue
         assert v1 == pytest.approx(s2["energies"][key], rel=1e-10, abs=1e-300)
+
+
+@pytest.mark.mpi
+def test_interface_cluster_on_two_ranks_reproduces_serial(tmp_path):
+    """The damaging bar under LTS on 2 ranks: the interface cluster's forms feed ghost rows
+    (reverse scatter), its gap integrates across ranks, the clusters do not depend on the
+    partition."""
+    from fenics_rockfrac.scene import scene_to_toml
+
+    path = tmp_path / "bar.toml"
+    path.write_text(scene_to_toml(validate(deep_update(BAR, {
+        "scene": {"name": "bar", "t_end": 3e-5}, "numerics": {"lts": True}}))))
+    runs = {}
+    for n in (1, 2):
+        out = tmp_path / f"n{n}"
+        r = rockfrac("run", str(path), "--out", str(out), "--no-progress", nproc=n)
+        assert r.returncode == 0, r.stderr
+        runs[n] = json.loads((out / "summary.json").read_text())
+    s1, s2 = runs[1], runs[2]
+    assert s2["ranks"] == 2 and s1["lts"]["clusters"] >= 3
+    _same_clusters(s1["lts"], s2["lts"])
+    for key in ("total", "work", "dissipated", "interface_dissipated"):
+        assert s2["energies"][key] == pytest.approx(s1["energies"][key], rel=1e-10)
+    for key in ("mean_D", "mean_gap", "fraction_separated"):
+        assert s2["interfaces"][0][key] == pytest.approx(s1["interfaces"][0][key], rel=1e-9,
+                                                         abs=1e-15)
 
 
 P = 2.5e6

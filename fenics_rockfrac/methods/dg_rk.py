@@ -95,19 +95,25 @@ class DGRK(DGStateMethod):
                              self.system.rates, stage=self.space.q.x,
                              aux=self.system.aux_rate if itf is not None else None)
 
-    def _lts(self) -> LTSRK:
-        """The LTS integrator on the current mesh, for the coarse step fixed at the start."""
+    def _lts(self, old: LTSRK | None = None) -> LTSRK:
+        """The LTS integrator on the current mesh, for the coarse step fixed at the start.
+
+        ``old``: the integrator of the same system before vertices moved; where the cells keep
+        their clusters, its clusters and their compiled forms are reused (forms read the
+        geometry when they are assembled).
+        """
         num = self.scene.numerics
-        if self.system.bulk is None:
-            raise SetupError("numerics.lts = true runs the bulk kernel on each cluster; it "
-                             "cannot with a user interior flux (or numerics.kernel = 'ufl')")
         frac = self._global_dt() / self.dt_limit
         if self.lts_dt is None:
             self.lts_dt = coarse_step(self.system, frac, num.lts_rate, num.lts_clusters,
                                       self.rk_order, self.scene.scene.t_end)
         level, nk = cluster_levels(self.system, frac, self.lts_dt, num.lts_rate, self.rk_order)
+        same = (old is not None and old.system is self.system and old.nk == nk
+                and bool(self.domain.comm.allreduce(np.array_equal(old.level, level),
+                                                    op=MPI.LAND)))
         return LTSRK(self.system, level, nk, self.lts_dt, num.lts_rate, self.rk_order,
-                     aux=self.system.interfaces is not None)
+                     aux=self.system.interfaces is not None,
+                     clusters=old.clusters if same and old is not None else None)
 
     @property
     def dt_limit(self) -> float:
@@ -169,8 +175,8 @@ class DGRK(DGStateMethod):
         With local time stepping the clusters are re-assigned (same coarse step).
         """
         self.system.refresh_geometry()
-        if self.lts_dt is not None:
-            self.rk = self._lts()
+        if isinstance(self.rk, LTSRK):
+            self.rk = self._lts(self.rk)
 
     def model_terms(self) -> list[str]:
         """The assembled terms."""

@@ -96,7 +96,12 @@ import numpy as np
 from mpi4py import MPI
 
 from fenics_rockfrac.errors import SetupError
-from fenics_rockfrac.timestepping.clusters import assign_clusters, build_clusters, cell_limits
+from fenics_rockfrac.timestepping.clusters import (
+    Cluster,
+    assign_clusters,
+    build_clusters,
+    cell_limits,
+)
 from fenics_rockfrac.timestepping.lts_stage import ClusterStages
 from fenics_rockfrac.timestepping.rk import TABLEAUX, EnergyIntegrals
 
@@ -166,19 +171,21 @@ class LTSRK(EnergyIntegrals):
         rate: Ratio of neighbouring clusters' steps.
         rk_order: 3 (SSP-RK3) or 4 (RK4).
         aux: Integrate the interface gap rate (``aux_increment``, over the coarse step).
+        clusters: The clusters of this level assignment, if built already (reused).
     """
 
     def __init__(self, system: DGSystem, level: np.ndarray, nk: int, dt: float,
-                 rate: int = 2, rk_order: int = 4, aux: bool = False) -> None:
+                 rate: int = 2, rk_order: int = 4, aux: bool = False,
+                 clusters: list[Cluster] | None = None) -> None:
         if rk_order not in TABLEAUX:
             raise ValueError(f"numerics.rk_order = {rk_order}")
         if system.bulk is None:
-            raise SetupError("numerics.lts: local time stepping runs the bulk kernel; use "
-                             "numerics.kernel = 'c' or 'numpy' (and no user interior flux)")
+            raise SetupError("numerics.lts = true runs the bulk kernel on each cluster; it "
+                             "cannot with a user interior flux or numerics.kernel = 'ufl'")
         self.system, self.rate, self.nk = system, int(rate), nk
         self.tab = TABLEAUX[rk_order]
         self.level = level
-        self.clusters = build_clusters(system, level, nk)
+        self.clusters = clusters if clusters is not None else build_clusters(system, level, nk)
         self.st = ClusterStages(system, self.clusters, self.tab, DENSE_OUTPUT[rk_order],
                                 self.rate)
         self.dt = 0.0
