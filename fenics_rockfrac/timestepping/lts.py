@@ -81,6 +81,22 @@ clusters). Checkpoints: the coarse step is the run's dt and the integrator keeps
 between coarse steps but the state, so a resumed run is bitwise the uninterrupted one in
 serial (tests/test_lts.py).
 
+Not supported: ``kernel = "ufl"`` and user interior fluxes (no bulk kernel to run on a cell
+subset), user terms on interior facets (a facet between clusters would be integrated by two
+of them; refused with a message), damage/contact advancing inside the sub-steps of a fine
+interface cluster (they advance with the coarse step, like the global method's step), and
+checkpoints resumed on another rank count are equal only to round-off (as for global RK).
+
+Cost
+----
+A stage of cluster k is one call of the C kernel for most clusters (:mod:`.lts_stage`:
+evaluation state, bulk residual, power and inverse mass fused; only clusters with DOLFINx
+terms, or under MPI, split it around the assembly and the ghost update), and the clusters'
+forms drop every integral over boundary parts they do not touch, so the clusters away from
+loads and interfaces assemble nothing. What remains above the ideal (each cell at its own
+limit) is the rate-2 quantisation of the steps and the facets between clusters, which both
+sides evaluate (benchmarks/lts.py, benchmarks/results/lts/).
+
 Energy accounting: every stage's power z . R_k and the load/radiation rates of the cluster's
 forms are integrated with its RK weights and its dt_k; a reflux adds its exact energy change
 (y + Delta/2)^T M Delta. So ``integrals`` closes the balance to the time error, as for
