@@ -227,16 +227,17 @@ def part_graded(out: Path, quick: bool) -> None:
 def part_study(out: Path, quick: bool) -> None:
     from mpi4py import MPI
 
-    from fenics_rockfrac.study import METHODS, QUICK, SIZES, run_front, run_plane_wave
+    from fenics_rockfrac.study import METHODS, RUNNERS, sizes_for
 
-    sizes = QUICK if quick else SIZES
     rows = []
-    for problem, runner in (("plane-wave", run_plane_wave), ("front", run_front)):
+    for problem in ("plane-wave", "front"):
+        runner = RUNNERS[problem]
         for label, num in METHODS:
-            if "aSDG" not in label:
+            hs = sizes_for(problem, label, quick)
+            if "aSDG" not in label or not hs:
                 continue
-            runner(num, sizes[problem][0], MPI.COMM_WORLD)  # JIT warm-up, untimed
-            for h in sizes[problem]:
+            runner(num, hs[0], MPI.COMM_WORLD)  # JIT warm-up, untimed
+            for h in hs:
                 r = runner(num, h, MPI.COMM_WORLD)
                 r.update({"problem": problem, "method": label, "h": h})
                 rows.append(r)

@@ -7,8 +7,10 @@ stepped through ``DGRK.step`` as a run does: cell-steps, wall time split into se
 mesh; the method: spaces, forms, clusters and their forms, JIT warm) and stepping, and the
 energy error at t_end; the ideal speed-up (global cell-steps over the sum of every cell's own
 steps; also over the cell-steps of the clusters) and the achieved one (global stepping time
-over LTS stepping time). Medians of ``--repeats`` runs. On the uniform mesh (grading 1) LTS
-also runs with one cluster (numerics.lts_clusters = 1): its overhead over DG-RK. One more,
+over LTS stepping time: the median over ``--repeats`` pairs of runs made back to back, so that
+both see the same load of the shared machine; medians of the times too). On the uniform mesh
+(grading 1, 5x the repeats: its runs are short) LTS also runs with one cluster
+(numerics.lts_clusters = 1): its overhead over DG-RK. One more,
 instrumented LTS run per grading splits every cluster's stage time into the C kernels, the
 DOLFINx assembly (forms, rates, time functions) and the Python around them.
 
@@ -66,8 +68,8 @@ def _run_once(sc, msh) -> dict:
     return {"m": m, "plan": plan, "setup_s": setup, "step_s": step}
 
 
-def _run(sc, msh, repeats: int) -> dict:
-    runs = [_run_once(sc, msh) for _ in range(repeats)]
+def _summary(sc, runs: list[dict]) -> dict:
+    """Medians over the repeats, the error and the cell-steps of the last run."""
     m, plan = runs[-1]["m"], runs[-1]["plan"]
     err = ExactError(m.views(), sc, m.domain.mat, m.degree)(sc.scene.t_end)
     out = {"cells": m.domain.num_cells, "steps": plan.nsteps, "dt": plan.dt,
@@ -81,6 +83,24 @@ def _run(sc, msh, repeats: int) -> dict:
     else:
         out["cell_steps"] = plan.nsteps * m.domain.num_cells
     return out
+
+
+def _interleaved(scenes: dict, msh, repeats: int) -> dict:
+    """Every configuration once per repeat, in turn, so that all see the same machine load."""
+    runs: dict = {k: [] for k in scenes}
+    for _ in range(repeats):
+        for key, sc in scenes.items():
+            if runs[key]:  # only the last run's method is kept (its state gives the error)
+                runs[key][-1].pop("m")
+                runs[key][-1].pop("plan")
+            runs[key].append(_run_once(sc, msh))
+    return {k: _summary(scenes[k], r) for k, r in runs.items()}
+
+
+def _paired(a: dict, b: dict) -> float:
+    """Median over the repeats of a's stepping time over b's (each pair run back to back)."""
+    return statistics.median(x / y for x, y in zip(a["step_s_all"], b["step_s_all"],
+                                                   strict=True))
 
 
 def breakdown(sc, msh) -> list[dict]:
@@ -191,26 +211,29 @@ def measure(grading: float, h: float, repeats: int) -> dict:
     w = time.perf_counter()
     msh = build_mesh(sc_g, MPI.COMM_WORLD)  # the same mesh for every method
     mesh_s = time.perf_counter() - w
-    glob = _run(sc_g, msh, repeats)
-    sc_l = _scene(grading, h, True)
-    lts = _run(sc_l, msh, repeats)
+    scenes = {"global": sc_g, "lts": _scene(grading, h, True)}
+    if grading == 1:  # the uniform mesh: LTS with one cluster against DG-RK
+        scenes["one"] = _scene(grading, h, True, clusters=1)
+    # short runs: more repeats, so that the medians mean something on a shared machine
+    res = _interleaved(scenes, msh, repeats if grading > 1 else 5 * repeats)
+    glob, lts = res["global"], res["lts"]
     m = glob["_m"]
     row = {"grading": grading, "h": h, "cells": glob["cells"], "h_min": m.domain.h_min,
            "mesh_s": mesh_s, "global": _public(glob), "lts": _public(lts)}
     t_end = m.scene.scene.t_end
     row["ideal_speedup_own_limit"] = glob["cell_steps"] / _ideal_own(m, t_end)
     row["ideal_speedup_clusters"] = glob["cell_steps"] / lts["cell_steps"]
-    row["speedup"] = glob["step_s"] / lts["step_s"]
+    row["speedup"] = _paired(glob, lts)
+    row["speedup_of_medians"] = glob["step_s"] / lts["step_s"]
     row["speedup_with_setup"] = ((mesh_s + glob["setup_s"] + glob["step_s"])
                                  / (mesh_s + lts["setup_s"] + lts["step_s"]))
     row["efficiency_own"] = row["speedup"] / row["ideal_speedup_own_limit"]
     row["efficiency_clusters"] = row["speedup"] / row["ideal_speedup_clusters"]
     row["error_ratio"] = lts["error"] / glob["error"]
-    row["breakdown"] = breakdown(sc_l, msh)
-    if grading == 1:
-        one = _run(_scene(grading, h, True, clusters=1), msh, repeats)
-        row["lts_one_cluster"] = _public(one)
-        row["one_cluster_overhead"] = one["step_s"] / glob["step_s"] - 1
+    row["breakdown"] = breakdown(scenes["lts"], msh)
+    if "one" in res:
+        row["lts_one_cluster"] = _public(res["one"])
+        row["one_cluster_overhead"] = _paired(res["one"], glob) - 1
     return row
 
 

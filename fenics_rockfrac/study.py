@@ -42,7 +42,8 @@ from fenics_rockfrac.material import Material
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
-__all__ = ["FULL", "LEVELS", "METHODS", "QUICK", "run_study", "time_to_error"]
+__all__ = ["FULL", "LEVELS", "METHODS", "QUICK", "RUNNERS", "run_study", "sizes_for",
+           "time_to_error"]
 
 # (label, numerics overrides); cfl: DG-RK a fraction of its limit, DG-slab a multiple of the
 # explicit DG limit, CG its own Courant number c dt / h_min
@@ -149,7 +150,8 @@ RUNNERS: dict[str, Callable[[dict[str, Any], float, MPI.Comm], dict[str, Any]]] 
     "plane-wave": run_plane_wave, "front": run_front, "graded": run_graded}
 
 
-def _plan(problem: str, label: str, quick: bool) -> tuple[float, ...]:
+def sizes_for(problem: str, label: str, quick: bool = False) -> tuple[float, ...]:
+    """The mesh sizes h (coarse to fine) a method runs on a problem (empty: none)."""
     if quick:
         if "LTS" in label and problem != "graded":
             return ()
@@ -163,7 +165,7 @@ def run_study(out: Path, quick: bool = False, comm: MPI.Comm = MPI.COMM_WORLD) -
     jit: dict[str, float] = {}
     for problem, runner in RUNNERS.items():
         for label, num in METHODS:
-            hs = _plan(problem, label, quick)
+            hs = sizes_for(problem, label, quick)
             if not hs:
                 continue
             warm = runner(num, hs[0], comm)  # warm-up: JIT-compiles this method's forms
