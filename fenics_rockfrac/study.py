@@ -68,7 +68,8 @@ LEVELS = (0.1, 0.01, 0.001)
 # 240, 0.05: 944, 0.025: 3.8e3, 0.0125: 1.5e4, 0.00625: 6e4, 0.0044: 1.2e5); front ~0.0096 /
 # h^2 (0.0064: 250, 0.0032: 936, 0.0016: 3.7e3, 0.0011: 7.8e3); graded ~6.5 / h^2 (0.14: 350,
 # 0.1: 664, 0.07: 1.3e3, 0.05: 2.6e3, 0.035: 5e3, 0.025: 1e4, 0.0175: 2e4). The implicit
-# slabs (a direct solve of (q + 1) x the DG dofs) and aSDG (Python per tent) stop early.
+# slabs (a direct solve of (q + 1) x the DG dofs per slab) stop early; global-step DG-RK on
+# the graded mesh (its step set by the smallest cell) stops where LTS goes on.
 _PW = (0.1, 0.05, 0.025, 0.0125, 0.00625)
 _FR = (0.0064, 0.0045, 0.0032, 0.0022, 0.0016, 0.0011)
 _GR = (0.14, 0.1, 0.07, 0.05, 0.035, 0.025, 0.0175)
@@ -77,16 +78,16 @@ FULL: dict[str, dict[str, tuple[float, ...]]] = {
         "CG-Newmark P1": _PW + (0.0044,), "CG-Newmark P2": _PW[:4] + (0.00875,),
         "DG-RK p=1": _PW, "DG-RK p=2": _PW[:4] + (0.00875,), "DG-RK p=3": _PW[:3] + (0.0175,),
         "DG-slab (1,1)": _PW[:3], "DG-slab (2,2)": (0.1, 0.07, 0.05),
-        "aSDG p=1": (0.1, 0.07, 0.05, 0.035), "aSDG p=2": (0.1, 0.07)},
+        "aSDG p=1": _PW[:4], "aSDG p=2": _PW[:4]},
     "front": {
         "CG-Newmark P1": _FR, "CG-Newmark P2": _FR, "DG-RK p=1": _FR, "DG-RK p=2": _FR[:5],
         "DG-RK p=3": _FR[:4], "DG-slab (1,1)": _FR[:4], "DG-slab (2,2)": _FR[:2],
-        "aSDG p=1": _FR[:4], "aSDG p=2": _FR[:2]},
+        "aSDG p=1": _FR, "aSDG p=2": _FR[:5]},
     "graded": {
         "CG-Newmark P1": _GR[:6], "CG-Newmark P2": _GR[:4], "DG-RK p=1": _GR[:4],
         "DG-RK p=2": _GR[:4], "DG-RK p=3": _GR[:3], "DG-RK p=1 LTS": _GR,
         "DG-RK p=2 LTS": _GR, "DG-RK p=3 LTS": _GR[:5], "DG-slab (1,1)": _GR[:3],
-        "DG-slab (2,2)": _GR[:1], "aSDG p=1": _GR[:3], "aSDG p=2": _GR[:1]},
+        "DG-slab (2,2)": _GR[:1], "aSDG p=1": _GR[:6], "aSDG p=2": _GR[:4]},
 }
 QUICK: dict[str, tuple[float, ...]] = {"plane-wave": (0.25, 0.125), "front": (0.01, 0.005),
                                        "graded": (0.3, 0.2)}
