@@ -13,15 +13,39 @@ import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
 
-__all__ = ["EnergyHistory", "Probes", "StateViews"]
+__all__ = ["EnergyHistory", "Probes", "StateViews", "collapse_dg"]
 
 PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
+
+
+def collapse_dg(W: fem.FunctionSpace, i: int) -> tuple[fem.FunctionSpace, np.ndarray]:
+    """Sub-space i of a mixed discontinuous space as a space of its own, and its dof map.
+
+    What ``W.sub(i).collapse()`` returns (map[k]: W's local dof of the new space's local dof
+    k, owned and ghost), built cell by cell: in a discontinuous space every dof belongs to one
+    cell, so no global renumbering is needed (DOLFINx's collapse of a mixed space takes a
+    minute at 6e4 cells and grows faster than the mesh).
+    """
+    sub = W.sub(i)
+    V = fem.functionspace(W.mesh, sub.ufl_element())
+    bs = V.dofmap.bs
+    msh = W.mesh
+    nc = msh.topology.index_map(2).size_local + msh.topology.index_map(2).num_ghosts
+    vl = np.asarray(V.dofmap.list[:nc], dtype=np.int64)
+    mine = (vl[:, :, None] * bs + np.arange(bs)).reshape(nc, -1)  # node-major, as sub's
+    parent = np.asarray(sub.dofmap.list[:nc], dtype=np.int64)
+    im = V.dofmap.index_map
+    out = np.full((im.size_local + im.num_ghosts) * bs, -1, dtype=np.int64)
+    out[mine] = parent
+    if out.size and out.min() < 0:
+        raise RuntimeError(f"sub-space {i} is not discontinuous: use W.sub(i).collapse()")
+    return V, out
 
 
 class StateViews:
     """Velocity and stress Functions of a state (for probes, fields, errors and figures).
 
-    Built from a mixed DG space (collapsed sub-spaces mirroring the state vector, see
+    Built from a mixed DG space (its sub-spaces, :func:`collapse_dg`, mirroring the state, see
     :meth:`update`) or, with :meth:`of`, from two existing Functions (e.g. CG-Newmark's
     velocity and the stress of its displacement).
     """
@@ -29,8 +53,8 @@ class StateViews:
     def __init__(self, W: fem.FunctionSpace | None = None) -> None:
         if W is None:
             return
-        V, self.v_map = W.sub(0).collapse()
-        S, self.s_map = W.sub(1).collapse()
+        V, self.v_map = collapse_dg(W, 0)
+        S, self.s_map = collapse_dg(W, 1)
         self.v = fem.Function(V, name="velocity")
         self.sigma = fem.Function(S, name="stress")
 

@@ -142,3 +142,24 @@ def test_subset_kernels_equal_numpy_and_sum_to_the_whole(p):
         assert np.abs(out[d] - full.array[d]).max() < 1e-13 * np.abs(full.array).max()
         out[d] = 0.0
         assert not out.any()
+
+
+@pytest.mark.parametrize("p", [1, 3])
+def test_dg_sub_spaces_without_collapse_equal_dolfinx_collapse(p):
+    """collapse_dg (cell by cell) maps every dof as W.sub(i).collapse() does, up to the new
+    space's own numbering: the same parent dof at the same point and component."""
+    from fenics_rockfrac.diagnostics import collapse_dg
+
+    W = _problem(p, "c").space.W
+    for i in (0, 1):
+        V, m = collapse_dg(W, i)
+        Vc, mc = W.sub(i).collapse()
+        mc = np.asarray(mc).ravel()
+        assert np.array_equal(np.sort(m), np.sort(mc))
+        bs = V.dofmap.bs
+        x, xc = V.tabulate_dof_coordinates(), Vc.tabulate_dof_coordinates()
+        where = {int(d): k for k, d in enumerate(mc)}
+        for k, d in enumerate(m):  # dof k of the new space = dof where[d] of the collapsed
+            kc = where[int(d)]
+            assert k % bs == kc % bs
+            assert np.allclose(x[k // bs], xc[kc // bs])

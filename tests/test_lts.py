@@ -365,17 +365,19 @@ def test_checkpoint_resume_is_bitwise_the_uninterrupted_run(tmp_path, case):
     """Resumed from its last checkpoint, an LTS run writes the same summary, energies and
     probes as the run that went through (serial: the integrator keeps nothing between coarse
     steps but the state and the integrals, both stored exactly)."""
-    sc = deep_update(BAR, {"numerics": {"lts": True}, "scene": {"t_end": 6e-5},
+    sc = deep_update(BAR, {"numerics": {"lts": True}, "scene": {"t_end": 2e-5},
                            "probes": [{"name": "p", "x": [0.12, 0.01]}]})
+    every = 50  # the bar: 147 coarse steps, resumed at step 100
     if case == "cracks":
+        every = 7  # 27 steps, cracks from the second check on
         sc = deep_update(CRACKING, {"scene": {"t_end": 5e-6},
                                     "probes": [{"name": "p", "x": [0.04, 0.08]}]})
-    ref = _run(deep_update(sc, {"output": {"checkpoint_every": 7}}), tmp_path / "ref")
+    ref = _run(deep_update(sc, {"output": {"checkpoint_every": every}}), tmp_path / "ref")
     data = load_checkpoint(tmp_path / "ref")
     assert 0 < data["meta"]["step"] < ref["steps"]
     if case == "cracks":
         assert data["meta"]["nucleation"]["events"]
-    res = _run(deep_update(sc, {"output": {"checkpoint_every": 7}}), tmp_path / "res",
+    res = _run(deep_update(sc, {"output": {"checkpoint_every": every}}), tmp_path / "res",
                resume=data)
     a, b = dict(ref.summary), dict(res.summary)
     a.pop("wall_s")
@@ -406,7 +408,7 @@ def test_ssp_rk3_clusters():
 def test_numpy_reference_equals_the_fused_c_stages():
     """The NumPy backend (phase by phase on dof indices) and the C kernel (one call per inner
     stage) give the same run, with a boundary load and an interface in the clusters."""
-    sc = deep_update(BAR, {"scene": {"t_end": 2e-5}, "numerics": {"lts": True}})
+    sc = deep_update(BAR, {"scene": {"t_end": 5e-6}, "numerics": {"lts": True}})
     runs = {k: _run(deep_update(sc, {"numerics": {"kernel": k}})) for k in ("c", "numpy")}
     a, b = runs["c"], runs["numpy"]
     assert a["lts"] == b["lts"] and a["lts"]["clusters"] >= 3

@@ -40,6 +40,7 @@ from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.geometry import Exterior, facet_normal, plane_wave_exterior
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+from fenics_rockfrac.diagnostics import collapse_dg
 from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
 from fenics_rockfrac.interfaces import GAP_TOL, law_of
 
@@ -193,8 +194,8 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
     def _layout(self) -> None:
         """Index (cell, node, component) -> entry of the mixed state vector."""
         W = self.space.W
-        V, vmap = W.sub(0).collapse()
-        S, smap = W.sub(1).collapse()
+        V, vmap = collapse_dg(W, 0)
+        S, smap = collapse_dg(W, 1)
         vl, sl = V.dofmap.list[: self.nc], S.dofmap.list[: self.nc]
         vmap, smap = np.asarray(vmap).reshape(-1), np.asarray(smap).reshape(-1)
         idx = np.empty((self.nc, self.nb, 5), dtype=np.int64)

@@ -26,11 +26,14 @@ FULL0, FULL1, FLUX0, FLUX1, FLUX_NEG = 1, 2, 4, 8, 16
 
 def check_layout(W: fem.FunctionSpace, nb: int) -> None:
     """Raise unless the mixed space's cell dofs are [v (nb x 2), sigma (nb x 3)] node-major."""
-    d = W.dofmap.list[0]
+    d = list(W.dofmap.list[0])
     expect = []
     for sub, ncomp, off in ((0, 2, 0), (1, 3, 2 * nb)):
         for c in range(ncomp):
-            pos = np.flatnonzero(np.isin(d, W.sub(sub).sub(c).collapse()[1]))
+            # the component's dofs of cell 0 in the parent numbering, node by node (a view
+            # of the dofmap: collapsing the subspace would renumber the whole mesh's dofs)
+            sd = W.sub(sub).sub(c).dofmap.cell_dofs(0)
+            pos = np.array([d.index(x) for x in sd])
             expect.append(np.array_equal(pos, off + c + ncomp * np.arange(nb)))
     if not all(expect):
         raise RuntimeError("unexpected dof layout of the mixed (v, sigma) element")
@@ -51,7 +54,7 @@ class BulkOperator:
                  backend: str = "c", exclude: np.ndarray | None = None) -> None:
         msh = W.mesh
         self.W, self.exclude = W, exclude
-        self.ref = ReferenceOperators(int(W.sub(0).collapse()[0].element.basix_element.degree))
+        self.ref = ReferenceOperators(int(W.sub(0).element.basix_element.degree))
         self.geo = MeshGeometry(msh, exclude=exclude)
         nb = self.ref.nb
         check_layout(W, nb)
