@@ -241,7 +241,8 @@ BAR = {  # tests/test_interfaces.py's damaging bar, on a graded mesh
 
 
 def test_damaging_interface_under_lts():
-    runs = {lts: _run(deep_update(BAR, {"numerics": {"lts": lts}})) for lts in (False, True)}
+    sc = deep_update(BAR, {"geometry": {"h": 0.01}})  # 441 cells, three clusters
+    runs = {lts: _run(deep_update(sc, {"numerics": {"lts": lts}})) for lts in (False, True)}
     res, glob = runs[True], runs[False]
     assert res["lts"]["clusters"] >= 3
     D = res.method.interfaces.D.x.array
