@@ -344,9 +344,9 @@ def test_crack_insertion_rebuilds_the_clusters_and_keeps_the_balance():
     """Cracks nucleate under LTS: every rebuild re-assigns the clusters for the same coarse
     step (the run is never re-divided), D stays in [0, 1] and the energy balance closes."""
     res = _run(CRACKING)
-    glob = _run(deep_update(CRACKING, {"numerics": {"lts": False}}))
+    half = _run(deep_update(CRACKING, {"numerics": {"cfl": 0.25}}))
     e = res["energies"]
-    print(res["lts"], res["nucleations"], e, glob["energies"])
+    print(res["lts"], res["nucleations"], e, half["energies"])
     assert res["status"] == "completed" and res["nucleations"] >= 1
     assert res["lts"]["clusters"] >= 2 and res["steps_by_method"] == {"dg-rk": res["steps"]}
     assert res["steps"] == round(res["t_end"] / res["dt"])
@@ -355,10 +355,13 @@ def test_crack_insertion_rebuilds_the_clusters_and_keeps_the_balance():
     assert all(0.0 <= s["mean_D"] <= 1.0 for s in res["interfaces"])
     # the same budget as the global step: work in, energy kept, nothing created
     assert e["total"] <= e["initial"] + e["work"] + 1e-9 * e["initial"]
-    # the balance closes to the time error, as with the global step (whose residual, the
-    # RK quadrature of the power through the same crack events, sets the scale)
+    # the balance closes to the time error: small against what the cracks dissipate, and
+    # falling at least as 2^3 when the step halves (the scheme is third order across cluster
+    # interfaces; measured: 20x). The two runs need not see the same crack events, the
+    # residual is the sum of per-step quadrature errors either way.
     assert abs(e["balance_residual"]) < 1e-4 * e["dissipated"]
-    assert abs(e["balance_residual"]) < 2 * abs(glob["energies"]["balance_residual"])
+    assert half["dt"] == pytest.approx(res["dt"] / 2)
+    assert abs(half["energies"]["balance_residual"]) < abs(e["balance_residual"]) / 8
 
 
 @pytest.mark.parametrize("case", ["interface", "cracks"])
