@@ -265,7 +265,9 @@ class InterfaceTents:
         SL = slip(*args, k, nv)
         SE = separation(*args, 0.0 * sp_, nv)
         a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
-        jump = sum(a * (F.v_minus - F.v_plus) for a, F in ((a_B, B), (a_SL, SL), (a_S, SE)))
+        jump: np.ndarray = a_B * (B.v_minus - B.v_plus)
+        for a, F in ((a_SL, SL), (a_S, SE)):
+            jump = jump + a * (F.v_minus - F.v_plus)
         sB_n = B.s[0] * nv[0] + B.s[1] * nv[1]
         tau_B = np.abs(-B.s[0] * nv[1] + B.s[1] * nv[0])
         return jump[0] * nv[0] + jump[1] * nv[1], sB_n, tau_B

@@ -288,7 +288,8 @@ class LTSRK(EnergyIntegrals):
                 self.integrals[key] = self.integrals.get(key, 0.0) + dt * sum(
                     bi * st[1][key] for bi, st in zip(b, stages, strict=True))
         if stages[0][2] is not None:
-            inc = dt * sum(bi * st[2] for bi, st in zip(b, stages, strict=True))
+            inc: np.ndarray = dt * np.sum([bi * st[2] for bi, st in zip(b, stages, strict=True)],
+                                          axis=0)
             self._aux_acc = inc if self._aux_acc is None else self._aux_acc + inc
 
     # --- what summary.json reports ------------------------------------------------------------
