@@ -91,7 +91,7 @@ METHODS: dict[str, MethodEntry] = {
         "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)"),
     "asdg": MethodEntry(
         "fenics_rockfrac.methods.asdg:ASDG",
-        Capabilities(sources=False, interfaces=True, nucleation=False, checkpoints=False,
+        Capabilities(sources=True, interfaces=True, nucleation=False, checkpoints=False,
                      mpi=False, crack_pressure=False, user_terms=False, far_stress=False,
                      cfl_max=(1.0, False, "numerics.cfl = {cfl:g}: for method 'asdg' it is the "
                               "fraction of the causal front slope; use 0 < cfl < 1")),

@@ -35,7 +35,8 @@ from mpi4py import MPI
 
 from fenics_rockfrac.errors import SetupError
 
-__all__ = ["RESOLVED_ERROR", "SourceDensity", "source_density", "source_force"]
+__all__ = ["RESOLVED_ERROR", "SourceDensity", "checked_density", "source_density",
+           "source_force"]
 
 RESOLVED_ERROR = 0.2  # relative L2 error of the projected Gaussian above which we warn
 CUTOFF = 7.0  # pieces farther than CUTOFF R from the centre are dropped (G < e^-49)
@@ -201,11 +202,9 @@ def _map_rule(tri: np.ndarray, qp: np.ndarray, qw: np.ndarray) -> tuple[np.ndarr
     return X, area2[:, None] * qw[None, :]
 
 
-def source_force(src: Any, msh: dmesh.Mesh, degree: int, g: Any, index: int = 0) -> Any:
-    """The body force of a source as a UFL expression: g(t) times its exact projection f_h.
-
-    Warns (one line) where the mesh does not resolve the Gaussian or the domain cuts it.
-    """
+def checked_density(src: Any, msh: dmesh.Mesh, degree: int, index: int = 0) -> SourceDensity:
+    """:func:`source_density`, warning (one line) where the mesh does not resolve the Gaussian
+    or the domain cuts it. Every method loads a source through this function."""
     dens = source_density(src, msh, degree, index)
     if msh.comm.rank == 0:
         what = "force" if src.kind == "point-force" else "moment"
@@ -214,12 +213,20 @@ def source_force(src: Any, msh: dmesh.Mesh, degree: int, g: Any, index: int = 0)
                           f"resolve the Gaussian (its projection onto the cells has a "
                           f"{100 * dens.error:.0f}% L2 error); the applied {what} is exact, "
                           "the source acts as a point source of the cells' size (refine h "
-                          "there or raise the radius)", SourceWarning, stacklevel=2)
+                          "there or raise the radius)", SourceWarning, stacklevel=3)
         if abs(dens.integral - 1.0) > 0.01:
             warnings.warn(f"source[{index}].x = {list(src.x)!r}: the domain cuts "
                           f"{100 * (1 - dens.integral):.0f}% of its Gaussian; the applied "
-                          f"{what} is scaled to the asked one", SourceWarning, stacklevel=2)
-    return g * dens.f
+                          f"{what} is scaled to the asked one", SourceWarning, stacklevel=3)
+    return dens
+
+
+def source_force(src: Any, msh: dmesh.Mesh, degree: int, g: Any, index: int = 0) -> Any:
+    """The body force of a source as a UFL expression: g(t) times its exact projection f_h.
+
+    Warns (one line) where the mesh does not resolve the Gaussian or the domain cuts it.
+    """
+    return g * checked_density(src, msh, degree, index).f
 
 
 class SourceWarning(UserWarning):

@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TimeFunction", "constant", "from_spec", "ramp", "ricker", "smooth_ramp", "tabulated"]
+__all__ = ["TimeFunction", "constant", "from_spec", "ramp", "ricker", "ricker_rate", "smooth_ramp",
+           "tabulated"]
 
 TimeFunction = Callable[[float], float]
 
@@ -52,6 +53,26 @@ def ricker(f0: float, t0: float) -> TimeFunction:
         return (1.0 - 2.0 * a) * math.exp(-a)
 
     return g
+
+
+def ricker_rate(f0: float, t0: float, order: int) -> Callable[[np.ndarray], np.ndarray]:
+    """The first (order 1) or second (order 2) derivative of :func:`ricker`, vectorised.
+
+    With a = (pi f0 (t - t0))^2 and b = 2 pi^2 f0^2: g' = b (t - t0) (2a - 3) e^-a,
+    g'' = b (-4a^2 + 12a - 3) e^-a (the closed forms of sources need the rates).
+    """
+    b = 2.0 * (math.pi * f0) ** 2
+    if order not in (1, 2):
+        raise ValueError(f"order = {order}: use 1 or 2")
+
+    def rate(t: np.ndarray) -> np.ndarray:
+        s = np.asarray(t, dtype=float) - t0
+        a = (math.pi * f0 * s) ** 2
+        if order == 1:
+            return b * s * (2.0 * a - 3.0) * np.exp(-a)
+        return b * (-4.0 * a * a + 12.0 * a - 3.0) * np.exp(-a)
+
+    return rate
 
 
 def tabulated(times: list[float], values: list[float]) -> TimeFunction:

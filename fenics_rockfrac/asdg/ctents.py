@@ -27,7 +27,8 @@ reference, tent by tent:
 * the new traces on the top facets.
 
 What stays in Python, per chunk and vectorised: the tetrahedra of the chunk, boundary data
-terms (exterior state, prescribed loads: user functions), the boundary energy, and the
+terms (exterior state, prescribed loads: user functions), source loads (only for chunks that
+reach source cells, :mod:`~fenics_rockfrac.asdg.sources`), the boundary energy, and the
 interface mode iteration (the C call takes the modes; tents whose modes changed are solved
 again).
 """
@@ -402,6 +403,11 @@ class CompiledTents:
             if extra is None:
                 extra = np.zeros((ne, self.nd))
             np.subtract.at(extra, sel, self._data_term(X[sel], const, fs))
+        src = self._source_load(X, cell, k)  # None unless the chunk reaches source cells
+        if src is not None:
+            if extra is None:
+                extra = np.zeros((ne, self.nd))
+            extra[src[0]] += src[1]
         if not itf:
             sol, tr = self._run_chunk(T, extra, None)
         else:
@@ -409,6 +415,7 @@ class CompiledTents:
             self._advance_interfaces(itf, sol, cell)
         self.trace[cell] = tr
         self.elements += ne
+        self._source_work(src, sol)
         for name, g in groups.items():
             fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in g])
             sel = np.concatenate([sel for _, sel, _ in g])

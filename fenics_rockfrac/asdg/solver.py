@@ -16,7 +16,8 @@ Its unknowns are the tetrahedra's P_p states; the equations are the element form
 with c_prev the stored trace extended constantly in time (exact: a P_p function of x is P_p on
 the tetrahedron), E_ij the extension of the neighbour's polynomial to this tetrahedron's nodes,
 and g the boundary data (exterior state, prescribed traction or velocity) at the nodes of DG
-P_{p+1}. The tent's top facets are outflow: after the solve, the new traces are read off them.
+P_{p+1}. Tetrahedra over source cells add their source load to the right-hand side
+(:mod:`~fenics_rockfrac.asdg.sources`). The tent's top facets are outflow: after the solve, the new traces are read off them.
 All tents of a batch (independent by construction) are solved together, in chunks: with
 ``kernel="c"`` (the default) one C call per chunk tabulates, assembles and solves every tent
 (:mod:`~fenics_rockfrac.asdg.ctents`: structured block LU around each tent's ring or chain);
@@ -40,6 +41,7 @@ from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.geometry import Exterior, facet_normal, plane_wave_exterior
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+from fenics_rockfrac.asdg.sources import SourceTents
 from fenics_rockfrac.diagnostics import collapse_dg
 from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
 from fenics_rockfrac.interfaces import GAP_TOL, law_of
@@ -54,7 +56,7 @@ SELF_FORM = {k: f"vertical:{v.trace_part}" for k, v in BOUNDARY_KINDS.items()
              if v.trace_part != k}
 
 
-class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
+class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
     """Tent-by-tent spacetime DG on a (serial) DG space.
 
     Args:
@@ -73,8 +75,8 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
         sc = domain.scene
-        if sc.source or any(i.pressure != 0 for i in sc.interface):
-            raise ValueError("aSDG: sources and crack-face pressure are not supported")
+        if any(i.pressure != 0 for i in sc.interface):
+            raise ValueError("aSDG: crack-face pressure is not supported")
         for part in domain.active_parts():
             if part.kind not in SUPPORTED_BOUNDARIES:
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
@@ -103,6 +105,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
         self._topology()
         self._interfaces()
         self._layout()
+        self._sources()
         self.trace = self.from_state(space.initial_state())
         self.elements = 0
         self.work = 0.0  # energy put in by loads, and by exact/absorbing boundaries (radiated)
@@ -285,6 +288,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
         cprev = (self.P[k] @ self.trace[cell]).reshape(ne, nd)
         rhs = -(B @ cprev[:, :, None])[:, :, 0]
         A -= B
+        src = self._source_load(X, cell, k)
+        if src is not None:
+            rhs[src[0]] += src[1]
         # vertical facets: 1 = over edge (v, b) (opposite a), 2 = over edge (v, a)
         key = tent * self.nc + cell
         srt = np.argsort(key)
@@ -330,6 +336,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, CompiledTents):
         c = sol.reshape(ne, self.nn, 5)
         self.trace[cell] = self.Q[k] @ c
         self.elements += ne
+        self._source_work(src, sol)
         for f, name, sel, parts in bnd:
             e = self._boundary_power(X[sel], sol[sel], cell[sel], f, name, parts)
             if name in ("absorbing", "exact"):
