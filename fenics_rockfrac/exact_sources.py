@@ -4,7 +4,8 @@ An impulsive line force F delta(x) delta(t) in a medium at rest (density rho, La
 lam, mu of the plane problem, speeds alpha = sqrt((lam + 2 mu)/rho), beta = sqrt(mu/rho))
 displaces it by G F, with (gamma = x / r, s_c = sqrt(t^2 - r^2/c^2) H(t - r/c))
 
-    2 pi rho G_ij = delta_ij H_b/(beta^2 s_b) + gamma_i gamma_j (H_a/(alpha^2 s_a) - H_b/(beta^2 s_b))
+    2 pi rho G_ij = delta_ij H_b/(beta^2 s_b)
+                    + gamma_i gamma_j (H_a/(alpha^2 s_a) - H_b/(beta^2 s_b))
                     + (2 gamma_i gamma_j - delta_ij) (s_a - s_b) / r^2.
 
 It follows from rho G = I g_beta + grad grad (Phi_alpha - Phi_beta), where
@@ -56,7 +57,9 @@ def line_force_velocity(x: np.ndarray, t: np.ndarray, *, force: tuple[float, flo
         x: The point, relative to the source (not the source itself).
         t: Times (nt,).
         force: F (force per unit length).
-        rho, lam, mu: Density and the plane problem's Lame constants.
+        rho: Density.
+        lam: The plane problem's first Lame constant.
+        mu: The shear modulus.
         rate: g' (vectorised).
         n: Gauss-Legendre points per front integral.
     """
@@ -88,7 +91,9 @@ def line_explosion_velocity(x: np.ndarray, t: np.ndarray, *, moment: float, rho:
         x: The point, relative to the source.
         t: Times (nt,).
         moment: M0.
-        rho, lam, mu: Density and the plane problem's Lame constants.
+        rho: Density.
+        lam: The plane problem's first Lame constant.
+        mu: The shear modulus.
         rate2: g'' (vectorised).
         n: Gauss-Legendre points of the front integral.
     """
@@ -104,7 +109,7 @@ def line_explosion_velocity(x: np.ndarray, t: np.ndarray, *, moment: float, rho:
 
 def gaussian_average(point: Callable[[np.ndarray], np.ndarray], x: np.ndarray, radius: float,
                      n: int = 10) -> np.ndarray:
-    """int G_R(y) point(x - y) dy, G_R = exp(-|y|^2/R^2)/(pi R^2): tensor Gauss-Hermite in y.
+    """Int G_R(y) point(x - y) dy, G_R = exp(-|y|^2/R^2)/(pi R^2): tensor Gauss-Hermite in y.
 
     Args:
         point: The point source's field at a position relative to the source.

@@ -203,8 +203,11 @@ def _map_rule(tri: np.ndarray, qp: np.ndarray, qw: np.ndarray) -> tuple[np.ndarr
 
 
 def checked_density(src: Any, msh: dmesh.Mesh, degree: int, index: int = 0) -> SourceDensity:
-    """:func:`source_density`, warning (one line) where the mesh does not resolve the Gaussian
-    or the domain cuts it. Every method loads a source through this function."""
+    """:func:`source_density`, with a one-line warning where it is not resolved or is cut.
+
+    The warning says where the mesh does not resolve the Gaussian or the domain cuts it. Every
+    method loads a source through this function.
+    """
     dens = source_density(src, msh, degree, index)
     if msh.comm.rank == 0:
         what = "force" if src.kind == "point-force" else "moment"

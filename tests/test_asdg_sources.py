@@ -91,8 +91,8 @@ def test_tents_apply_the_exact_impulse_and_moment(kind):
     s.advance(T)
     assert s.source_tets > 0
     # the net force of f_h (F, or ~1e-9 M0/R for the explosive: the projection's), as DG-RK
-    from dolfinx import fem
     import ufl
+    from dolfinx import fem
 
     from fenics_rockfrac.sources import source_density
 
@@ -199,3 +199,69 @@ def test_closed_forms_agree_with_the_frequency_domain(kind):
     g, dg = ricker(F0, T0), ricker_rate(F0, T0, 1)
     e = 1e-6
     assert (g(0.7 + e) - g(0.7 - e)) / (2 * e) == pytest.approx(float(dg(0.7)), rel=1e-8)
+
+
+# --- the whole: aSDG and DG-RK against the closed form --------------------------------------
+PROBES = {"a": (0.35, 0.2), "b": (-0.1, 0.4)}
+T0_BOX = 0.45  # g(0) = 4e-6 of its peak: the medium starts at rest to that level
+
+
+def _probe_run(kind, method):
+    src = {"kind": kind, "x": list(XS), "radius": 0.12, "force": [1.0, 0.5], "moment": 0.3,
+           "time": {"kind": "ricker", "f0": F0, "t0": T0_BOX}}
+    sc = _box(0.8, 0.1, [src], method=method, degree=2, t_end=1.1,
+              probes=[{"name": n, "x": list(x)} for n, x in PROBES.items()],
+              output={"fields": False, "png": False, "probe_every": 1})
+    if method == "asdg":
+        sc["numerics"]["dt"] = 0.02  # flat fronts, where the probes read the state
+    return run_scene(validate(sc), None, progress=False)
+
+
+def _exact(kind, x, t):
+    d = np.asarray(x) - np.asarray(XS)
+    if kind == "point-force":
+        def point(y):
+            return line_force_velocity(y, t, force=(1.0, 0.5), rho=1.0, lam=LAM, mu=MU,
+                                       rate=ricker_rate(F0, T0_BOX, 1), n=120)
+    else:
+        def point(y):
+            return line_explosion_velocity(y, t, moment=0.3, rho=1.0, lam=LAM, mu=MU,
+                                           rate2=ricker_rate(F0, T0_BOX, 2), n=120)
+    return gaussian_average(point, d, 0.12)
+
+
+@pytest.mark.parametrize("kind", ["point-force", "explosive"])
+def test_source_in_an_absorbing_box_asdg_equals_dg_rk_within_their_errors(kind):
+    """Velocity seismograms 0.4 m from a Ricker line force / line explosion (p = 2, h = 0.1,
+    R = 0.12): each method against the Gaussian-averaged closed form, and the two against each
+    other (aSDG read at its flat fronts, DG-RK interpolated there).
+
+    Measured (max over the seismogram, relative to its peak; aSDG / DG-RK / their difference):
+    point force, probe a (P-dominated) 1.0 / 1.0 / 0.2 %, probe b (S-dominated, 2.5 cells per
+    S wavelength: the mesh's dispersion, shared by both) 7.3 / 6.9 / 1.2 %; explosive
+    1.6 / 1.6 / 0.3 % and 2.6 / 1.2 / 1.5 %. The issue's criterion, the difference within the
+    sum of the errors, holds by the triangle inequality; what is asserted is stronger: the two
+    methods agree with each other better than the worse of them agrees with the closed form
+    (ratio 0.17-0.56 measured), and both follow the closed form to 10 % of its peak.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SourceWarning)
+        runs = {m: _probe_run(kind, m) for m in ("asdg", "dg-rk")}
+    ta = np.asarray(runs["asdg"].probes.times)
+    td = np.asarray(runs["dg-rk"].probes.times)
+    assert ta[-1] == pytest.approx(1.1) and td[-1] == pytest.approx(1.1)
+    for name, x in PROBES.items():
+        ex = _exact(kind, x, ta)
+        peak = np.abs(ex).max()
+        va = np.vstack([runs["asdg"].probes.series(name, c) for c in ("vx", "vy")])
+        vd = np.vstack([np.interp(ta, td, runs["dg-rk"].probes.series(name, c))
+                        for c in ("vx", "vy")])
+        ea = np.abs(va - ex).max() / peak
+        ed = np.abs(vd - ex).max() / peak
+        assert ea < 0.1 and ed < 0.1, (name, ea, ed)
+        assert np.abs(va - vd).max() / peak < max(ea, ed), name
+    # the energy: what the source put in is carried, radiated or dissipated (upwind, >= 0)
+    e = runs["asdg"]["energies"]
+    assert e["work"] > 0 and e["dissipated"] >= 0
+    assert abs(e["balance_residual"]) < 1e-9 * e["work"]
+    assert e["work"] == pytest.approx(runs["dg-rk"]["energies"]["work"], rel=0.01)

@@ -17,7 +17,8 @@ with c_prev the stored trace extended constantly in time (exact: a P_p function 
 the tetrahedron), E_ij the extension of the neighbour's polynomial to this tetrahedron's nodes,
 and g the boundary data (exterior state, prescribed traction or velocity) at the nodes of DG
 P_{p+1}. Tetrahedra over source cells add their source load to the right-hand side
-(:mod:`~fenics_rockfrac.asdg.sources`). The tent's top facets are outflow: after the solve, the new traces are read off them.
+(:mod:`~fenics_rockfrac.asdg.sources`). The tent's top facets are outflow: after the solve, the
+new traces are read off them.
 All tents of a batch (independent by construction) are solved together, in chunks: with
 ``kernel="c"`` (the default) one C call per chunk tabulates, assembles and solves every tent
 (:mod:`~fenics_rockfrac.asdg.ctents`: structured block LU around each tent's ring or chain);
