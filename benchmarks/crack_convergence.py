@@ -55,9 +55,14 @@ CASES: dict[str, dict[str, Any]] = {
                      "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
                                 {"geometry.h": 0.005}]},
     "wellbore-mc": {"scene": "wellbore-blast", "model": "mc", "t_end": 2e-5,
-                    "levels": [{"geometry.h": 0.04, "geometry.h_bore": 0.012},
-                               {"geometry.h": 0.02, "geometry.h_bore": 0.006},
-                               {"geometry.h": 0.01, "geometry.h_bore": 0.003}]},
+                    # one outer radius at every level (the default follows t_end and h, and
+                    # would cut the scene's probe at r = 0.3 m)
+                    "levels": [{"geometry.h": 0.04, "geometry.h_bore": 0.012,
+                                "geometry.outer_radius": 0.32},
+                               {"geometry.h": 0.02, "geometry.h_bore": 0.006,
+                                "geometry.outer_radius": 0.32},
+                               {"geometry.h": 0.01, "geometry.h_bore": 0.003,
+                                "geometry.outer_radius": 0.32}]},
 }
 A0S = (1.0, 0.1, 0.01, 0.001)
 
@@ -126,8 +131,10 @@ def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seed
                 *(f"{key}={v}" for key, v in lev.items()), *extra]
         folder = out / "runs" / name / f"level{k}"
         t0 = time.perf_counter()
-        run_ensemble(case["scene"], seeds, folder, jobs=jobs, sets=sets, quiet=True)
+        table = run_ensemble(case["scene"], seeds, folder, jobs=jobs, sets=sets, quiet=True)
         wall = time.perf_counter() - t0
+        if table["failures"]:
+            raise SystemExit(f"{name} level {k}: " + "; ".join(table["failures"][:2]))
         sc = load_scene(case["scene"], sets)
         area = reference_area(sc)
         members = [member_values(folder / "runs" / f"seed{i}", area) for i in range(seeds)]
