@@ -20,6 +20,28 @@ least half of their full causal step R min_K H_K (or reach the target); it conta
 vertex, so every batch progresses. The tent at v is one spacetime tetrahedron per triangle
 (v, a, b) of its patch: (v, t_v), (a, t_a), (b, t_b), (v, t_new). Two tents are independent
 when their patches share no triangle, i.e. when their vertices are not neighbours.
+
+How it would run on several ranks (not built: aSDG is serial). Partition the *vertices*
+(e.g. the vertices owned by a rank in DOLFINx's cell partition, each shared vertex to one
+owner) and give each rank its owned vertices' patches plus one ring of ghost triangles. A
+tent at v reads the traces of its patch's triangles and the times of v's neighbours, and
+writes the traces of its patch and t_v; so a tent whose patch lies inside a rank's owned
+triangles needs nothing from elsewhere, and two tents on different ranks are independent
+exactly when their patches do not touch (the same rule as within a batch). Each rank then
+pitches its interior vertices asynchronously, with no global batch: a vertex whose patch
+touches another rank's (an interface vertex) may pitch only when its causal rule, evaluated
+with the neighbours' times as last received, allows it, and after it is pitched its new time
+and the traces of the triangles shared with the neighbour rank are sent (one message per
+neighbour rank and pitch round, non-blocking). The pairwise rule t_new <= t_w + R H_K stays
+safe with stale neighbour times, since a neighbour's time only rises: a stale t_w is a
+lower bound, so the rule is conservative, never wrong. To keep two ranks from pitching
+adjacent interface vertices at once, interface vertices take turns by a colouring of the
+rank graph (a rank pitches its interface vertices only in its colour's round), or a vertex
+defers to the neighbour of lower global index. Output times stay global synchronisation
+points (every vertex stops at the target), which is where energies, probes and the crack
+checks are reduced, as in the serial code. Load balance follows element solves, not cells:
+the weight of a vertex is its patch size times its expected number of pitches, about
+t_end c_max / (safety min_K H_K) over its patch.
 """
 
 from __future__ import annotations
