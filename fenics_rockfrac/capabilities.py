@@ -92,7 +92,7 @@ METHODS: dict[str, MethodEntry] = {
     "asdg": MethodEntry(
         "fenics_rockfrac.methods.asdg:ASDG",
         Capabilities(sources=True, interfaces=True, nucleation=False, checkpoints=False,
-                     mpi=False, crack_pressure=False, user_terms=False, far_stress=False,
+                     mpi=False, crack_pressure=True, user_terms=False, far_stress=False,
                      cfl_max=(1.0, False, "numerics.cfl = {cfl:g}: for method 'asdg' it is the "
                               "fraction of the causal front slope; use 0 < cfl < 1")),
         "asynchronous spacetime DG by tent pitching (serial)"),

@@ -123,11 +123,8 @@ def test_result_independent_of_tent_order():
 def test_bad_input_gets_one_line_errors():
     with pytest.raises(SceneError, match="fraction of the causal front slope"):
         _scene(numerics={"cfl": 1.0})
-    with pytest.raises(SceneError, match="source"):
-        _scene(source=[{"kind": "point-force", "x": [0.5, 0.5], "radius": 0.05,
-                        "force": [1.0, 0.0]}])
-    with pytest.raises(SceneError, match="crack-face pressure"):
-        _scene(interface=[{"segment": [0.5, 0.0, 0.5, 1.0], "pressure": 1.0}])
+    with pytest.raises(SceneError, match="'asdg' does not support"):
+        _scene(nucleation={"enabled": True})
     pb = dg_problem(_scene())
     with pytest.raises(ValueError, match="mode"):
         ASDGSolver(pb.space).advance(0.1, mode="fast")
@@ -264,3 +261,52 @@ def test_damage_stays_zero_below_threshold_and_breaks_above():
     c_d = Material.from_young(65e9, 0.27, 2600.0).c_d
     onset = 0.1 / c_d + 2e-5 * np.arccos(1 / 3) / np.pi
     assert g[np.argmax(g[:, 4] > 0), 0] == pytest.approx(onset, rel=0.02)
+
+
+@pytest.mark.parametrize("method", ["asdg", "dg-rk"])
+def test_pressurised_crack_opens_as_the_closed_form(method):
+    """A fully damaged crack (D = 1) across a 1D strip, its faces under a pressure p g(t)
+    (smooth ramp): each face sends sigma_xx = -p g(t - |x - x_c|/c_d), v = -+ p g / Z into its
+    side, the crack opens by 2 p int g dt / Z and the pressure does the work
+    2 p^2 int g^2 dt / Z per unit length. Measured at degree 1, h = 0.05: gap and work within
+    2e-5 of the closed forms for both methods, seismograms within 2 % of the peak."""
+    from scipy.integrate import quad
+
+    from fenics_rockfrac.material import Material
+    from fenics_rockfrac.timefunctions import smooth_ramp
+
+    p0, t_ramp, t_end, H = 0.01, 0.2, 0.4, 0.1
+    num = {"method": method, "degree": 1, "cfl": 0.9 if method == "asdg" else 0.5}
+    if method == "asdg":
+        num["dt"] = 0.02
+    sc = validate({
+        "scene": {"name": "crack", "t_end": t_end},
+        "geometry": {"width": 1.0, "height": H, "h": 0.05, "mesh": "structured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "boundary": [{"side": "left", "kind": "absorbing"},
+                     {"side": "right", "kind": "absorbing"},
+                     {"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"}],
+        "interface": [{"segment": [0.5, 0.0, 0.5, H], "D": 1.0, "eta": 0.0, "pressure": p0,
+                       "time": {"kind": "smooth", "t_ramp": t_ramp}}],
+        "numerics": num,
+        "probes": [{"name": "left", "x": [0.3, 0.05]}, {"name": "right", "x": [0.8, 0.05]}],
+        "output": {"fields": False, "png": False, "probe_every": 1}})
+    res = run_scene(sc, None, progress=False)
+    m = Material.from_young(1.0, 0.25, 1.0)
+    g = smooth_ramp(t_ramp)
+    int_g = quad(g, 0, t_end, points=[t_ramp])[0]
+    int_g2 = quad(lambda t: g(t) ** 2, 0, t_end, points=[t_ramp])[0]
+    itf = res["interfaces"]
+    gap = itf["mean_gap"] if method == "asdg" else itf[0]["mean_gap"]
+    assert gap == pytest.approx(2 * p0 * int_g / m.Z_1, rel=1e-4)
+    e = res["energies"]
+    assert e["work"] == pytest.approx(2 * p0**2 * int_g2 / m.Z_1 * H, rel=1e-4)
+    assert 0 <= e["dissipated"] < 0.01 * e["work"]
+    assert abs(e["balance_residual"]) < 1e-6 * e["work"]
+    t = np.asarray(res.probes.times)
+    gv = np.vectorize(g)
+    for name, x, sign in (("left", 0.3, -1.0), ("right", 0.8, 1.0)):
+        tau = np.maximum(t - abs(x - 0.5) / m.c_d, 0.0)
+        assert np.abs(res.probes.series(name, "vx") - sign * p0 * gv(tau) / m.Z_1).max() \
+            < 0.03 * p0 / m.Z_1
+        assert np.abs(res.probes.series(name, "sxx") + p0 * gv(tau)).max() < 0.03 * p0

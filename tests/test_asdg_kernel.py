@@ -12,7 +12,7 @@ from conftest import deep_update, dg_problem, plane_wave_scene
 from fenics_rockfrac.asdg.ctents import TentReference, coefficient_matrices
 from fenics_rockfrac.asdg.kernels import ElementKernels
 from fenics_rockfrac.asdg.solver import ASDGSolver
-from fenics_rockfrac.scene import load_scene
+from fenics_rockfrac.scene import load_scene, validate
 
 ROUND_OFF = 1e-12  # relative, as in test_asdg.py: far below any discretisation error
 
@@ -176,6 +176,26 @@ def test_compiled_tents_match_numpy_at_a_damaging_interface():
     assert 0.01 < ref.D.max() < 0.5
     assert _rel(got.trace, ref.trace) < ROUND_OFF
     assert np.abs(got.D - ref.D).max() <= ROUND_OFF
+    assert got.work == pytest.approx(ref.work, rel=0, abs=ROUND_OFF * _energy_scale(ref))
+
+
+@pytest.mark.parametrize("p", [1, 2])
+def test_compiled_tents_match_numpy_at_a_pressurised_crack(p):
+    """An oblique open crack (D = 1) on an unstructured mesh, its faces under a ramped
+    pressure: the pressure load enters every mode iteration, the gap rate and the work."""
+    sc = validate({
+        "scene": {"t_end": 0.3},
+        "geometry": {"h": 0.2, "mesh": "unstructured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "boundary": [{"side": s, "kind": "absorbing"} for s in ("left", "right", "bottom")],
+        "interface": [{"segment": [0.2, 0.3, 0.8, 0.7], "D": 1.0, "eta": 0.0,
+                       "pressure": 0.01, "time": {"kind": "smooth", "t_ramp": 0.1}}],
+        "numerics": {"method": "asdg", "degree": p, "cfl": 0.9}})
+    ref, got = _both(sc, 0.25)
+    assert ref.gap.min() > 0 and ref.crack_work > 0  # opened by the pressure
+    assert _rel(got.trace, ref.trace) < ROUND_OFF
+    assert np.abs(got.gap - ref.gap).max() <= ROUND_OFF * np.abs(ref.gap).max()
+    assert got.crack_work == pytest.approx(ref.crack_work, rel=ROUND_OFF)
     assert got.work == pytest.approx(ref.work, rel=0, abs=ROUND_OFF * _energy_scale(ref))
 
 

@@ -20,7 +20,12 @@ Eta (contact relaxation over t_contact) and D (the exact damage update of
 follow at each point from the bonded traction at the end of its span, explicitly staggered like
 the other methods' step-end updates; a facet's modes use its points' mean D and eta.
 
-Not yet modelled here: crack-face pressure.
+Crack-face pressure p g(t) (``interface.pressure``) is the traction S = -p g(t) n on each face
+(n its own outward normal) in the separation part: the separation flux is the free one plus
+the data part of a prescribed traction S (``vertical:traction-data``, affine in S), so it adds
+a_S times that load to the tent's right-hand side at every mode iteration, S enters the gap
+rate, and its work a_S int S . v* over each face is booked (``crack_work``, part of ``work``),
+as DG-RK books it.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
 from fenics_rockfrac.interface.points import advance_points
 from fenics_rockfrac.interface.riemann import bonded, separation, slip
+from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
 
@@ -74,6 +80,69 @@ class InterfaceTents:
         self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
         th, wt = quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.time_rule = (th[:, 0], wt)
+        self.iface_p0 = np.array([float(sp.pressure) for sp in specs])
+        self.iface_pg = [np.vectorize(from_spec(sp.time), otypes=[float]) for sp in specs]
+        self.has_pressure = bool(np.any(self.iface_p0 != 0.0))
+
+    def _crack_traction(self: Any, itf: np.ndarray, pts: np.ndarray,
+                        n: np.ndarray) -> np.ndarray:
+        """S = -p g(t) n at spacetime points (ne, nq, 3) of facets on interfaces itf (ne,).
+
+        ``n`` (ne, 2): each facet's own outward normal. Returns (ne, nq, 2).
+        """
+        out = np.zeros((*pts.shape[:2], 2))
+        for i in np.unique(itf):
+            p0 = self.iface_p0[int(i)]
+            if p0 == 0.0:
+                continue
+            sel = itf == i
+            g = self.iface_pg[int(i)](pts[sel][:, :, 2])
+            out[sel] = -p0 * g[..., None] * n[sel][:, None, :]
+        return out
+
+    def _pressure_load(self: Any, X: np.ndarray, cell: np.ndarray, f: int,
+                       itf: np.ndarray) -> np.ndarray | None:
+        """The crack-face traction's data part of the separation flux at facets f of X.
+
+        None where no interface has a pressure.
+        """
+        if not self.has_pressure or X.shape[0] == 0:
+            return None
+        ne = X.shape[0]
+        n = facet_normal(X, f)
+        J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
+        phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (ne, nq, 3)
+        data = np.zeros((ne, self.X_data.shape[0], 5))
+        data[:, :, :2] = self._crack_traction(itf, phys, n)
+        const = np.zeros((ne, 8))
+        const[:, :3] = const[:, 3:6] = self.material[cell]
+        D = self.kern.tabulate("vertical:traction-data", X, const, np.full(ne, f))
+        return (D @ data.reshape(ne, -1)[:, :, None])[:, :, 0]
+
+    def _with_pressure(self: Any, rhs: np.ndarray | None, blocks: list[dict[str, Any]],
+                       modes: list[np.ndarray], ne: int) -> np.ndarray | None:
+        """The right-hand side (or extra load) plus a_S times each facet's pressure load."""
+        if not any(b.get("P") is not None for b in blocks):
+            return rhs
+        out = np.zeros((ne, self.nd)) if rhs is None else rhs.copy()
+        for b, m in zip(blocks, modes, strict=True):
+            if b.get("P") is not None:
+                out[b["ii"]] -= m[:, 2, None] * b["P"]
+        return out
+
+    def _pressure_work(self: Any, blocks: list[dict[str, Any]], modes: list[np.ndarray],
+                       X: np.ndarray, sol: np.ndarray, cell: np.ndarray) -> None:
+        """Book a_S int S . v* over every interface face (both sides) of the solved tents."""
+        for b, m in zip(blocks, modes, strict=True):
+            if b.get("P") is None or not np.any(m[:, 2] > 0):
+                continue
+            ii, itf = b["ii"], b["itf"]
+            e = self._boundary_power(
+                X[ii], sol[ii], cell[ii], b["f"], "traction", None,
+                data=lambda pts, n, itf=itf: self._crack_traction(itf, pts, n),
+                weight=m[:, 2])
+            self.work += e
+            self.crack_work += e
 
     def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
                           nb_cell: np.ndarray, tent: np.ndarray, key: np.ndarray,
@@ -88,6 +157,7 @@ class InterfaceTents:
         out["j"], out["Bn"] = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key,
                                                     srt, X, cm, fa)
         out["Fs"] = kern.tabulate("vertical:free", X[ii], cm[ii], fa[ii])
+        out["P"] = self._pressure_load(X[ii], cell[ii], f, on_itf[ii])
         for sign in (1.0, -1.0):
             cmk = cm.copy()
             cmk[ii, 6] = self.iface_par["k"][on_itf[ii]]
@@ -177,7 +247,8 @@ class InterfaceTents:
                 a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
                 A2[b["ii"]] += a_B * b["Bs"] + a_SL * Ss + a_S * b["Fs"]
                 couple2.append((b["ii"], b["j"], a_B * b["Bn"] + a_SL * Sn))
-            sol = self._solve_tents(tent, A2, rhs, couple2)
+            sol = self._solve_tents(tent, A2, self._with_pressure(rhs, blocks, modes, rhs.shape[0]),
+                                    couple2)
             self._last_modes = modes  # the modes of this solution
             new = self._modes(blocks, sol, cell)
             if all(np.array_equal(a, c) for a, c in zip(new, modes, strict=True)):
@@ -197,6 +268,7 @@ class InterfaceTents:
         """
         modes = self._last_modes
         X = self._last_X
+        self._pressure_work(blocks, modes, X, sol, cell)
         cs = sol.reshape(-1, self.nn, 5)
         th, wt = self.time_rule
         for b, m in zip(blocks, modes, strict=True):
@@ -227,8 +299,12 @@ class InterfaceTents:
                 tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
                     *ref.shape[:3], self.nn)
                 vals.append(np.einsum("nqra,nac->nqrc", tab, c))
+            S = None
+            if b.get("P") is not None:  # the crack-face traction at the points and times
+                S = self._crack_traction(b["itf"][one], P.reshape(ii.size, -1, 3), n)
+                S = np.moveaxis(S.reshape(*P.shape[:3], 2), -1, 0)
             rate, sB_n, tau_B = self._gap_rate(vals[0], vals[1], n, m, cell[ii], cell[j],
-                                               b["itf"][one])
+                                               b["itf"][one], S)
             self.gap[edge] += np.sum(rate[:, :, :-1] * wt[None, None, :], axis=2) * dt
             self._advance_damage(edge, sB_n[:, :, -1], tau_B[:, :, -1], dt)
 
@@ -245,9 +321,12 @@ class InterfaceTents:
         self.D[edge], self.eta[edge] = D, eta
 
     def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
-                  cp: np.ndarray, cm: np.ndarray,
-                  itf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(v*- - v*+) . n of the modes m, and the bonded s_B,1 and tau_B, at states Up, Um."""
+                  cp: np.ndarray, cm: np.ndarray, itf: np.ndarray,
+                  S: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v*- - v*+) . n of the modes m, and the bonded s_B,1 and tau_B, at states Up, Um.
+
+        ``S``: the crack-face traction (2, ...) at the points (None: zero).
+        """
         nv = np.broadcast_to(n.T[:, :, None, None], (2, *Up.shape[:3]))
 
         def traction(U: np.ndarray) -> np.ndarray:
@@ -263,7 +342,7 @@ class InterfaceTents:
         B = bonded(*args, nv)
         k = self.iface_par["k"][itf][:, None, None]
         SL = slip(*args, k, nv)
-        SE = separation(*args, 0.0 * sp_, nv)
+        SE = separation(*args, 0.0 * sp_ if S is None else S, nv)
         a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
         jump: np.ndarray = a_B * (B.v_minus - B.v_plus)
         for a, F in ((a_SL, SL), (a_S, SE)):

@@ -439,6 +439,7 @@ class CompiledTents:
             raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
         out: dict[str, Any] = {"ii": isel, "itf": on_itf[isel], "f": f, "j": j,
                                "edge": self.iface_edge[cell[isel], lf[isel]]}
+        out["P"] = self._pressure_load(T["coords"][isel], cell[isel], f, on_itf[isel])
         self._interface_geometry(out, T["coords"])
         return out
 
@@ -466,12 +467,13 @@ class CompiledTents:
             self.mode_iterations += 1
             for b, m in zip(blocks, modes, strict=True):
                 M[b["ii"], b["f"] - 1] = m
+            ext = self._with_pressure(extra, blocks, modes, ne)
             if todo.size == T["ptr"].size - 1:
-                sol, tr = self._run_chunk(T, extra, M)
+                sol, tr = self._run_chunk(T, ext, M)
             else:
                 S = _sub_tents(T, todo)
                 rows = S["rows"]
-                s2, t2 = self._run_chunk(S, None if extra is None else extra[rows], M[rows])
+                s2, t2 = self._run_chunk(S, None if ext is None else ext[rows], M[rows])
                 sol[rows], tr[rows] = s2, t2
             self._last_modes = modes
             new = self._modes(blocks, sol, cell)

@@ -11,6 +11,7 @@ boundaries carry no power. What the front lost beyond that is the upwind dissipa
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import basix
@@ -68,10 +69,15 @@ class BoundaryPower:
         return self._cache[key]
 
     def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
-                        f: int | np.ndarray, kind: str, parts: np.ndarray) -> float:
+                        f: int | np.ndarray, kind: str, parts: np.ndarray | None,
+                        data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                        weight: np.ndarray | None = None) -> float:
         """Energy into the body through facets f (kind) of tetrahedra X with states sol.
 
         ``f``: the vertical facet (1 or 2) of all the tetrahedra, or one per tetrahedron.
+        ``data(points (ne, nq, 3), normals (ne, 2)) -> (ne, nq, 2)`` replaces the boundary
+        parts' loads (crack-face pressure); ``weight`` (ne,) scales each facet's power (the
+        separation weight a_S of an interface facet).
         """
         if kind in ("free", "symmetry") or X.shape[0] == 0:
             return 0.0
@@ -113,10 +119,16 @@ class BoundaryPower:
             F = riemann.exterior_state(s, v, Z1, Z2, traction(E), np.moveaxis(E[..., :2], -1, 0),
                                        nv)
         else:
-            data = np.moveaxis(load_values(self.domain, pts, n, parts, kind), -1, 0)
-            if kind == "velocity":
-                F = riemann.velocity(s, v, Z1, Z2, data, nv)
+            if data is not None:
+                vals = data(pts, n)
             else:
-                F = riemann.traction(s, v, Z1, Z2, data, nv)
+                assert parts is not None
+                vals = load_values(self.domain, pts, n, parts, kind)
+            g = np.moveaxis(vals, -1, 0)
+            if kind == "velocity":
+                F = riemann.velocity(s, v, Z1, Z2, g, nv)
+            else:
+                F = riemann.traction(s, v, Z1, Z2, g, nv)
         power = F.s[0] * F.v_plus[0] + F.s[1] * F.v_plus[1]  # (ne, nq)
-        return float(np.sum(power * w[None, :] * (2 * area)[:, None]))
+        scale = 2 * area if weight is None else 2 * area * weight
+        return float(np.sum(power * w[None, :] * scale[:, None]))

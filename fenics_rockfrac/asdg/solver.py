@@ -76,8 +76,6 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
         sc = domain.scene
-        if any(i.pressure != 0 for i in sc.interface):
-            raise ValueError("aSDG: crack-face pressure is not supported")
         for part in domain.active_parts():
             if part.kind not in SUPPORTED_BOUNDARIES:
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
@@ -111,6 +109,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.elements = 0
         self.work = 0.0  # energy put in by loads, and by exact/absorbing boundaries (radiated)
         self.radiated = 0.0
+        self.crack_work = 0.0  # the crack-face pressures' share of work
         self._cache: dict[Any, Any] = {}
 
     # --- set-up ---------------------------------------------------------------------------
@@ -183,6 +182,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
                           for key in ("D", "eta", "k")}
         self.mode_iterations = 0
         self.mode_unconverged = 0
+        self.has_pressure = False
         if not specs:
             return
         msh = self.domain.msh
