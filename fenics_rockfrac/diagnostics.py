@@ -43,12 +43,15 @@ def collapse_dg(W: fem.FunctionSpace, i: int) -> tuple[fem.FunctionSpace, np.nda
 
 
 class StateViews:
-    """Velocity and stress Functions of a state (for probes, fields, errors and figures).
+    """Velocity, stress and displacement Functions of a state (probes, fields, figures).
 
     Built from a mixed DG space (its sub-spaces, :func:`collapse_dg`, mirroring the state, see
-    :meth:`update`) or, with :meth:`of`, from two existing Functions (e.g. CG-Newmark's
-    velocity and the stress of its displacement).
+    :meth:`update`; the displacement lives in the velocity's space) or, with :meth:`of`, from
+    existing Functions (e.g. CG-Newmark's velocity, the stress of its displacement and the
+    displacement itself).
     """
+
+    u: fem.Function | None = None
 
     def __init__(self, W: fem.FunctionSpace | None = None) -> None:
         if W is None:
@@ -57,18 +60,22 @@ class StateViews:
         S, self.s_map = collapse_dg(W, 1)
         self.v = fem.Function(V, name="velocity")
         self.sigma = fem.Function(S, name="stress")
+        self.u = fem.Function(V, name="displacement")
 
     @classmethod
-    def of(cls, v: fem.Function, sigma: fem.Function) -> StateViews:
+    def of(cls, v: fem.Function, sigma: fem.Function,
+           u: fem.Function | None = None) -> StateViews:
         """Views that are the given Functions."""
         out = cls()
-        out.v, out.sigma = v, sigma
+        out.v, out.sigma, out.u = v, sigma, u
         return out
 
-    def update(self, y: np.ndarray) -> None:
-        """Copy the mixed state array into the views."""
+    def update(self, y: np.ndarray, u: np.ndarray | None = None) -> None:
+        """Copy the mixed state array (and the displacement, velocity layout) into the views."""
         self.v.x.array[:] = y[self.v_map]
         self.sigma.x.array[:] = y[self.s_map]
+        if u is not None and self.u is not None:
+            self.u.x.array[:] = u
 
 
 class Probes:

@@ -126,24 +126,29 @@ def pvd_text(entries: list[tuple[float, str]]) -> str:
 
 
 class FieldWriter:
-    """Velocity and stress at output times: fields/fields_NNNNNN.vtu and fields.pvd.
+    """Velocity, stress and displacement at output times: fields/fields_NNNNNN.vtu, fields.pvd.
 
-    Both are interpolated into discontinuous P_p (p: the velocity's degree, at least 1),
+    All are interpolated into discontinuous P_p (p: the velocity's degree, at least 1),
     whatever spaces the method's views live in (DG, or CG-Newmark's continuous velocity and
     piecewise stress), gathered on rank 0 and written there (atomically; the .pvd is rewritten
     after every time, so a killed run leaves a collection of the complete files). A failed
     write raises OSError on every rank.
 
+    A crack check that rebuilds the mesh gets a writer on the new mesh from :meth:`moved`,
+    which continues the same collection (each frame carries its own mesh).
+
     Args:
         outdir: The run's output folder.
         v: Velocity Function.
         sigma: Stress Function (2x2, possibly with symmetry).
+        u: Displacement Function (in v's space), or None.
     """
 
     FOLDER = "fields"
     COLLECTION = "fields.pvd"
 
-    def __init__(self, outdir: Path, v: fem.Function, sigma: fem.Function) -> None:
+    def __init__(self, outdir: Path, v: fem.Function, sigma: fem.Function,
+                 u: fem.Function | None = None) -> None:
         import basix.ufl
         from dolfinx.plot import vtk_mesh
 
@@ -156,6 +161,10 @@ class FieldWriter:
         self.sigma_full = fem.Function(T, name="stress")
         self._exprs = [(self.v_out, fem.Expression(v, V.element.interpolation_points)),
                        (self.sigma_full, fem.Expression(sigma, T.element.interpolation_points))]
+        self.u_out: fem.Function | None = None
+        if u is not None:
+            self.u_out = fem.Function(V, name="displacement")
+            self._exprs.append((self.u_out, fem.Expression(u, V.element.interpolation_points)))
         topo, types, x = vtk_mesh(V)  # type: ignore[arg-type, unused-ignore]
         self._n = V.dofmap.index_map.size_local  # DG: owned cells use owned nodes only
         cells = np.asarray(topo).reshape(len(types), -1)[:, 1:]
@@ -171,6 +180,13 @@ class FieldWriter:
         self.entries: list[tuple[float, str]] = []  # rank 0
         self.last_t: float | None = None  # the time last written (every rank)
 
+    def moved(self, v: fem.Function, sigma: fem.Function,
+              u: fem.Function | None = None) -> FieldWriter:
+        """A writer on the (new) mesh of v that continues this one's collection."""
+        out = FieldWriter(self.outdir, v, sigma, u)
+        out.entries, out.last_t = self.entries, self.last_t
+        return out
+
     def write(self, t: float) -> None:
         """Write the current fields at time t (collective)."""
         for f, e in self._exprs:
@@ -178,7 +194,8 @@ class FieldWriter:
         n = self._n
         va = self.v_out.x.array.reshape(-1, 2)[:n]
         sa = self.sigma_full.x.array.reshape(-1, 4)[:n]
-        parts = self.comm.gather((va.copy(), sa.copy()), root=0)
+        ua = None if self.u_out is None else self.u_out.x.array.reshape(-1, 2)[:n].copy()
+        parts = self.comm.gather((va.copy(), sa.copy(), ua), root=0)
         err = None
         if self.comm.rank == 0:
             assert parts is not None
@@ -187,6 +204,10 @@ class FieldWriter:
             vel = np.zeros((v.shape[0], 3))
             vel[:, :2] = v
             data = {"velocity": vel, "sxx": s[:, 0], "syy": s[:, 3], "sxy": s[:, 1]}
+            if self.u_out is not None:
+                disp = np.zeros((v.shape[0], 3))
+                disp[:, :2] = np.concatenate([q[2] for q in parts])
+                data["displacement"] = disp
             name = f"{self.FOLDER}/fields_{len(self.entries):06d}.vtu"
             try:
                 atomic_write_text(self.outdir / name, vtu_text(self._points, self._cells,

@@ -8,7 +8,7 @@ from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
 
-def broken(self, t, y, fields):
+def broken(self, t, y, fields, carry=None):
     raise ValueError("injected failure in the serial check")
 
 

@@ -44,6 +44,10 @@ def test_fields_reopen_with_pyvista_with_the_computed_values(tmp_path, method, d
     v = _eval_at_nodes(views.v, grid)
     np.testing.assert_allclose(grid.point_data["velocity"][:, :2], v, rtol=1e-12, atol=1e-14)
     assert np.all(grid.point_data["velocity"][:, 2] == 0.0)
+    u = _eval_at_nodes(views.u, grid)
+    assert np.abs(u).max() > 0
+    np.testing.assert_allclose(grid.point_data["displacement"][:, :2], u, rtol=1e-12,
+                               atol=1e-14)
     s = _eval_at_nodes(views.sigma, grid)  # (xx, xy, yx, yy) or symmetric (xx, xy, yy)
     sxx, sxy, syy = (s[:, 0], s[:, 1], s[:, 3]) if s.shape[1] == 4 else s.T
     scale = np.max(np.abs(s))
@@ -53,6 +57,86 @@ def test_fields_reopen_with_pyvista_with_the_computed_values(tmp_path, method, d
 
     whole = pyvista.read(tmp_path / "fields.pvd")  # ParaView's way: the collection itself
     assert whole.n_blocks >= 1
+
+
+def _at(f, xy):
+    """f at points (n, 2), each in the first cell that contains it."""
+    from dolfinx import geometry
+
+    msh = f.function_space.mesh
+    pts = np.column_stack([xy, np.zeros(len(xy))])
+    tree = geometry.bb_tree(msh, 2)
+    cells = geometry.compute_colliding_cells(msh, geometry.compute_collisions_points(tree, pts),
+                                             pts)
+    return np.array([f.eval(p, cells.links(i)[:1]) for i, p in enumerate(pts)])
+
+
+@pytest.mark.parametrize("method", ["dg-rk", "asdg"])
+def test_displacement_is_the_time_integral_of_the_velocity(method):
+    """A fully damaged crack across a 1D strip, its faces pressurised (p g(t), smooth ramp):
+    behind the fronts u_x = -+ (p / Z) int_0^(t - |x - x_c| / c_d) g, and the jump of u_x
+    across the crack is the crack's gap. Measured (degree 1, h = 0.05, trapezoidal rule over
+    each step): u within 0.4 % of the closed form, jump 0.3 % below the gap (the face
+    traces, not the Riemann velocities, are integrated), for both methods."""
+    from scipy.integrate import quad
+
+    from fenics_rockfrac.material import Material
+    from fenics_rockfrac.timefunctions import smooth_ramp
+
+    p0, H, t_end = 0.01, 0.1, 0.4
+    num = {"method": method, "degree": 1, "cfl": 0.9 if method == "asdg" else 0.5}
+    if method == "asdg":
+        num["dt"] = 0.01
+    sc = validate({
+        "scene": {"name": "crack", "t_end": t_end},
+        "geometry": {"width": 1.0, "height": H, "h": 0.05, "mesh": "structured"},
+        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+        "boundary": [{"side": "left", "kind": "absorbing"},
+                     {"side": "right", "kind": "absorbing"},
+                     {"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"}],
+        "interface": [{"segment": [0.5, 0.0, 0.5, H], "D": 1.0, "eta": 0.0, "pressure": p0,
+                       "time": {"kind": "smooth", "t_ramp": 0.2}}],
+        "numerics": num, "output": {"fields": False, "png": False}})
+    res = run_scene(sc, None, progress=False)
+    m = Material.from_young(1.0, 0.25, 1.0)
+    g = smooth_ramp(0.2)
+    xs = np.array([0.3, 0.45, 0.499, 0.501, 0.55, 0.8])
+    u = _at(res.method.views().u, np.column_stack([xs, np.full(xs.size, 0.05)]))
+    tau = t_end - np.abs(xs - 0.5) / m.c_d
+    exact = np.sign(xs - 0.5) * p0 / m.Z_1 * np.array([quad(g, 0, s, points=[0.2])[0]
+                                                       for s in tau])
+    scale = np.abs(exact).max()
+    assert np.abs(u[:, 0] - exact).max() < 0.005 * scale
+    assert np.abs(u[:, 1]).max() < 1e-3 * scale
+    itf = res["interfaces"]
+    gap = itf["mean_gap"] if method == "asdg" else itf[0]["mean_gap"]
+    assert u[3, 0] - u[2, 0] == pytest.approx(gap, rel=0.005)
+
+
+def test_fields_after_crack_rebuilds_are_on_the_new_mesh_with_the_displacement(tmp_path):
+    """Frames written after a crack check rebuilt the mesh show the new mesh and its state
+    (the writer moves with the mesh), and the displacement moves with the mesh too: the
+    compressed block's top moves down, its bottom up, continuously through every rebuild."""
+    from fenics_rockfrac.io import read_fields
+
+    sc = load_scene("compression-rectangle", [
+        "geometry.h=0.02", "scene.t_end=4e-5", "nucleation.A0=0.001", "nucleation.model=l2",
+        "output.every=20", "output.png=false"])
+    res = run_scene(sc, tmp_path, progress=False)
+    assert res["nucleations"] > 0
+    frames = read_fields(tmp_path)
+    cells = [grid.n_cells for _, grid in frames]
+    assert cells[-1] == res["cells"] != cells[0]  # the last frame is on the final mesh
+    grid = frames[-1][1]
+    u = grid.point_data["displacement"]
+    y = np.asarray(grid.points)[:, 1]
+    assert u[y > 0.155, 1].max() < 0 < u[y < 0.005, 1].min()
+    np.testing.assert_allclose(u, np.column_stack(
+        [_eval_at_nodes(res.method.views().u, grid), np.zeros(len(u))]), atol=1e-15)
+    # the mean vertical displacement of the top grows steadily: no jump at any rebuild
+    tops = [grid.point_data["displacement"][np.asarray(grid.points)[:, 1] > 0.155, 1].mean()
+            for _, grid in frames[1:]]
+    assert np.all(np.diff(tops) < 0)
 
 
 # --- 19: the final figure on long thin domains -----------------------------------------------

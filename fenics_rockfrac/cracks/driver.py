@@ -121,12 +121,14 @@ class CrackDriver:
         """Run the network's test at time t; True if the mesh (and the method) changed."""
         self.t_next = t + self.interval
         y = mirror.gather_cells(method.space, method.y)
+        u = mirror.gather_cells(method.space, method.displacement_state())
         itf = method.interfaces
         pts = mirror.gather_points(itf) if itf is not None else None
         out: Any = None
         if self.comm.rank == 0:
+            assert u is not None
             try:
-                out = self._serial_check(t, y, pts)
+                out = self._serial_check(t, y, pts, u[:, : 2 * self._nb])
             except Exception as e:  # raised on every rank, not left hanging in a collective
                 import os
                 import traceback
@@ -143,22 +145,29 @@ class CrackDriver:
         self._rebuild(method, *out)
         return True
 
+    @property
+    def _nb(self) -> int:
+        """Nodes of DG P_p on a triangle."""
+        return (self.degree + 1) * (self.degree + 2) // 2
+
     def _serial_check(self, t: float, y: np.ndarray | None,
-                      pts: tuple[np.ndarray, dict[str, np.ndarray]] | None) -> Any:
+                      pts: tuple[np.ndarray, dict[str, np.ndarray]] | None,
+                      u: np.ndarray) -> Any:
         """Rank 0: the test on the serial mesh; the new mesh's arrays if it changed."""
         net = self.net
         assert net is not None and y is not None
         mesh = net.mesh
         if self._flipped is not None and self._flipped.any():
             y = reorient(y, self._flipped, self.degree)  # the TriMesh stores cells ccw
-        changed, y2, f2 = net.check(t, y, self._facet_fields(mesh, pts))
+            u = reorient(u, self._flipped, self.degree, blocks=(2,))
+        changed, y2, f2 = net.check(t, y, self._facet_fields(mesh, pts), carry=u)
         if not changed:
             return None
         self._flipped = None  # the new DOLFINx mesh takes the TriMesh's orientation
         tables = net.interface_tables()
         return (mesh.x.copy(), mesh.cells.copy(), tables, y2,
                 mirror.gauss_points(mesh, self.degree).reshape(-1, 2),
-                {k: f2[k].ravel() for k in FIELDS})
+                {k: f2[k].ravel() for k in FIELDS}, net.carried)
 
     def _facet_fields(self, mesh: TriMesh,
                       pts: tuple[np.ndarray, dict[str, np.ndarray]] | None
@@ -171,12 +180,15 @@ class CrackDriver:
 
     def _rebuild(self, method: Any, x: np.ndarray, cells: np.ndarray,
                  tables: list[dict[str, Any]], coeffs: np.ndarray, gp: np.ndarray,
-                 fields: dict[str, np.ndarray]) -> None:
+                 fields: dict[str, np.ndarray], disp: np.ndarray) -> None:
         """Every rank: the new distributed mesh, its domain, the method on it, its state."""
         msh = mirror.build_mesh(self.comm, x, cells)
         base = list(self.scene.to_dict().get("interface", []))
         domain = Domain(scene_with(self.scene, {"interface": base + tables}), self.comm, msh)
         method.rebuild(domain, coeffs=coeffs)
+        rows = np.zeros((disp.shape[0], 5 * self._nb))
+        rows[:, : disp.shape[1]] = disp  # the velocity block of the layout
+        method.set_displacement_state(mirror.scatter_cells(method.space, rows))
         itf = method.interfaces
         if itf is not None and len(gp):
             mirror.set_points(itf, gp, fields, self.h)

@@ -144,8 +144,9 @@ class CrackNetwork:
         self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
 
     # --- the check --------------------------------------------------------------------------
-    def check(self, t: float, y: np.ndarray,
-              fields: dict[str, np.ndarray]) -> tuple[bool, np.ndarray, dict[str, np.ndarray]]:
+    def check(self, t: float, y: np.ndarray, fields: dict[str, np.ndarray],
+              carry: np.ndarray | None = None
+              ) -> tuple[bool, np.ndarray, dict[str, np.ndarray]]:
         """Grow, branch and nucleate at time t; refine and repair; transfer y and the fields.
 
         Args:
@@ -153,10 +154,13 @@ class CrackNetwork:
             y: DG coefficients per cell of the mesh (mesh.nc, 5 nb).
             fields: Facet fields (D, eta, gap, s_bar) at the Gauss points of every crack edge
                 of the mesh (``mesh.crack_edges()`` order).
+            carry: A vector field per cell (mesh.nc, 2 nb), e.g. the displacement, moved by
+                the same transfer; the result is left in ``self.carried`` (None without).
 
         Returns:
             (changed, y, fields) on the (possibly) modified mesh.
         """
+        self.carried = carry
         mesh = self.mesh
         old = mesh.copy()
         s = self.decision_stresses(vertex_stresses(mesh, y, self.degree))
@@ -168,6 +172,8 @@ class CrackNetwork:
             return False, y, fields
         self._adapt(touched)
         y_new = transfer(old, mesh, y, self.degree)
+        if carry is not None:
+            self.carried = transfer(old, mesh, carry, self.degree, blocks=(2,))
         e_old = self._energy(old, y)
         self.remesh_energy += self._energy(mesh, y_new) - e_old
         labels = self.crack_strengths()

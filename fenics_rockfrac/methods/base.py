@@ -70,6 +70,14 @@ class Method(ABC):
     def step(self, t: float, dt: float) -> None:
         """Advance the state from t to t + dt."""
 
+    def before_step(self) -> Any:
+        """What :meth:`after_step` needs to integrate the displacement (None: nothing)."""
+        return None
+
+    def after_step(self, dt: float, before: Any) -> None:
+        """Integrate the displacement over the step just taken (methods that carry one)."""
+        return None
+
     def count_step(self) -> None:
         """Record one step under this method's name."""
         self.steps_by_method[self.name] = self.steps_by_method.get(self.name, 0) + 1
@@ -131,12 +139,22 @@ class Method(ABC):
 
 
 class DGStateMethod(Method):
-    """A method whose state is a DG (v, sigma) vector of a :class:`DGSpace` (``self.y``)."""
+    """A method whose state is a DG (v, sigma) vector of a :class:`DGSpace` (``self.y``).
+
+    It also carries the displacement since t = 0, u = int v dt, in DG P_p (the velocity's
+    space of the views), integrated by the trapezoidal rule over each step of the pipeline
+    (second order; for aSDG a step is the interval between flat fronts, ``numerics.dt``). It
+    is an output (fields, checkpoints, moved with the mesh by the crack transfer); the
+    physics does not use it.
+    """
 
     space: DGSpace
     y: np.ndarray
+    u: np.ndarray | None = None  # displacement, in the views' velocity layout
     _views: StateViews | None = None
     _views_space: DGSpace | None = None
+    _vmap: np.ndarray | None = None
+    _vmap_space: DGSpace | None = None
 
     def views(self) -> StateViews:
         """The state views, updated."""
@@ -145,8 +163,42 @@ class DGStateMethod(Method):
 
             self._views = StateViews(self.space.W)
             self._views_space = self.space
-        self._views.update(self.y)
+        self._velocity_map()  # u sized for the current space
+        self._views.update(self.y, self.u)
         return self._views
+
+    def _velocity_map(self) -> np.ndarray:
+        """Indices of the velocity entries of ``y``, in the views' (and ``u``'s) order."""
+        if self._vmap is None or self._vmap_space is not self.space:
+            from fenics_rockfrac.diagnostics import collapse_dg
+
+            self._vmap = np.asarray(collapse_dg(self.space.W, 0)[1]).reshape(-1)
+            self._vmap_space = self.space
+            if self.u is None or self.u.size != self._vmap.size:
+                self.u = np.zeros(self._vmap.size)
+        return self._vmap
+
+    def before_step(self) -> np.ndarray:
+        """The velocity at the start of the step."""
+        return self.y[self._velocity_map()].copy()
+
+    def after_step(self, dt: float, before: np.ndarray) -> None:
+        """The trapezoidal rule: u += dt (v_start + v_end) / 2."""
+        vm = self._velocity_map()
+        assert self.u is not None
+        self.u += 0.5 * dt * (before + self.y[vm])
+
+    def displacement_state(self) -> np.ndarray:
+        """The displacement in the layout of ``y`` (the velocity entries; zero elsewhere)."""
+        vm = self._velocity_map()
+        out = np.zeros_like(self.y)
+        assert self.u is not None
+        out[vm] = self.u
+        return out
+
+    def set_displacement_state(self, uy: np.ndarray) -> None:
+        """Take a displacement given in the layout of ``y`` (see :meth:`displacement_state`)."""
+        self.u = np.asarray(uy)[self._velocity_map()].copy()
 
     def energies(self) -> tuple[float, float]:
         """Kinetic and strain energy of the state."""

@@ -459,7 +459,7 @@ class CGNewmark(Method):
             sig = fem.Function(T, name="stress")
             self._sig_expr = fem.Expression(CG.stress(self.u, self.mat.lam, self.mat.mu),
                                             T.element.interpolation_points)
-            self._views = StateViews.of(self.v, sig)
+            self._views = StateViews.of(self.v, sig, self.u)
         self._views.sigma.interpolate(self._sig_expr)
         return self._views
 

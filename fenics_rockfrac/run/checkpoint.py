@@ -46,7 +46,8 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
     nc = space.domain.num_cells_owned
     orig = np.asarray(space.msh.topology.original_cell_index[:nc], dtype=np.int64)
     ycells = method.checkpoint_state()[space.W.dofmap.list[:nc]]
-    parts = comm.gather((orig, ycells), root=0)
+    ucells = method.displacement_state()[space.W.dofmap.list[:nc]]
+    parts = comm.gather((orig, ycells, ucells), root=0)
     fields: dict[str, Any] = {}
     itf = method.interfaces
     if itf is not None:
@@ -71,6 +72,7 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
         meta["crack_t_next"] = cracks.t_next
     fields.update(crack_arrays)
     arrays = {"cells": orig_all[order], "state": np.concatenate([p[1] for p in parts])[order],
+              "displacement": np.concatenate([p[2] for p in parts])[order],
               "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
     outdir.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=outdir, prefix=".checkpoint.", suffix=".npz")
@@ -113,6 +115,10 @@ def restore(data: dict[str, Any], method: Any) -> None:
     y = method.checkpoint_state().copy()
     y[space.W.dofmap.list[:nc_all]] = data["state"][pos]
     method.restore_state(y)
+    if "displacement" in data:
+        uy = np.zeros_like(y)
+        uy[space.W.dofmap.list[:nc_all]] = data["displacement"][pos]
+        method.set_displacement_state(uy)
     itf = method.interfaces
     if itf is not None:
         index = {k: i for i, k in enumerate(_keys(data["itf_xy"]))}

@@ -142,7 +142,7 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         from fenics_rockfrac.cracks.driver import CrackDriver
 
         cracks = CrackDriver(method)
-    rec = Recorder(method, outdir, fields_at_end_only=cracks is not None)
+    rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
     plan = StepPlan(scene.scene.t_end)
     plan.divide(0.0, 0, method.target_dt())
     step, t = 0, 0.0
@@ -194,7 +194,9 @@ class _Stepper:
         last_ckpt = time.perf_counter()
         try:
             while self.step < plan.nsteps:
+                before = method.before_step()
                 method.step(self.t, plan.dt)
+                method.after_step(plan.dt, before)
                 self.step += 1
                 self.t = plan.time(self.step)
                 if cracks is not None and cracks.due(self.step, plan.nsteps, self.t):

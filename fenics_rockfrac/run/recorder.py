@@ -63,7 +63,7 @@ class Recorder:
             self.probes.record(t)
         if self.outdir is not None and self.cfg.fields and not self._end_only:
             views = method.views()
-            self.writer = FieldWriter(self.outdir, views.v, views.sigma)
+            self.writer = FieldWriter(self.outdir, views.v, views.sigma, views.u)
             self.writer.write(t)
 
     def after_step(self, method: Any, step: int, t: float, nsteps: int,
@@ -84,6 +84,8 @@ class Recorder:
         probes = Probes(views, self.probes.names, self.probes.points[:, :2])
         probes.times, probes.rows = self.probes.times, self.probes.rows
         self.probes = probes
+        if self.writer is not None:  # later frames from the new mesh's fields
+            self.writer = self.writer.moved(views.v, views.sigma, views.u)
 
     def resume(self, data: dict[str, Any]) -> None:
         """Histories from a checkpoint."""
@@ -138,7 +140,7 @@ class Recorder:
         def fields() -> None:
             w = writer
             if w is None and self.cfg.fields and self._end_only:
-                w = FieldWriter(outdir, views.v, views.sigma)
+                w = FieldWriter(outdir, views.v, views.sigma, views.u)
             if w is not None and w.last_t != t:  # the end state, unless just written
                 w.write(t)
 
