@@ -19,7 +19,7 @@ Whole-crack directions are compared with 45 deg (l2) and 36.65 deg (MC).
 finest, ``--a0-level``), with nucleations, crack length per crack and the two fractions.
 
     python benchmarks/crack_convergence.py [--part rectangle|wellbore|a0|all] [--seeds 8]
-        [--jobs 2] [--quick] [--out benchmarks/results/crack_convergence]
+        [--jobs 2] [--quick] [--set KEY=VALUE ...] [--out benchmarks/results/crack_convergence]
 
 writes convergence.json / convergence.png, a0.json / a0.png and fig7.png (one seed's crack
 networks per A0 and model, coloured by D). ``--quick`` (2 seeds, short runs) checks the
@@ -170,8 +170,14 @@ def convergence(rows: list[dict[str, Any]], model: str) -> dict[str, Any]:
             continue
         half = welch_half(a[st], b[st])
         allow = max(half or 0.0, 0.15 * abs(mb))
+        m0 = rows[0][st]["mean"]
+        # a change inside a wide interval is not a settled value: say whether the three
+        # levels still move one way, and by how much between the two finest
         out[st] = {"change": mb - ma, "ci95_of_change": half, "allowance": allow,
-                   "converged": bool(abs(mb - ma) <= allow)}
+                   "converged": bool(abs(mb - ma) <= allow),
+                   "relative_change": (mb - ma) / abs(mb) if mb else None,
+                   "monotone_over_levels": (None if m0 is None
+                                            else bool((ma - m0) * (mb - ma) > 0))}
     d = b["crack_direction_median_abs"]["mean"]
     out["direction_within_5_deg"] = None if d is None else bool(abs(d - WANT[model]) <= 5.0)
     return out
@@ -306,6 +312,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--a0-level", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene override for every run (e.g. adapt.tip_radius=0.02)")
     ap.add_argument("--out", default="benchmarks/results/crack_convergence")
     args = ap.parse_args()
     out = Path(args.out)
@@ -313,6 +321,7 @@ def main() -> None:
     seeds, extra = args.seeds, []
     if args.quick:
         seeds, extra = 2, ["scene.t_end=1.5e-5"]
+    extra = [*extra, *args.set]
     j_path = out / "convergence.json"
     results = json.loads(j_path.read_text()) if j_path.is_file() else {}
     want = {"rectangle": ["rectangle-l2", "rectangle-mc"], "wellbore": ["wellbore-mc"],
@@ -322,7 +331,7 @@ def main() -> None:
         levels = case["levels"]
         rows = run_case(name, case, levels, seeds, args.jobs, out, extra)
         results[name] = {"scene": case["scene"], "model": case["model"], "seeds": seeds,
-                         "t_end": case["t_end"], "levels": rows,
+                         "t_end": case["t_end"], "sets": extra, "levels": rows,
                          "convergence": convergence(rows, case["model"])}
         j_path.write_text(json.dumps(results, indent=2) + "\n")
     if want:
