@@ -4,7 +4,7 @@ Shared by every method that carries a DG state (DG-RK, DG-slab, the flat fronts 
 by the crack machinery, which reads stresses at vertices and transfers the state when the mesh
 changes. The stress mass is weighted by the compliance, so 1/2 q^T M q is the physical energy
 (kinetic + strain). With ``kernel = "ufl"`` the mass blocks come from the assembled UFL mass
-form (:class:`~fenics_rockfrac.timestepping.massinv.BlockMass`); otherwise from the reference
+form (:class:`~fenics_rockfrac.kernels.massinv.BlockMass`); otherwise from the reference
 mass scaled per cell (:class:`~fenics_rockfrac.kernels.mass.ReferenceMass`, C or NumPy).
 """
 
@@ -23,8 +23,8 @@ from fenics_rockfrac.compat import assemble_into
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.exact import plane_wave
 from fenics_rockfrac.kernels.mass import ReferenceMass
+from fenics_rockfrac.kernels.massinv import BlockMass
 from fenics_rockfrac.kernels.reference import ReferenceOperators
-from fenics_rockfrac.timestepping.massinv import BlockMass
 
 __all__ = ["DGSpace", "cell_jacobian_dets", "plane_wave_state"]
 

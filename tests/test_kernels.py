@@ -8,7 +8,7 @@ from dolfinx import fem
 
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.kernels.mass import ReferenceMass
-from fenics_rockfrac.timestepping import BlockMass
+from fenics_rockfrac.kernels.massinv import BlockMass
 
 SCENE = {
     "scene": {"t_end": 1.0},

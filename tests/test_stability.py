@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from conftest import choose_dt, deep_update, dg_problem
 
+from fenics_rockfrac.dgsystem import CFL_LIMIT
 from fenics_rockfrac.errors import SetupError
-from fenics_rockfrac.methods.dg import CFL_LIMIT
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import validate
 

@@ -7,7 +7,7 @@ M_c = detJ_c (M_ref (x) W_c) with W_c = rho_c I_2 on velocity and, on the stress
     alpha_c = lambda_c / (2 lambda_c + 2 mu_c),
 
 the compliance form 1/(2mu) (sigma:tau - alpha tr sigma tr tau). Its inverse is M_ref^-1 and a
-3x3 per cell: one pass over the state. ``timestepping.massinv.BlockMass`` (blocks of the
+3x3 per cell: one pass over the state. ``kernels.massinv.BlockMass`` (blocks of the
 assembled UFL mass matrix) is the reference this is tested against.
 """
 

@@ -1,7 +1,7 @@
 """``dg-rk``: DG in space with explicit Runge-Kutta (SSP-RK3 or RK4) and compiled kernels.
 
 The step is ``numerics.cfl`` times the limit C(p, RK) h_min / (c_d (2p+1)) of the smallest
-cell (:func:`~fenics_rockfrac.methods.dg.stability_limit`), or a fixed ``numerics.dt``, refused
+cell (:func:`~fenics_rockfrac.dgsystem.stability_limit`), or a fixed ``numerics.dt``, refused
 above the limit before stepping starts. Interfaces advance their gap with the RK stages and
 their eta and D between steps. With nucleation the method is handed each modified domain and
 rebuilds its system on it (:meth:`DGRK.rebuild`); it stays ``dg-rk`` through every crack.
@@ -22,12 +22,12 @@ import numpy as np
 from mpi4py import MPI
 
 from fenics_rockfrac.dgspace import DGSpace
+from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
-from fenics_rockfrac.methods.dg import DGSystem, stability_limit
 from fenics_rockfrac.timestepping import ExplicitRK
 from fenics_rockfrac.timestepping.clusters import cell_limits
 from fenics_rockfrac.timestepping.lts import LTSRK, cluster_levels, coarse_step

@@ -12,10 +12,10 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 from fenics_rockfrac.dgspace import DGSpace
+from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.base import DGStateMethod
-from fenics_rockfrac.methods.dg import DGSystem, stability_limit
 from fenics_rockfrac.timestepping.slab import DGSlab
 
 __all__ = ["DGSlabMethod"]

@@ -2,10 +2,10 @@
 
 ``rk``: global-step RK (SSP-RK3, RK4); ``lts``, ``clusters``, ``lts_stage``: clustered local
 time stepping (each cell group at its own limit, coupled conservatively through a flux
-register); ``slab``: implicit spacetime DG slabs; ``massinv``: block inverse of the UFL mass.
+register); ``slab``: implicit spacetime DG slabs. (The block inverse of the UFL mass is
+:mod:`fenics_rockfrac.kernels.massinv`.)
 """
 
-from fenics_rockfrac.timestepping.massinv import BlockMass
 from fenics_rockfrac.timestepping.rk import TABLEAUX, ExplicitRK
 
-__all__ = ["TABLEAUX", "BlockMass", "ExplicitRK"]
+__all__ = ["TABLEAUX", "ExplicitRK"]

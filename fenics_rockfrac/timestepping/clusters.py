@@ -1,7 +1,7 @@
 """Cells grouped into time-step clusters, and the right-hand side restricted to one cluster.
 
 Cluster k (0: finest) steps with dt_k = rate^k dt_0. A cell's cluster is the largest k whose
-step its own stability limit allows (:func:`~fenics_rockfrac.methods.dg.stability_limit` with
+step its own stability limit allows (:func:`~fenics_rockfrac.dgsystem.stability_limit` with
 the cell's inscribed diameter and its own c_d), then lowered until facet neighbours differ by
 at most one cluster (so that a cluster only meets the next finer and the next coarser one)
 and until all cells on an interface share one cluster. Everything is decided per cell from
@@ -10,7 +10,7 @@ clusters do not depend on the partition.
 
 A :class:`Cluster` holds its cells, the interior facets that touch them with their facet
 modes (:meth:`~fenics_rockfrac.kernels.BulkOperator.apply_subset`), its halos and the
-DOLFINx-assembled terms of :class:`~fenics_rockfrac.methods.dg.DGSystem` (boundary parts,
+DOLFINx-assembled terms of :class:`~fenics_rockfrac.dgsystem.DGSystem` (boundary parts,
 sources, user terms, interfaces) as forms whose integration domains are the cluster's cells
 and boundary facets (compiled once per mesh; a cluster without any such facet or cell
 assembles nothing; the interface terms go with the one cluster that holds every interface
@@ -33,7 +33,7 @@ from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
 
 if TYPE_CHECKING:
-    from fenics_rockfrac.methods.dg import DGSystem, RateForms
+    from fenics_rockfrac.dgsystem import DGSystem, RateForms
 
 __all__ = ["Cluster", "ClusterForms", "assign_clusters", "build_clusters", "cell_limits",
            "interface_cells"]
@@ -43,7 +43,7 @@ EVERY_TAG = 999  # the cluster's whole boundary: ds integrals without a subdomai
 
 def cell_limits(domain: Domain, degree: int, rk_order: int) -> np.ndarray:
     """Each local cell's own explicit step limit (owned then ghost cells)."""
-    from fenics_rockfrac.methods.dg import stability_limit
+    from fenics_rockfrac.dgsystem import stability_limit
 
     c_d = np.sqrt((domain.cell_lam + 2 * domain.cell_mu) / domain.cell_rho)
     return np.asarray(stability_limit(domain.cell_size, c_d, degree, rk_order))  # type: ignore[arg-type]
@@ -186,7 +186,7 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) ->
     cluster does not touch are dropped, and a form left empty on every rank is None, so a
     cluster away from loads, sources and interfaces assembles nothing.
     """
-    from fenics_rockfrac.methods.dg import RateForms
+    from fenics_rockfrac.dgsystem import RateForms
 
     domain = system.domain
     owned = np.zeros(domain.num_cells_local, dtype=bool)

@@ -68,7 +68,7 @@ Supported
 Inside the ``dg-rk`` method (``numerics.lts = true``; :class:`~fenics_rockfrac.methods.dg_rk.
 DGRK` builds the clusters and steps with :class:`LTSRK`): every boundary kind, sources,
 material regions and user terms on cells and boundary facets (the forms of
-:class:`~fenics_rockfrac.methods.dg.DGSystem` restricted to each cluster), RK4 and SSP-RK3,
+:class:`~fenics_rockfrac.dgsystem.DGSystem` restricted to each cluster), RK4 and SSP-RK3,
 the C and NumPy kernels (not ``kernel = "ufl"`` nor a user interior flux: the clusters run the
 bulk kernel; user terms on interior facets are refused), MPI (clusters decided per cell from
 global data; the evaluation state's ghosts are updated at every cluster stage; two ranks
@@ -122,7 +122,7 @@ from fenics_rockfrac.timestepping.lts_stage import ClusterStages
 from fenics_rockfrac.timestepping.rk import TABLEAUX, EnergyIntegrals
 
 if TYPE_CHECKING:
-    from fenics_rockfrac.methods.dg import DGSystem
+    from fenics_rockfrac.dgsystem import DGSystem
 
 __all__ = ["DENSE_OUTPUT", "LTSRK", "cluster_levels", "coarse_step"]
 
@@ -155,7 +155,7 @@ def coarse_step(system: DGSystem, frac: float, rate: int, cap: int, rk_order: in
     to ``frac`` x its own limit. ``cap`` > 0 bounds the number of clusters; the coarsest step
     rate^(K-1) dt_0 is shortened to divide t_end.
     """
-    from fenics_rockfrac.methods.dg import stability_limit
+    from fenics_rockfrac.dgsystem import stability_limit
 
     d = system.domain
     dt0 = frac * stability_limit(d.h_min, d.c_max, system.degree, rk_order)

@@ -35,7 +35,7 @@ from fenics_rockfrac.kernels.mass import ReferenceMass
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from fenics_rockfrac.methods.dg import DGSystem
+    from fenics_rockfrac.dgsystem import DGSystem
     from fenics_rockfrac.timestepping.clusters import Cluster
     from fenics_rockfrac.timestepping.rk import Tableau
 

@@ -70,7 +70,7 @@ def time_basis(q: int) -> dict[str, np.ndarray]:
 
 
 class DGSlab(EnergyIntegrals):
-    """dG(q) slab stepping of a linear DG system (:class:`~fenics_rockfrac.methods.dg.DGSystem`).
+    """dG(q) slab stepping of a linear DG system (:class:`~fenics_rockfrac.dgsystem.DGSystem`).
 
     Same interface as :class:`~fenics_rockfrac.timestepping.ExplicitRK` (``step``,
     ``integrals``, ``work``, ``radiated``, ``dissipated``).
