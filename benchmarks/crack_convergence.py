@@ -49,9 +49,11 @@ WANT = {"l2": 45.0, "mc": 36.65}
 # wellbore to 20 us, its cracked zone forming
 CASES: dict[str, dict[str, Any]] = {
     "rectangle-l2": {"scene": "compression-rectangle", "model": "l2", "t_end": 4e-5,
+                     "sets": ["nucleation.A0=0.01"],
                      "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
                                 {"geometry.h": 0.005}]},
     "rectangle-mc": {"scene": "compression-rectangle", "model": "mc", "t_end": 4e-5,
+                     "sets": ["nucleation.A0=0.01"],
                      "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
                                 {"geometry.h": 0.005}]},
     "wellbore-mc": {"scene": "wellbore-blast", "model": "mc", "t_end": 2e-5,
@@ -127,7 +129,7 @@ def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seed
     rows = []
     for k, lev in enumerate(levels):
         sets = [f"nucleation.model={case['model']}", f"scene.t_end={case['t_end']}",
-                "output.png=false", "output.fields=false",
+                "output.png=false", "output.fields=false", *case.get("sets", []),
                 *(f"{key}={v}" for key, v in lev.items()), *extra]
         folder = out / "runs" / name / f"level{k}"
         t0 = time.perf_counter()
@@ -331,7 +333,8 @@ def main() -> None:
         levels = case["levels"]
         rows = run_case(name, case, levels, seeds, args.jobs, out, extra)
         results[name] = {"scene": case["scene"], "model": case["model"], "seeds": seeds,
-                         "t_end": case["t_end"], "sets": extra, "levels": rows,
+                         "t_end": case["t_end"], "sets": [*case.get("sets", []), *extra],
+                         "levels": rows,
                          "convergence": convergence(rows, case["model"])}
         j_path.write_text(json.dumps(results, indent=2) + "\n")
     if want:

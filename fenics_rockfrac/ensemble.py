@@ -98,10 +98,10 @@ def run_ensemble(scene: str, seeds: int, out: Path, jobs: int = 1, sets: list[st
     def one(m: tuple[str, int, Path, list[str], str]) -> dict[str, Any]:
         val, i, folder, mset, name = m
         done = folder / "summary.json"
-        if done.is_file():
+        if done.is_file() and _same_scene(folder, scene, mset):
             s = json.loads(done.read_text())
             if s.get("status") == "completed" and s.get("scene") == name:
-                return s
+                return s  # a finished member of this very scene: kept
         cmd = [sys.executable, "-m", "fenics_rockfrac.cli", "run", scene, "--out", str(folder),
                "--overwrite", "--no-progress"]
         for kv in mset:
@@ -132,6 +132,17 @@ def run_ensemble(scene: str, seeds: int, out: Path, jobs: int = 1, sets: list[st
     atomic_write_text(out / "ensemble.json", json.dumps(table, indent=2) + "\n")
     _plot(out / "ensemble.png", table)
     return table
+
+
+def _same_scene(folder: Path, scene: str, sets: list[str]) -> bool:
+    """Whether the run in ``folder`` was of the scene ``scene`` with ``sets`` (same hash)."""
+    from fenics_rockfrac.scene import SceneError, load_scene, scene_hash
+
+    try:
+        there = load_scene(str(folder / "scene.toml"))
+    except (SceneError, OSError):
+        return False
+    return scene_hash(there) == scene_hash(load_scene(scene, sets))
 
 
 def _plot(path: Path, table: dict[str, Any]) -> None:

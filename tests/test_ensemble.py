@@ -43,6 +43,11 @@ def test_ensemble_runs_every_seed_and_sweep_value(tmp_path):
     assert r2.returncode == 0
     assert (out / "nucleation.A0=1" / "seed0" / "summary.json").stat().st_mtime_ns == stamp
     assert json.loads((out / "ensemble.json").read_text())["values"] == t["values"]
+    # other settings in the same folder: the members are rerun, never taken from the old runs
+    r3 = rockfrac(*[a.replace("scene.t_end=3e-5", "scene.t_end=2e-5") for a in args])
+    assert r3.returncode == 0, r3.stderr
+    s = json.loads((out / "nucleation.A0=1" / "seed0" / "summary.json").read_text())
+    assert s["t_end"] == pytest.approx(2e-5)
 
 
 def test_ensemble_refuses_a_scene_without_nucleation(tmp_path):
