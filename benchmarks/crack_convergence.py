@@ -205,9 +205,13 @@ def plot_convergence(path: Path, results: dict[str, Any]) -> None:
             if st in ("crack_angle_median_abs", "crack_direction_median_abs"):
                 ax.axhline(WANT[res["model"]], color="r", ls="--", lw=1)
             ax.set_xscale("log")
+            ax.set_xticks(h, [f"{v:g}" for v in h])
+            ax.minorticks_off()
             ax.invert_xaxis()
             ax.set_xlabel("h (m)")
-            ax.set_title(f"{name}\n{st.replace('_', ' ')}", fontsize=8)
+            sets = ", ".join(res.get("sets", []))
+            ax.set_title(f"{name}{' (' + sets + ')' if sets else ''}\n{st.replace('_', ' ')}",
+                         fontsize=7)
             ax.tick_params(labelsize=7)
     fig.suptitle("crack statistics under refinement: mean and 95 % interval over seeds "
                  "(h_tip = h / 2)", fontsize=10)
