@@ -18,7 +18,7 @@ Whole-crack directions are compared with 45 deg (l2) and 36.65 deg (MC).
 ``--part a0`` sweeps A0 = 1, 0.1, 0.01, 0.001 for both models at one level (the second
 finest, ``--a0-level``), with nucleations, crack length per crack and the two fractions.
 
-    python benchmarks/crack_convergence.py [--part rectangle|wellbore|a0|all] [--seeds 8]
+    python benchmarks/crack_convergence.py [--part rectangle|wellbore|a0|all|CASE] [--seeds 8]
         [--jobs 2] [--quick] [--set KEY=VALUE ...] [--out benchmarks/results/crack_convergence]
 
 writes convergence.json / convergence.png, a0.json / a0.png and fig7.png (one seed's crack
@@ -313,7 +313,8 @@ def plot_fig7(path: Path, out: Path, res: dict[str, Any]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--part", default="all", choices=["rectangle", "wellbore", "a0", "all"])
+    ap.add_argument("--part", default="all",
+                    choices=["rectangle", "wellbore", "a0", "all", *CASES])
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--a0-level", type=int, default=1)
@@ -331,7 +332,7 @@ def main() -> None:
     j_path = out / "convergence.json"
     results = json.loads(j_path.read_text()) if j_path.is_file() else {}
     want = {"rectangle": ["rectangle-l2", "rectangle-mc"], "wellbore": ["wellbore-mc"],
-            "all": list(CASES), "a0": []}[args.part]
+            "all": list(CASES), "a0": [], **{c: [c] for c in CASES}}[args.part]
     for name in want:
         case = CASES[name]
         levels = case["levels"]
