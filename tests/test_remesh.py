@@ -401,6 +401,23 @@ def test_join_angle_joins_a_crack_vertex_instead_of_cutting_next_to_it():
     assert joined.max_offset == pytest.approx(off, rel=1e-12)  # reported, as documented
 
 
+@pytest.mark.parametrize("off_deg", [0.5, 1.4, 3.0])
+def test_a_ray_back_along_a_crack_joins_it_and_never_takes_its_edges(off_deg):
+    """From a vertex of crack 1, a ray a little off the crack itself (as a tip that meets a
+    fresh branch and turns back along it): the join is a coalescence at the start, and every
+    edge of crack 1 keeps its label (the chain used to relabel the joined edge, which could
+    leave a crack with no edge at all)."""
+    m = structured(10, "right")
+    insert_segment(m, centre_vertex(m, (0.5, 0.2)), math.pi / 2, 0.6, 1)
+    _, lab = m.crack_edges()
+    before = int(np.sum(lab == 1))
+    res = insert_segment(m, centre_vertex(m, (0.5, 0.5)), math.radians(-90 + off_deg), 0.2, 2,
+                         join_angle=5.0)
+    assert res.stop == "coalescence" and res.joined == 1 and len(res.vertices) == 1
+    _, lab = m.crack_edges()
+    assert int(np.sum(lab == 1)) == before == 6 and not np.any(lab == 2)
+
+
 def test_material_boundaries_are_never_flipped_smoothed_or_mixed():
     m = structured(8, "alt")
     m.x[:] += np.random.default_rng(0).uniform(-0.02, 0.02, m.x.shape) * np.all(

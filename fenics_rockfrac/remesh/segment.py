@@ -327,6 +327,13 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
         q, done = _step(mesh, v, ray, o, res)
         if q == v:
             break
+        k, lab = mesh.edge_tag(v, q)
+        if k == CRACK:  # reached along an edge of a crack: a join; never take its edges over
+            res.stop, res.joined = "coalescence", lab
+            break
+        if k == BOUNDARY:
+            res.stop = "boundary"
+            break
         mesh.set_edge_tag(v, q, CRACK, o.crack_id)
         res.edges.append((v, q))
         res.vertices.append(q)
