@@ -327,11 +327,11 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
         q, done = _step(mesh, v, ray, o, res)
         if q == v:
             break
-        k, lab = mesh.edge_tag(v, q)
-        if k == CRACK:  # reached along an edge of a crack: a join; never take its edges over
-            res.stop, res.joined = "coalescence", lab
+        tag, owner = mesh.edge_tag(v, q)
+        if tag == CRACK:  # reached along an edge of a crack: a join; never take its edges over
+            res.stop, res.joined = "coalescence", owner
             break
-        if k == BOUNDARY:
+        if tag == BOUNDARY:
             res.stop = "boundary"
             break
         mesh.set_edge_tag(v, q, CRACK, o.crack_id)
