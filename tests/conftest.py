@@ -60,6 +60,32 @@ def strip_scene(length: float = 1.0, height: float = 0.04, **upd: Any) -> dict[s
     return deep_update(base, upd)
 
 
+PRESSURE, CRACK_STRIP_H = 0.01, 0.1  # the pressurised crack's p and strip height
+
+
+def pressurised_crack_scene(method: str, asdg_dt: float, **upd: Any) -> dict[str, Any]:
+    """A fully damaged crack (D = 1, eta = 0) across a 1D strip [0, 1] x [0, 0.1] at x = 0.5,
+    its faces under the pressure p g(t), g a smooth ramp over 0.2; unit material, absorbing
+    ends, symmetric top and bottom, degree 1, h = 0.05, to t_end = 0.4. For aSDG, flat fronts
+    every ``asdg_dt``."""
+    num: dict[str, Any] = {"method": method, "degree": 1,
+                           "cfl": 0.9 if method == "asdg" else 0.5}
+    if method == "asdg":
+        num["dt"] = asdg_dt
+    H = CRACK_STRIP_H
+    sc = {"scene": {"name": "crack", "t_end": 0.4},
+          "geometry": {"width": 1.0, "height": H, "h": 0.05, "mesh": "structured"},
+          "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
+          "boundary": [{"side": "left", "kind": "absorbing"},
+                       {"side": "right", "kind": "absorbing"},
+                       {"side": "bottom", "kind": "symmetry"},
+                       {"side": "top", "kind": "symmetry"}],
+          "interface": [{"segment": [0.5, 0.0, 0.5, H], "D": 1.0, "eta": 0.0,
+                         "pressure": PRESSURE, "time": {"kind": "smooth", "t_ramp": 0.2}}],
+          "numerics": num, "output": {"fields": False, "png": False}}
+    return deep_update(sc, upd)
+
+
 def rockfrac(*args: str, nproc: int = 1, timeout: float = 600) -> subprocess.CompletedProcess:
     """Run the rockfrac command line (optionally under mpiexec) and capture its output."""
     cmd = [str(BIN / "rockfrac"), *args]

@@ -270,27 +270,18 @@ def test_pressurised_crack_opens_as_the_closed_form(method):
     side, the crack opens by 2 p int g dt / Z and the pressure does the work
     2 p^2 int g^2 dt / Z per unit length. Measured at degree 1, h = 0.05: gap and work within
     2e-5 of the closed forms for both methods, seismograms within 2 % of the peak."""
+    from conftest import CRACK_STRIP_H as H
+    from conftest import PRESSURE as p0
+    from conftest import pressurised_crack_scene
     from scipy.integrate import quad
 
     from fenics_rockfrac.material import Material
     from fenics_rockfrac.timefunctions import smooth_ramp
 
-    p0, t_ramp, t_end, H = 0.01, 0.2, 0.4, 0.1
-    num = {"method": method, "degree": 1, "cfl": 0.9 if method == "asdg" else 0.5}
-    if method == "asdg":
-        num["dt"] = 0.02
-    sc = validate({
-        "scene": {"name": "crack", "t_end": t_end},
-        "geometry": {"width": 1.0, "height": H, "h": 0.05, "mesh": "structured"},
-        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
-        "boundary": [{"side": "left", "kind": "absorbing"},
-                     {"side": "right", "kind": "absorbing"},
-                     {"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"}],
-        "interface": [{"segment": [0.5, 0.0, 0.5, H], "D": 1.0, "eta": 0.0, "pressure": p0,
-                       "time": {"kind": "smooth", "t_ramp": t_ramp}}],
-        "numerics": num,
-        "probes": [{"name": "left", "x": [0.3, 0.05]}, {"name": "right", "x": [0.8, 0.05]}],
-        "output": {"fields": False, "png": False, "probe_every": 1}})
+    t_ramp, t_end = 0.2, 0.4
+    sc = validate(pressurised_crack_scene(method, 0.02, probes=[
+        {"name": "left", "x": [0.3, 0.05]}, {"name": "right", "x": [0.8, 0.05]}],
+        output={"probe_every": 1}))
     res = run_scene(sc, None, progress=False)
     m = Material.from_young(1.0, 0.25, 1.0)
     g = smooth_ramp(t_ramp)

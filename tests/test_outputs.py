@@ -78,25 +78,15 @@ def test_displacement_is_the_time_integral_of_the_velocity(method):
     across the crack is the crack's gap. Measured (degree 1, h = 0.05, trapezoidal rule over
     each step): u within 0.4 % of the closed form, jump 0.3 % below the gap (the face
     traces, not the Riemann velocities, are integrated), for both methods."""
+    from conftest import PRESSURE as p0
+    from conftest import pressurised_crack_scene
     from scipy.integrate import quad
 
     from fenics_rockfrac.material import Material
     from fenics_rockfrac.timefunctions import smooth_ramp
 
-    p0, H, t_end = 0.01, 0.1, 0.4
-    num = {"method": method, "degree": 1, "cfl": 0.9 if method == "asdg" else 0.5}
-    if method == "asdg":
-        num["dt"] = 0.01
-    sc = validate({
-        "scene": {"name": "crack", "t_end": t_end},
-        "geometry": {"width": 1.0, "height": H, "h": 0.05, "mesh": "structured"},
-        "material": {"E": 1.0, "nu": 0.25, "rho": 1.0},
-        "boundary": [{"side": "left", "kind": "absorbing"},
-                     {"side": "right", "kind": "absorbing"},
-                     {"side": "bottom", "kind": "symmetry"}, {"side": "top", "kind": "symmetry"}],
-        "interface": [{"segment": [0.5, 0.0, 0.5, H], "D": 1.0, "eta": 0.0, "pressure": p0,
-                       "time": {"kind": "smooth", "t_ramp": 0.2}}],
-        "numerics": num, "output": {"fields": False, "png": False}})
+    t_end = 0.4
+    sc = validate(pressurised_crack_scene(method, 0.01))
     res = run_scene(sc, None, progress=False)
     m = Material.from_young(1.0, 0.25, 1.0)
     g = smooth_ramp(0.2)

@@ -698,17 +698,25 @@ def test_state_energy_of_a_uniform_state():
     np.testing.assert_allclose(e["momentum"], RHO * np.array([0.3, -0.4]), rtol=1e-13)
 
 
-def test_a_refinement_and_insert_on_20k_cells_is_fast():
-    import time
-
+def test_a_refinement_and_insert_on_20k_cells_stay_local():
+    """On 2e4 cells, an insert, a refinement around its tip and the repair touch only the
+    neighbourhood: every cell farther than 0.2 from the tip keeps its id and vertices (the
+    cost of these edits is measured by benchmarks/remesh.py, not here)."""
     m = jittered(100, seed=0, jit=0.2)
     assert m.nc >= 19000
-    t = time.perf_counter()
     v = centre_vertex(m)
+    cid0, T0, start = m.cid.copy(), m.triangles().copy(), m.x[v].copy()
     res = insert_segment(m, v, math.radians(36.65), 0.1, 1)
-    refine_near(m, tips=m.x[[res.vertices[-1]]], h_tip=0.01 / 8, radius=0.02)
+    tip = m.x[res.vertices[-1]].copy()
+    refine_near(m, tips=tip[None, :], h_tip=0.01 / 8, radius=0.02)
     repair(m, FLOOR, region=np.unique(m.cells[m.min_angles() < FLOOR]))
-    assert time.perf_counter() - t < 2.0
+    centre = T0.mean(axis=1)
+    far = ((np.linalg.norm(centre - tip, axis=1) > 0.2)
+           & (np.linalg.norm(centre - start, axis=1) > 0.2))
+    assert far.sum() > 0.8 * far.size
+    slots = m.slot_of_cid(cid0[far])
+    assert np.all(slots >= 0)  # every far cell is still there
+    np.testing.assert_array_equal(m.triangles()[slots], T0[far])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])

@@ -86,7 +86,6 @@ def test_no_c_compiler_falls_back_with_one_warning(tmp_path):
 
 # --- 7: a mesh that would not fit is refused before meshing ------------------------------
 def test_too_fine_mesh_is_refused_before_meshing(tmp_path):
-    t0 = time.perf_counter()
     msg = _one_line(rockfrac("run", "plane-wave", "--out", str(tmp_path / "o"),
                              "--set", "geometry.h=1e-6"), 2)
     assert "geometry.h = 1e-06: the mesh would have about 2.3e+12 cells" in msg
@@ -95,7 +94,6 @@ def test_too_fine_mesh_is_refused_before_meshing(tmp_path):
     msg = _one_line(rockfrac("run", "plane-wave", "--out", str(tmp_path / "o"),
                              "--max-cells", "100"), 2)
     assert "the limit is 100 cells (--max-cells)" in msg
-    assert time.perf_counter() - t0 < 600  # (no timing asserted: the refusal is the test)
 
 
 def test_cell_estimates_match_the_meshes():

@@ -108,16 +108,12 @@ class InterfaceTents:
         """
         if not self.has_pressure or X.shape[0] == 0:
             return None
-        ne = X.shape[0]
-        n = facet_normal(X, f)
-        J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
-        phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (ne, nq, 3)
-        data = np.zeros((ne, self.X_data.shape[0], 5))
-        data[:, :, :2] = self._crack_traction(itf, phys, n)
-        const = np.zeros((ne, 8))
+        const = np.zeros((X.shape[0], 8))
         const[:, :3] = const[:, 3:6] = self.material[cell]
-        D = self.kern.tabulate("vertical:traction-data", X, const, np.full(ne, f))
-        return (D @ data.reshape(ne, -1)[:, :, None])[:, :, 0]
+        out: np.ndarray = self._data_load(
+            X, const, f, "vertical:traction-data",
+            lambda pts, n: self._crack_traction(itf, pts, n))
+        return out
 
     def _with_pressure(self: Any, rhs: np.ndarray | None, blocks: list[dict[str, Any]],
                        modes: list[np.ndarray], ne: int) -> np.ndarray | None:

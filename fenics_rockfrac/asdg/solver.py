@@ -385,12 +385,21 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
     def _load_term(self, X: np.ndarray, const: np.ndarray, f: int, parts: np.ndarray,
                    kind: str) -> np.ndarray:
         """The prescribed traction's (pressure's, velocity's) part of the boundary flux."""
+        form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
+        return self._data_load(X, const, f, form,
+                               lambda pts, n: load_values(self.domain, pts, n, parts, kind))
+
+    def _data_load(self, X: np.ndarray, const: np.ndarray, f: int, form: str,
+                   values: Any) -> np.ndarray:
+        """A data form (``vertical:*-data``) on facets f of X applied to given data.
+
+        ``values(points (n, nq, 3), normals (n, 2)) -> (n, nq, 2)`` at the data nodes.
+        """
         n = facet_normal(X, f)
         J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
         phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
         data = np.zeros((X.shape[0], self.X_data.shape[0], 5))
-        data[:, :, :2] = load_values(self.domain, phys, n, parts, kind)
-        form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
+        data[:, :, :2] = values(phys, n)
         D = self.kern.tabulate(form, X, const, np.full(X.shape[0], f))
         return (D @ data.reshape(X.shape[0], -1)[:, :, None])[:, :, 0]
 
