@@ -91,8 +91,8 @@ METHODS: dict[str, MethodEntry] = {
         "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)"),
     "asdg": MethodEntry(
         "fenics_rockfrac.methods.asdg:ASDG",
-        Capabilities(sources=True, interfaces=True, nucleation=False, checkpoints=False,
-                     mpi=False, crack_pressure=True, user_terms=False, far_stress=False,
+        Capabilities(sources=True, interfaces=True, nucleation=True, checkpoints=False,
+                     mpi=False, crack_pressure=True, user_terms=False, far_stress=True,
                      cfl_max=(1.0, False, "numerics.cfl = {cfl:g}: for method 'asdg' it is the "
                               "fraction of the causal front slope; use 0 < cfl < 1")),
         "asynchronous spacetime DG by tent pitching (serial)"),

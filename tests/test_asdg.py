@@ -123,8 +123,8 @@ def test_result_independent_of_tent_order():
 def test_bad_input_gets_one_line_errors():
     with pytest.raises(SceneError, match="fraction of the causal front slope"):
         _scene(numerics={"cfl": 1.0})
-    with pytest.raises(SceneError, match="'asdg' does not support"):
-        _scene(nucleation={"enabled": True})
+    with pytest.raises(SceneError, match="'asdg' does not support checkpoints"):
+        _scene(output={"checkpoint_every": 10})
     pb = dg_problem(_scene())
     with pytest.raises(ValueError, match="mode"):
         ASDGSolver(pb.space).advance(0.1, mode="fast")
@@ -244,7 +244,7 @@ def test_damage_stays_zero_below_threshold_and_breaks_above():
     the interface (D rises monotonically to 1, then it opens)."""
     # the doubled stress is back at the interface from 54 us and fully there by 74 us
     res = run_scene(validate(deep_update(BAR, {"scene": {"t_end": 8e-5}})), None, progress=False)
-    assert res["interfaces"]["mean_D"] == 0.0
+    assert res["interfaces"][0]["mean_D"] == 0.0
     strong = deep_update(BAR, {"boundary": BAR["boundary"][:3] + [
         {"side": "right", "kind": "traction", "value": [3.0e6, 0.0],
          "time": {"kind": "smooth", "t_ramp": 2e-5}}],
@@ -288,7 +288,7 @@ def test_pressurised_crack_opens_as_the_closed_form(method):
     int_g = quad(g, 0, t_end, points=[t_ramp])[0]
     int_g2 = quad(lambda t: g(t) ** 2, 0, t_end, points=[t_ramp])[0]
     itf = res["interfaces"]
-    gap = itf["mean_gap"] if method == "asdg" else itf[0]["mean_gap"]
+    gap = itf[0]["mean_gap"]
     assert gap == pytest.approx(2 * p0 * int_g / m.Z_1, rel=1e-4)
     e = res["energies"]
     assert e["work"] == pytest.approx(2 * p0**2 * int_g2 / m.Z_1 * H, rel=1e-4)

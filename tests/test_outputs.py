@@ -99,7 +99,7 @@ def test_displacement_is_the_time_integral_of_the_velocity(method):
     assert np.abs(u[:, 0] - exact).max() < 0.005 * scale
     assert np.abs(u[:, 1]).max() < 1e-3 * scale
     itf = res["interfaces"]
-    gap = itf["mean_gap"] if method == "asdg" else itf[0]["mean_gap"]
+    gap = itf[0]["mean_gap"]
     assert u[3, 0] - u[2, 0] == pytest.approx(gap, rel=0.005)
 
 
@@ -304,14 +304,17 @@ def test_uniform_state_at_rest_runs(method):
     assert res["status"] == "completed" and res["energies"]["total"] == 0.0
 
 
-def test_far_stress_is_a_load_not_radiation():
+@pytest.mark.parametrize("method", ["dg-rk", "asdg"])
+def test_far_stress_is_a_load_not_radiation(method):
     """The wellbore under in-situ stress: the outer boundary absorbs against (s_far, v = 0).
     Before the wave arrives only DG's exponentially small precursor reaches the outer
     boundary; s_far . v there is the work of the static far traction (booked as work), the
     rest, -Z |v*|^2, is radiated: never positive. Booked whole as radiated, the precursor
-    showed up as +-0.3 J of 'radiation' before any wave arrived."""
+    showed up as +-0.3 J of 'radiation' before any wave arrived. aSDG books its tents'
+    far-field flux the same way."""
     sc = load_scene("wellbore-blast", ["nucleation.enabled=false", "output.fields=false",
-                                       "output.png=false", "scene.t_end=4.5e-5"])
+                                       "output.png=false", "scene.t_end=4.5e-5",
+                                       f"numerics.method={method}"])
     # the outer radius of the full scene (5.75e-5 s): the front arrives there at about 44 us
     sc = validate(deep_update(sc.to_dict(), {"geometry": {"outer_radius": 0.15 + 0.171 +
                                                           0.04}}))
@@ -322,7 +325,7 @@ def test_far_stress_is_a_load_not_radiation():
     assert -1e-9 * e["work"] < e["radiated"] <= 0.0
 
 
-@pytest.mark.parametrize("method", ["cg-newmark", "asdg"])
+@pytest.mark.parametrize("method", ["cg-newmark"])
 def test_far_stress_of_methods_without_it_is_refused(method):
     from fenics_rockfrac.scene import SceneError
 

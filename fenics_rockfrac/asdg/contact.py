@@ -78,11 +78,17 @@ class InterfaceTents:
         self.edge_par = par
         self.D = np.repeat(par["D"][:, None], nq, axis=1)
         self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
+        self.s_bar = np.repeat(par["strength"][:, None], nq, axis=1)  # per point, as in DG-RK
         th, wt = quadrature(basix.CellType.interval, 2 * self.p + 1)
         self.time_rule = (th[:, 0], wt)
         self.iface_p0 = np.array([float(sp.pressure) for sp in specs])
         self.iface_pg = [np.vectorize(from_spec(sp.time), otypes=[float]) for sp in specs]
         self.has_pressure = bool(np.any(self.iface_p0 != 0.0))
+
+    def edge_points(self: Any) -> np.ndarray:
+        """(n_edges, p + 1, 2) coordinates of the Gauss points of the point fields."""
+        xa, xb = self.x[self.edge_verts[:, 0]], self.x[self.edge_verts[:, 1]]
+        return xa[:, None, :] + self.edge_s[None, :, None] * (xb - xa)[:, None, :]
 
     def _crack_traction(self: Any, itf: np.ndarray, pts: np.ndarray,
                         n: np.ndarray) -> np.ndarray:
@@ -312,7 +318,7 @@ class InterfaceTents:
         laws = [(itf == i, self.laws[int(i)]) for i in np.unique(itf) if self.evolving[int(i)]]
         D, eta = advance_points(self.D[edge], self.eta[edge], s1, tb, self.gap[edge], dt,
                                 gap_tol=self.gap_tol, t_contact=par["t_contact"][edge][:, None],
-                                s_bar=par["strength"][edge][:, None],
+                                s_bar=self.s_bar[edge],
                                 c0=par["c0"][edge][:, None], laws=laws)
         self.D[edge], self.eta[edge] = D, eta
 

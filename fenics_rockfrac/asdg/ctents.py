@@ -386,10 +386,15 @@ class CompiledTents:
                         continue
                     sel = special[sub]
                     parts = self.part[cell[sel], lf[sel]]
-                    if name not in ("absorbing", "exact"):
+                    load = None
+                    if name == "absorbing":
+                        load = self._far_term(X[sel], const[sub], np.full(sel.size, f), parts)
+                    elif name != "exact":
+                        load = self._load_term(X[sel], const[sub], f, parts, name)
+                    if load is not None:
                         if extra is None:
                             extra = np.zeros((ne, self.nd))
-                        extra[sel] -= self._load_term(X[sel], const[sub], f, parts, name)
+                        extra[sel] -= load
                     groups.setdefault(name, []).append((f, sel, parts))
             on_itf = self.iface[cell, lf]
             isel = np.flatnonzero(on_itf >= 0)
@@ -420,11 +425,7 @@ class CompiledTents:
             fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in g])
             sel = np.concatenate([sel for _, sel, _ in g])
             parts = np.concatenate([pa for _, _, pa in g])
-            e = self._boundary_power(X[sel], sol[sel], cell[sel], fs, name, parts)
-            if name in ("absorbing", "exact"):
-                self.radiated += e
-            else:
-                self.work += e
+            self._book_power(X[sel], sol[sel], cell[sel], fs, name, parts)
 
     def _interface_facets(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
                           T: dict[str, np.ndarray], lf: np.ndarray) -> dict[str, Any]:

@@ -56,6 +56,27 @@ def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
 class BoundaryPower:
     """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: work and radiated energy."""
 
+    def _book_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+                    f: int | np.ndarray, kind: str, parts: np.ndarray) -> None:
+        """Book the energy through boundary facets of ``kind``: work or radiated.
+
+        Loads are work; absorbing and exact boundaries radiate, except that the static far
+        traction of an absorbing part with a far stress does work (t_far . v*), as in DG-RK.
+        """
+        far = None
+        if kind == "absorbing" and any(self.far[int(i)] is not None for i in np.unique(parts)):
+            far = np.array([np.zeros(5) if self.far[int(i)] is None else self.far[int(i)]
+                            for i in parts])
+        e = self._boundary_power(X, sol, cell, f, kind, parts, far=far)
+        if kind not in ("absorbing", "exact"):
+            self.work += e
+            return
+        if far is not None:
+            w = self._boundary_power(X, sol, cell, f, kind, parts, far=far, static=True)
+            self.work += w
+            e -= w
+        self.radiated += e
+
     exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
 
     def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -71,13 +92,16 @@ class BoundaryPower:
     def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                         f: int | np.ndarray, kind: str, parts: np.ndarray | None,
                         data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                        weight: np.ndarray | None = None) -> float:
+                        weight: np.ndarray | None = None, far: np.ndarray | None = None,
+                        static: bool = False) -> float:
         """Energy into the body through facets f (kind) of tetrahedra X with states sol.
 
         ``f``: the vertical facet (1 or 2) of all the tetrahedra, or one per tetrahedron.
         ``data(points (ne, nq, 3), normals (ne, 2)) -> (ne, nq, 2)`` replaces the boundary
         parts' loads (crack-face pressure); ``weight`` (ne,) scales each facet's power (the
-        separation weight a_S of an interface facet).
+        separation weight a_S of an interface facet); ``far`` (ne, 5): the far state outside
+        absorbing facets (v = 0, sigma_far), and with ``static`` the power of the far traction
+        alone (its work) instead of the whole flux's.
         """
         if kind in ("free", "symmetry") or X.shape[0] == 0:
             return 0.0
@@ -107,7 +131,12 @@ class BoundaryPower:
                              V[..., 4] * nv[0] + V[..., 3] * nv[1]])
 
         s, v = traction(U), np.moveaxis(U[..., :2], -1, 0)
-        if kind == "absorbing":
+        if kind == "absorbing" and far is not None:  # against the far state (v = 0, sigma_far)
+            sf = traction(np.broadcast_to(far[:, None, :], U.shape))
+            F = riemann.exterior_state(s, v, Z1, Z2, sf, 0.0 * v, nv)
+            if static:  # the far traction's share: its work
+                F = riemann.FacetFlux(sf, F.v_plus, F.v_minus)
+        elif kind == "absorbing":
             F = riemann.absorbing(s, v, Z1, Z2, nv)
         elif kind == "exact":
             if self.exterior is None:

@@ -68,10 +68,12 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         kernel: "c" (tents compiled, :mod:`~fenics_rockfrac.asdg.ctents`) or "numpy" (the
             reference :meth:`solve`); default: the scene's numerics.kernel ("c" -> "c",
             otherwise "numpy").
+        t0: The flat front's time at the start (a solver built on a modified mesh continues
+            from the time of the flat front where the mesh changed).
     """
 
     def __init__(self, space: Any, safety: float = 0.9, exterior: Exterior | None = None,
-                 kernel: str | None = None) -> None:
+                 kernel: str | None = None, t0: float = 0.0) -> None:
         domain = space.domain
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
@@ -90,7 +92,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.x = np.asarray(domain.msh.geometry.x[:, :2], dtype=float)
         self.cells = np.asarray(domain.msh.geometry.dofmaps[0], dtype=np.int64)
         self.nc = self.cells.shape[0]
-        self.pitcher = TentPitcher(self.x, self.cells, domain.c_max, safety)
+        self.pitcher = TentPitcher(self.x, self.cells, domain.c_max, safety, t0=t0)
         self.kern = ElementKernels(p)
         self.nn, self.nd = self.kern.nn, self.kern.nd
         rho, lam, mu = domain.cell_material
@@ -100,6 +102,10 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.evolving = [s.D < 1.0 for s in sc.interface]
         geo = domain.interfaces
         self.gap_tol = GAP_TOL * geo.shortest if geo is not None else 0.0
+        # the in-situ state outside each absorbing part (None: at rest, zero data)
+        self.far = [np.array([0.0, 0.0, *part.spec.far_stress])
+                    if part.kind == "absorbing" and any(part.spec.far_stress) else None
+                    for part in domain.parts]
         self._reference(p)
         self._topology()
         self._interfaces()
@@ -316,6 +322,10 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
                                         fa[sel])
                 if name == "exact":
                     rhs[sel] -= self._data_term(X[sel], cm[sel], fa[sel])
+                elif name == "absorbing":
+                    far = self._far_term(X[sel], cm[sel], fa[sel], self.part[cell[sel], lf[sel]])
+                    if far is not None:
+                        rhs[sel] -= far
                 elif name in ("traction", "pressure", "velocity"):
                     rhs[sel] -= self._load_term(X[sel], cm[sel], f, self.part[cell[sel], lf[sel]],
                                                 name)
@@ -339,11 +349,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.elements += ne
         self._source_work(src, sol)
         for f, name, sel, parts in bnd:
-            e = self._boundary_power(X[sel], sol[sel], cell[sel], f, name, parts)
-            if name in ("absorbing", "exact"):
-                self.radiated += e
-            else:
-                self.work += e
+            self._book_power(X[sel], sol[sel], cell[sel], f, name, parts)
 
     def _neighbour_block(self, form: str, ii: np.ndarray, nb_cell: np.ndarray,
                          tent: np.ndarray, key: np.ndarray, srt: np.ndarray, X: np.ndarray,
@@ -381,6 +387,22 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         g = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
         g = g.T.reshape(X.shape[0], -1)
         return (D @ g[:, :, None])[:, :, 0]
+
+    def _far_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray,
+                  parts: np.ndarray) -> np.ndarray | None:
+        """Data[absorbing] g: the far state's part of the flux at absorbing facets.
+
+        The absorbing flux against the far field (v = 0, sigma = far_stress) is the
+        exterior-state flux with that constant exterior (as in DG-RK). None: no far stress.
+        """
+        far = [self.far[int(i)] for i in parts]
+        if all(g is None for g in far):
+            return None
+        g = np.array([np.zeros(5) if q is None else q for q in far])  # (n, 5)
+        D = self.kern.tabulate("vertical:data", X, const, facet)
+        nq = self.X_data.shape[0]
+        data = np.broadcast_to(g[:, None, :], (X.shape[0], nq, 5)).reshape(X.shape[0], -1)
+        return (D @ data[:, :, None])[:, :, 0]
 
     def _load_term(self, X: np.ndarray, const: np.ndarray, f: int, parts: np.ndarray,
                    kind: str) -> np.ndarray:

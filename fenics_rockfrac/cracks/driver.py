@@ -107,14 +107,19 @@ class CrackDriver:
         for k, v in self.comm.bcast(st, root=0).items():
             setattr(self, k, v)
 
-    def due(self, step: int, nsteps: int, t: float) -> bool:
-        """A check after this step (not after the last)."""
+    def due(self, step: int, nsteps: int, t: float, dt: float = 0.0) -> bool:
+        """A check after this step (not after the last).
+
+        On the interval schedule the check is taken at the end of the step (of size ``dt``)
+        nearest its time, so that steps coarser than the interval (aSDG's flat fronts) do not
+        drift it by a step each time.
+        """
         if step >= nsteps:
             return False
         every = self.scene.nucleation.every
         if every:
             return step % every == 0
-        return t >= self.t_next * (1 - 1e-12)
+        return t >= self.t_next * (1 - 1e-12) - 0.5 * dt
 
     # --- the check --------------------------------------------------------------------------
     def check(self, method: Any, t: float) -> bool:

@@ -66,7 +66,7 @@ from fenics_rockfrac.remesh import (
     triangle_diameters,
 )
 
-__all__ = ["Crack", "CrackNetwork", "Tip"]
+__all__ = ["Crack", "CrackNetwork", "Tip", "check_interval"]
 
 FIELDS = ("D", "eta", "gap", "s_bar")
 # a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
@@ -106,6 +106,12 @@ def _unit(theta: float) -> np.ndarray:
     return np.array([math.cos(theta), math.sin(theta)])
 
 
+
+def check_interval(scene: Any, h: float, c_d: float) -> float:
+    """Physical time between crack checks: ``nucleation.interval``, else h_tip / (2 c_d)."""
+    h_tip = scene.adapt.h_tip or 0.5 * h
+    return float(scene.nucleation.interval or 0.5 * h_tip / c_d)
+
 class CrackNetwork:
     """Cracks nucleated and grown on a serial mesh (see the module docstring).
 
@@ -130,7 +136,7 @@ class CrackNetwork:
         self.radius = ad.tip_radius or 2 * h
         self.length = self.spec.length or self.h_tip
         self.v_max = self.spec.max_speed or c_R
-        self.interval = self.spec.interval or 0.5 * self.h_tip / c_d
+        self.interval = check_interval(scene, h, c_d)
         self.first = len(scene.interface)  # scene interfaces keep labels 0..first-1
         model, k = self.spec.model, self.spec.k
         self._f = effective_stress(model)

@@ -1,15 +1,26 @@
 """``asdg``: asynchronous spacetime DG by tent pitching (:mod:`fenics_rockfrac.asdg`).
 
 A step of the run pipeline advances the front from one flat time to the next (numerics.dt
-apart when given, else t_end / 20); there the per-triangle traces are a DG state of the
-domain's DG space, from which energies, probes, fields and errors come exactly as for the
-other methods. ``numerics.cfl`` is the pitcher's fraction (< 1) of the causal front slope. The
-energy that the boundary fluxes account for is the work and the radiated energy; what is left
-is the upwind dissipation.
+apart when given, else t_end / 20, and no more than the crack-check interval when cracks
+nucleate); there the per-triangle traces are a DG state of the domain's DG space, from which
+energies, probes, fields and errors come exactly as for the other methods. ``numerics.cfl`` is
+the pitcher's fraction (< 1) of the causal front slope. The energy that the boundary fluxes
+account for is the work and the radiated energy; what is left is the upwind dissipation.
+
+Interfaces and cracks. The solver keeps the interface point fields (D, eta, gap, s_bar) at the
+Gauss points of its interface edges; at every flat front they are also held by an
+:class:`~fenics_rockfrac.interfaces.InterfaceSet` of the domain (the same points), the store
+every other part of a run reads and writes: the crack driver gathers them for its check and
+sets them on the modified mesh, checkpoints and the interface statistics read them. The
+solver takes them back at the start of the next step. On a modified mesh
+(:meth:`ASDG.rebuild`) a new solver is built on the new domain with the transferred traces,
+its front flat at the time of the check, and tent pitching continues there; its work,
+radiated energy, tents and elements add to those of the solvers before it.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, ClassVar
 
@@ -19,9 +30,15 @@ from fenics_rockfrac.dgspace import DGSpace
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
+from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
 
 __all__ = ["ASDG"]
+
+POINT_FIELDS = ("D", "eta", "gap", "s_bar")
+# what each retired solver adds to the run's totals (ASDG.rebuild)
+_COUNTS = ("work", "radiated", "crack_work", "elements", "mode_iterations", "mode_unconverged",
+           "tents")
 
 
 class ASDG(DGStateMethod):
@@ -36,34 +53,98 @@ class ASDG(DGStateMethod):
 
     def __init__(self, domain: Domain, extensions: Extensions | None = None) -> None:
         super().__init__(domain, extensions)
-        from fenics_rockfrac.asdg.solver import ASDGSolver
-
-        num = domain.scene.numerics
-        self.space = DGSpace(domain, int(num.degree), num.kernel)
-        try:
-            self.solver = ASDGSolver(self.space, safety=float(num.cfl))
-        except ValueError as e:
-            raise SetupError(str(e)) from None
-        self.y = self.solver.state()
         self.solve_s = 0.0
+        self.rebuilds = 0
+        self._done = dict.fromkeys(_COUNTS, 0.0)  # totals of the solvers before this one
+        self._build(0.0)
+        self.y = self.solver.state()
         self.gap_history: list[tuple[float, ...]] = []  # t, min, mean, max gap, mean D
         self._record_gap(0.0)
 
+    def _build(self, t0: float) -> None:
+        """Space, solver (front flat at t0) and interface store on the current domain."""
+        from fenics_rockfrac.asdg.solver import ASDGSolver
+
+        num = self.scene.numerics
+        self.space = DGSpace(self.domain, int(num.degree), num.kernel)
+        try:
+            self.solver = ASDGSolver(self.space, safety=float(num.cfl), t0=t0)
+        except ValueError as e:
+            raise SetupError(str(e)) from None
+        self.itf: InterfaceSet | None = None
+        self._points = np.zeros(0, dtype=np.int64)
+        if self.domain.interfaces is None:
+            return
+        import ufl
+
+        from fenics_rockfrac.cracks.mirror import match
+
+        itf = InterfaceSet(self.domain, self.space.degree)
+        v, sigma = ufl.split(self.space.q)
+        itf.build(v, sigma, self.domain.mat, ufl.FacetNormal(self.space.msh))
+        # the store's point of every solver point (edge, Gauss point), by position
+        self._points = match(itf.point_coordinates(),
+                             self.solver.edge_points().reshape(-1, 2),
+                             self.scene.geometry.h).reshape(self.solver.D.shape)
+        self.itf = itf
+        self._push()
+
+    # --- the interface store ----------------------------------------------------------------
+    def _push(self) -> None:
+        """Solver -> store: the point fields at the flat front."""
+        if self.itf is None:
+            return
+        for k in POINT_FIELDS:
+            getattr(self.itf, k).x.array[self._points] = getattr(self.solver, k)
+        self.itf.set_time(self.solver.time)
+
+    def _pull(self) -> None:
+        """Store -> solver (what the crack driver or a restore wrote there)."""
+        if self.itf is None:
+            return
+        for k in POINT_FIELDS:
+            getattr(self.solver, k)[:] = getattr(self.itf, k).x.array[self._points]
+
+    @property
+    def interfaces(self) -> InterfaceSet | None:
+        """The interface fields at the flat front."""
+        return self.itf
+
+    def sync_state(self) -> None:
+        """State into the space's Function and point fields into the store (for UFL reads)."""
+        super().sync_state()
+        self._push()
+
+    # --- stepping ---------------------------------------------------------------------------
     def target_dt(self) -> float:
-        """The interval between flat fronts: numerics.dt, else t_end / 20."""
+        """The interval between flat fronts: numerics.dt, else t_end / 20.
+
+        With nucleation (and no numerics.dt) it is the crack-check interval
+        (:func:`~fenics_rockfrac.cracks.network.check_interval`) divided into as few equal
+        parts as keep it at most t_end / 20, so that the checks fall on flat fronts at the
+        times DG-RK's checks take.
+        """
         num, t_end = self.scene.numerics, self.scene.scene.t_end
-        return num.dt if num.dt > 0 else t_end / 20
+        dt = num.dt if num.dt > 0 else t_end / 20
+        if self.scene.nucleation.enabled and num.dt <= 0:
+            from fenics_rockfrac.cracks.network import check_interval
+
+            every = check_interval(self.scene, self.scene.geometry.h, self.domain.c_max)
+            dt = every / math.ceil(every / dt - 1e-9)
+        return dt
 
     def step(self, t: float, dt: float) -> None:
         """Pitch and solve tents until the whole front is at t + dt."""
         s0 = time.perf_counter()
         t_end = self.scene.scene.t_end
         target = t_end if abs(t + dt - t_end) <= 1e-12 * t_end else t + dt
+        self._pull()
         self.solver.advance(target)
+        self._push()
         self.solve_s += time.perf_counter() - s0
         self.y = self.solver.state()
-        self.integrals["work"] = self.solver.work
-        self.integrals["radiated"] = self.solver.radiated
+        self.integrals["work"] = self._done["work"] + self.solver.work
+        self.integrals["radiated"] = self._done["radiated"] + self.solver.radiated
         self._record_gap(target)
         self.count_step()
 
@@ -73,6 +154,56 @@ class ASDG(DGStateMethod):
             self.gap_history.append((t, float(g.min()), float(g.mean()), float(g.max()),
                                      float(self.solver.D.mean())))
 
+    def _total(self, key: str) -> float:
+        s = self.solver
+        now = s.pitcher.tents if key == "tents" else getattr(s, key)
+        return float(self._done[key] + now)
+
+    # --- meshes that change -----------------------------------------------------------------
+    def rebuild(self, domain: Domain, coeffs: np.ndarray | None = None) -> None:
+        """Continue on ``domain``: a new solver, its front flat at the current time.
+
+        On the same mesh (more interfaces) the state and the point fields carry over (fields
+        by position). On a new mesh ``coeffs`` holds the DG coefficients by original cell index
+        (the caller then sets the point fields in :attr:`interfaces`); without them the state
+        is left zero for a restore.
+        """
+        from fenics_rockfrac.methods.dg_rk import transfer_interface_fields
+
+        old_itf, y = self.itf, self.y
+        if old_itf is not None:
+            self._push()
+        same = domain.msh is self.domain.msh
+        t0 = self.solver.time
+        for key in _COUNTS:
+            self._done[key] = self._total(key)
+        self.domain = domain
+        self._build(t0)
+        self.rebuilds += 1
+        if same:
+            if y.size != self.space.new_vector().array.size:
+                raise RuntimeError("rebuild changed the dof layout")
+            transfer_interface_fields(old_itf, self.itf)
+            self._pull()
+        elif coeffs is not None:
+            from fenics_rockfrac.cracks.mirror import scatter_cells
+
+            y = scatter_cells(self.space, coeffs)
+        else:
+            y = self.space.new_vector().array.copy()
+        self.restore_state(y)
+
+    def refresh_geometry(self) -> None:
+        """Vertices moved (topology unchanged): rebuild the solver on the same domain."""
+        self.space.refresh()
+        self.rebuild(self.domain)
+
+    def restore_state(self, y: np.ndarray) -> None:
+        """Take a DG state vector as the traces of a flat front."""
+        self.y = np.array(y, dtype=float)
+        self.solver.trace = self.solver.from_state(self.y)
+
+    # --- reports ----------------------------------------------------------------------------
     def model_terms(self) -> list[str]:
         """The spacetime forms the tents use."""
         kinds = {part.kind for part in self.domain.active_parts()}
@@ -80,19 +211,24 @@ class ASDG(DGStateMethod):
                 *sorted(f"spacetime:vertical:{k}" for k in kinds)]
 
     def summary(self) -> dict[str, Any]:
-        """Tents, spacetime elements, cost per element, interface gaps."""
-        s = self.solver
-        n_el = s.elements
+        """Tents, spacetime elements, cost per element, rebuilds; ``asdg_interfaces``.
+
+        ``asdg_interfaces``: the solver's gap range, mean D at its points, mode iterations
+        (the per-interface statistics are ``interfaces``, as for every method).
+        """
+        n_el = int(self._total("elements"))
         out: dict[str, Any] = {
             "degree": self.space.degree, "dofs": self.space.num_dofs, "h_min": self.domain.h_min,
-            "tents": s.pitcher.tents, "spacetime_elements": n_el,
+            "tents": int(self._total("tents")), "spacetime_elements": n_el,
             "safety": float(self.scene.numerics.cfl), "solve_s": self.solve_s,
-            "us_per_element": 1e6 * self.solve_s / n_el if n_el else None}
+            "us_per_element": 1e6 * self.solve_s / n_el if n_el else None,
+            "rebuilds": self.rebuilds}
         if self.gap_history:
             g = self.gap_history[-1]
-            out["interfaces"] = {"min_gap": g[1], "mean_gap": g[2], "max_gap": g[3],
-                                 "mean_D": g[4], "mode_iterations": s.mode_iterations,
-                                 "tents_unconverged_modes": s.mode_unconverged}
+            out["asdg_interfaces"] = {"min_gap": g[1], "mean_gap": g[2], "max_gap": g[3],
+                                 "mean_D": g[4],
+                                 "mode_iterations": int(self._total("mode_iterations")),
+                                 "tents_unconverged_modes": int(self._total("mode_unconverged"))}
         return out
 
     def interface_table(self) -> tuple[list[str], np.ndarray] | None:

@@ -199,7 +199,7 @@ class _Stepper:
                 method.after_step(plan.dt, before)
                 self.step += 1
                 self.t = plan.time(self.step)
-                if cracks is not None and cracks.due(self.step, plan.nsteps, self.t):
+                if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
                     if cracks.check(method, self.t):
                         rec.relocate(method)
                         if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
