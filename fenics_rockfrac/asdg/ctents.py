@@ -363,13 +363,13 @@ class CompiledTents:
             raise MemoryError("aSDG: compiled tents could not allocate their workspace")
         return sol, tr
 
-    def _solve_compiled(self: Any, batch: Batch) -> None:
-        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off)."""
-        T = self._tet_arrays(batch)
+    def _boundary_loads(self: Any, T: dict[str, np.ndarray]
+                        ) -> tuple[np.ndarray | None, dict[str, Any], list[dict[str, Any]]]:
+        """Boundary data loads (extra rhs), boundary facets per kind, interface facets."""
+        extra = None
         cell, k, X = T["cell"], T["k"], T["coords"]
         ne = cell.size
         bcode = self._compiled()["bcode"]
-        extra = None
         # boundary tetrahedra per kind over both vertical facets: one energy evaluation per
         # kind and chunk (the numpy calls' overhead, not their size, is what costs)
         groups: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {}
@@ -400,6 +400,14 @@ class CompiledTents:
             isel = np.flatnonzero(on_itf >= 0)
             if isel.size:
                 itf.append(self._interface_facets(isel, f, on_itf, T, lf))
+        return extra, groups, itf
+
+    def _solve_compiled(self: Any, batch: Batch) -> None:
+        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off)."""
+        T = self._tet_arrays(batch)
+        cell, k, X = T["cell"], T["k"], T["coords"]
+        ne = cell.size
+        extra, groups, itf = self._boundary_loads(T)
         if "exact" in groups:  # both facets in one call (a corner tetrahedron has two)
             fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in groups["exact"]])
             sel = np.concatenate([sel for _, sel, _ in groups["exact"]])

@@ -72,7 +72,7 @@ class ASDG(DGStateMethod):
         except ValueError as e:
             raise SetupError(str(e)) from None
         self.itf: InterfaceSet | None = None
-        self._points = np.zeros(0, dtype=np.int64)
+        self._points: np.ndarray = np.zeros(0, dtype=np.int64)
         if self.domain.interfaces is None:
             return
         import ufl
