@@ -96,14 +96,14 @@ class RunResult:
 
 
 def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
-           timings: dict[str, float]) -> Any:
+           timings: dict[str, float], mesh: Any = None) -> Any:
     refuse_unsupported(scene, comm.size)
     cls = method_class(scene.numerics.method)
     if extensions and not cls.capabilities().user_terms:
         raise SetupError(f"numerics.method = {scene.numerics.method!r} does not take user "
                          "terms; methods that do: 'dg-rk', 'dg-slab'")
     t0 = time.perf_counter()
-    msh = build_mesh(scene, comm)
+    msh = build_mesh(scene, comm) if mesh is None else mesh
     t1 = time.perf_counter()
     method = cls(Domain.from_scene(scene, comm, mesh=msh), extensions)
     timings.update(mesh_s=t1 - t0, method_s=time.perf_counter() - t1)
@@ -112,7 +112,8 @@ def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
 
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None,
-              extensions: Extensions | None = None, max_cells: int | None = None) -> RunResult:
+              extensions: Extensions | None = None, max_cells: int | None = None,
+              mesh: Any = None) -> RunResult:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
 
     Args:
@@ -124,6 +125,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         extensions: User terms of the form (:mod:`fenics_rockfrac.forms.user`).
         max_cells: Refuse a mesh estimated above this many cells, before meshing (None: what
             fits in half of the available memory, :mod:`fenics_rockfrac.run.budget`).
+        mesh: A DOLFINx triangle mesh of the scene's geometry to run on instead of the one
+            the scene's ``[geometry]`` makes (its boundary sides are found by position).
 
     Returns:
         The :class:`RunResult`.
@@ -136,7 +139,7 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     if outdir is not None and comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}  # wall time of the phases (RunResult.extra, rank 0's)
-    method = _build(scene, comm, extensions, timings)
+    method = _build(scene, comm, extensions, timings, mesh)
     cracks = None
     if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
         from fenics_rockfrac.cracks.driver import CrackDriver
