@@ -93,3 +93,30 @@ def test_asdg_and_dg_rk_make_the_same_first_decisions():
         return [(e["vertex"], round(e["theta_deg"], 6)) for e in ev if e["t"] == ev[0]["t"]]
 
     assert len(first_check(a)) == 3 and first_check(a) == first_check(b)
+
+
+def test_the_wellbore_runs_under_asdg_from_the_command_line(tmp_path):
+    """``rockfrac run wellbore-blast --set numerics.method=asdg`` (coarse, to 10 us): radial
+    cracks nucleate around the bore on the MC planes (median whole-crack direction from the
+    radial within 5 deg of 36.65; measured 35.4), the outer boundary only radiates, the
+    transfers only lose energy, and the crack outputs are written."""
+    import json
+
+    from conftest import rockfrac
+
+    out = tmp_path / "wb"
+    r = rockfrac("run", "wellbore-blast", "--out", str(out), "--no-progress",
+                 "--set", "numerics.method=asdg", "--set", "geometry.h=0.04",
+                 "--set", "geometry.h_bore=0.012", "--set", "geometry.outer_radius=0.32",
+                 "--set", "scene.t_end=1e-5", "--set", "output.png=false")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"] == "asdg" and s["status"] == "completed" and s["rebuilds"] >= 1
+    assert s["nucleations"] >= 5
+    assert s["crack_direction_deg"]["median_abs"] == pytest.approx(36.65, abs=5.0)
+    e = s["energies"]
+    assert e["remesh"] < 0.0 and e["radiated"] <= 0.0
+    assert 0.0 < e["dissipated"] < 0.2 * e["work"]
+    for f in ("cracks.csv", "nucleations.csv", "fields.pvd", "energy.csv"):
+        assert (out / f).is_file()
+    assert len(s["damage_vs_radius"]["r"]) > 0

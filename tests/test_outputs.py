@@ -335,3 +335,29 @@ def test_far_stress_of_methods_without_it_is_refused(method):
                                       f"numerics.method={method}"])
     with pytest.raises(SceneError, match=r"boundary\[0\].far_stress = .* only an 'absorbing'"):
         load_scene("wellbore-blast", ["boundary.0.far_stress=[1.0, 1.0, 0.0]"])
+
+
+def test_a_scene_runs_on_a_given_mesh():
+    """run_scene(mesh=...): the plane-wave scene on a structured mesh made from arrays (not by
+    the scene's geometry) finds its sides by position, and gives the error of the scene's own
+    structured mesh of the same triangles (to round-off; 2.4 % at p = 2, 8 x 8 squares)."""
+    from mpi4py import MPI
+
+    from fenics_rockfrac.cracks.mirror import build_mesh
+
+    n = 8
+    xs = np.linspace(0.0, 1.0, n + 1)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = (idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(),
+                  idx[:-1, 1:].ravel())
+    cells = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    sc = load_scene("plane-wave", ["output.fields=false", "output.png=false",
+                                   "numerics.degree=2", f"geometry.h={1 / n}",
+                                   "geometry.mesh=structured"])
+    given = run_scene(sc, None, progress=False, mesh=build_mesh(MPI.COMM_WORLD, x, cells))
+    own = run_scene(sc, None, progress=False)
+    assert given["cells"] == own["cells"] == 2 * n * n
+    assert given["error_energy_rel"] == pytest.approx(own["error_energy_rel"], rel=1e-9)
+    assert given["error_energy_rel"] == pytest.approx(0.0243, abs=5e-4)

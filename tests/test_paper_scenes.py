@@ -80,11 +80,12 @@ def test_nucleation_threshold_is_the_compressive_strength(model, factor):
     assert counts[0] == 0 and counts[1] > 0
 
 
-def test_wellbore_in_situ_equilibrium_is_kept():
+@pytest.mark.parametrize("method", ["dg-rk", "asdg"])
+def test_wellbore_in_situ_equilibrium_is_kept(method):
     """Uniform in-situ compression, wall pressure = the in-situ stress, outer boundary
     absorbing against it: the state is exactly at rest (the far-field flux and the wall load
-    reproduce it), so no wave and no nucleation."""
-    sc = load_scene("wellbore-blast").to_dict()
+    reproduce it), so no wave and no nucleation; in DG-RK's steps and in aSDG's tents."""
+    sc = load_scene("wellbore-blast", [f"numerics.method={method}"]).to_dict()
     sc["geometry"].update({"h": 0.05, "h_bore": 0.03})
     sc["scene"]["t_end"] = 5e-6
     sc["boundary"][0]["time"] = {"kind": "constant"}
