@@ -1,18 +1,20 @@
 """``asdg``: asynchronous spacetime DG by tent pitching (:mod:`fenics_rockfrac.asdg`).
 
 A step of the run pipeline advances the front from one flat time to the next (numerics.dt
-apart when given, else t_end / 20, and no more than the crack-check interval when cracks
-nucleate); there the per-triangle traces are a DG state of the domain's DG space, from which
-energies, probes, fields and errors come exactly as for the other methods. ``numerics.cfl`` is
-the pitcher's fraction (< 1) of the causal front slope. The energy that the boundary fluxes
-account for is the work and the radiated energy; what is left is the upwind dissipation.
+apart when given, else t_end / 20; with nucleation the crack-check interval split into parts
+no longer than that); there the per-triangle traces are a DG state of the domain's DG space,
+from which energies, probes, fields and errors come exactly as for the other methods.
+``numerics.cfl`` is the pitcher's fraction (< 1) of the causal front slope. The energy that
+the boundary fluxes account for is the work and the radiated energy; what is left is the
+upwind dissipation.
 
 Interfaces and cracks. The solver keeps the interface point fields (D, eta, gap, s_bar) at the
 Gauss points of its interface edges; at every flat front they are also held by an
 :class:`~fenics_rockfrac.interfaces.InterfaceSet` of the domain (the same points), the store
 every other part of a run reads and writes: the crack driver gathers them for its check and
-sets them on the modified mesh, checkpoints and the interface statistics read them. The
-solver takes them back at the start of the next step. On a modified mesh
+sets them on the modified mesh, the interface statistics of the summary read them. Each step
+ends by writing the solver's fields into the store and the next starts by reading them back,
+so the store is always the current one. On a modified mesh
 (:meth:`ASDG.rebuild`) a new solver is built on the new domain with the transferred traces,
 its front flat at the time of the check, and tent pitching continues there; its work,
 radiated energy, tents and elements add to those of the solvers before it.
@@ -110,10 +112,6 @@ class ASDG(DGStateMethod):
         """The interface fields at the flat front."""
         return self.itf
 
-    def sync_state(self) -> None:
-        """State into the space's Function and point fields into the store (for UFL reads)."""
-        super().sync_state()
-        self._push()
 
     # --- stepping ---------------------------------------------------------------------------
     def target_dt(self) -> float:
@@ -170,9 +168,7 @@ class ASDG(DGStateMethod):
         """
         from fenics_rockfrac.methods.dg_rk import transfer_interface_fields
 
-        old_itf, y = self.itf, self.y
-        if old_itf is not None:
-            self._push()
+        old_itf, y = self.itf, self.y  # the store is current: every step ends with a push
         same = domain.msh is self.domain.msh
         t0 = self.solver.time
         for key in _COUNTS:
