@@ -105,9 +105,9 @@ class Recorder:
             "work": work, "radiated": radiated, "dissipated": dissipated, "remesh": remesh,
             "balance_residual": (kin + strain) - self.energy0 - work - radiated + dissipated
             - remesh}
-        if method.interfaces is not None:
-            out["friction"] = method.integrals.get("friction", 0.0)
-            out["interface_dissipated"] = method.integrals.get("interface_dissipated", 0.0)
+        for key in ("friction", "interface_dissipated"):  # where the method integrates them
+            if method.interfaces is not None and key in method.integrals:
+                out[key] = method.integrals[key]
         terms = {k[5:]: v for k, v in method.integrals.items() if k.startswith("term:")}
         if terms:
             out["terms"] = terms
