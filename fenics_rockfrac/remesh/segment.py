@@ -7,7 +7,7 @@ the crossing itself. The chain ends at the requested length (a vertex inside a t
 an edge), at the boundary, or on another crack (a coalescence: the crossing crack edge is split
 there). Every new crack edge joins two vertices that lie on the ray to round-off (vertices
 already on it within ``join_tol`` are used as they are), except a join of a crack vertex within
-``join_angle`` (off by default), which the result reports.
+``join_angle`` or ``join_dist`` (both off by default), which the result reports.
 """
 
 from __future__ import annotations
@@ -80,6 +80,7 @@ class _Opts:
     join_angle: float
     floor: float
     min_edge: float = 0.0
+    join_dist: float = 0.0
 
     def end_tol(self, h: float) -> float:
         """How far short of the requested end a chain vertex may end it (local edge h)."""
@@ -155,9 +156,9 @@ def _slide_target(mesh: TriMesh, q: int, ray: _Ray) -> np.ndarray | None:
     return a + t * e
 
 
-def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
-                 res: SegmentResult) -> bool:
-    """Try to make vertex q (near the crossing) the next chain vertex; True on success."""
+def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts, res: SegmentResult,
+                 gap: float) -> bool:
+    """Try to make vertex q (``gap`` from the crossing) the next chain vertex; True on success."""
     x = mesh.x
     h = float(np.hypot(*(x[q] - x[v])))
     if abs(ray.side(x[q])) <= o.join_tol * h:
@@ -171,7 +172,7 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
     else:
         target = _slide_target(mesh, q, ray)
         if target is None:
-            return _join_by_angle(mesh, q, v, ray, o, res)
+            return _join_fixed(mesh, q, v, ray, o, gap)
         if ray.along(target) > o.length + o.end_snap * h:
             return False
     ch = mesh.move_vertex(q, target, o.floor)
@@ -182,16 +183,22 @@ def _near_vertex(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
     return True
 
 
-def _join_by_angle(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts,
-                   res: SegmentResult) -> bool:
-    """Whether crack or boundary vertex q, seen from the start near the ray, joins.
+def _join_fixed(mesh: TriMesh, q: int, v: int, ray: _Ray, o: _Opts, gap: float) -> bool:
+    """Whether crack or boundary vertex q, ``gap`` from the crossing, is joined as it is.
 
-    Within ``join_angle``: a crossing that close to a vertex that cannot move would leave a
-    sliver.
+    Within ``join_angle`` seen from the start, or ahead of v with the crossing within
+    ``join_dist`` of it: a crossing that close to a vertex that cannot move would leave a
+    sliver beside it, and the ray, passing q that closely, would cut q's next fan edges as
+    close to it (edges and cells of the size of the gap, however small, which later checks
+    cut again). A q whose crack edge leads back to v (the far end of a crack edge at v, the
+    ray a little off it) is a join too: along (v, q), a coalescence at v.
     """
-    if _arrival(mesh, q, v)[0] not in ("coalescence", "boundary"):
+    if (_arrival(mesh, q, v)[0] not in ("coalescence", "boundary")
+            and mesh.edge_tag(v, q)[0] != CRACK):  # (v, q) on a crack: a join at v
         return False
-    return _within_join_angle(mesh, q, ray, o)
+    if _within_join_angle(mesh, q, ray, o):
+        return True
+    return gap <= o.join_dist and ray.along(mesh.x[q]) > ray.along(mesh.x[v])
 
 
 def _within_join_angle(mesh: TriMesh, q: int, ray: _Ray, o: _Opts) -> bool:
@@ -214,8 +221,9 @@ def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
     u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
     fu, fw = ray.side(x[u]), ray.side(x[w])
     t = fu / (fu - fw)
-    for q, near in ((u, t < o.snap), (w, t > 1 - o.snap)):
-        if near and _near_vertex(mesh, q, v, ray, o, res):
+    L = float(np.hypot(*(x[w] - x[u])))
+    for q, near, gap in ((u, t < o.snap, t * L), (w, t > 1 - o.snap, (1 - t) * L)):
+        if near and _near_vertex(mesh, q, v, ray, o, res, gap):
             return q
     kind = int(mesh.edge_kind[c, i])
     tiny = 1e-9
@@ -290,7 +298,7 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
 def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
                    *, snap: float = 0.25, end_snap: float = 0.2, join_tol: float = 1e-12,
                    join_angle: float = 0.0, min_angle_floor: float = 20.0,
-                   min_edge: float = 0.0) -> SegmentResult:
+                   min_edge: float = 0.0, join_dist: float = 0.0) -> SegmentResult:
     """Make the segment from vertex ``start`` along ``direction`` a chain of crack edges.
 
     Args:
@@ -314,13 +322,19 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
         min_angle_floor: Quality floor for the vertex moves (degrees).
         min_edge: Like ``end_snap``, as a length: the chain ends at a crossing within
             ``min_edge`` of the requested end (so no last edge is shorter, on any mesh).
+        join_dist: Like ``join_angle``, as a length: a crack (or fixed boundary) vertex ahead
+            of the chain, within ``join_dist`` of a crossing, is joined as it is (so its offset
+            from the ray, in ``max_offset``, is below ``join_dist`` too); 0 (default) never.
+            So the ray splits no edge closer than ``join_dist`` to such a vertex, however
+            fine the mesh around it (a join angle seen from a start close to the vertex
+            allows a large offset).
 
     Returns:
         The chain; the mesh then has the new crack edges tagged ``crack_id``.
     """
     ray = _Ray(mesh.x[start].copy(), _direction(direction))
     o = _Opts(float(length), int(crack_id), snap, end_snap, join_tol, join_angle,
-              min_angle_floor, float(min_edge))
+              min_angle_floor, float(min_edge), float(join_dist))
     res = SegmentResult(vertices=[start])
     v = start
     while True:
