@@ -72,6 +72,10 @@ FIELDS = ("D", "eta", "gap", "s_bar")
 # a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
 # segment would cross an edge is joined as it is, rather than leaving a sliver beside it
 JOIN_DEG = 2.0
+# ... and so is one within JOIN_DIST h_tip of the crossing, whatever the angle: a ray passing
+# a vertex that cannot move that closely cuts its fan edges as close to it, leaving cells of
+# the size of the gap (which later checks cut again); no split is closer to such a vertex
+JOIN_DIST = 0.1
 # a segment ends at a crossing within END_SNAP of the local edge length, or MIN_EDGE h_tip, of
 # its requested end (no last edge is shorter); the tip's clock keeps the difference (_extend)
 END_SNAP = 0.5
@@ -299,8 +303,8 @@ class CrackNetwork:
     def _insert(self, i: int, d: np.ndarray, length: float, label: int, t: float) -> Any:
         """insert_segment from vertex i along d; the chain's direction is logged against d."""
         res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
-                             join_angle=JOIN_DEG, end_snap=END_SNAP,
-                             min_edge=MIN_EDGE * self.h_tip)
+                             join_angle=JOIN_DEG, join_dist=JOIN_DIST * self.h_tip,
+                             end_snap=END_SNAP, min_edge=MIN_EDGE * self.h_tip)
         if len(res.vertices) >= 2:
             x = self.mesh.x
             e = x[res.vertices[-1]] - x[res.vertices[0]]
