@@ -28,6 +28,7 @@ from fenics_rockfrac.remesh import (
     state_energy,
     transfer,
     transfer_facet_fields,
+    triangle_areas,
 )
 from fenics_rockfrac.remesh.refine import refine_to
 
@@ -416,6 +417,73 @@ def test_a_ray_back_along_a_crack_joins_it_and_never_takes_its_edges(off_deg):
     assert res.stop == "coalescence" and res.joined == 1 and len(res.vertices) == 1
     _, lab = m.crack_edges()
     assert int(np.sum(lab == 1)) == before == 6 and not np.any(lab == 2)
+
+
+def _network_insert(m: TriMesh, v: int, theta: float, length: float, label: int,
+                    h_tip: float):
+    """insert_segment with the options the crack network uses for a tip size h_tip."""
+    from fenics_rockfrac.cracks.network import END_SNAP, JOIN_DEG, JOIN_DIST, MIN_EDGE
+
+    return insert_segment(m, v, theta, length, label, join_angle=JOIN_DEG,
+                          join_dist=JOIN_DIST * h_tip, end_snap=END_SNAP,
+                          min_edge=MIN_EDGE * h_tip)
+
+
+@pytest.mark.parametrize("start, offset", [((0.47, 0.53), 0.03), ((0.47, 0.53), 0.06),
+                                           ((0.495, 0.505), 0.0035)])
+@pytest.mark.parametrize("side", [1, -1])
+def test_a_ray_passing_close_to_a_crack_tip_joins_it_and_leaves_no_tiny_cell(start, offset,
+                                                                              side):
+    """A tip that starts near the tip of another crack (a vertex that cannot move), its ray
+    passing it a small offset (fractions of h_tip) away, more than the join angle off as seen
+    from a start that close: the crossings of the other tip's fan edges used to split them
+    as close to it as the offset, leaving cells that small (0.5 mm cells in a run with a
+    5 mm h_tip were cut again by later checks, down to 250x below h_tip and a 100x smaller
+    time step). Within JOIN_DIST h_tip of a crossing the vertex is joined (a coalescence,
+    its offset reported), so no new cell is smaller than that."""
+    from fenics_rockfrac.cracks.network import JOIN_DEG, JOIN_DIST
+
+    h_tip = 0.1  # the mesh's cell size
+    m = structured(10, "right")
+    insert_segment(m, centre_vertex(m, (0.5, 0.2)), math.pi / 2, 0.3, 1)
+    q = centre_vertex(m, (0.5, 0.5))  # the tip of crack 1
+    P, p = m.triangles(), np.asarray(start)
+    e = np.roll(P, -1, axis=1) - P
+    r = p - P
+    inside = np.all(e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0] > 0, axis=1)
+    s, _ = m.split_cell(int(np.flatnonzero(inside)[0]), p)  # the other tip
+    old = m.copy()
+    d = m.x[q] - m.x[s]
+    off = offset * h_tip
+    dev = math.asin(off / np.linalg.norm(d))
+    assert math.degrees(dev) > JOIN_DEG  # beyond the join angle
+    res = _network_insert(m, s, math.atan2(d[1], d[0]) + side * dev, 0.3, 2, h_tip)
+    assert_valid(old, m, {2})
+    assert m.diameters().min() >= 0.1 * h_tip  # JOIN_DIST (a test of the network's value)
+    assert res.stop == "coalescence" and res.joined == 1 and res.vertices[-1] == q
+    assert res.max_offset == pytest.approx(off, rel=1e-9) and off <= JOIN_DIST * h_tip
+    assert_conservative(old, m, 1)
+
+
+@pytest.mark.parametrize("off_deg", [0.05, 0.5, 1.5])
+def test_a_ray_a_little_off_a_crack_edge_to_a_tip_joins_it_without_a_sliver(off_deg):
+    """From the start v of a one-edge crack (v, q), a ray within the join angle of that edge:
+    q's only crack edge leads back to v, so q was no coalescence and no join was tried: the
+    ray cut the far edge of the cell beside (v, q) next to q, a sliver as thin as the angle
+    (in a run, 1.6e-6 m beside a 1.5 mm crack edge). Now a join along (v, q): a coalescence
+    at v, nothing inserted, crack 1 kept."""
+    m = structured(10, "right")
+    v = centre_vertex(m, (0.5, 0.5))
+    first = insert_segment(m, v, math.pi / 4, math.sqrt(2) * 0.1, 1)  # along a diagonal
+    assert len(first.edges) == 1 and first.change.new_vertices.size == 0
+    old = m.copy()
+    res = _network_insert(m, v, math.radians(45 + off_deg), 0.3, 2, 0.1)
+    T = m.triangles()
+    assert np.min(2 * triangle_areas(T) / m.diameters()) >= 0.5 * 0.1  # the mesh's own
+    assert res.stop == "coalescence" and res.joined == 1 and res.edges == []
+    assert m.nv == old.nv and m.nc == old.nc
+    _, lab = m.crack_edges()
+    assert lab.tolist() == [1]
 
 
 def test_material_boundaries_are_never_flipped_smoothed_or_mixed():
