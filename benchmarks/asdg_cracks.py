@@ -4,10 +4,12 @@ The cases and statistics of :mod:`crack_convergence` (rectangle l2 and MC at A0 
 40 us, wellbore MC to 20 us), at the levels given by ``--levels`` (default: the two coarsest),
 each run as an ensemble under ``numerics.method = "dg-rk"`` and ``"asdg"`` with the same seeds
 and the same code. A statistic agrees when the difference of the two means lies inside the
-95 % interval of the difference (Welch), the test the issue asks for ("within the 95 %
-intervals"). Per run it also records the wall time (median over the seeds) and aSDG's tents,
-spacetime elements and rebuilds, so the cost of the two methods on the adapted crack meshes
-is read off the same runs.
+95 % interval of the difference (Welch); ``intervals_overlap`` says whether the two methods'
+own 95 % intervals overlap (the weaker reading of "within the 95 % intervals"). With six
+statistics at several levels, a few Welch disagreements are expected by chance alone (each
+comparison of two equal methods fails with probability 5 %). Per run it also records the
+wall time (median over the seeds) and aSDG's tents, spacetime elements and rebuilds, so the
+cost of the two methods on the adapted crack meshes is read off the same runs.
 
     python benchmarks/asdg_cracks.py [--cases rectangle-l2 rectangle-mc wellbore-mc]
         [--levels 0 1] [--seeds 8] [--jobs 2] [--out benchmarks/results/asdg_cracks]
@@ -43,9 +45,12 @@ def compare(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             continue
         half = welch_half(a[st], b[st])
         diff = mb - ma
+        ia, ib = a[st]["ci95"], b[st]["ci95"]
+        overlap = None if None in (*ia, *ib) else bool(ia[0] <= ib[1] and ib[0] <= ia[1])
         out[st] = {"difference": diff, "ci95_of_difference": half,
                    "relative": diff / abs(ma) if ma else None,
-                   "agree": None if half is None else bool(abs(diff) <= half)}
+                   "agree": None if half is None else bool(abs(diff) <= half),
+                   "intervals_overlap": overlap}
     return out
 
 
