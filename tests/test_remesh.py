@@ -429,13 +429,13 @@ def _network_insert(m: TriMesh, v: int, theta: float, length: float, label: int,
                           min_edge=MIN_EDGE * h_tip)
 
 
-@pytest.mark.parametrize("start, offset", [((0.47, 0.53), 0.03), ((0.47, 0.53), 0.06),
-                                           ((0.495, 0.505), 0.0035)])
+@pytest.mark.parametrize("start, offset", [((0.495, 0.505), 0.3), ((0.495, 0.505), 0.9),
+                                           ((0.4975, 0.5025), 0.1)])
 @pytest.mark.parametrize("side", [1, -1])
 def test_a_ray_passing_close_to_a_crack_tip_joins_it_and_leaves_no_tiny_cell(start, offset,
                                                                               side):
     """A tip that starts near the tip of another crack (a vertex that cannot move), its ray
-    passing it a small offset (fractions of h_tip) away, more than the join angle off as seen
+    passing it a small offset (fractions of JOIN_DIST h_tip) away, more than the join angle off as seen
     from a start that close: the crossings of the other tip's fan edges used to split them
     as close to it as the offset, leaving cells that small (0.5 mm cells in a run with a
     5 mm h_tip were cut again by later checks, down to 250x below h_tip and a 100x smaller
@@ -454,12 +454,12 @@ def test_a_ray_passing_close_to_a_crack_tip_joins_it_and_leaves_no_tiny_cell(sta
     s, _ = m.split_cell(int(np.flatnonzero(inside)[0]), p)  # the other tip
     old = m.copy()
     d = m.x[q] - m.x[s]
-    off = offset * h_tip
+    off = offset * JOIN_DIST * h_tip
     dev = math.asin(off / np.linalg.norm(d))
     assert math.degrees(dev) > JOIN_DEG  # beyond the join angle
     res = _network_insert(m, s, math.atan2(d[1], d[0]) + side * dev, 0.3, 2, h_tip)
     assert_valid(old, m, {2})
-    assert m.diameters().min() >= 0.1 * h_tip  # JOIN_DIST (a test of the network's value)
+    assert m.diameters().min() >= JOIN_DIST * h_tip
     assert res.stop == "coalescence" and res.joined == 1 and res.vertices[-1] == q
     assert res.max_offset == pytest.approx(off, rel=1e-9) and off <= JOIN_DIST * h_tip
     assert_conservative(old, m, 1)

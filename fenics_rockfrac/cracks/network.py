@@ -74,8 +74,12 @@ FIELDS = ("D", "eta", "gap", "s_bar")
 JOIN_DEG = 2.0
 # ... and so is one within JOIN_DIST h_tip of the crossing, whatever the angle: a ray passing
 # a vertex that cannot move that closely cuts its fan edges as close to it, leaving cells of
-# the size of the gap (which later checks cut again); no split is closer to such a vertex
-JOIN_DIST = 0.1
+# the size of the gap (which later checks cut again); no split is closer to such a vertex.
+# A join is a coalescence that bends the chain's last edge by up to JOIN_DIST h_tip: 0.1
+# turned the wellbore's whole-crack direction at h = 0.04 from 35.9 to 34.3 deg (8 seeds);
+# 0.03 leaves it at 35.9 and still ends the collapse (rectangle, h = 0.01, seed 3: smallest
+# altitude 5.2e-5 m against 2e-6 m without it; run 85 s against 765 s)
+JOIN_DIST = 0.03
 # a segment ends at a crossing within END_SNAP of the local edge length, or MIN_EDGE h_tip, of
 # its requested end (no last edge is shorter); the tip's clock keeps the difference (_extend)
 END_SNAP = 0.5
