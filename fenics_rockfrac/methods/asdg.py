@@ -112,7 +112,6 @@ class ASDG(DGStateMethod):
         """The interface fields at the flat front."""
         return self.itf
 
-
     # --- stepping ---------------------------------------------------------------------------
     def target_dt(self) -> float:
         """The interval between flat fronts: numerics.dt, else t_end / 20.
