@@ -265,3 +265,51 @@ def test_source_in_an_absorbing_box_asdg_equals_dg_rk_within_their_errors(kind):
     assert e["work"] > 0 and e["dissipated"] >= 0
     assert abs(e["balance_residual"]) < 1e-9 * e["work"]
     assert e["work"] == pytest.approx(runs["dg-rk"]["energies"]["work"], rel=0.01)
+
+
+RECEIVERS = {"near": (0.25, 0.0), "far": (0.5, 0.0)}
+
+
+def _lamb_run(method, h):
+    """A vertical Ricker line force 0.2 m under a free surface (a Lamb-type problem), absorbing
+    elsewhere; two receivers on the surface."""
+    src = {"kind": "point-force", "x": [XS[0], -0.2], "radius": 0.08, "force": [0.0, 1.0],
+           "time": {"kind": "ricker", "f0": F0, "t0": T0_BOX}}
+    sc = _box(0.8, h, [src], method=method, degree=2, t_end=1.0,
+              geometry={"height": 0.9, "origin": [-0.8, -0.9]},
+              boundary=[{"side": s, "kind": "absorbing"} for s in ("left", "right", "bottom")]
+              + [{"side": "top", "kind": "free"}],
+              probes=[{"name": n, "x": list(x)} for n, x in RECEIVERS.items()],
+              output={"fields": False, "png": False, "probe_every": 1})
+    if method == "asdg":
+        sc["numerics"]["dt"] = 0.02
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SourceWarning)
+        return run_scene(validate(sc), None, progress=False)
+
+
+def test_lamb_type_source_under_a_free_surface_asdg_and_dg_rk_converge_together():
+    """A line force under a free surface (P, S and the Rayleigh wave at the receivers; no closed
+    form here): the finest DG-RK run (h = 0.05, p = 2) is the reference. At h = 0.1 each method
+    is off it by about 7 % of the peak while the two differ by 0.9 % (near) and 4.3 % (far)
+    (asserted: less than the smaller error); at h = 0.05 they differ by 0.6 % and 0.9 %
+    (asserted < 1.5 % and below a third of the h = 0.1 error): both converge to one solution."""
+    runs = {(m, h): _lamb_run(m, h) for m in ("asdg", "dg-rk") for h in (0.1, 0.05)}
+    ta = np.asarray(runs[("asdg", 0.1)].probes.times)
+
+    def seis(run, name):
+        t = np.asarray(run.probes.times)
+        return np.vstack([np.interp(ta, t, run.probes.series(name, c)) for c in ("vx", "vy")])
+
+    for name in RECEIVERS:
+        ref = seis(runs[("dg-rk", 0.05)], name)
+        peak = np.abs(ref).max()
+
+        def off(a, b, peak=peak):
+            return float(np.abs(a - b).max() / peak)
+
+        a1, d1 = seis(runs[("asdg", 0.1)], name), seis(runs[("dg-rk", 0.1)], name)
+        err = min(off(a1, ref), off(d1, ref))
+        assert off(a1, d1) < err, name
+        close = off(seis(runs[("asdg", 0.05)], name), ref)
+        assert close < 0.015 and close < err / 3, (name, close, err)

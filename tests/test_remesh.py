@@ -435,9 +435,9 @@ def _network_insert(m: TriMesh, v: int, theta: float, length: float, label: int,
 def test_a_ray_passing_close_to_a_crack_tip_joins_it_and_leaves_no_tiny_cell(start, offset,
                                                                               side):
     """A tip that starts near the tip of another crack (a vertex that cannot move), its ray
-    passing it a small offset (fractions of JOIN_DIST h_tip) away, more than the join angle off as seen
-    from a start that close: the crossings of the other tip's fan edges used to split them
-    as close to it as the offset, leaving cells that small (0.5 mm cells in a run with a
+    passing it a small offset (fractions of JOIN_DIST h_tip) away, more than the join angle
+    off as seen from a start that close: the crossings of the other tip's fan edges used to
+    split them as close to it as the offset, leaving cells that small (0.5 mm cells in a run with a
     5 mm h_tip were cut again by later checks, down to 250x below h_tip and a 100x smaller
     time step). Within JOIN_DIST h_tip of a crossing the vertex is joined (a coalescence,
     its offset reported), so no new cell is smaller than that."""
