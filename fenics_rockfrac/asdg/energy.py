@@ -5,8 +5,10 @@ flux puts into the body is the facet integral of t* . v* (the flux's traction wi
 normal, times its velocity), evaluated with the same functions of
 :mod:`fenics_rockfrac.interface.riemann` as the flux itself, at Gauss points of the facet
 (degree 2p + 2). As in the other methods, loads (traction, pressure, velocity) count as work
-and absorbing and exterior-state ('exact') boundaries as radiated energy; free and symmetry
-boundaries carry no power. What the front lost beyond that is the upwind dissipation.
+and absorbing and exterior-state ('exact') boundaries as radiated energy, except the static
+far traction's power t_far . v* of an absorbing part with a far stress, which is work (as in
+DG-RK); free and symmetry boundaries carry no power. What the front lost beyond that is the
+upwind dissipation.
 """
 
 from __future__ import annotations
