@@ -80,6 +80,22 @@ def crossing(curve: list[tuple[float, float]], level: float) -> dict[str, Any]:
     return {"s": curve[-1][0], "bound": "more than"}
 
 
+def median_of(reps: list[dict[str, Any]]) -> dict[str, Any]:
+    """The first repeat's row with the median of every repeat's timings."""
+    r = dict(reps[0])
+    for key in ("setup_s", "stepping_s", "wall_s"):
+        if key in r:
+            r[key] = statistics.median(x[key] for x in reps)
+    return r
+
+
+def time_to_error(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Wall time to each error level of LEVELS along one method's rows (coarse to fine)."""
+    rr = sorted(rows, key=lambda r: r["cells"])
+    curve = [(r["setup_s"] + r["stepping_s"], r["error"]) for r in rr]
+    return {f"{100 * lev:g}%": crossing(curve, lev) for lev in LEVELS}
+
+
 def fmt(c: dict[str, Any]) -> str:
     pre = {"at most": "<= ", "more than": "> ", None: ""}[c["bound"]]
     return f"{pre}{c['s']:.3g}"
@@ -127,10 +143,7 @@ def main() -> None:
     for g in gradings:
         for h in hs:
             for label, num in METHODS.items():
-                reps = [run_one(num, g, h) for _ in range(args.repeats)]
-                r = dict(reps[0])
-                for key in ("setup_s", "stepping_s", "wall_s"):
-                    r[key] = statistics.median(x[key] for x in reps)
+                r = median_of([run_one(num, g, h) for _ in range(args.repeats)])
                 r.update({"grading": g, "h": h, "method": label})
                 rows.append(r)
                 print(f"grading {g:5g} h {h:<5g} {label:13s} {r['cells']:6d} cells "
@@ -139,11 +152,8 @@ def main() -> None:
     table = []
     for g in gradings:
         for label in METHODS:
-            rr = sorted((r for r in rows if r["grading"] == g and r["method"] == label),
-                        key=lambda r: r["cells"])
-            curve = [(r["setup_s"] + r["stepping_s"], r["error"]) for r in rr]
-            table.append({"grading": g, "method": label,
-                          **{f"{100 * lev:g}%": crossing(curve, lev) for lev in LEVELS}})
+            table.append({"grading": g, "method": label, **time_to_error(
+                [r for r in rows if r["grading"] == g and r["method"] == label])})
     cmd = "python benchmarks/asdg_compare.py" + (" --quick" if args.quick else "")
     (out / "compare.json").write_text(json.dumps(
         {"command": cmd, "gradings": gradings, "hs": hs, "repeats": args.repeats,

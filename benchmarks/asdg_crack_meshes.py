@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import sys
 from pathlib import Path
 from typing import Any
@@ -39,7 +38,7 @@ from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene, validate
 
 sys.path.insert(0, str(Path(__file__).parent))
-from asdg_compare import LEVELS, METHODS, crossing, fmt  # noqa: E402
+from asdg_compare import METHODS, fmt, median_of, time_to_error  # noqa: E402
 
 
 def crack_mesh(h: float, folder: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -125,22 +124,15 @@ def main() -> None:
     for h, (x, cells) in meshes.items():
         d = diameters(x, cells)
         for label, num in METHODS.items():
-            reps = [run_one(num, x, cells) for _ in range(args.repeats)]
-            r = dict(reps[0])
-            for key in ("setup_s", "stepping_s"):
-                r[key] = statistics.median(q[key] for q in reps)
+            r = median_of([run_one(num, x, cells) for _ in range(args.repeats)])
             r.update({"h": h, "method": label, "grading": float(d.max() / d.min()),
                       "h_min": float(d.min())})
             rows.append(r)
             print(f"h {h:<6g} grading {r['grading']:6.1f} {label:13s} {r['cells']:6d} cells "
                   f"error {r['error']:.3e} set-up {r['setup_s']:.2f} s stepping "
                   f"{r['stepping_s']:.2f} s", flush=True)
-    table = []
-    for label in METHODS:
-        rr = sorted((r for r in rows if r["method"] == label), key=lambda r: r["cells"])
-        curve = [(r["setup_s"] + r["stepping_s"], r["error"]) for r in rr]
-        table.append({"method": label, **{f"{100 * lev:g}%": crossing(curve, lev)
-                                          for lev in LEVELS}})
+    table = [{"method": label, **time_to_error([r for r in rows if r["method"] == label])}
+             for label in METHODS]
     (out / "crack_meshes.json").write_text(json.dumps(
         {"command": "python benchmarks/asdg_crack_meshes.py", "hs": args.hs,
          "repeats": args.repeats, "rows": rows, "time_to_error": table}, indent=2) + "\n")

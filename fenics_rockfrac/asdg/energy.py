@@ -58,6 +58,8 @@ def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
 class BoundaryPower:
     """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: work and radiated energy."""
 
+    exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
+
     def _book_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                     f: int | np.ndarray, kind: str, parts: np.ndarray) -> None:
         """Book the energy through boundary facets of ``kind``: work or radiated.
@@ -65,10 +67,7 @@ class BoundaryPower:
         Loads are work; absorbing and exact boundaries radiate, except that the static far
         traction of an absorbing part with a far stress does work (t_far . v*), as in DG-RK.
         """
-        far = None
-        if kind == "absorbing" and any(self.far[int(i)] is not None for i in np.unique(parts)):
-            far = np.array([np.zeros(5) if self.far[int(i)] is None else self.far[int(i)]
-                            for i in parts])
+        far = self.far[parts] if kind == "absorbing" and self.has_far[parts].any() else None
         e = self._boundary_power(X, sol, cell, f, kind, parts, far=far)
         if kind not in ("absorbing", "exact"):
             self.work += e
@@ -78,8 +77,6 @@ class BoundaryPower:
             self.work += w
             e -= w
         self.radiated += e
-
-    exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
 
     def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gauss points (reference triangle), weights and the tet basis at them, facet f."""

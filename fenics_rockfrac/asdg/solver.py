@@ -102,10 +102,11 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.evolving = [s.D < 1.0 for s in sc.interface]
         geo = domain.interfaces
         self.gap_tol = GAP_TOL * geo.shortest if geo is not None else 0.0
-        # the in-situ state outside each absorbing part (None: at rest, zero data)
-        self.far = [np.array([0.0, 0.0, *part.spec.far_stress])
-                    if part.kind == "absorbing" and any(part.spec.far_stress) else None
-                    for part in domain.parts]
+        # the in-situ state (v = 0, sigma_far) outside each boundary part (zero: at rest) and
+        # whether it has one (absorbing parts with a far stress)
+        self.far = np.array([[0.0, 0.0, *part.spec.far_stress] if part.kind == "absorbing"
+                             else [0.0] * 5 for part in domain.parts]).reshape(-1, 5)
+        self.has_far = np.any(self.far != 0.0, axis=1)
         self._reference(p)
         self._topology()
         self._interfaces()
@@ -376,17 +377,25 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3))
         return tab.reshape(Xi.shape[0], self.nn, self.nn)
 
-    def _data_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray) -> np.ndarray:
-        """Data[exact] g: the exterior state's part of the flux at 'exact' boundary facets."""
+    def _data_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray,
+                   g: np.ndarray | None = None) -> np.ndarray:
+        """Data[exact] g: the exterior state's part of the flux at 'exact' boundary facets.
+
+        ``g`` (n, 5): a constant exterior state per facet instead of the scene's plane wave.
+        """
+        D = self.kern.tabulate("vertical:data", X, const, facet)
+        nq = self.X_data.shape[0]
+        if g is not None:
+            data = np.broadcast_to(g[:, None, :], (X.shape[0], nq, 5)).reshape(X.shape[0], -1)
+            return (D @ data[:, :, None])[:, :, 0]
         if self.exterior is None:
             self.exterior = plane_wave_exterior(self.domain)
-        D = self.kern.tabulate("vertical:data", X, const, facet)
         J = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))
         phys = X[:, :1, :] + np.einsum("nij,aj->nai", J, self.X_data)  # (n, nq, 3)
         pts = phys.reshape(-1, 3)
-        g = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
-        g = g.T.reshape(X.shape[0], -1)
-        return (D @ g[:, :, None])[:, :, 0]
+        ext = self.exterior(pts[:, :2].T, pts[:, 2])  # (5, n nq)
+        ext = ext.T.reshape(X.shape[0], -1)
+        return (D @ ext[:, :, None])[:, :, 0]
 
     def _far_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray,
                   parts: np.ndarray) -> np.ndarray | None:
@@ -395,14 +404,9 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         The absorbing flux against the far field (v = 0, sigma = far_stress) is the
         exterior-state flux with that constant exterior (as in DG-RK). None: no far stress.
         """
-        far = [self.far[int(i)] for i in parts]
-        if all(g is None for g in far):
+        if not self.has_far[parts].any():
             return None
-        g = np.array([np.zeros(5) if q is None else q for q in far])  # (n, 5)
-        D = self.kern.tabulate("vertical:data", X, const, facet)
-        nq = self.X_data.shape[0]
-        data = np.broadcast_to(g[:, None, :], (X.shape[0], nq, 5)).reshape(X.shape[0], -1)
-        return (D @ data[:, :, None])[:, :, 0]
+        return self._data_term(X, const, facet, self.far[parts])
 
     def _load_term(self, X: np.ndarray, const: np.ndarray, f: int, parts: np.ndarray,
                    kind: str) -> np.ndarray:

@@ -75,15 +75,14 @@ class ASDG(DGStateMethod):
             raise SetupError(str(e)) from None
         self.itf: InterfaceSet | None = None
         self._points: np.ndarray = np.zeros(0, dtype=np.int64)
+        self._itf_forms = False
         if self.domain.interfaces is None:
             return
-        import ufl
-
         from fenics_rockfrac.cracks.mirror import match
 
+        # its forms (point tractions, statistics) are compiled when first read (sync_state):
+        # the crack driver only reads and writes the fields, at every rebuild
         itf = InterfaceSet(self.domain, self.space.degree)
-        v, sigma = ufl.split(self.space.q)
-        itf.build(v, sigma, self.domain.mat, ufl.FacetNormal(self.space.msh))
         # the store's point of every solver point (edge, Gauss point), by position
         self._points = match(itf.point_coordinates(),
                              self.solver.edge_points().reshape(-1, 2),
@@ -111,6 +110,16 @@ class ASDG(DGStateMethod):
     def interfaces(self) -> InterfaceSet | None:
         """The interface fields at the flat front."""
         return self.itf
+
+    def sync_state(self) -> None:
+        """The state into the space's Function; the store's forms compiled on first use."""
+        super().sync_state()
+        if self.itf is not None and not self._itf_forms:
+            import ufl
+
+            v, sigma = ufl.split(self.space.q)
+            self.itf.build(v, sigma, self.domain.mat, ufl.FacetNormal(self.space.msh))
+            self._itf_forms = True
 
     # --- stepping ---------------------------------------------------------------------------
     def target_dt(self) -> float:
@@ -190,8 +199,7 @@ class ASDG(DGStateMethod):
 
     def refresh_geometry(self) -> None:
         """Vertices moved (topology unchanged): rebuild the solver on the same domain."""
-        self.space.refresh()
-        self.rebuild(self.domain)
+        self.rebuild(self.domain)  # the new DGSpace re-reads the geometry
 
     def restore_state(self, y: np.ndarray) -> None:
         """Take a DG state vector as the traces of a flat front."""
