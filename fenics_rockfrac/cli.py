@@ -191,8 +191,12 @@ def main(argv: list[str] | None = None) -> int:
         return 4
     except KeyboardInterrupt as e:
         sig = getattr(e, "signal_name", "Ctrl-C")
-        done = bool(_OUT) and (_OUT[0] / "summary.json").is_file()
-        where = f"; the outputs of what was computed are in {_OUT[0]}/" if done else ""
+        out = _RUN.get("out")
+        where = ""
+        if out is not None and _RUN.get("started") and (out / "summary.json").is_file():
+            where = f"; the outputs of what was computed are in {out}/"
+        elif out is not None:
+            where = f" during the set-up, before the first step; nothing was written to {out}/"
         _say(f"rockfrac: interrupted ({sig}){where}")
         return 143 if sig == "SIGTERM" else 130
 
@@ -255,26 +259,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     return _run(args)
 
 
-_OUT: list[Path] = []  # the folder of the run in progress (for the interrupt message)
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C: the run ends with status ``interrupted``."""
-
-    signal_name = "SIGTERM"
-
-
-def _on_sigterm(signum: int, frame: Any) -> None:
-    """Stop the run like Ctrl-C; later SIGTERMs are ignored while the outputs are written."""
-    import signal
-
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    f = frame
-    while f is not None:  # already writing the outputs at the end: let it finish
-        if f.f_code.co_name == "_finish" and f.f_code.co_filename.endswith("pipeline.py"):
-            return
-        f = f.f_back
-    raise Terminated()
+# the run in progress, for the interrupt message: its folder, and whether it began writing
+_RUN: dict[str, Any] = {}
 
 
 def _quiet_stdout() -> None:
@@ -290,9 +276,8 @@ def _quiet_stdout() -> None:
 
 def _run(args: argparse.Namespace) -> int:
     """``rockfrac run``."""
-    import signal
-
     from fenics_rockfrac.errors import SceneError
+    from fenics_rockfrac.run import interrupt
     from fenics_rockfrac.run.budget import check_cell_budget
     from fenics_rockfrac.run.outdir import refuse_package_folder
     from fenics_rockfrac.scene import load_scene
@@ -321,12 +306,11 @@ def _run(args: argparse.Namespace) -> int:
 
     comm = MPI.COMM_WORLD
     lock = _lock(out, comm)
-    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        _OUT.append(out)
-        return _run_locked(args, scene, out, comm)
+        _RUN.update(out=out, started=False)
+        with interrupt.catching(comm):
+            return _run_locked(args, scene, out, comm)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         if lock is not None:
             lock.release()
 
@@ -357,16 +341,21 @@ def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> i
         from fenics_rockfrac.run.checkpoint import load_checkpoint
 
         resume = load_checkpoint(out)
-    elif comm.rank == 0:
-        from fenics_rockfrac.io import atomic_write_text
-        from fenics_rockfrac.run.outdir import clear_outputs
-        from fenics_rockfrac.scene import scene_to_toml
 
-        clear_outputs(out)  # nothing of an earlier run stays beside the new outputs
-        atomic_write_text(out / "scene.toml", scene_to_toml(scene))
-    comm.Barrier()
-    summary = run_scene(scene, out, comm, progress=not args.no_progress,
-                        resume=resume, max_cells=args.max_cells).summary
+    def start() -> None:
+        """Once the method is built: an earlier run's outputs go, this scene.toml comes."""
+        if resume is None and comm.rank == 0:
+            from fenics_rockfrac.io import atomic_write_text
+            from fenics_rockfrac.run.outdir import clear_outputs
+            from fenics_rockfrac.scene import scene_to_toml
+
+            clear_outputs(out)  # nothing of an earlier run stays beside the new outputs
+            atomic_write_text(out / "scene.toml", scene_to_toml(scene))
+        comm.Barrier()
+        _RUN["started"] = True
+
+    summary = run_scene(scene, out, comm, progress=not args.no_progress, resume=resume,
+                        max_cells=args.max_cells, on_start=start).summary
     if comm.rank == 0:
         e = summary["energies"]
         msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "

@@ -16,6 +16,8 @@ import numpy as np
 from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
+from fenics_rockfrac.run.interrupt import keep_handlers
+
 __all__ = ["SIDES", "gmsh_mesh", "rectangle_mesh"]
 
 SIDES = ("left", "right", "bottom", "top")
@@ -27,13 +29,21 @@ def gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
 
     The one place for the gmsh session, the meshing options (Frontal-Delaunay, a fixed seed,
     one thread: the same mesh on every run) and the conversion, ghosted by shared facets.
-    ``sizes`` are extra ``Mesh.*`` options (element sizes) set after ``build``.
+    ``sizes`` are extra ``Mesh.*`` options (element sizes) set after ``build``. Python's
+    signal handlers, which ``gmsh.initialize`` resets, are put back at once.
     """
+    with keep_handlers() as restore:  # gmsh.initialize resets SIGTERM, SIGPIPE, ... to default
+        return _gmsh_mesh(comm, name, build, sizes, restore)
+
+
+def _gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
+               sizes: dict[str, float], restore: Callable[[], None]) -> dmesh.Mesh:
     import gmsh
 
     was_init = gmsh.isInitialized()
     if not was_init:
         gmsh.initialize(interruptible=False)
+        restore()  # a SIGTERM while meshing is then acted on once gmsh returns
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.option.setNumber("General.NumThreads", 1)
     model = gmsh.model

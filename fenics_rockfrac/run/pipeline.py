@@ -5,14 +5,17 @@ from the registry, divides t_end into steps of the size the method asks for, and
 step records the budget (and probes and fields when due), checks health, runs the crack check
 when due (the method continues on the modified domain; the rest of the run is re-divided to
 its new step) and writes a checkpoint when due. Whatever happens during stepping (an
-exception, Ctrl-C), the outputs and a summary with ``status`` are written for what was
-computed.
+exception, Ctrl-C, SIGTERM), the outputs and a summary with ``status`` are written for what
+was computed; a signal is acted on between steps, on every rank together, and held back while
+the outputs are written (:mod:`~fenics_rockfrac.run.interrupt`). Nothing is written before
+the method is built (a run stopped or refused during its set-up leaves the folder as it was).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +27,7 @@ from fenics_rockfrac.domain import Domain, build_mesh
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.registry import method_class, refuse_unsupported
+from fenics_rockfrac.run import interrupt
 from fenics_rockfrac.run.health import check_health
 from fenics_rockfrac.run.recorder import Recorder, wall_time
 from fenics_rockfrac.scene import Scene, scene_hash
@@ -113,7 +117,7 @@ def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None,
               extensions: Extensions | None = None, max_cells: int | None = None,
-              mesh: Any = None) -> RunResult:
+              mesh: Any = None, on_start: Callable[[], None] | None = None) -> RunResult:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
 
     Args:
@@ -127,6 +131,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
             fits in half of the available memory, :mod:`fenics_rockfrac.run.budget`).
         mesh: A DOLFINx triangle mesh of the scene's geometry to run on instead of the one
             the scene's ``[geometry]`` makes (its boundary sides are found by position).
+        on_start: Called on every rank once the method is built and before anything is
+            written to ``out`` (the command line clears an earlier run's outputs there).
 
     Returns:
         The :class:`RunResult`.
@@ -140,19 +146,23 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         outdir.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}  # wall time of the phases (RunResult.extra, rank 0's)
     method = _build(scene, comm, extensions, timings, mesh)
-    cracks = None
-    if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
-        from fenics_rockfrac.cracks.driver import CrackDriver
-
-        cracks = CrackDriver(method)
-    rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
+    interrupt.poll(comm)  # a signal during the set-up: stop before anything is written
     plan = StepPlan(scene.scene.t_end)
     plan.divide(0.0, 0, method.target_dt())
-    step, t = 0, 0.0
-    if resume is not None:
-        step, t = _resume(resume, scene, method, cracks, rec, plan)
-    rec.start(method, t, resumed=resume is not None)
-    run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
+    with interrupt.held():  # from the first output on, a signal stops at the first step
+        if on_start is not None:
+            on_start()
+        cracks = None
+        if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
+            from fenics_rockfrac.cracks.driver import CrackDriver
+
+            cracks = CrackDriver(method)
+        rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
+        step, t = 0, 0.0
+        if resume is not None:
+            step, t = _resume(resume, scene, method, cracks, rec, plan)
+        rec.start(method, t, resumed=resume is not None)
+        run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
     status = "running"
     t_step = time.perf_counter()
     timings["setup_s"] = t_step - wall0
@@ -168,7 +178,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     finally:
         step, t = run.step, run.t
         timings["stepping_s"] = time.perf_counter() - t_step
-        result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
+        with interrupt.shielded():  # a signal now would lose the summary: held back
+            result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
         result.extra["timings"] = timings
     return result
 
@@ -197,6 +208,7 @@ class _Stepper:
         last_ckpt = time.perf_counter()
         try:
             while self.step < plan.nsteps:
+                interrupt.poll(comm)  # a signal on any rank stops every rank here
                 before = method.before_step()
                 method.step(self.t, plan.dt)
                 method.after_step(plan.dt, before)
