@@ -36,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--max-cells", type=int, default=None, metavar="N",
                    help="refuse meshes estimated above N cells (default: what fits in half "
                    "of the available memory)")
+    r.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="refuse runs estimated above N time steps (default: 1e9)")
     sub.add_parser("scenes", help="list the built-in scenes")
     pl = sub.add_parser("plot", help="probes.png (seismograms) and energy.png (the energy "
                         "budget) of a run folder")
@@ -278,12 +280,13 @@ def _run(args: argparse.Namespace) -> int:
     """``rockfrac run``."""
     from fenics_rockfrac.errors import SceneError
     from fenics_rockfrac.run import interrupt
-    from fenics_rockfrac.run.budget import check_cell_budget
+    from fenics_rockfrac.run.budget import check_cell_budget, check_steps
     from fenics_rockfrac.run.outdir import refuse_package_folder
     from fenics_rockfrac.scene import load_scene
 
-    if args.max_cells is not None and args.max_cells < 1:
-        raise SceneError(f"--max-cells {args.max_cells}: allowed an integer >= 1")
+    for flag, value in (("--max-cells", args.max_cells), ("--max-steps", args.max_steps)):
+        if value is not None and value < 1:
+            raise SceneError(f"{flag} {value}: allowed an integer >= 1")
     if args.resume is not None:
         out = Path(args.resume)
         if args.set:
@@ -300,6 +303,7 @@ def _run(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path("out") / scene.name
     refuse_package_folder(out)
     check_cell_budget(scene, args.max_cells)
+    check_steps(scene, args.max_steps)
     if args.resume is None:
         _guard_out(out, scene, args.overwrite)
     from mpi4py import MPI  # the package import above already ran the MPI bootstrap
@@ -355,7 +359,8 @@ def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> i
         _RUN["started"] = True
 
     summary = run_scene(scene, out, comm, progress=not args.no_progress, resume=resume,
-                        max_cells=args.max_cells, on_start=start).summary
+                        max_cells=args.max_cells, max_steps=args.max_steps,
+                        on_start=start).summary
     if comm.rank == 0:
         e = summary["energies"]
         msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "

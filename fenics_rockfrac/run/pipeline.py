@@ -117,7 +117,8 @@ def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None,
               extensions: Extensions | None = None, max_cells: int | None = None,
-              mesh: Any = None, on_start: Callable[[], None] | None = None) -> RunResult:
+              mesh: Any = None, max_steps: int | None = None,
+              on_start: Callable[[], None] | None = None) -> RunResult:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
 
     Args:
@@ -131,15 +132,19 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
             fits in half of the available memory, :mod:`fenics_rockfrac.run.budget`).
         mesh: A DOLFINx triangle mesh of the scene's geometry to run on instead of the one
             the scene's ``[geometry]`` makes (its boundary sides are found by position).
+        max_steps: Refuse a run of more steps than this, estimated before meshing and counted
+            once the method is built (None:
+            :data:`~fenics_rockfrac.run.budget.DEFAULT_MAX_STEPS`).
         on_start: Called on every rank once the method is built and before anything is
             written to ``out`` (the command line clears an earlier run's outputs there).
 
     Returns:
         The :class:`RunResult`.
     """
-    from fenics_rockfrac.run.budget import check_cell_budget
+    from fenics_rockfrac.run.budget import check_cell_budget, check_planned_steps, check_steps
 
     check_cell_budget(scene, max_cells)
+    check_steps(scene, max_steps)
     wall0 = time.perf_counter()
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:
@@ -149,6 +154,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     interrupt.poll(comm)  # a signal during the set-up: stop before anything is written
     plan = StepPlan(scene.scene.t_end)
     plan.divide(0.0, 0, method.target_dt())
+    if method.name != "asdg":  # aSDG's steps are its flat fronts, not its tents
+        check_planned_steps(plan.nsteps, plan.dt, plan.t_end, max_steps)
     with interrupt.held():  # from the first output on, a signal stops at the first step
         if on_start is not None:
             on_start()

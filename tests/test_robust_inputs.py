@@ -1,0 +1,89 @@
+"""Inputs that crashed or misled are refused before any work, in one line naming the key (issue 20).
+
+Each refusal is ``rockfrac: error: ...`` with exit status 2, before meshing: the output folder
+is not even created.
+"""
+
+
+import pytest
+from conftest import rockfrac
+
+from fenics_rockfrac.scene import load_scene
+
+
+def _refused(tmp_path, capsys, *args):
+    """``rockfrac run ARGS``: exit 2 and one line, before anything was written.
+
+    In this process with ``capsys`` (refusals before any mesh), else (None) as a command
+    (where the old code crashed the process inside gmsh).
+    """
+    out = tmp_path / "o"
+    argv = ["run", *args, "--out", str(out), "--no-progress"]
+    if capsys is not None:
+        from fenics_rockfrac.cli import main
+
+        code, err = main(argv), capsys.readouterr().err
+    else:
+        r = rockfrac(*argv)
+        code, err = r.returncode, r.stderr
+    assert code == 2, (code, err)
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith("rockfrac: error: "), err
+    assert not out.exists()  # before anything was written, the lock included
+    return err
+
+
+# --- 10: absurd step counts -----------------------------------------------------------------
+def test_absurd_step_count_is_refused_before_meshing(tmp_path, capsys):
+    msg = _refused(tmp_path, capsys, "plane-wave", "--set", "material.E=1e300")
+    assert "scene.t_end = 9e-05 s: the run would take about 3.9" in msg
+    assert "material.E = 1e+300 Pa" in msg and "c_d = 2.19e+148 m/s" in msg
+    assert "the limit is 1000000000 steps (the default; --max-steps N changes it)" in msg
+    msg = _refused(tmp_path, capsys, "plane-wave", "--max-steps", "10")
+    assert "the limit is 10 steps (--max-steps)" in msg and "geometry.h = 0.1" in msg
+    msg = _refused(tmp_path, capsys, "plane-wave", "--max-steps", "0")
+    assert "--max-steps 0: allowed an integer >= 1" in msg
+
+
+def test_step_estimates_match_the_planned_steps():
+    from mpi4py import MPI
+
+    from fenics_rockfrac.dgsystem import stability_limit
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.run import StepPlan
+    from fenics_rockfrac.run.budget import estimate_steps
+
+    for name, sets in (("plane-wave", []),
+                       ("plane-wave", ["geometry.mesh=structured"]),
+                       ("plane-wave", ["geometry.mesh=structured", "geometry.diagonal=crossed"]),
+                       ("graded-plane-wave", ["geometry.h=0.2"]),
+                       ("wellbore-blast", ["geometry.h=0.04", "geometry.h_bore=0.02"])):
+        sc = load_scene(name, sets)
+        num = sc.numerics
+        d = Domain.from_scene(sc, MPI.COMM_WORLD)
+        plan = StepPlan(sc.scene.t_end)
+        plan.divide(0.0, 0, num.cfl * stability_limit(d.h_min, d.c_max, num.degree,
+                                                      num.rk_order))
+        assert estimate_steps(sc)[0] == pytest.approx(plan.nsteps, rel=0.35), (name, sets)
+
+
+def test_planned_steps_are_counted_again_on_the_mesh():
+    from fenics_rockfrac.errors import SetupError
+    from fenics_rockfrac.run.budget import check_planned_steps
+
+    check_planned_steps(10, 1e-3, 1e-2, max_steps=10)
+    with pytest.raises(SetupError, match=r"scene.t_end = 0.01 s: the mesh's smallest cell gives "
+                       r"steps of 0.001 s, 11 of them; the limit is 10 steps \(--max-steps\)"):
+        check_planned_steps(11, 1e-3, 1e-2, max_steps=10)
+
+
+# --- 12: the key that makes the mesh too fine -------------------------------------------------
+def test_too_fine_mesh_names_the_key_at_fault(tmp_path, capsys):
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "geometry.h_bore=1e-6")
+    assert msg.startswith("rockfrac: error: geometry.h_bore = 1e-06: the mesh would have")
+    assert "raise geometry.h_bore or pass --max-cells N" in msg
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "geometry.h=1e-5",
+                   "--set", "geometry.h_bore=1e-6")  # both small: h is what does not fit
+    assert msg.startswith("rockfrac: error: geometry.h = 1e-05: the mesh would have")
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "material.E=1e300")
+    assert msg.startswith("rockfrac: error: geometry.outer_radius = 0 (r_b + c_d t_end + 2 h")
