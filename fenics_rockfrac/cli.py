@@ -292,6 +292,15 @@ def _run(args: argparse.Namespace) -> int:
         if args.set:
             raise SceneError("--resume continues the run as its scene.toml says; --set "
                              "cannot change it (start a new run instead)")
+        if args.scene is not None:
+            raise SceneError(f"--resume {out} continues the scene of {out}/scene.toml; a SCENE "
+                             f"({args.scene!r}) cannot be given with it")
+        if args.out is not None:
+            raise SceneError(f"--resume {out} continues the run in {out}; --out "
+                             f"({args.out!r}) cannot be given with it")
+        if args.overwrite:
+            raise SceneError(f"--resume {out} continues the run in {out}; --overwrite cannot "
+                             "be given with it")
         if not (out / "scene.toml").is_file():
             raise SceneError(f"--resume {out}: no scene.toml there (not a run folder)")
         scene = load_scene(str(out / "scene.toml"))

@@ -4,6 +4,7 @@ Each refusal is ``rockfrac: error: ...`` with exit status 2, before meshing: the
 is not even created.
 """
 
+import os
 
 import pytest
 from conftest import rockfrac
@@ -77,6 +78,21 @@ def test_planned_steps_are_counted_again_on_the_mesh():
         check_planned_steps(11, 1e-3, 1e-2, max_steps=10)
 
 
+# --- 11: --resume with what it would ignore --------------------------------------------------
+@pytest.mark.parametrize("extra, message", [
+    (["plane-wave"], "a SCENE ('plane-wave') cannot be given with it"),
+    (["--out", "elsewhere"], "--out ('elsewhere') cannot be given with it"),
+    (["--overwrite"], "--overwrite cannot be given with it"),
+])
+def test_resume_refuses_a_scene_out_and_overwrite(tmp_path, capsys, extra, message):
+    from fenics_rockfrac.cli import main
+
+    run = tmp_path / "run"
+    code, err = main(["run", "--resume", str(run), *extra]), capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"rockfrac: error: --resume {run} ") and message in err
+
+
 # --- 12: the key that makes the mesh too fine -------------------------------------------------
 def test_too_fine_mesh_names_the_key_at_fault(tmp_path, capsys):
     msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "geometry.h_bore=1e-6")
@@ -87,3 +103,21 @@ def test_too_fine_mesh_names_the_key_at_fault(tmp_path, capsys):
     assert msg.startswith("rockfrac: error: geometry.h = 1e-05: the mesh would have")
     msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "material.E=1e300")
     assert msg.startswith("rockfrac: error: geometry.outer_radius = 0 (r_b + c_d t_end + 2 h")
+
+
+# --- 13: a scene file that cannot be read is bad input ------------------------------------------
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads a file of mode 000 (the case below "
+                    "reads one that fails for root too)")
+def test_unreadable_scene_file_is_bad_input(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text("[scene]\nt_end = 1.0\n")
+    f.chmod(0)
+    msg = _refused(tmp_path, capsys, str(f))
+    assert f"cannot read the scene file {str(f)!r}: Permission denied" in msg
+
+
+def test_scene_file_failing_to_read_is_bad_input(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.symlink_to("/proc/self/mem")  # a regular file whose first byte cannot be read: EIO
+    msg = _refused(tmp_path, capsys, str(f))
+    assert f"cannot read the scene file {str(f)!r}: Input/output error" in msg

@@ -95,7 +95,11 @@ def load_scene(source: str | Path, overrides: list[str] | None = None) -> Scene:
         p = Path(src)
         if not p.is_file():
             raise SceneError(f"scene file {src!r} not found")
-        text = p.read_text()
+        try:
+            text = p.read_text()
+        except OSError as e:  # unreadable: bad input (exit 2), not an output that failed
+            raise SceneError(f"cannot read the scene file {src!r}: "
+                             f"{e.strerror or type(e).__name__}") from None
     else:
         text = builtin_text(src)
     try:
