@@ -9,7 +9,7 @@ import os
 import pytest
 from conftest import rockfrac
 
-from fenics_rockfrac.scene import load_scene
+from fenics_rockfrac.scene import SceneError, load_scene
 
 
 def _refused(tmp_path, capsys, *args):
@@ -32,6 +32,19 @@ def _refused(tmp_path, capsys, *args):
     assert err.startswith("rockfrac: error: "), err
     assert not out.exists()  # before anything was written, the lock included
     return err
+
+
+# --- 8: integers beyond 64 bits ----------------------------------------------------------------
+def test_seed_beyond_64_bits_is_refused(tmp_path, capsys):
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set",
+                   "nucleation.seed=99999999999999999999999999")
+    assert "nucleation.seed = 99999999999999999999999999: allowed an integer 0..2^63 - 1" in msg
+    load_scene("wellbore-blast", [f"nucleation.seed={2**63 - 1}"])  # the largest is taken
+
+
+def test_every_integer_key_is_range_checked():
+    with pytest.raises(SceneError, match=r"output.every = 10{30}: outside the 64-bit integers"):
+        load_scene("plane-wave", [f"output.every={10**30}"])
 
 
 # --- 10: absurd step counts -----------------------------------------------------------------

@@ -292,7 +292,8 @@ class Nucleation:
     s0: float = num(4.0e6, gt=0, allowed="> 0 (Pa)")
     s_min: float = num(1.1e6, ge=0, allowed=">= 0 (Pa)")
     A0: float = num(0.1, gt=0, allowed="> 0 (m^2)")
-    seed: int = integer(0, ge=0, allowed=">= 0")
+    seed: int = integer(0, ge=0, le=2**63 - 1, allowed="an integer 0..2^63 - 1",
+                        doc="key of the strength draws (a 64-bit hash)")
     model: str = text("mc", doc="effective stress of the test and of the cracks")
     k: float = num(0.3, ge=0, le=10, allowed="0 <= k <= 10")
     c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1")

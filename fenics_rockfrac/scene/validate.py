@@ -21,6 +21,7 @@ from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["printable", "read_table", "validate"]
 
+INT_MIN, INT_MAX = -(2**63), 2**63 - 1  # TOML's integers (tomllib reads larger ones)
 IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]*\Z")
 TYPENAMES = {"num": "a number", "int": "an integer", "bool": "true/false", "str": "a string",
              "choice": "a string", "vec": "a list", "numbers": "a list", "points": "a list"}
@@ -55,6 +56,9 @@ def _read_scalar(key: str, value: Any, meta: Mapping[str, Any]) -> Any:
                          + ", ".join(repr(c) for c in meta["choices"]))
     if kind in ("num", "int") and not _bounds_ok(value, meta):
         raise SceneError(f"{key} = {value!r}: allowed {meta.get('allowed') or 'see the docs'}")
+    if kind == "int" and not INT_MIN <= value <= INT_MAX:
+        raise SceneError(f"{key} = {value!r}: outside the 64-bit integers of TOML "
+                         f"({INT_MIN}..{INT_MAX}); allowed {meta.get('allowed') or 'see the docs'}")
     if kind == "str" and meta.get("identifier") and not IDENTIFIER.match(value):
         raise SceneError(f"{key} = {value!r}: allowed an identifier (letters, digits, '_', '-',"
                          " '.', starting with a letter)")
