@@ -104,24 +104,29 @@ class InterfaceGeometry:
     Args:
         msh: The mesh (interfaces meshed conformingly).
         specs: The scene's interfaces (and cracks).
+        structured: The mesh is the scene's structured one (an interface must lie on its grid
+            lines).
 
     Raises:
-        SetupError: if the mesh does not resolve an interface.
+        SetupError: if the mesh does not resolve an interface, naming why.
     """
 
-    def __init__(self, msh: dmesh.Mesh, specs: tuple[Interface, ...]) -> None:
+    def __init__(self, msh: dmesh.Mesh, specs: tuple[Interface, ...],
+                 structured: bool = False) -> None:
         self.msh, self.specs, self.comm = msh, specs, msh.comm
         self.pieces = [pieces_of(s) for s in specs]
         self.piece_facets: list[list[np.ndarray]] = []
         self.facets: list[np.ndarray] = []
         fmap = msh.topology.index_map(1)
-        taken = np.zeros(fmap.size_local + fmap.num_ghosts, dtype=bool)
+        owner = np.full(fmap.size_local + fmap.num_ghosts, -1, dtype=np.int64)
         for i, spec in enumerate(specs):
             pf = []
+            others: set[int] = set()  # interfaces that took facets of this one
             for seg in self.pieces[i]:  # a facet belongs to one piece of one interface only
                 f = locate_segment_facets(msh, seg)
-                f = f[~taken[f]].astype(np.int32)
-                taken[f] = True
+                others.update(int(j) for j in np.unique(owner[f]) if 0 <= j < i)
+                f = f[owner[f] < 0].astype(np.int32)
+                owner[f] = i
                 pf.append(f)
             self.piece_facets.append(pf)
             f = np.concatenate(pf) if pf else np.zeros(0, dtype=np.int32)
@@ -131,9 +136,18 @@ class InterfaceGeometry:
             want = sum(math.hypot(s[2] - s[0], s[3] - s[1]) for s in self.pieces[i])
             key = "polyline" if spec.polyline else "segment"
             if abs(length - want) > 1e-8 * want:
+                others = set(self.comm.allreduce(sorted(others), op=MPI.SUM))
+                if others:
+                    why = ("it overlaps interface[" + "], interface[".join(map(str, sorted(others)))
+                           + "] (a facet carries one interface: join them into one)")
+                elif structured:
+                    why = ("put it on grid lines of the structured mesh or use geometry.mesh = "
+                           "'unstructured'")
+                else:
+                    why = ("the mesh does not conform to it: it must lie inside the domain, and "
+                           "a mesh given to the run must have it as element edges")
                 raise SetupError(f"interface[{i}].{key}: the mesh resolves {length:.6g} m of "
-                                 f"its {want:.6g} m; use an unstructured mesh or put it on grid "
-                                 "lines")
+                                 f"its {want:.6g} m; {why}")
         self.all_facets = np.unique(np.concatenate(self.facets)).astype(np.int32)
         own = self.all_facets[self.all_facets < fmap.size_local]
         local_min = float(facet_lengths(msh, own).min()) if own.size else math.inf
@@ -214,8 +228,10 @@ class Domain:
         self.num_cells_owned = msh.topology.index_map(tdim).size_local
         self.num_cells_local = self.num_cells_owned + msh.topology.index_map(tdim).num_ghosts
         self.num_cells = comm.allreduce(self.num_cells_owned, op=MPI.SUM)
-        self.interfaces = (InterfaceGeometry(msh, scene.interface) if scene.interface
-                           else None)
+        g = scene.geometry
+        self.interfaces = (InterfaceGeometry(msh, scene.interface, structured=g.kind ==
+                                             "rectangle" and g.mesh == "structured")
+                           if scene.interface else None)
         self._material()
         self._tag_facets()
         self.refresh()
@@ -378,7 +394,8 @@ def build_mesh(sc: Scene, comm: MPI.Comm) -> dmesh.Mesh:
 
     g = sc.geometry
     if g.kind == "wellbore":
-        return wellbore_mesh(comm, g.origin, g.radius, outer_radius(sc), g.h, g.h_bore or g.h)
+        return wellbore_mesh(comm, g.origin, g.radius, outer_radius(sc), g.h, g.h_bore or g.h,
+                             segments=[seg for itf in sc.interface for seg in pieces_of(itf)])
     x0, y0 = g.origin
     bps: list[tuple[float, float]] = []
     for b in sc.boundary:

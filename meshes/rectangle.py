@@ -96,7 +96,7 @@ def _gmsh_rectangle(comm: MPI.Comm, x0: float, y0: float, W: float, H: float, h:
             occ.fragment([(2, rect)], tools)
         if grading > 1:  # size h_min at the point, growing linearly to h over 0.3 max(W, H)
             f = model.mesh.field.add("MathEval")
-            r = f"Sqrt((x - {gx!r})^2 + (y - {gy!r})^2)"
+            r = f"Sqrt((x - ({gx!r}))^2 + (y - ({gy!r}))^2)"  # brackets: no "- -1"
             model.mesh.field.setString(f, "F", f"{h_min!r} + {h - h_min!r} * Min(1, {r} / "
                                        f"{0.3 * max(W, H)!r})")
             model.mesh.field.setAsBackgroundMesh(f)

@@ -34,6 +34,30 @@ def _refused(tmp_path, capsys, *args):
     return err
 
 
+# --- 7: a bore size above the outer size (gmsh aborted); negative coordinates in gmsh fields --
+def test_h_bore_above_h_is_refused_before_meshing(tmp_path):
+    msg = _refused(tmp_path, None, "wellbore-blast", "--set", "geometry.h_bore=0.12",
+                   "--set", "geometry.h=0.1")
+    assert "geometry.h_bore = 0.12: allowed <= geometry.h = 0.1" in msg
+
+
+def test_gmsh_size_fields_take_negative_coordinates(tmp_path):
+    """A wellbore centred, and a rectangle graded, at negative coordinates (gmsh's expression
+    parser took "x - -1" for an error and aborted the process)."""
+    for args in (["wellbore-blast", "--set", "geometry.origin=[-1.0, -0.5]",
+                  "--set", "probes.0.x=[-0.8, -0.5]", "--set", "probes.1.x=[-0.78, -0.5]",
+                  "--set", "geometry.h=0.06", "--set", "geometry.h_bore=0.03",
+                  "--set", "nucleation.enabled=false"],
+                 ["plane-wave", "--set", "geometry.origin=[-1.0, -1.0]",
+                  "--set", "geometry.width=2", "--set", "geometry.height=2",
+                  "--set", "geometry.h=0.5", "--set", "geometry.grading=4",
+                  "--set", "geometry.grading_point=[-0.5, -0.5]"]):
+        r = rockfrac("run", *args, "--out", str(tmp_path / args[0]), "--no-progress",
+                     "--set", "scene.t_end=1e-6", "--set", "output.fields=false",
+                     "--set", "output.png=false")
+        assert r.returncode == 0, r.stderr
+
+
 # --- 8: integers beyond 64 bits ----------------------------------------------------------------
 def test_seed_beyond_64_bits_is_refused(tmp_path, capsys):
     msg = _refused(tmp_path, capsys, "wellbore-blast", "--set",
@@ -45,6 +69,19 @@ def test_seed_beyond_64_bits_is_refused(tmp_path, capsys):
 def test_every_integer_key_is_range_checked():
     with pytest.raises(SceneError, match=r"output.every = 10{30}: outside the 64-bit integers"):
         load_scene("plane-wave", [f"output.every={10**30}"])
+
+
+# --- 9: degenerate geometry ---------------------------------------------------------------------
+@pytest.mark.parametrize("scene, item, message", [
+    ("plane-wave", "geometry.width=1e-9", "geometry.width = 1e-09: allowed >= 1e-06 m"),
+    ("plane-wave", "interface.0.segment=[0.5, 0.5, 0.5, 0.5000000001]",
+     "interface[0].segment = [0.5, 0.5, 0.5, 0.5000000001]: of length 1e-10 m; allowed pieces "
+     ">= 1e-06 m"),
+    ("wellbore-blast", "geometry.outer_radius=0.15000001",
+     "geometry.outer_radius = 0.15000001: allowed >= geometry.radius + 1e-06 m"),
+])
+def test_degenerate_geometry_is_refused(tmp_path, capsys, scene, item, message):
+    assert message in _refused(tmp_path, capsys, scene, "--set", item)
 
 
 # --- 10: absurd step counts -----------------------------------------------------------------
@@ -134,3 +171,63 @@ def test_scene_file_failing_to_read_is_bad_input(tmp_path, capsys):
     f.symlink_to("/proc/self/mem")  # a regular file whose first byte cannot be read: EIO
     msg = _refused(tmp_path, capsys, str(f))
     assert f"cannot read the scene file {str(f)!r}: Input/output error" in msg
+
+
+# --- 14: interfaces that overlap, or leave the domain -------------------------------------------
+BASE = {"scene": {"t_end": 1e-6}, "geometry": {"h": 0.2},
+        "material": {"E": 65e9, "nu": 0.27, "rho": 2600.0}}
+
+
+def test_overlapping_interfaces_are_refused(tmp_path, capsys):
+    f = tmp_path / "ov.toml"
+    f.write_text("[scene]\nname = 'ov'\nt_end = 1e-6\n[geometry]\nh = 0.2\n"
+                 "[material]\nE = 65e9\nnu = 0.27\nrho = 2600.0\n"
+                 "[[interface]]\nsegment = [0.2, 0.5, 0.6, 0.5]\n"
+                 "[[interface]]\nsegment = [0.4, 0.5, 0.8, 0.5]\n")
+    msg = _refused(tmp_path, capsys, str(f))
+    assert ("interface[1].segment = [0.4, 0.5, 0.8, 0.5]: overlaps interface[0] along "
+            "[0.4, 0.5]-[0.6, 0.5] (0.2 m)") in msg and "unstructured" not in msg
+
+
+@pytest.mark.parametrize("interfaces, message", [
+    ([{"polyline": [[0.1, 0.2], [0.5, 0.2], [0.3, 0.2]]}],
+     "piece 1 overlaps its own piece 0 along [0.5, 0.2]-[0.3, 0.2] (0.2 m); a polyline may not "
+     "run back over itself"),
+    ([{"segment": [0.2, 0.5, 0.5, 0.5]}, {"segment": [0.5, 0.5, 0.8, 0.5]},
+      {"segment": [0.5, 0.2, 0.5, 0.8]}], None),  # meeting and crossing are fine
+])
+def test_interfaces_may_meet_and_cross_but_not_overlap(interfaces, message):
+    from fenics_rockfrac.scene import validate
+
+    sc = {**BASE, "interface": interfaces}
+    if message is None:
+        validate(sc)
+    else:
+        with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("(", r"\(")
+                           .replace(")", r"\)")):
+            validate(sc)
+
+
+@pytest.mark.parametrize("segment, message", [
+    ([-0.3, 0.0, 0.3, 0.0], "partly outside the domain: it passes through the bore"),
+    ([0.2, 0.0, 0.6, 0.0], "the point [0.6, 0] lies outside the domain, at r = 0.6 m beyond the "
+     "outer radius (geometry.outer_radius = 0.4)"),
+])
+def test_wellbore_interface_outside_the_ring_is_refused(tmp_path, capsys, segment, message):
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "geometry.outer_radius=0.4",
+                   "--set", f"interface.0.segment={segment}")
+    assert f"interface[0].segment = {[float(c) for c in segment]}: {message}" in msg
+
+
+def test_wellbore_interface_inside_the_ring_is_meshed():
+    from mpi4py import MPI
+
+    from fenics_rockfrac.domain import Domain
+
+    sc = load_scene("wellbore-blast", ["geometry.h=0.06", "geometry.h_bore=0.03",
+                                       "geometry.outer_radius=0.4", "nucleation.enabled=false",
+                                       "interface.0.segment=[0.15, 0.0, 0.3, 0.0]",
+                                       "interface.1.polyline=[[0.0, 0.2], [0.1, 0.3], "
+                                       "[0.0, 0.35]]"])
+    d = Domain.from_scene(sc, MPI.COMM_WORLD)  # refused before: "use an unstructured mesh"
+    assert d.interfaces is not None and len(d.interfaces.facets) == 2

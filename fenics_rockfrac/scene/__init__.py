@@ -22,7 +22,8 @@ Keys (units SI):
   grading at grading_point = [x, y], default the centre, growing linearly to h over 0.3
   max(width, height); 1 = uniform);
   or kind = "wellbore": a disc with a bore, centre origin, radius (bore), outer_radius (0: as
-  far as the fastest wave gets by t_end, plus 2 h), h (size outside), h_bore (size at the bore)
+  far as the fastest wave gets by t_end, plus 2 h), h (size outside), h_bore (size at the bore,
+  at most h); lengths (sides, radii, the ring's width, interface pieces) of at least 1e-6 m
 - ``[material]`` E, nu, rho or lam, mu, rho; plane = "strain" | "stress";
   ``[[material.regions]]`` box = [x0, y0, x1, y1] with their own E, nu, rho (or lam, mu, rho)
 - ``[[boundary]]`` side = left|right|bottom|top (rectangle) or bore|outer (wellbore), interval
@@ -54,8 +55,9 @@ Keys (units SI):
   default 2): the ratio of neighbouring clusters' steps; lts_clusters (0..30, 0 = as many as
   the grading needs): the most clusters at the start (fenics_rockfrac.timestepping.lts)
 - ``[[interface]]`` a pre-existing interface (MODEL.md §4-§6): segment = [x0, y0, x1, y1] or
-  polyline = [[x, y], ...] (meshed conformingly), D (initial damage), eta (initial contact
-  fraction), k (friction),
+  polyline = [[x, y], ...] (meshed conformingly, rectangles and wellbores; inside the domain,
+  not through the bore; interfaces may cross or meet, not overlap), D (initial damage), eta
+  (initial contact fraction), k (friction),
   model (effective stress: l2 | mc | mc-cutoff | a registered name), strength (s_bar, Pa), c0
   (s_lo / s_bar), tau (s), a, beta (l2; 0 = 1/k), t_cut (mc-cutoff; 0 = strength / k),
   t_contact (contact relaxation time, s), pressure (crack-face pressure on the separated part,

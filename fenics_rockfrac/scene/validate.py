@@ -22,6 +22,9 @@ from fenics_rockfrac.scene.schema import Scene
 __all__ = ["printable", "read_table", "validate"]
 
 INT_MIN, INT_MAX = -(2**63), 2**63 - 1  # TOML's integers (tomllib reads larger ones)
+# The shortest length a gmsh (OpenCASCADE) geometry is made of: OpenCASCADE merges points
+# closer than 1e-7 m (Precision::Confusion), so a shorter side, gap or piece is degenerate.
+MIN_LENGTH = 1e-6
 IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_.\-]*\Z")
 TYPENAMES = {"num": "a number", "int": "an integer", "bool": "true/false", "str": "a string",
              "choice": "a string", "vec": "a list", "numbers": "a list", "points": "a list"}
@@ -150,17 +153,35 @@ def _domain_box(sc: Scene) -> tuple[float, float, float, float]:
     x0, y0 = g.origin
     if g.kind == "wellbore":
         R = g.outer_radius
+        if g.radius < MIN_LENGTH:
+            raise SceneError(f"geometry.radius = {g.radius:g}: allowed >= {MIN_LENGTH:g} m (a "
+                             f"smaller bore is degenerate: {_OCC})")
         if R and R <= g.radius:
             raise SceneError(f"geometry.outer_radius = {R}: must exceed geometry.radius = "
                              f"{g.radius} (or 0: from t_end)")
+        if R and R - g.radius < MIN_LENGTH:
+            raise SceneError(f"geometry.outer_radius = {R!r}: allowed >= geometry.radius + "
+                             f"{MIN_LENGTH:g} m = {g.radius + MIN_LENGTH!r} (a thinner ring is "
+                             f"degenerate: {_OCC}; or 0: from t_end)")
         R = R or 1e300  # validated in full once the wave speed is known
         return x0 - R, y0 - R, 2 * R, 2 * R
     return x0, y0, g.width, g.height
 
 
+_OCC = f"OpenCASCADE, which builds the geometry, merges points closer than {MIN_LENGTH / 10:g} m"
+
+
 def _check_geometry(sc: Scene, box: tuple[float, float, float, float]) -> None:
     g = sc.geometry
     x0, y0, W, H = box
+    if g.kind == "rectangle":
+        for side in ("width", "height"):
+            if getattr(g, side) < MIN_LENGTH:
+                raise SceneError(f"geometry.{side} = {getattr(g, side):g}: allowed >= "
+                                 f"{MIN_LENGTH:g} m (a thinner rectangle is degenerate: {_OCC})")
+    elif g.h_bore > g.h:
+        raise SceneError(f"geometry.h_bore = {g.h_bore:g}: allowed <= geometry.h = {g.h:g} (the "
+                         "cells grow from h_bore at the bore to h at the outer radius; 0: h)")
     for name, lo, hi in (("splits_x", x0, x0 + W), ("splits_y", y0, y0 + H)):
         for c in getattr(g, name):
             if not lo < c < hi:
@@ -291,6 +312,7 @@ def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
 
 def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None:
     x0, y0, W, H = box
+    placed: list[tuple[int, int, tuple[float, float, float, float]]] = []
     for i, itf in enumerate(sc.interface):
         key = f"interface[{i}]"
         if (itf.segment is None) == (itf.polyline is None):
@@ -306,19 +328,94 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
                                  "points [x, y]")
             what = f"{key}.polyline = {[list(p) for p in pts]!r}"
         eps = 1e-12
-        inside = all(x0 - eps <= p[0] <= x0 + W + eps and y0 - eps <= p[1] <= y0 + H + eps
-                     for p in pts)
-        lengths = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:],
-                                                                            strict=False)]
-        if not inside or min(lengths) <= 0:
-            raise SceneError(f"{what}: pieces of positive length inside the domain, please")
+        for p in pts if sc.geometry.kind == "rectangle" else ():
+            if not (x0 - eps <= p[0] <= x0 + W + eps and y0 - eps <= p[1] <= y0 + H + eps):
+                raise SceneError(f"{what}: the point {list(p)!r} lies outside the domain "
+                                 f"[{x0}, {x0 + W}] x [{y0}, {y0 + H}]")
+        pieces = [(a[0], a[1], b[0], b[1]) for a, b in zip(pts, pts[1:], strict=False)]
+        for k, q in enumerate(pieces):
+            length = math.hypot(q[2] - q[0], q[3] - q[1])
+            if length < MIN_LENGTH:
+                where = f"piece {k} " if len(pieces) > 1 else ""
+                raise SceneError(f"{what}: {where}of length {length:g} m; allowed pieces >= "
+                                 f"{MIN_LENGTH:g} m ({_OCC})")
         if sc.geometry.kind == "rectangle":
             side = _along_side(pts, box)
             if side:
                 raise SceneError(f"{what}: a piece along the domain boundary (side {side}) is "
                                  "not an interior interface; use a [[boundary]] part there")
+        else:
+            _in_annulus(sc, what, pieces)
+        for k, q in enumerate(pieces):
+            for j, m, r in placed:
+                shared = _overlap(q, r)
+                if shared is not None and shared[4] > 0:
+                    other, fix = (f"interface[{j}]", "interfaces may cross or meet but not "
+                                  "share a piece (a facet carries one interface: join them into "
+                                  "one)") if j != i else (f"its own piece {m}", "a polyline may "
+                                                          "not run back over itself")
+                    piece = f"piece {k} " if len(pieces) > 1 else ""
+                    raise SceneError(f"{what}: {piece}overlaps {other} along [{shared[0]:g}, "
+                                     f"{shared[1]:g}]-[{shared[2]:g}, {shared[3]:g}] "
+                                     f"({shared[4]:.3g} m); {fix}")
+            placed.append((i, k, q))
         _check_model(key, itf.model, itf.k, itf.beta)
         _check_time(key + ".time", itf.time)
+
+
+def _overlap(a: tuple[float, float, float, float],
+             b: tuple[float, float, float, float]) -> tuple[float, ...] | None:
+    """Where two straight pieces share a stretch: (x0, y0, x1, y1, length), else None.
+
+    Collinear pieces that only meet at an end give length 0.
+    """
+    dx, dy = a[2] - a[0], a[3] - a[1]
+    L = math.hypot(dx, dy)
+    tx, ty = dx / L, dy / L
+    tol = 1e-8 * max(L, math.hypot(b[2] - b[0], b[3] - b[1]))  # as the facet search's
+
+    def along(x: float, y: float) -> tuple[float, float]:
+        rx, ry = x - a[0], y - a[1]
+        return rx * tx + ry * ty, abs(rx * ty - ry * tx)
+
+    s0, d0 = along(b[0], b[1])
+    s1, d1 = along(b[2], b[3])
+    if d0 > tol or d1 > tol:
+        return None
+    lo, hi = max(0.0, min(s0, s1)), min(L, max(s0, s1))
+    if hi < lo - tol:
+        return None
+    length = max(0.0, hi - lo) if hi - lo > tol else 0.0
+    return (a[0] + lo * tx, a[1] + lo * ty, a[0] + hi * tx, a[1] + hi * ty, length)
+
+
+def _in_annulus(sc: Scene, what: str, pieces: list[tuple[float, float, float, float]]) -> None:
+    """A wellbore's interface pieces lie in the ring: outside the bore, inside the outer radius."""
+    from fenics_rockfrac.material import material_from_spec
+
+    g = sc.geometry
+    cx, cy = g.origin
+    ms = sc.material
+    R = g.outer_radius
+    if not R:  # as fenics_rockfrac.domain.outer_radius: as far as the fastest wave gets
+        c = max(material_from_spec(m, ms.plane).c_d for m in [ms, *ms.regions])
+        R = g.radius + c * sc.scene.t_end + 2 * g.h
+    tol = 1e-12 * R
+    for q in pieces:
+        for x, y in ((q[0], q[1]), (q[2], q[3])):
+            r = math.hypot(x - cx, y - cy)
+            if r > R + tol:
+                src = (f"geometry.outer_radius = {g.outer_radius:g}" if g.outer_radius else
+                       f"geometry.outer_radius = 0: r_b + c_d t_end + 2 h = {R:.4g} m")
+                raise SceneError(f"{what}: the point [{x:g}, {y:g}] lies outside the domain, "
+                                 f"at r = {r:.4g} m beyond the outer radius ({src})")
+        dx, dy = q[2] - q[0], q[3] - q[1]
+        s = min(1.0, max(0.0, ((cx - q[0]) * dx + (cy - q[1]) * dy) / (dx * dx + dy * dy)))
+        px, py = q[0] + s * dx, q[1] + s * dy
+        if math.hypot(px - cx, py - cy) < g.radius * (1 - 1e-9):
+            raise SceneError(f"{what}: partly outside the domain: it passes through the bore "
+                             f"(at [{px:.4g}, {py:.4g}], within geometry.radius = {g.radius:g} of "
+                             "its centre)")
 
 
 def _along_side(pts: list[Any], box: tuple[float, float, float, float]) -> str:
