@@ -171,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     warnings.formatwarning = _one_line_warning
+    _RUN.clear()
     args = _parser().parse_args(argv)
     from fenics_rockfrac.errors import InputError
     from fenics_rockfrac.material import MaterialError
@@ -195,10 +196,10 @@ def main(argv: list[str] | None = None) -> int:
         sig = getattr(e, "signal_name", "Ctrl-C")
         out = _RUN.get("out")
         where = ""
-        if out is not None and _RUN.get("started") and (out / "summary.json").is_file():
-            where = f"; the outputs of what was computed are in {out}/"
-        elif out is not None:
+        if out is not None and not _RUN.get("started"):
             where = f" during the set-up, before the first step; nothing was written to {out}/"
+        elif out is not None and (out / "summary.json").is_file():
+            where = f"; the outputs of what was computed are in {out}/"
         _say(f"rockfrac: interrupted ({sig}){where}")
         return 143 if sig == "SIGTERM" else 130
 
