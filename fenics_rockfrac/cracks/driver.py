@@ -248,7 +248,9 @@ class CrackDriver:
         """Crack statistics into the summary; cracks.csv, nucleations.csv and the figures."""
         spec = self.scene.nucleation
         ref, center = spec.angle_from, angle_center(self.scene)
+        net_zone = self.comm.bcast(self.net.zone if self.net is not None else None, root=0)
         summary.update({"effective_stress": spec.model, "A0": spec.A0, "seed": spec.seed,
+                        "zone": net_zone,
                         "nucleations": len(self.events), "crack_growths": self.growths,
                         "coalescences": self.coalescences, "branchings": self.branchings,
                         "limits_hit": dict(self.limits_hit),
@@ -279,11 +281,10 @@ class CrackDriver:
         if outdir is None:
             return table
         if self.comm.rank == 0:
-            rows = [[i, e["t"], e["vertex"], e["theta_deg"], e["s_eff"], e["sigma_bar"],
-                     e["strength"]] for i, e in enumerate(self.events)]
-            write_csv(outdir / "nucleations.csv", ["crack", "t", "vertex", "theta_deg", "s_eff",
-                                                   "sigma_bar", "strength"],
-                      np.array(rows).reshape(-1, 7), MPI.COMM_SELF)
+            cols = ["t", "x", "y", "vertex", "theta_deg", "s_eff", "sigma_bar", "strength"]
+            rows = [[i] + [e.get(c, math.nan) for c in cols] for i, e in enumerate(self.events)]
+            write_csv(outdir / "nucleations.csv", ["crack", *cols],
+                      np.array(rows, dtype=float).reshape(-1, len(cols) + 1), MPI.COMM_SELF)
             if table["length"].size:
                 stats.write_table(outdir / "cracks.csv", table, ref, center)
         if png and table["length"].size:

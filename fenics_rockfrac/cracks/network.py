@@ -5,25 +5,28 @@ keeps both; the run's distributed mesh is rebuilt from them when they change). A
 time t, for the stress at every vertex (the area-weighted mean of the DG traces around it) and
 the critical planes of the cracks' effective stress:
 
-1. **Growth.** An active tip whose largest effective stress reaches its crack's strength
-   advances along the critical plane closest to the crack's current direction (the two
-   conjugate planes are equally critical: the mirror images about the principal axes), by the
-   distance the tip speed allows since it last moved (``nucleation.max_speed``, default the
-   Rayleigh speed), once that distance reaches half the tip cell size; the segment is a chain
-   of mesh edges exactly on the ray (:func:`~fenics_rockfrac.remesh.insert_segment`: crossed
-   edges split on the ray, nearby free vertices moved onto it). Where the effective stress
-   also exceeds the strength by ``nucleation.branch_margin`` the tip branches: a new crack
-   starts there along the other plane. A tip stops at the boundary, or where it meets another
-   crack (coalescence); a tip below its strength is arrested (it restarts from the time it
-   next passes).
-2. **Nucleation.** Every vertex off the cracks and the boundary, farther than
-   ``adapt.tip_radius`` from an active tip (a tip's neighbourhood belongs to the tip), whose
-   largest effective stress reaches its Weibull strength nucleates a crack on its critical
-   plane (one of the two conjugates, picked by the seed), ``nucleation.length`` along each side.
-   Strengths are (22) for the vertex's current patch area at a uniform u keyed to the
-   vertex's id and the seed: a vertex whose patch is refined keeps its quantile, so the
-   failure probability of a region does not depend on how finely it is meshed.
-3. **Mesh.** Refinement to ``adapt.h_tip`` within ``adapt.tip_radius`` of every active tip and
+1. **Growth.** An active tip whose largest effective stress, on the mean stress of the disc of
+   radius ``nucleation.zone`` around it (the process zone, :mod:`~fenics_rockfrac.cracks.zone`),
+   reaches its crack's strength advances along the critical plane closest to the crack's
+   current direction (the two conjugate planes are equally critical: the mirror images about
+   the principal axes), by the distance the tip speed allows since it last moved
+   (``nucleation.max_speed``, default the Rayleigh speed), once that distance reaches half the
+   tip cell size; the segment is a chain of mesh edges exactly on the ray
+   (:func:`~fenics_rockfrac.remesh.insert_segment`: crossed edges split on the ray, nearby free
+   vertices moved onto it). Where the effective stress also exceeds the strength by
+   ``nucleation.branch_margin`` the tip branches: a new crack starts there along the other
+   plane. A tip stops at the boundary, or where it meets another crack (coalescence); a tip
+   below its strength is arrested (it restarts from the time it next passes).
+2. **Nucleation.** The flaws of the body (one per zone^2 of a fixed lattice, positions and
+   Weibull strengths keyed to the seed and the lattice square, not to the mesh:
+   :class:`~fenics_rockfrac.cracks.zone.Flaws`) farther than the zone from every crack, whose
+   largest effective stress on the disc-mean stress reaches their strength, nucleate a crack at
+   their position on the critical plane (one of the two conjugates, picked by the seed),
+   ``nucleation.length`` (default the zone) along each side; most critical first, each new
+   crack shielding the flaws within the zone of it. Why the count per area then does not
+   depend on h: :mod:`~fenics_rockfrac.cracks.zone`.
+3. **Mesh.** Refinement to ``adapt.h_tip`` within ``adapt.tip_radius`` (default the larger of
+   the zone and 4 h_tip) of every active tip and
    along the cracks that have one, then flips and smoothing toward the angle floor; the DG
    state and the crack facet fields move by the conservative transfer of
    :mod:`~fenics_rockfrac.remesh` and the energy change is booked (``remesh_energy``).
@@ -41,11 +44,15 @@ from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.cracks.nucleation import (
-    choose_plane,
-    patch_areas,
-    vertex_strengths,
-    vertex_stresses,
+from fenics_rockfrac.cracks.nucleation import choose_plane
+from fenics_rockfrac.cracks.zone import (
+    MONOTONE_MODELS,
+    Flaws,
+    Locator,
+    disc_mean,
+    segment_distances,
+    stress_bound,
+    zone_length,
 )
 from fenics_rockfrac.interface.strength import (
     critical_planes,
@@ -54,7 +61,7 @@ from fenics_rockfrac.interface.strength import (
     model_strength,
 )
 from fenics_rockfrac.remesh import (
-    BOUNDARY,
+    FREE,
     TriMesh,
     coarsen,
     insert_segment,
@@ -141,8 +148,9 @@ class CrackNetwork:
         self.spec, ad = scene.nucleation, scene.adapt
         self.materials = np.asarray(materials, dtype=float)
         self.h_tip = ad.h_tip or 0.5 * h
-        self.radius = ad.tip_radius or 2 * h
-        self.length = self.spec.length or self.h_tip
+        self.zone = zone_length(self.spec, c_R)
+        self.radius = ad.tip_radius or max(self.zone, 4.0 * self.h_tip)  # refined around tips
+        self.length = self.spec.length or self.zone
         self.v_max = self.spec.max_speed or c_R
         self.interval = check_interval(scene, h, c_d)
         self.first = len(scene.interface)  # scene interfaces keep labels 0..first-1
@@ -156,6 +164,12 @@ class CrackNetwork:
         self.limits_hit: dict[str, int] = {}
         self.remesh_energy = 0.0
         self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
+        be, _ = mesh.boundary_edges()
+        self.flaws = Flaws.in_body(Locator(mesh.x, mesh.cells),
+                                   (mesh.x[be[:, 0]], mesh.x[be[:, 1]]), self.zone, self.spec)
+        self.flaw_strength = np.asarray(model_strength(model, k, self.flaws.sigma_bar),
+                                        dtype=float)
+        self._flaw_guess: np.ndarray | None = None  # the cells of their disc points, last check
 
     # --- the check --------------------------------------------------------------------------
     def check(self, t: float, y: np.ndarray, fields: dict[str, np.ndarray],
@@ -177,11 +191,11 @@ class CrackNetwork:
         self.carried = carry
         mesh = self.mesh
         old = mesh.copy()
-        s = self.decision_stresses(vertex_stresses(mesh, y, self.degree))
-        th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], self._f, self._params)
+        loc = Locator(mesh.x, mesh.cells)
+        hits = self._critical_flaws(loc, y)  # on the state of the check's start
         touched: list[int] = []
-        self._grow(t, s, touched)
-        self._nucleate(t, th, smax, conj, touched)
+        self._grow(t, loc, y, touched)
+        self._nucleate(t, hits, touched)
         if not touched:
             return False, y, fields
         self._adapt(touched)
@@ -243,40 +257,23 @@ class CrackNetwork:
         vid = self.mesh.vid
         return {int(v): i for i, v in enumerate(vid[: self.mesh.nv])}
 
-    def _on_boundary(self) -> np.ndarray:
-        mesh = self.mesh
-        out = np.zeros(mesh.nv, dtype=bool)
-        c, j = np.nonzero(mesh.edge_kind == BOUNDARY)
-        out[mesh.cells[c, (j + 1) % 3]] = True
-        out[mesh.cells[c, (j + 2) % 3]] = True
-        return out
+    def zone_stresses(self, loc: Locator, y: np.ndarray, centres: np.ndarray,
+                      guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The process-zone stress at points: the mean over the disc of radius ``zone``.
 
-    def tip_stresses(self, s: np.ndarray, tips: list[int]) -> np.ndarray:
-        """The stress at tips: the mean of the vertex stresses within ``adapt.tip_radius``.
-
-        A process-zone average, weighted by patch area: the tip vertex's own stress grows
-        without bound as the mesh is refined at a singular tip; the disk's mean does not.
-        Read on the mesh of the check's start (the vertices whose stress ``s`` holds).
+        Rounded as :meth:`decision_stresses`. A tip's own stress grows without bound as the
+        mesh is refined at a singular tip; the disc's mean does not. Returns the stresses and
+        the cells of the disc points (:func:`~fenics_rockfrac.cracks.zone.disc_mean`).
         """
-        from scipy.spatial import cKDTree
+        s, cells = disc_mean(loc, y, self.degree, centres, self.zone, guess)
+        return self.decision_stresses(s), cells
 
-        out = np.zeros((len(tips), 3))
-        if not tips:
-            return out
-        x = self.mesh.x[: s.shape[0]]
-        w = patch_areas(self.mesh)[: s.shape[0]]
-        near = cKDTree(x).query_ball_point(x[tips], self.radius)
-        for k, idx in enumerate(near):
-            idx = np.asarray(idx, dtype=np.int64)
-            out[k] = (w[idx, None] * s[idx]).sum(axis=0) / w[idx].sum()
-        return out
-
-    def _grow(self, t: float, s: np.ndarray, touched: list[int]) -> None:
+    def _grow(self, t: float, loc: Locator, y: np.ndarray, touched: list[int]) -> None:
         """Every active tip, tested on the process-zone stress of the check's start."""
         index = self._index()
         tips = [(c, tp) for c in list(self.cracks) for tp in c.tips if tp.active]
         at = [index[tp.vid] for _, tp in tips]
-        st = self.tip_stresses(s, at)
+        st, _ = self.zone_stresses(loc, y, self.mesh.x[at])
         th, sm, cj = critical_planes(st[:, 0], st[:, 1], st[:, 2], self._f, self._params)
         for k, (crack, tip) in enumerate(tips):
             self._grow_tip(t, (float(th[k]), float(sm[k]), float(cj[k])), crack, tip,
@@ -360,51 +357,112 @@ class CrackNetwork:
 
     # --- nucleation -------------------------------------------------------------------------
     def strengths(self) -> tuple[np.ndarray, np.ndarray]:
-        """(sigma_bar, model strength) of every vertex for its current patch area."""
-        sigma_bar = vertex_strengths(self.mesh, self.spec)
-        return sigma_bar, model_strength(self.spec.model, self.spec.k, sigma_bar)
+        """(sigma_bar, model strength) of every flaw (:class:`~.zone.Flaws`)."""
+        return self.flaws.sigma_bar, self.flaw_strength
 
-    def _eligible(self) -> np.ndarray:
-        """Vertices that may nucleate: off cracks and the boundary, away from active tips."""
-        mesh = self.mesh
-        ok = ~self._on_boundary()
-        ce, _ = mesh.crack_edges()
-        ok[ce.ravel()] = False
-        index = self._index()
-        tips = [index[tp.vid] for c in self.cracks for tp in c.tips if tp.active]
-        if tips:
-            x = mesh.x[: mesh.nv]
-            d = np.min(np.linalg.norm(x[:, None, :] - x[tips][None, :, :], axis=2), axis=1)
-            ok &= d > self.radius
+    def _crack_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        ce, _ = self.mesh.crack_edges()
+        x = self.mesh.x
+        return x[ce[:, 0]], x[ce[:, 1]]
+
+    def eligible_flaws(self) -> np.ndarray:
+        """Flaws that may nucleate: not yet nucleated, farther than the zone from every crack."""
+        fl = self.flaws
+        ok = ~fl.used
+        if ok.any():
+            a, b = self._crack_segments()
+            ok[ok] = segment_distances(fl.x[ok], a, b, within=self.zone) > self.zone
         return ok
 
-    def _nucleate(self, t: float, th: np.ndarray, smax: np.ndarray, conj: np.ndarray,
-                  touched: list[int]) -> None:
-        n0 = smax.size  # the vertices of the check's start (growth may have added some)
-        sigma_bar, strength = (a[:n0] for a in self.strengths())
-        ok = self._eligible()[:n0]
-        hit = np.flatnonzero(ok & (smax >= strength))
-        if not hit.size:
+    def _critical_flaws(self, loc: Locator, y: np.ndarray) -> dict[str, np.ndarray]:
+        """The eligible flaws whose disc-mean s_eff reaches their strength, and their planes."""
+        fl = self.flaws
+        if self._flaw_guess is None or len(self._flaw_guess) != len(fl.x):
+            self._flaw_guess = np.full((len(fl.x), 16), -1, dtype=np.int64)
+        idx = np.flatnonzero(self.eligible_flaws())
+        s, cells = self.zone_stresses(loc, y, fl.x[idx], self._flaw_guess[idx])
+        if cells.shape[1] == self._flaw_guess.shape[1]:
+            self._flaw_guess[idx] = cells
+        strength = self.flaw_strength[idx]
+        if self.spec.model in MONOTONE_MODELS:  # most flaws are far below their strength
+            keep = stress_bound(s, self._f, self._params) >= strength
+            idx, s, strength = idx[keep], s[keep], strength[keep]
+        th, smax, conj = critical_planes(s[:, 0], s[:, 1], s[:, 2], self._f, self._params)
+        hit = smax >= strength
+        return {"flaw": idx[hit], "theta": th[hit], "conj": conj[hit], "s_eff": smax[hit]}
+
+    def _nucleate(self, t: float, hits: dict[str, np.ndarray], touched: list[int]) -> None:
+        """The critical flaws, most critical first, each crack shielding those near it."""
+        fl = self.flaws
+        k = hits["flaw"]
+        if not k.size:
             return
-        vid = np.asarray(self.mesh.vid[:n0])
-        plane = choose_plane(th, conj, self.spec.seed, vid)
-        order = hit[np.argsort(-(smax[hit] / strength[hit]), kind="stable")]
+        strength = self.flaw_strength[k]
+        plane = choose_plane(hits["theta"], hits["conj"], self.spec.seed, fl.key[k])
+        order = np.argsort(-(hits["s_eff"] / strength), kind="stable")
+        # shielded by the cracks as they are after this check's growth, then by each new one
+        a, b = self._crack_segments()
+        dist = segment_distances(fl.x[k], a, b, within=self.zone)
         done = 0
-        # vertex indices of the check's start stay valid: edits only append vertices
-        for i in order:
+        for j in order:
+            if dist[j] <= self.zone:
+                continue
             if self.spec.max_per_check and done >= self.spec.max_per_check:
                 self._count("max_per_check")
                 break
-            if not self._eligible()[i]:
-                continue  # a crack of this check came too close
-            self._new_crack(t, int(i), float(plane[i]), float(smax[i]), float(sigma_bar[i]),
-                            float(strength[i]), touched)
+            label = self._new_crack(t, int(k[j]), float(plane[j]), float(hits["s_eff"][j]),
+                                    touched)
+            if label is None:
+                continue
             done += 1
+            # the crack as asked (its chain on the mesh differs by the end snap): shielding
+            # within one check does not depend on how the mesh resolves it
+            d = self.length * _unit(float(plane[j]))
+            p = fl.x[k[j]]
+            dist = np.minimum(dist, segment_distances(fl.x[k], (p - d)[None], (p + d)[None]))
 
-    def _new_crack(self, t: float, i: int, theta: float, s_eff: float, sigma_bar: float,
-                   strength: float, touched: list[int]) -> None:
+    def _vertex_at(self, p: np.ndarray) -> int | None:
+        """A mesh vertex at p (a flaw): made where p lies, the mesh resolving it.
+
+        A free vertex of p's cell near p moved onto it, else the cell split at p, else (p
+        next to an edge) that edge split at p's projection; None where p lies in no cell.
+        """
+        mesh = self.mesh
+        c, lam = Locator(mesh.x, mesh.cells).locate(p[None])
+        if c[0] < 0:
+            return None
+        tri = [int(v) for v in mesh.cells[c[0]]]
+        lam = lam[0]
+        P = mesh.x[tri]
+        h_loc = float(np.max(np.linalg.norm(P - np.roll(P, 1, axis=0), axis=1)))
+        j = int(np.argmax(lam))
+        v = tri[j]
+        if (np.linalg.norm(P[j] - p) < 0.25 * h_loc and mesh.is_free_vertex(v)
+                and mesh.move_vertex(v, p, min_angle=self.spec.min_angle) is not None):
+            return v
+        if lam.min() > 0.05:
+            return mesh.split_cell(int(c[0]), p)[0]
+        i = int(np.argmin(lam))
+        a, b = tri[(i + 1) % 3], tri[(i + 2) % 3]
+        xa, xb = mesh.x[a], mesh.x[b]
+        s = float(np.clip((p - xa) @ (xb - xa) / ((xb - xa) @ (xb - xa)), 0.1, 0.9))
+        if mesh.edge_tag(a, b)[0] == FREE:
+            return mesh.split_edge(a, b, xa + s * (xb - xa))[0]
+        return v if mesh.is_free_vertex(v) else None
+
+    def _new_crack(self, t: float, flaw: int, theta: float, s_eff: float,
+                   touched: list[int]) -> int | None:
+        """A crack at a flaw along theta; its label, or None where nothing could be inserted."""
+        fl = self.flaws
+        fl.used[flaw] = True  # a flaw nucleates once (or is given up where it cannot)
+        start = self._vertex_at(fl.x[flaw])
+        if start is None:
+            self._count("blocked")
+            return None
         label = self.first + len(self.cracks)
-        vid = int(self.mesh.vid[i])
+        vid = int(self.mesh.vid[start])
+        touched.append(start)
+        sigma_bar, strength = float(fl.sigma_bar[flaw]), float(self.flaw_strength[flaw])
         crack = Crack(label, strength, sigma_bar, t, vid, math.degrees(theta % math.pi))
         for d in (_unit(theta), -_unit(theta)):
             i = self._index()[vid]
@@ -421,10 +479,12 @@ class CrackNetwork:
                 tip.active = False
             crack.tips.append(tip)
         if not self._chain(label):
-            return  # nothing was inserted
+            return None  # nothing was inserted
         self.cracks.append(crack)
-        self.events.append({"t": t, "vertex": vid, "theta_deg": crack.theta_deg,
+        self.events.append({"t": t, "vertex": vid, "x": float(fl.x[flaw, 0]),
+                            "y": float(fl.x[flaw, 1]), "theta_deg": crack.theta_deg,
                             "s_eff": s_eff, "sigma_bar": sigma_bar, "strength": strength})
+        return label
 
     # --- the mesh ---------------------------------------------------------------------------
     def size_field(self) -> Any:
@@ -530,7 +590,8 @@ class CrackNetwork:
                 "growths": self.growths, "coalescences": self.coalescences,
                 "branchings": self.branchings, "limits_hit": self.limits_hit,
                 "remesh_energy": self.remesh_energy,
-                "min_angle": self.min_angle if math.isfinite(self.min_angle) else None}
+                "min_angle": self.min_angle if math.isfinite(self.min_angle) else None,
+                "flaws_used": [int(i) for i in np.flatnonzero(self.flaws.used)]}
 
     def load_state(self, st: dict[str, Any]) -> None:
         """Continue from :meth:`state`."""
@@ -545,3 +606,6 @@ class CrackNetwork:
         self.branchings, self.limits_hit = st["branchings"], dict(st["limits_hit"])
         self.remesh_energy = st["remesh_energy"]
         self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
+        self.flaws.used[:] = False
+        self.flaws.used[np.asarray(st.get("flaws_used", []), dtype=np.int64)] = True
+        self._flaw_guess = None

@@ -304,7 +304,13 @@ class Nucleation:
                                  doc="nucleations per check (a cap that binds is reported)")
     max_speed: float = num(0.0, ge=0, allowed=">= 0 (m/s; 0: the Rayleigh speed)",
                            doc="crack-tip speed")
-    length: float = num(0.0, ge=0, allowed=">= 0 (m; 0: adapt.h_tip)",
+    zone: float = num(0.0, ge=0, allowed=">= 0 (m; 0: c_R tau, the Rayleigh speed times the "
+                      "damage relaxation time)",
+                      doc="process-zone length: flaws (potential nuclei) lie one per zone^2 "
+                      "with the Weibull strength of that area; a flaw and a tip see the mean "
+                      "stress of the disc of this radius; no crack nucleates within it of "
+                      "another (see fenics_rockfrac.cracks.zone)")
+    length: float = num(0.0, ge=0, allowed=">= 0 (m; 0: nucleation.zone)",
                         doc="initial length of each side of a nucleated crack")
     branch_margin: float = num(1.0, ge=0, allowed=">= 0 (0: branch whenever both planes "
                                "fail)", doc="a tip branches where the other plane's s_eff "
@@ -320,10 +326,10 @@ class Adapt:
 
     h_tip: float = num(0.0, ge=0, allowed=">= 0 (m; 0: geometry.h / 2)",
                        doc="cell size at active crack tips and along active cracks")
-    tip_radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: 2 geometry.h)",
-                            doc="radius refined to h_tip around each active tip; also the "
-                            "process zone: the tip's stress is the mean within it, and no "
-                            "crack nucleates inside it")
+    tip_radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: the larger of nucleation.zone "
+                            "and 4 adapt.h_tip)",
+                            doc="radius refined to h_tip around each active tip (a resolution "
+                            "setting: the process zone is nucleation.zone)")
     grading: float = num(0.5, gt=0, le=2, allowed="0 < grading <= 2",
                          doc="growth of the cell size per unit distance beyond the radius")
     refine: bool = flag(True, doc="refine at all (false: cracks follow the mesh as it is)")

@@ -331,8 +331,25 @@ def _along_side(pts: list[Any], box: tuple[float, float, float, float]) -> str:
 
 def _check_nucleation(sc: Scene) -> None:
     n = sc.nucleation
-    if n.enabled:
-        _check_model("nucleation", n.model, n.k)
+    if not n.enabled:
+        return
+    _check_model("nucleation", n.model, n.k)
+    from fenics_rockfrac.cracks.zone import MAX_FLAWS, zone_length
+    from fenics_rockfrac.material import material_from_spec
+
+    ms, g = sc.material, sc.geometry
+    zone = zone_length(n, material_from_spec(ms, ms.plane).c_R)
+    if g.kind == "wellbore":
+        c = max(material_from_spec(m, ms.plane).c_d for m in [ms, *ms.regions])
+        W = H = 2 * (g.outer_radius or g.radius + c * sc.scene.t_end + 2 * g.h)
+    else:
+        W, H = g.width, g.height
+    flaws = (W / zone + 1) * (H / zone + 1)
+    if flaws > MAX_FLAWS:
+        what = (f"nucleation.zone = {n.zone:g} m" if n.zone else
+                f"nucleation.zone = 0 (c_R tau = {zone:.3g} m, nucleation.tau = {n.tau:g} s)")
+        raise SceneError(f"{what}: the body would hold {flaws:.3g} flaws (one per zone^2, at "
+                         f"most {MAX_FLAWS:.0e}); set a larger nucleation.zone")
 
 
 def _check_initial(sc: Scene) -> None:
