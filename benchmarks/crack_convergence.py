@@ -1,29 +1,39 @@
-"""Crack statistics under refinement, and the paper's section 5.2 trends against A0.
+"""Crack statistics under refinement at the paper's durations, and its section 5.2 trends.
 
 Each case runs an ensemble of seeds (``rockfrac ensemble``: one serial process per run, two
 at a time, a finished member is kept when the study is restarted) at three resolutions, h and
-h_tip halved each time (h_tip = h / 2, the default), and reports per statistic the mean and
+h_tip halved each time (h_tip = h / 2, the default), at the built-in scenes' defaults (the
+process zone ``nucleation.zone`` fixed in metres: 5 mm for the rectangle, 10 mm for the
+wellbore), to the paper's durations (150 us, 57.5 us), and reports per statistic the mean and
 its 95 % Student-t interval:
 
 - nucleations and crack length per unit area (of the body; for the wellbore of the annulus the
   P wave has swept by t_end, the same at every level),
 - the fully damaged and sliding fractions of the crack length,
 - the median segment angle and the median end-to-end direction of whole cracks (a line fit
-  per crack), from the loading axis (rectangle) or the radial direction (wellbore).
+  per crack), from the loading axis (rectangle) or the radial direction (wellbore),
+- for the wellbore the radius of the fully damaged zone, the width of the low-damage fringe
+  beyond it and its mean D (paper 5.3), and D against the radius (fixed bins, from cracks.csv).
+
+Per level: the median and slowest run's wall time and their ratio, the smallest cell over
+h_tip where the runs report it, and the limits hit.
 
 Convergence between the two finest levels: a statistic has converged when its change is
 below the larger of the 95 % interval of the difference (Welch) and 15 % of its finest value.
 Whole-crack directions are compared with 45 deg (l2) and 36.65 deg (MC).
 
 ``--part a0`` sweeps A0 = 1, 0.1, 0.01, 0.001 for both models at one level (the second
-finest, ``--a0-level``), with nucleations, crack length per crack and the two fractions.
+finest, ``--a0-level``), with nucleations, crack length per crack and the two fractions, and
+the paper's shielding mechanism tested directly: the body's mean compressive stress and the
+crack points' mean damage target D_t against time (crack_series.csv of every run), per A0.
 
     python benchmarks/crack_convergence.py [--part rectangle|wellbore|a0|all|CASE] [--seeds 8]
         [--jobs 2] [--quick] [--set KEY=VALUE ...] [--out benchmarks/results/crack_convergence]
 
-writes convergence.json / convergence.png, a0.json / a0.png and fig7.png (one seed's crack
-networks per A0 and model, coloured by D). ``--quick`` (2 seeds, short runs) checks the
-script, its numbers mean nothing. Runs are long: see the timings in the JSON.
+writes convergence.json / convergence.png / wellbore_damage.png, a0.json / a0.png /
+a0_series.png and fig7.png (one seed's crack networks per A0 and model, coloured by D).
+``--quick`` (2 seeds, short runs) checks the script, its numbers mean nothing. Runs are
+long: see the timings in the JSON.
 """
 
 from __future__ import annotations
@@ -43,28 +53,29 @@ from fenics_rockfrac.scene import load_scene
 
 STATS = ("nucleations_per_area", "crack_length_per_area", "fully_damaged_fraction",
          "sliding_fraction", "crack_angle_median_abs", "crack_direction_median_abs")
+RADIAL = ("fully_damaged_radius", "fringe_width", "fringe_mean_D")
 WANT = {"l2": 45.0, "mc": 36.65}
+R_BINS = np.linspace(0.15, 0.35, 11)  # wellbore D against radius: fixed bins (m)
 
-# the rectangle to 40 us: the 10 us ramp is over and the two fronts met at 14 us; the
-# wellbore to 20 us, its cracked zone forming
+# the paper's durations: the rectangle to 150 us, the wellbore to 57.5 us
 CASES: dict[str, dict[str, Any]] = {
-    "rectangle-l2": {"scene": "compression-rectangle", "model": "l2", "t_end": 4e-5,
+    "rectangle-l2": {"scene": "compression-rectangle", "model": "l2", "t_end": 1.5e-4,
                      "sets": ["nucleation.A0=0.01"],
                      "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
                                 {"geometry.h": 0.005}]},
-    "rectangle-mc": {"scene": "compression-rectangle", "model": "mc", "t_end": 4e-5,
+    "rectangle-mc": {"scene": "compression-rectangle", "model": "mc", "t_end": 1.5e-4,
                      "sets": ["nucleation.A0=0.01"],
                      "levels": [{"geometry.h": 0.02}, {"geometry.h": 0.01},
                                 {"geometry.h": 0.005}]},
-    "wellbore-mc": {"scene": "wellbore-blast", "model": "mc", "t_end": 2e-5,
-                    # one outer radius at every level (the default follows t_end and h, and
-                    # would cut the scene's probe at r = 0.3 m)
+    "wellbore-mc": {"scene": "wellbore-blast", "model": "mc", "t_end": 5.75e-5,
+                    # one outer radius at every level: where the P wave gets by t_end plus
+                    # 2 h of the coarsest level (the default follows h)
                     "levels": [{"geometry.h": 0.04, "geometry.h_bore": 0.012,
-                                "geometry.outer_radius": 0.32},
+                                "geometry.outer_radius": 0.40},
                                {"geometry.h": 0.02, "geometry.h_bore": 0.006,
-                                "geometry.outer_radius": 0.32},
+                                "geometry.outer_radius": 0.40},
                                {"geometry.h": 0.01, "geometry.h_bore": 0.003,
-                                "geometry.outer_radius": 0.32}]},
+                                "geometry.outer_radius": 0.40}]},
 }
 A0S = (1.0, 0.1, 0.01, 0.001)
 
@@ -80,7 +91,7 @@ def reference_area(scene: Any) -> float:
     return g.width * g.height
 
 
-def member_values(folder: Path, area: float) -> dict[str, float] | None:
+def member_values(folder: Path, area: float) -> dict[str, Any] | None:
     s_path = folder / "summary.json"
     if not s_path.is_file():
         return None
@@ -93,15 +104,46 @@ def member_values(folder: Path, area: float) -> dict[str, float] | None:
         return math.nan if v is None else float(v)
 
     n = float(s["nucleations"])
+    prof = s.get("damage_vs_radius") or {}
+    fringe = prof.get("fringe") or {}
+
+    def num(v: Any) -> float:
+        return math.nan if v is None else float(v)
+
+    small = s.get("min_cell_over_h_tip", s.get("min_inradius_ratio"))
     return {"nucleations_per_area": n / area, "crack_length_per_area": s["crack_length"] / area,
             "crack_length_per_crack": s["crack_length"] / n if n else math.nan,
             "fully_damaged_fraction": s["fully_damaged_fraction"],
             "sliding_fraction": s["sliding_fraction"],
             "crack_angle_median_abs": ang("crack_angle_deg"),
             "crack_direction_median_abs": ang("crack_direction_deg"),
+            "fully_damaged_radius": num(prof.get("fully_damaged_radius")),
+            "fringe_width": num(fringe.get("width")),
+            "fringe_mean_D": num(fringe.get("mean_D")),
             "nucleations": n, "cells": float(s["cells"]), "steps": float(s["steps"]),
-            "wall_s": float(s["wall_s"]),
+            "wall_s": float(s["wall_s"]), "min_cell_over_h_tip": num(small),
+            "min_angle_deg": num(s.get("min_angle_deg")),
             "limits_hit": s.get("limits_hit", {})}
+
+
+def damage_against_radius(folder: Path, center: tuple[float, float] = (0.0, 0.0)
+                          ) -> np.ndarray | None:
+    """Length-weighted mean D per fixed radial bin (R_BINS) of one run's cracks.csv."""
+    f = folder / "cracks.csv"
+    if not f.is_file():
+        return None
+    rows = list(csv.DictReader(f.open()))
+    if not rows:
+        return None
+    a = {k: np.array([float(r[k]) for r in rows]) for k in ("x0", "y0", "x1", "y1", "D")}
+    L = np.hypot(a["x1"] - a["x0"], a["y1"] - a["y0"])
+    r = np.hypot(0.5 * (a["x0"] + a["x1"]) - center[0], 0.5 * (a["y0"] + a["y1"]) - center[1])
+    k = np.searchsorted(R_BINS, r, side="right") - 1
+    ok = (k >= 0) & (k < len(R_BINS) - 1)
+    n = len(R_BINS) - 1
+    length = np.bincount(k[ok], weights=L[ok], minlength=n)
+    with np.errstate(invalid="ignore"):
+        return np.bincount(k[ok], weights=(L * a["D"])[ok], minlength=n) / length
 
 
 def summarize(values: list[float]) -> dict[str, Any]:
@@ -141,19 +183,36 @@ def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seed
         area = reference_area(sc)
         members = [member_values(folder / "runs" / f"seed{i}", area) for i in range(seeds)]
         ok = [m for m in members if m is not None]
+        walls = [m["wall_s"] for m in ok]
         row = {"level": k, "sets": lev, "h": sc.geometry.h,
                "h_tip": sc.adapt.h_tip or 0.5 * sc.geometry.h, "runs": len(ok),
                "study_wall_s": wall, "area": area,
-               "median_run_s": float(np.median([m["wall_s"] for m in ok])) if ok else None,
+               "median_run_s": float(np.median(walls)) if ok else None,
+               "slowest_run_s": float(np.max(walls)) if ok else None,
+               "slowest_over_median": float(np.max(walls) / np.median(walls)) if ok else None,
                "median_cells": float(np.median([m["cells"] for m in ok])) if ok else None,
+               "min_cell_over_h_tip": _finite_min([m["min_cell_over_h_tip"] for m in ok]),
+               "min_angle_deg": _finite_min([m["min_angle_deg"] for m in ok]),
                "limits_hit": _limits(ok)}
-        for st in (*STATS, "crack_length_per_crack"):
+        for st in (*STATS, *RADIAL, "crack_length_per_crack"):
             row[st] = summarize([m[st] for m in ok])
+        if sc.geometry.kind == "wellbore":
+            prof = [damage_against_radius(folder / "runs" / f"seed{i}") for i in range(seeds)]
+            prof = [p for p in prof if p is not None]
+            row["D_against_radius"] = {
+                "r": (0.5 * (R_BINS[1:] + R_BINS[:-1])).tolist(),
+                "mean_D": [None if not np.isfinite(v) else float(v)
+                           for v in np.nanmean(np.array(prof), axis=0)] if prof else []}
         rows.append(row)
         print(f"{name} level {k} (h = {row['h']:g}): {len(ok)} runs, median "
               f"{row['median_run_s']:.0f} s, {row['nucleations_per_area']['mean']:.4g} "
               "nucleations / m^2", flush=True)
     return rows
+
+
+def _finite_min(values: list[float]) -> float | None:
+    x = [v for v in values if math.isfinite(v)]
+    return float(min(x)) if x else None
 
 
 def _limits(members: list[dict[str, Any]]) -> dict[str, float]:
@@ -165,7 +224,8 @@ def convergence(rows: list[dict[str, Any]], model: str) -> dict[str, Any]:
     """The change between the two finest levels against its allowance, per statistic."""
     a, b = rows[-2], rows[-1]
     out: dict[str, Any] = {}
-    for st in STATS:
+    for st in (*STATS, *(RADIAL if "fully_damaged_radius" in a and
+                         a["fully_damaged_radius"]["n"] else ())):
         ma, mb = a[st]["mean"], b[st]["mean"]
         if ma is None or mb is None:
             out[st] = {"converged": None}
@@ -219,30 +279,120 @@ def plot_convergence(path: Path, results: dict[str, Any]) -> None:
     plt.close(fig)
 
 
-def run_a0(level: dict[str, Any], seeds: int, jobs: int, out: Path,
+def member_series(folder: Path, t: np.ndarray) -> dict[str, np.ndarray] | None:
+    """One run's crack_series.csv on the time grid t.
+
+    The body's mean compressive stress (-mean syy, MPa), the crack points' mean D and mean
+    damage target D_t (0 before the first crack).
+    """
+    f = folder / "crack_series.csv"
+    if not f.is_file():
+        return None
+    rows = list(csv.DictReader(f.open()))
+    if not rows:
+        return None
+    a = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return {"compression_MPa": np.interp(t, a["t"], -a["mean_syy"] / 1e6),
+            "mean_D": np.interp(t, a["t"], a["mean_D"], left=0.0),
+            "mean_D_target": np.interp(t, a["t"], a["mean_D_target"], left=0.0)}
+
+
+def run_a0(level: int, seeds: int, jobs: int, out: Path,
            extra: list[str]) -> dict[str, Any]:
-    res: dict[str, Any] = {"level": level, "models": {}}
     base = CASES["rectangle-l2"]
+    lev = base["levels"][level]
+    res: dict[str, Any] = {"level": lev, "models": {}}
+    t = np.linspace(0.0, base["t_end"], 151)
     for model in ("l2", "mc"):
         rows = []
         for A0 in A0S:
             sets = [f"nucleation.model={model}", f"nucleation.A0={A0}",
                     f"scene.t_end={base['t_end']}", "output.png=false", "output.fields=false",
-                    *(f"{k}={v}" for k, v in level.items()), *extra]
+                    *(f"{k}={v}" for k, v in lev.items()), *extra]
             folder = out / "runs" / "a0" / model / f"A0={A0:g}"
+            if f"nucleation.A0={A0:g}" in base["sets"]:  # the convergence study's level
+                folder = out / "runs" / f"rectangle-{model}" / f"level{level}"
             run_ensemble(base["scene"], seeds, folder, jobs=jobs, sets=sets, quiet=True)
             area = reference_area(load_scene(base["scene"], sets))
-            ok = [m for m in (member_values(folder / "runs" / f"seed{i}", area)
-                              for i in range(seeds)) if m is not None]
-            row = {"A0": A0, "runs": len(ok), "limits_hit": _limits(ok)}
+            members = [folder / "runs" / f"seed{i}" for i in range(seeds)]
+            ok = [m for m in (member_values(f, area) for f in members) if m is not None]
+            row: dict[str, Any] = {"A0": A0, "runs": len(ok), "limits_hit": _limits(ok)}
             for st in ("nucleations", "crack_length_per_crack", "fully_damaged_fraction",
                        "sliding_fraction"):
                 row[st] = summarize([m[st] for m in ok])
+            ser = [x for x in (member_series(f, t) for f in members) if x is not None]
+            if ser:
+                row["series"] = {"t": t.tolist(), **{k: np.mean([x[k] for x in ser],
+                                                                axis=0).tolist()
+                                                     for k in ser[0]}}
+                late = t >= 2e-5  # after the ramp and the first meeting of the fronts
+                for k in ser[0]:
+                    row[f"late_mean_{k}"] = summarize([float(x[k][late].mean()) for x in ser])
             rows.append(row)
             print(f"A0 sweep {model} A0 = {A0:g}: {row['nucleations']['mean']} nucleations, "
                   f"D = 1 on {row['fully_damaged_fraction']['mean']}", flush=True)
         res["models"][model] = rows
     return res
+
+
+def plot_wellbore_damage(path: Path, results: dict[str, Any]) -> None:
+    """Paper 5.3: D against the radius per level (mean over seeds), the fully damaged zone."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = results.get("wellbore-mc")
+    if not res:
+        return
+    fig, ax = plt.subplots(figsize=(6.0, 3.8), constrained_layout=True)
+    for row in res["levels"]:
+        prof = row.get("D_against_radius") or {}
+        if not prof.get("mean_D"):
+            continue
+        D = np.array([np.nan if v is None else v for v in prof["mean_D"]], dtype=float)
+        line, = ax.plot(prof["r"], D, "o-", label=f"h = {row['h']:g} m")
+        fdr = row["fully_damaged_radius"]["mean"]
+        if fdr is not None:
+            ax.axvline(fdr, color=line.get_color(), ls="--", lw=0.8)
+    ax.set_xlabel("distance from the bore axis (m)")
+    ax.set_ylabel("length-weighted mean D")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(fontsize=8)
+    ax.set_title("wellbore (MC): D against radius; dashed: fully damaged zone (mean over seeds)",
+                 fontsize=9)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_a0_series(path: Path, res: dict[str, Any]) -> None:
+    """The shielding mechanism: mean compressive stress and mean D_t against time per A0."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = {"compression_MPa": "mean compressive stress -syy (MPa)",
+             "mean_D_target": "mean damage target D_t on the cracks",
+             "mean_D": "mean D on the cracks"}
+    models = list(res["models"])
+    fig, axes = plt.subplots(len(models), len(names), figsize=(4.0 * len(names),
+                                                               3.0 * len(models)),
+                             constrained_layout=True, squeeze=False)
+    for i, model in enumerate(models):
+        for j, (k, title) in enumerate(names.items()):
+            ax = axes[i, j]
+            for row in res["models"][model]:
+                if "series" in row:
+                    ax.plot(1e6 * np.asarray(row["series"]["t"]), row["series"][k],
+                            label=f"A0 = {row['A0']:g}")
+            ax.set_xlabel("t (us)")
+            ax.set_title(f"{model}: {title}", fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("paper 5.2: does denser cracking (smaller A0) relax the load? (mean over seeds)",
+                 fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def plot_a0(path: Path, res: dict[str, Any]) -> None:
@@ -344,11 +494,12 @@ def main() -> None:
         j_path.write_text(json.dumps(results, indent=2) + "\n")
     if want:
         plot_convergence(out / "convergence.png", results)
+        plot_wellbore_damage(out / "wellbore_damage.png", results)
     if args.part in ("a0", "all"):
-        level = CASES["rectangle-l2"]["levels"][args.a0_level]
-        res = run_a0(level, seeds, args.jobs, out, extra)
+        res = run_a0(args.a0_level, seeds, args.jobs, out, extra)
         (out / "a0.json").write_text(json.dumps(res, indent=2) + "\n")
         plot_a0(out / "a0.png", res)
+        plot_a0_series(out / "a0_series.png", res)
         plot_fig7(out / "fig7.png", out, res)
     print(f"wrote {out}/")
 

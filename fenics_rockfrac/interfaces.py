@@ -36,7 +36,7 @@ from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain, facet_lengths
 from fenics_rockfrac.interface.modes import mode_weights
-from fenics_rockfrac.interface.points import DamageLaw, advance_points
+from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
 from fenics_rockfrac.interface.riemann import bonded
 from fenics_rockfrac.interface.strength import effective_stress, model_parameters
 from fenics_rockfrac.timefunctions import from_spec
@@ -256,6 +256,18 @@ class InterfaceSet:
                                 s_bar=self.s_bar.x.array, c0=self.par["c0"], laws=self._groups)
         self.D.x.array[:] = D
         self.eta.x.array[:] = eta
+
+    def damage_means(self) -> tuple[float, float, float]:
+        """(length, mean D, mean target D_t) over every interface point (reduced)."""
+        assert self._weights is not None
+        n = self.n_owned
+        s1, tb = self.bonded_tractions()
+        Dt = damage_targets(s1, tb, s_bar=self.s_bar.x.array, c0=self.par["c0"],
+                            laws=self._groups)
+        w = self._weights[:n]
+        L, sD, sDt = self.comm.allreduce(np.array([w.sum(), w @ self.D.x.array[:n],
+                                                   w @ Dt[:n]]), op=MPI.SUM)
+        return float(L), float(sD / L) if L else 0.0, float(sDt / L) if L else 0.0
 
     def history_header(self) -> list[str]:
         """Columns of :attr:`history` (after the time column)."""

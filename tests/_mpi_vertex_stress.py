@@ -1,4 +1,5 @@
-"""Helper for test_nucleation: vertex stresses of a plane-wave state on rank 0's serial mesh."""
+"""Helper for test_nucleation: process-zone (disc-mean) stresses of a plane-wave state on rank
+0's serial mesh, at fixed points."""
 
 import sys
 
@@ -8,7 +9,7 @@ from mpi4py import MPI
 
 import fenics_rockfrac  # noqa: F401
 from fenics_rockfrac.cracks import mirror
-from fenics_rockfrac.cracks.nucleation import vertex_stresses
+from fenics_rockfrac.cracks.zone import Locator, disc_mean
 from fenics_rockfrac.remesh import TriMesh, reorient
 
 comm = MPI.COMM_WORLD
@@ -21,5 +22,7 @@ y = mirror.gather_cells(pb.space, pb.space.initial_state())
 if comm.rank == 0:
     x, cells, _, _ = got
     mesh = TriMesh(x, cells)
-    s = vertex_stresses(mesh, reorient(y, mesh.input_flipped, pb.degree), pb.degree)
-    np.savez(sys.argv[1], ids=np.asarray(mesh.vid), s=s)
+    p = np.random.default_rng(0).uniform(0.1, 0.9, (200, 2))
+    s, _ = disc_mean(Locator(mesh.x, mesh.cells), reorient(y, mesh.input_flipped, pb.degree),
+                     pb.degree, p, 0.05)
+    np.savez(sys.argv[1], s=s)

@@ -25,8 +25,9 @@ def _scene(model, t_end=1e-6, mesh="unstructured", diagonal="right", **nuc):
         "initial": {"kind": "uniform", "sigma": [0.0, -P, 0.0]},
         "boundary": [{"side": "top", "kind": "pressure", "pressure": P},
                      {"side": "bottom", "kind": "pressure", "pressure": P}],
+        # a process zone the tip cells resolve (two of them across its radius)
         "nucleation": {"enabled": True, "m": 4, "s0": 1e5, "s_min": 1e3, "A0": 1.0,
-                       "model": model, "k": 0.3, **nuc},
+                       "model": model, "k": 0.3, "zone": 0.02, **nuc},
         "adapt": {"h_tip": 0.01, "tip_radius": 0.02},
         "numerics": {"degree": 1},
         "output": {"fields": False, "png": False},
@@ -186,3 +187,9 @@ def test_damage_profile_against_the_radius_of_a_synthetic_network():
     assert prof["length"] == pytest.approx([0.15, 0.15], abs=1e-12)
     assert prof["fully_damaged_radius"] == pytest.approx(0.3, abs=1e-9)
     assert prof["cracked_radius"] == pytest.approx(0.45, abs=1e-12)
+    # the fringe: the three 0.05 m pieces beyond r = 0.3 m, D = 0.2 on all of them
+    fr = prof["fringe"]
+    assert fr["inner_radius"] == pytest.approx(0.3, abs=1e-9)
+    assert fr["width"] == pytest.approx(0.15, abs=1e-9)
+    assert fr["length_fraction"] == pytest.approx(0.5, abs=1e-12)
+    assert fr["mean_D"] == pytest.approx(0.2, abs=1e-12)

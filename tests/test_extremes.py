@@ -147,11 +147,12 @@ def test_weibull_modulus_at_its_limits(m):
 
 
 def test_tiny_reference_area_nucleates_nearly_everywhere():
-    """A0 = 1e-6 m^2: strengths (22) fall toward s_min, so once the load arrives every
-    vertex that may nucleate does; the run completes, and the cracks fill the body: no vertex
-    is left that is eligible (off the cracks and the boundary, away from active tips) and
-    above its strength, and every vertex lies within a tip radius of a crack."""
+    """A0 = 1e-6 m^2: strengths (22) fall toward s_min, so once the load arrives every flaw
+    that may nucleate does; the run completes, and the cracks fill the body: every flaw has
+    nucleated or lies within the process zone of a crack (none is left eligible)."""
     from test_paper_scenes import _rectangle
+
+    from fenics_rockfrac.cracks.zone import segment_distances
 
     sc = scene_with(_rectangle("l2", 1e-6), {"geometry.h": 0.02, "scene.t_end": 2.5e-5})
     res = run_scene(sc, None, progress=False)
@@ -161,15 +162,12 @@ def test_tiny_reference_area_nucleates_nearly_everywhere():
     spec = sc.nucleation
     assert np.all(sigma_bar >= spec.s_min)
     assert res["nucleations"] >= 10
+    assert not net.eligible_flaws().any()
     m = net.mesh
-    x = m.x[: m.nv]
     ce, _ = m.crack_edges()
-    on = np.zeros(m.nv, dtype=bool)
-    on[ce.ravel()] = True
-    from scipy.spatial import cKDTree
-
-    d, _ = cKDTree(x[on]).query(x)
-    assert d.max() <= net.radius + net.h
+    free = ~net.flaws.used
+    d = segment_distances(net.flaws.x[free], m.x[ce[:, 0]], m.x[ce[:, 1]])
+    assert np.all(d <= net.zone)
 
 
 def test_impedance_contrast_100_across_a_crack():

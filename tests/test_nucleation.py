@@ -82,15 +82,15 @@ def _on_1_and_2_ranks(script, tmp_path):
 
 
 @pytest.mark.mpi
-def test_vertex_strengths_identical_on_one_and_two_ranks(tmp_path):
-    """Rank 0's serial mesh, gathered from 1 or 2 ranks, gives every vertex the same patch
-    and the same strength (keyed to its input index)."""
+def test_flaws_identical_on_one_and_two_ranks(tmp_path):
+    """Rank 0's serial mesh, gathered from 1 or 2 ranks, holds the same flaws (positions and
+    strengths keyed to the seed and their lattice square)."""
     res = _on_1_and_2_ranks("_mpi_weibull.py", tmp_path)
-    np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
-    np.testing.assert_allclose(res[2]["A"], res[1]["A"], rtol=1e-13)
-    np.testing.assert_allclose(res[2]["s"], res[1]["s"], rtol=1e-13)
-    # patches tile the rectangle three times over (each triangle counts at 3 vertices)
-    assert res[1]["A"].sum() == pytest.approx(3 * 0.08 * 0.16, rel=1e-12)
+    np.testing.assert_array_equal(res[1]["key"], res[2]["key"])
+    np.testing.assert_array_equal(res[1]["x"], res[2]["x"])
+    np.testing.assert_array_equal(res[1]["s"], res[2]["s"])
+    # one per 4 mm square of the body, at least 2 mm from its sides
+    assert len(res[1]["key"]) == pytest.approx(0.076 * 0.156 / 0.004 ** 2, rel=0.05)
 
 
 @pytest.mark.parametrize("rot_deg", [0.0, 20.0, -65.0])
@@ -143,21 +143,21 @@ def _serial_mesh_and_state(sc):
     return mesh, y, pb.degree
 
 
-def test_vertex_stress_of_a_uniform_state_is_exact():
-    from fenics_rockfrac.cracks.nucleation import vertex_stresses
+def test_process_zone_stress_of_a_uniform_state_is_exact():
+    from fenics_rockfrac.cracks.zone import Locator, disc_mean
 
     sig = [1.5e6, -2.0e6, 0.7e6]
     mesh, y, p = _serial_mesh_and_state({
         "scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
         "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
         "initial": {"kind": "uniform", "sigma": sig}, "numerics": {"degree": 3}})
-    s = vertex_stresses(mesh, y, p)
-    np.testing.assert_allclose(s, np.tile(sig, (s.shape[0], 1)), rtol=1e-12, atol=1e-6)
+    pts = np.random.default_rng(0).uniform(0.0, 1.0, (50, 2))  # discs cut by the sides too
+    s, _ = disc_mean(Locator(mesh.x, mesh.cells), y, p, pts, 0.15)
+    np.testing.assert_allclose(s, np.tile(sig, (len(pts), 1)), rtol=1e-12, atol=1e-6)
 
 
 @pytest.mark.mpi
-def test_vertex_stresses_identical_on_one_and_two_ranks(tmp_path):
+def test_process_zone_stresses_identical_on_one_and_two_ranks(tmp_path):
     res = _on_1_and_2_ranks("_mpi_vertex_stress.py", tmp_path)
-    np.testing.assert_array_equal(res[1]["ids"], res[2]["ids"])
     scale = np.abs(res[1]["s"]).max()
     np.testing.assert_allclose(res[2]["s"], res[1]["s"], atol=1e-12 * scale)

@@ -80,20 +80,16 @@ def test_dg_stress_at_points_and_disc_means_are_exact_for_a_linear_field(degree)
     """A linear stress field, projected onto DG P_p (which holds it), read back at points
     and as disc means: equal to the closed form to round-off."""
     import ufl
-    from test_nucleation import _serial_mesh_and_state
+    from conftest import dg_problem
 
     from fenics_rockfrac.cracks import mirror
     from fenics_rockfrac.remesh import reorient
 
-    mesh, _, _ = _serial_mesh_and_state({
-        "scene": {"t_end": 1.0}, "geometry": {"h": 0.2}, "material": {"E": 1e9, "nu": 0.25,
-                                                                        "rho": 1e3},
-        "numerics": {"degree": degree}})
-    from conftest import dg_problem
-
     pb = dg_problem({"scene": {"t_end": 1.0}, "geometry": {"h": 0.2},
                      "material": {"E": 1e9, "nu": 0.25, "rho": 1e3},
                      "numerics": {"degree": degree}})
+    x, cells, _, _ = mirror.gather_mesh(pb.domain)
+    mesh = TriMesh(x, cells)
     X = ufl.SpatialCoordinate(pb.space.msh)
     sxx, syy, sxy = 1e6 * (1 + X[0]), -2e6 * X[1], 0.5e6 * (X[0] - X[1])
     s0 = ufl.as_matrix([[sxx, sxy], [sxy, syy]])

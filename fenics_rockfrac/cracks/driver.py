@@ -32,6 +32,10 @@ from fenics_rockfrac.scene import scene_with
 
 __all__ = ["CrackDriver", "angle_center"]
 
+# crack_series.csv, a row per check: the body's mean stress (the load the cracks relax, paper
+# 5.2's shielding) and the crack points' mean D and mean damage target D_t (13)
+SERIES = ("t", "mean_sxx", "mean_syy", "mean_sxy", "crack_length", "mean_D", "mean_D_target",
+          "cracks")
 PUBLIC = ("events", "growths", "coalescences", "branchings", "limits_hit", "remesh_energy",
           "min_angle", "segment_log")
 
@@ -129,11 +133,12 @@ class CrackDriver:
         u = mirror.gather_cells(method.space, method.displacement_state())
         itf = method.interfaces
         pts = mirror.gather_points(itf) if itf is not None else None
+        means = itf.damage_means() if itf is not None else (0.0, 0.0, 0.0)
         out: Any = None
         if self.comm.rank == 0:
             assert u is not None
             try:
-                out = self._serial_check(t, y, pts, u[:, : 2 * self._nb])
+                out = self._serial_check(t, y, pts, u[:, : 2 * self._nb], means)
             except Exception as e:  # raised on every rank, not left hanging in a collective
                 import os
                 import traceback
@@ -157,7 +162,7 @@ class CrackDriver:
 
     def _serial_check(self, t: float, y: np.ndarray | None,
                       pts: tuple[np.ndarray, dict[str, np.ndarray]] | None,
-                      u: np.ndarray) -> Any:
+                      u: np.ndarray, means: tuple[float, float, float]) -> Any:
         """Rank 0: the test on the serial mesh; the new mesh's arrays if it changed."""
         net = self.net
         assert net is not None and y is not None
@@ -165,6 +170,7 @@ class CrackDriver:
         if self._flipped is not None and self._flipped.any():
             y = reorient(y, self._flipped, self.degree)  # the TriMesh stores cells ccw
             u = reorient(u, self._flipped, self.degree, blocks=(2,))
+        net.series.append([t, *net.mean_stress(y), *means, float(len(net.cracks))])
         changed, y2, f2 = net.check(t, y, self._facet_fields(mesh, pts), carry=u)
         if not changed:
             return None
@@ -287,6 +293,9 @@ class CrackDriver:
                       np.array(rows, dtype=float).reshape(-1, len(cols) + 1), MPI.COMM_SELF)
             if table["length"].size:
                 stats.write_table(outdir / "cracks.csv", table, ref, center)
+            write_csv(outdir / "crack_series.csv", list(SERIES),
+                      np.array(self.net.series if self.net else [],
+                               dtype=float).reshape(-1, len(SERIES)), MPI.COMM_SELF)
         if png and table["length"].size:
             method.sync_state()
             stats.plot_cracks(outdir, method.space, table,

@@ -39,6 +39,7 @@ inserted), ``quality`` (a check that left an angle below the floor).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -52,6 +53,7 @@ from fenics_rockfrac.cracks.zone import (
     disc_mean,
     segment_distances,
     stress_bound,
+    stresses_at,
     zone_length,
 )
 from fenics_rockfrac.interface.strength import (
@@ -151,6 +153,11 @@ class CrackNetwork:
         self.zone = zone_length(self.spec, c_R)
         self.radius = ad.tip_radius or max(self.zone, 4.0 * self.h_tip)  # refined around tips
         self.length = self.spec.length or self.zone
+        if self.zone < self.h_tip:
+            warnings.warn(f"nucleation.zone = {self.zone:.3g} m is smaller than adapt.h_tip = "
+                          f"{self.h_tip:.3g} m: the tip cells do not resolve the process zone "
+                          "(the stresses at tips and flaws follow the mesh there); set "
+                          "adapt.h_tip <= zone / 2 or a larger zone", stacklevel=2)
         self.v_max = self.spec.max_speed or c_R
         self.interval = check_interval(scene, h, c_d)
         self.first = len(scene.interface)  # scene interfaces keep labels 0..first-1
@@ -160,6 +167,7 @@ class CrackNetwork:
         self.cracks: list[Crack] = []
         self.events: list[dict[str, Any]] = []
         self.segment_log: list[dict[str, Any]] = []  # every inserted segment vs its plane
+        self.series: list[list[float]] = []  # a row per check (driver.SERIES)
         self.growths = self.coalescences = self.branchings = 0
         self.limits_hit: dict[str, int] = {}
         self.remesh_energy = 0.0
@@ -214,6 +222,21 @@ class CrackNetwork:
                                                    for k in lab[fresh]])[:, None]
         self.mesh = self.fresh_mesh(mesh)
         return True, y_new, new_fields
+
+    def mean_stress(self, y: np.ndarray) -> tuple[float, float, float]:
+        """The area mean of the stress over the body (sxx, syy, sxy) of the state y.
+
+        Edge-midpoint rule per cell (exact for the P1 and P2 fields of degrees 1 and 2).
+        """
+        mesh = self.mesh
+        nc = mesh.nc
+        A = mesh.areas()
+        tot = np.zeros(3)
+        for lam in ((0.5, 0.5, 0.0), (0.0, 0.5, 0.5), (0.5, 0.0, 0.5)):
+            L = np.broadcast_to(np.array(lam), (nc, 3))
+            tot += A @ stresses_at(y, self.degree, np.arange(nc), L) / 3.0
+        sxx, syy, sxy = tot / A.sum()
+        return float(sxx), float(syy), float(sxy)
 
     def decision_stresses(self, s: np.ndarray) -> np.ndarray:
         """The vertex stresses the check decides on: rounded to a fixed quantum.
@@ -591,7 +614,8 @@ class CrackNetwork:
                 "branchings": self.branchings, "limits_hit": self.limits_hit,
                 "remesh_energy": self.remesh_energy,
                 "min_angle": self.min_angle if math.isfinite(self.min_angle) else None,
-                "flaws_used": [int(i) for i in np.flatnonzero(self.flaws.used)]}
+                "flaws_used": [int(i) for i in np.flatnonzero(self.flaws.used)],
+                "series": self.series}
 
     def load_state(self, st: dict[str, Any]) -> None:
         """Continue from :meth:`state`."""
@@ -606,6 +630,7 @@ class CrackNetwork:
         self.branchings, self.limits_hit = st["branchings"], dict(st["limits_hit"])
         self.remesh_energy = st["remesh_energy"]
         self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
+        self.series = [list(r) for r in st.get("series", [])]
         self.flaws.used[:] = False
         self.flaws.used[np.asarray(st.get("flaws_used", []), dtype=np.int64)] = True
         self._flaw_guess = None

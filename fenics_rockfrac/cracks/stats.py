@@ -156,7 +156,8 @@ def damage_profile(table: dict[str, np.ndarray], center: tuple[float, float],
     length-weighted mean D, and the fraction of it with D = 1 (of the segment means). The
     fully damaged zone's radius is the outer edge of the last bin, counted outward, in which
     at least half the crack length has D = 1; the cracked zone's radius is the farthest
-    segment end.
+    segment end. ``fringe``: the crack length beyond the fully damaged zone (the whole
+    network where there is none), its width, share of the length and mean D.
     """
     if not table["length"].size:
         return {"r": [], "length": [], "mean_D": [], "fully_damaged": [],
@@ -186,7 +187,25 @@ def damage_profile(table: dict[str, np.ndarray], center: tuple[float, float],
 
     return {"r": clean(0.5 * (edges[1:] + edges[:-1])), "length": clean(length),
             "mean_D": clean(mean_D), "fully_damaged": clean(full),
-            "fully_damaged_radius": zone, "cracked_radius": float(r_end.max())}
+            "fully_damaged_radius": zone, "cracked_radius": float(r_end.max()),
+            "fringe": _fringe(rm, L, D, zone, float(r_end.max()))}
+
+
+def _fringe(rm: np.ndarray, L: np.ndarray, D: np.ndarray, zone: float | None,
+            cracked: float) -> dict[str, float | None]:
+    """The cracked rock beyond the fully damaged zone.
+
+    Paper 5.3: cracks run well beyond it with little damage. Its radial extent, its share of
+    the crack length and its length-weighted mean D.
+    """
+    inner = zone if zone is not None else float(rm.min())
+    out = rm > inner
+    total = float(L.sum())
+    length = float(L[out].sum())
+    return {"inner_radius": inner, "outer_radius": cracked,
+            "width": max(cracked - inner, 0.0),
+            "length_fraction": length / total if total > 0 else None,
+            "mean_D": float((L[out] * D[out]).sum() / length) if length > 0 else None}
 
 
 def write_table(path: Path, table: dict[str, np.ndarray], reference: str,

@@ -23,7 +23,7 @@ import numpy as np
 from fenics_rockfrac.interface.damage import integrate_damage, target_damage
 from fenics_rockfrac.interface.modes import contact_fraction_step
 
-__all__ = ["DamageLaw", "advance_points"]
+__all__ = ["DamageLaw", "advance_points", "damage_targets"]
 
 
 @dataclass(frozen=True)
@@ -60,10 +60,20 @@ def advance_points(D: np.ndarray, eta: np.ndarray, s1: np.ndarray, tb: np.ndarra
     sep = (s1 > 0) | (gap > gap_tol)
     eta_new = contact_fraction_step(eta, sep, dt, t_contact)
     D_new = np.array(D, dtype=float, copy=True)
-    dt_a, sb, c0_a = (np.broadcast_to(np.asarray(v, dtype=float), D_new.shape)
-                      for v in (dt, s_bar, c0))
+    dt_a = np.broadcast_to(np.asarray(dt, dtype=float), D_new.shape)
+    Dt = damage_targets(s1, tb, s_bar=s_bar, c0=c0, laws=laws)
+    for m, law in laws:
+        D_new[m] = integrate_damage(D_new[m], Dt[m], dt_a[m], law.tau, law.a)
+    return D_new, eta_new
+
+
+def damage_targets(s1: np.ndarray, tb: np.ndarray, *, s_bar: Any, c0: Any,
+                   laws: list[tuple[np.ndarray, DamageLaw]]) -> np.ndarray:
+    """The target D_t (13) of every point under its law's s_eff (0 at points in no law)."""
+    s1 = np.asarray(s1, dtype=float)
+    sb, c0_a = (np.broadcast_to(np.asarray(v, dtype=float), s1.shape) for v in (s_bar, c0))
+    out = np.zeros(s1.shape)
     for m, law in laws:
         s_eff = np.asarray(law.f(s1[m], tb[m], **law.params), dtype=float)
-        Dt = target_damage(s_eff, c0_a[m] * sb[m], sb[m])
-        D_new[m] = integrate_damage(D_new[m], Dt, dt_a[m], law.tau, law.a)
-    return D_new, eta_new
+        out[m] = target_damage(s_eff, c0_a[m] * sb[m], sb[m])
+    return out

@@ -34,8 +34,8 @@ LOCK = ".rockfrac.lock"
 # every file and folder a run writes into its --out (scene.toml is written anew by the run)
 OUTPUTS = ("summary.json", "probes.csv", "energy.csv", "interfaces.csv", "final.png",
            "fields.pvd", "fields", "fields.bp", "checkpoint.npz", "cracks.csv",
-           "nucleations.csv", "cracks_D.png", "cracks_aSL.png", "cracks_eta.png",
-           "strain_energy.png", "crack_angles.png", "probes.png", "energy.png")
+           "nucleations.csv", "crack_series.csv", "cracks_D.png", "cracks_aSL.png",
+           "cracks_eta.png", "strain_energy.png", "crack_angles.png", "probes.png", "energy.png")
 
 
 class OutputInUse(InputError):
