@@ -30,6 +30,7 @@ from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.sources import source_force
+from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["CFL_LIMIT", "DGSystem", "RateForms", "UFLForms", "gaussian_source",
@@ -218,7 +219,8 @@ class DGSystem:
         self._boundary_terms(c, terms, work, radiated)
         dxq = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * self.degree + 4})
         for i, src in enumerate(self.domain.scene.source):
-            f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i)
+            f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i,
+                             source_images(self.domain.scene, src, i))
             terms[f"source:{src.kind}[{i}]"] = F.source_term(f, c.w, dxq)
             work.append(ufl.dot(f, c.v) * dxq)
         dissipation: list[tuple[str, Any]] = []

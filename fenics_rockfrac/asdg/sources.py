@@ -29,6 +29,7 @@ import numpy as np
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.sources import checked_density
+from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["SourceLoad", "SourceTents", "collapsed_rule"]
@@ -73,7 +74,8 @@ class SourceTents:
             return
         p = self.p
         for i, spec in enumerate(specs):
-            f = checked_density(spec, self.domain.msh, p, i).f
+            f = checked_density(spec, self.domain.msh, p, i,
+                                source_images(self.domain.scene, spec, i)).f
             coef = f.x.array.reshape(-1, 2)[f.function_space.dofmap.list[: self.nc]]
             on = np.any(coef != 0.0, axis=(1, 2))
             self.src.append((np.vectorize(from_spec(spec.time), otypes=[float]), coef, on))

@@ -50,6 +50,7 @@ from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.base import Method
 from fenics_rockfrac.sources import source_force
+from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["CGNewmark", "newmark_parameters"]
@@ -126,7 +127,8 @@ class CGNewmark(Method):
         for part in self.domain.active_parts():
             self._impose(part, u, w, x, ds(part.tag), damp, loads)
         for i, src in enumerate(self.scene.source):
-            f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i)
+            f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i,
+                             source_images(self.scene, src, i))
             loads.append(ufl.inner(f, w) * ufl.Measure("dx", msh, metadata=hi))
             self.terms.append(f"cg:source:{src.kind}[{i}]")
         self.C = None

@@ -193,10 +193,19 @@ class Boundary:
 
 @dataclass(frozen=True, kw_only=True)
 class Source:
-    """``[[source]]``: a point force or an explosive (isotropic moment), spread by a Gaussian."""
+    """``[[source]]``: a point force or an explosive (isotropic moment), spread by a Gaussian.
+
+    Where a side cuts the Gaussian, its kind decides: a ``symmetry`` side is a mirror, so a
+    source centred on it is the full model's source on the plane and the domain carries the
+    half of it that it holds (a quarter at a corner of two symmetry sides; a point force there
+    must lie along the side); a source near it but off it has a mirror source in the full
+    model. Any other side (free, absorbing, loaded) does not mirror: the load is scaled back to
+    the asked force or moment (a force at a free surface acts whole), with a warning.
+    """
 
     kind: str = choice(REQUIRED, "point-force", "explosive")
-    x: Vec2 = vec(REQUIRED, 2, "[x, y]")
+    x: Vec2 = vec(REQUIRED, 2, "[x, y]", doc="centre; on a symmetry side: the half model of "
+                  "a source on the plane (half of it here)")
     radius: float = num(REQUIRED, gt=0, allowed="> 0 (m)", doc="Gaussian radius")
     force: Vec2 = vec((0.0, 0.0), 2, "[fx, fy]", doc="N/m")
     moment: float = num(0.0, doc="isotropic moment M0 (N)")

@@ -260,6 +260,20 @@ def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
         if s.radius < 1e-9 * scale:
             raise SceneError(f"{key}.radius = {s.radius:g}: allowed >= 1e-9 of the domain "
                              f"size ({1e-9 * scale:g} m)")
+        _check_mirrors(sc, i, s)
+
+
+def _check_mirrors(sc: Scene, i: int, s: Any) -> None:
+    """Images within reach; a point force centred on a symmetry side must lie along it."""
+    from fenics_rockfrac.symmetry import source_images
+
+    key = f"source[{i}]"
+    for side, on in source_images(sc, s, i).sides:
+        axis = 0 if side in ("left", "right") else 1
+        if on and s.kind == "point-force" and s.force[axis] != 0.0:
+            raise SceneError(f"{key}.force = {list(s.force)!r}: a point force centred on the "
+                             f"symmetry side {side} must lie along it (its mirror cancels the "
+                             f"component normal to the side); set force[{axis}] = 0")
 
 
 def _on_grid_lines(key: str, side: str, iv: tuple[float, float], lo: float, L: float,
