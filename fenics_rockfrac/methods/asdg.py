@@ -122,6 +122,11 @@ class ASDG(DGStateMethod):
             self._itf_forms = True
 
     # --- stepping ---------------------------------------------------------------------------
+    def load_dt(self, dt: float) -> float:
+        """About the tallest tent: the front's slope times the largest cell altitude."""
+        pt = self.solver.pitcher
+        return min(dt, float(pt.slope * pt.H.max()))
+
     def target_dt(self) -> float:
         """The interval between flat fronts: numerics.dt, else t_end / 20.
 

@@ -66,6 +66,15 @@ class Method(ABC):
     def target_dt(self) -> float:
         """The step the scene asks for on the current mesh (the pipeline divides t_end by it)."""
 
+    def load_dt(self, dt: float) -> float:
+        """The longest time over which the method samples its loads' time functions.
+
+        The pipeline's step dt, unless the method steps its loads in smaller pieces (aSDG's
+        tents); :mod:`fenics_rockfrac.run.resolution` compares it with the loads' time
+        scales.
+        """
+        return dt
+
     @abstractmethod
     def step(self, t: float, dt: float) -> None:
         """Advance the state from t to t + dt."""

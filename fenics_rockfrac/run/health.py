@@ -5,7 +5,8 @@ of initial energy + |work| + |radiated| for the time scheme's own balance residu
 magnitude below that in a healthy run; an unstable run grows exponentially past it within a
 few steps; a method whose scheme gains a known fraction of the work by itself declares it as
 ``energy_slack``), raises FloatingPointError naming the step, the time and the cell with the largest
-state value; the last checkpoint is kept.
+state value. The run pipeline adds which checkpoint is kept (if the run has one) and the loads
+the step does not resolve (:mod:`fenics_rockfrac.run.resolution`), the usual cause.
 """
 
 from __future__ import annotations
@@ -32,8 +33,7 @@ def check_health(method: Any, energy: float, energy0: float, step: int, t: float
             f"energy {energy:.6g} above initial energy + work {supplied:.6g}")
     where = _worst_cell(method)
     at = f", largest in cell {where[0]} at ({where[1]:.4g}, {where[2]:.4g})" if where else ""
-    raise FloatingPointError(f"{what} at step {step}, t = {t:.6g} s{at}; the last checkpoint "
-                             "is kept")
+    raise FloatingPointError(f"{what} at step {step}, t = {t:.6g} s{at}")
 
 
 def _worst_cell(method: Any) -> tuple[int, float, float] | None:

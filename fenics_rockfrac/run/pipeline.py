@@ -28,7 +28,7 @@ from fenics_rockfrac.run.health import check_health
 from fenics_rockfrac.run.recorder import Recorder, wall_time
 from fenics_rockfrac.scene import Scene, scene_hash
 
-__all__ = ["RunResult", "StepPlan", "run_scene"]
+__all__ = ["ResolutionWarning", "RunResult", "StepPlan", "run_scene"]
 
 
 @dataclass
@@ -151,8 +151,12 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     step, t = 0, 0.0
     if resume is not None:
         step, t = _resume(resume, scene, method, cracks, rec, plan)
+    notes = _time_resolution(scene, method, plan, comm)
     rec.start(method, t, resumed=resume is not None)
     run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
+    run.notes = notes
+    if resume is not None:
+        run.kept = (step, t)
     status = "running"
     t_step = time.perf_counter()
     timings["setup_s"] = t_step - wall0
@@ -168,7 +172,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     finally:
         step, t = run.step, run.t
         timings["stepping_s"] = time.perf_counter() - t_step
-        result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
+        result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir,
+                         notes)
         result.extra["timings"] = timings
     return result
 
@@ -183,6 +188,8 @@ class _Stepper:
         self.outdir, self.progress = outdir, progress
         self.step, self.t = 0, 0.0
         self.hash = scene_hash(scene)
+        self.notes: list[str] = []  # the loads the step does not resolve
+        self.kept: tuple[int, float] | None = None  # (step, t) of this run's last checkpoint
 
     def loop(self, step: int, t: float) -> tuple[int, float]:
         method, plan, rec, cracks = self.method, self.plan, self.rec, self.cracks
@@ -208,7 +215,10 @@ class _Stepper:
                         if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
                             bar.total = plan.nsteps
                 energy = method.energies()
-                check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                try:
+                    check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                except FloatingPointError as e:
+                    raise FloatingPointError(f"{e}{self.failure_note()}") from None
                 rec.after_step(method, self.step, self.t, plan.nsteps, energy)
                 if self.outdir is not None and self.step < plan.nsteps and _checkpoint_due(
                         self.scene.output, self.step, last_ckpt, comm):
@@ -221,6 +231,17 @@ class _Stepper:
                 bar.close()
         return self.step, self.t
 
+    def failure_note(self) -> str:
+        """What the health check's message adds: the kept checkpoint, the unresolved loads."""
+        note = ""
+        if self.notes:
+            note += "; the step does not resolve " + "; ".join(
+                n.split(":")[0] for n in self.notes) + " (see the warnings)"
+        if self.kept is not None and self.outdir is not None:
+            note += (f"; the last checkpoint (step {self.kept[0]}, t = {self.kept[1]:.6g} s) is "
+                     f"kept in {self.outdir / 'checkpoint.npz'}")
+        return note
+
     def checkpoint(self) -> None:
         from fenics_rockfrac.run.checkpoint import save_checkpoint
 
@@ -230,6 +251,7 @@ class _Stepper:
                         self.rec.probes, cracks=self.cracks,
                         extra={"nsteps": plan.nsteps, "t_base": plan.t_base,
                                "step_base": plan.step_base, "scene_hash": self.hash})
+        self.kept = (self.step, self.t)
 
 
 def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
@@ -261,10 +283,30 @@ def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: R
     return int(meta["step"]), float(meta["t"])
 
 
+def _time_resolution(scene: Scene, method: Any, plan: StepPlan, comm: MPI.Comm) -> list[str]:
+    """Refuse a pulse the step cannot represent; warn (rank 0) of under-resolved loads."""
+    import warnings
+
+    from fenics_rockfrac.run.resolution import check_time_resolution
+
+    notes = check_time_resolution(scene, method.load_dt(plan.dt))
+    if comm.rank == 0:
+        for line in notes:
+            warnings.warn(line, ResolutionWarning, stacklevel=3)
+    return notes
+
+
+class ResolutionWarning(UserWarning):
+    """A load the time step does not resolve, or an energy balance that does not close."""
+
+
 def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
             status: str, step: int, t: float, wall0: float,
-            outdir: Path | None) -> RunResult:
+            outdir: Path | None, notes: list[str] | None = None) -> RunResult:
     """The summary and every output, for whatever was computed."""
+    import warnings
+
+    from fenics_rockfrac.run.resolution import BALANCE_TOLERANCE, balance_flag, balance_fraction
     domain = method.domain
     summary: dict[str, Any] = {
         "scene": scene.name, "status": status, "method": method.name,
@@ -278,6 +320,12 @@ def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPla
         method.sync_state()
         summary["interfaces"] = method.interfaces.stats()
     summary.update(rec.errors(method, t))
+    flag = balance_flag(summary["energies"])
+    summary["balance"] = {"closed": flag is None, "tolerance": BALANCE_TOLERANCE,
+                          "residual_rel": balance_fraction(summary["energies"])}
+    summary["warnings"] = [*(notes or []), *([flag] if flag else [])]
+    if flag and domain.comm.rank == 0:
+        warnings.warn(flag, ResolutionWarning, stacklevel=3)
     summary["wall_s"] = wall_time(wall0, domain.comm)
     rec.write(method, summary, t, plan.nsteps)
     return RunResult(summary=summary, method=method, probes=rec.probes,
