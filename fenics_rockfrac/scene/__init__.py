@@ -35,7 +35,11 @@ Keys (units SI):
   sxy], the stress of the undisturbed rock outside (in-situ state). Sides not listed are free
   surfaces; where parts overlap the later one wins.
 - ``[[source]]`` kind = point-force|explosive, x = [x, y], radius, force = [fx, fy] (N/m) or
-  moment (N, isotropic moment M0), time = {...}
+  moment (N, isotropic moment M0), time = {...}. Where a side cuts the Gaussian: a symmetry
+  side mirrors it, so a source centred on one is the half model of a source on the plane
+  (half of it is applied, a point force must lie along the side); a free, absorbing or
+  loaded side does not, and the cut is scaled back to the asked force or moment
+  (:mod:`fenics_rockfrac.symmetry`)
 - ``[initial]`` kind = rest|uniform|plane-wave; uniform: v = [vx, vy],
   sigma = [sxx, syy, sxy]; plane-wave: wave = P|S, angle (deg, direction of travel),
   amplitude (m/s, particle velocity), profile = sine|gaussian, wavelength (sine) or width
