@@ -99,7 +99,52 @@ def load_checkpoint(outdir: Path) -> dict[str, Any]:
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
         raise SetupError(f"--resume {outdir}: {NAME} is truncated or corrupt "
                          f"({type(e).__name__}); rerun without --resume") from None
+    _check_layout(data, f"--resume {outdir}: {NAME}")
     return data
+
+
+HISTORY_COLUMNS = 6  # t, kinetic, strain, work, radiated, dissipated (EnergyHistory)
+
+
+def _check_layout(data: dict[str, Any], where: str) -> None:
+    """The arrays a readable archive must hold, with consistent shapes (one-line errors)."""
+    def bad(what: str) -> SetupError:
+        return SetupError(f"{where} {what}; rerun without --resume")
+
+    meta = data.get("meta")
+    if not isinstance(meta, dict) or not all(k in meta for k in ("step", "t", "dt",
+                                                                   "integrals")):
+        raise bad("has no valid 'meta' (step, t, dt, integrals)")
+    for key in ("cells", "state", "history", "probes"):
+        if key not in data:
+            raise bad(f"holds no array {key!r}")
+    cells, state = data["cells"], data["state"]
+    if cells.ndim != 1 or not np.issubdtype(cells.dtype, np.integer):
+        raise bad(f"holds 'cells' of shape {cells.shape} ({cells.dtype}): expected one "
+                  "integer per cell")
+    if state.ndim != 2 or state.shape[0] != cells.size:
+        raise bad(f"holds 'state' of shape {state.shape}: expected ({cells.size}, values "
+                  "per cell), one row per cell")
+    disp = data.get("displacement")
+    if disp is not None and disp.shape != state.shape:
+        raise bad(f"holds 'displacement' of shape {disp.shape}: expected {state.shape}, "
+                  "the shape of 'state'")
+    hist = data["history"]
+    if hist.ndim != 2 or hist.shape[0] < 1 or hist.shape[1] != HISTORY_COLUMNS:
+        raise bad(f"holds 'history' of shape {hist.shape}: expected (rows >= 1, "
+                  f"{HISTORY_COLUMNS})")
+    probes, header = data["probes"], meta.get("probe_header")
+    width = len(header) if isinstance(header, list) else None
+    if probes.ndim != 2 or (width is not None and probes.shape[1] != width):
+        raise bad(f"holds 'probes' of shape {probes.shape}: expected (rows, "
+                  f"{width if width is not None else 'columns'})")
+    if "itf_xy" in data:
+        n = data["itf_xy"].shape[0] if data["itf_xy"].ndim == 2 else -1
+        for key in ("itf_D", "itf_eta", "itf_gap", "itf_s_bar"):
+            if key not in data or data[key].shape != (n,):
+                shape = data[key].shape if key in data else "none"
+                raise bad(f"holds {key!r} of shape {shape}: expected ({n},), one value per "
+                          "interface point of 'itf_xy'")
 
 
 def restore(data: dict[str, Any], method: Any) -> None:
@@ -113,6 +158,10 @@ def restore(data: dict[str, Any], method: Any) -> None:
     if np.any(pos >= cells.size) or np.any(cells[np.minimum(pos, cells.size - 1)] != orig):
         raise SetupError("checkpoint: its cells do not match this scene's mesh")
     y = method.checkpoint_state().copy()
+    per_cell = space.W.dofmap.list.shape[1]
+    if data["state"].shape[1] != per_cell:
+        raise SetupError(f"checkpoint: its state has {data['state'].shape[1]} values per cell, "
+                         f"this scene's space {per_cell}; rerun without --resume")
     y[space.W.dofmap.list[:nc_all]] = data["state"][pos]
     method.restore_state(y)
     if "displacement" in data:

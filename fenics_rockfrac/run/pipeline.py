@@ -195,12 +195,9 @@ class _Stepper:
         method, plan, rec, cracks = self.method, self.plan, self.rec, self.cracks
         self.step, self.t = step, t
         comm = method.domain.comm
-        bar = None
-        if self.progress and comm.rank == 0:
-            from tqdm import tqdm
-
-            bar = tqdm(total=plan.nsteps, initial=step, desc=self.scene.name, unit="step",
-                       leave=False)
+        bar = _progress_bar(self.scene.name, plan.t_end, t) if (
+            self.progress and comm.rank == 0) else None
+        step0, clock0 = step, time.perf_counter()
         last_ckpt = time.perf_counter()
         try:
             while self.step < plan.nsteps:
@@ -212,8 +209,7 @@ class _Stepper:
                 if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
                     if cracks.check(method, self.t):
                         rec.relocate(method)
-                        if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
-                            bar.total = plan.nsteps
+                        plan.adapt(self.t, self.step, method.target_dt())
                 energy = method.energies()
                 try:
                     check_health(method, sum(energy), rec.energy0, self.step, self.t)
@@ -225,7 +221,9 @@ class _Stepper:
                     self.checkpoint()
                     last_ckpt = time.perf_counter()
                 if bar is not None:
-                    bar.update(1)
+                    rate = (self.step - step0) / max(time.perf_counter() - clock0, 1e-9)
+                    bar.set_postfix_str(f"step {self.step}, {rate:.3g} steps/s", refresh=False)
+                    bar.update(self.t - bar.n)
         finally:
             if bar is not None:
                 bar.close()
@@ -254,15 +252,41 @@ class _Stepper:
         self.kept = (self.step, self.t)
 
 
+def _progress_bar(name: str, t_end: float, t: float) -> Any:
+    """A progress bar in physical time, t / t_end (the step count changes with the mesh).
+
+    The steps taken and their rate are its postfix; its remaining time follows the physical
+    time, so a crack check that shortens the step shows as a later end, not a new total.
+    """
+    from tqdm import tqdm
+
+    return tqdm(total=t_end, initial=t, desc=name, leave=False,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g} / {total:.4g} s "
+                           "[{elapsed}<{remaining}{postfix}]")
+
+
 def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
             plan: StepPlan) -> tuple[int, float]:
-    """Continue from a checkpoint: the network, the state, the integrals and histories."""
-    from fenics_rockfrac.run.checkpoint import restore
-
+    """Continue from a checkpoint of this scene (refused in one line if it does not fit)."""
     meta = data["meta"]
     if meta.get("scene_hash") != scene_hash(scene):
         raise SetupError("--resume: the checkpoint was written by another scene (its hash "
                          "differs from this folder's scene.toml); rerun without --resume")
+    try:
+        return _restore_run(data, method, cracks, rec, plan)
+    except SetupError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError) as e:  # arrays of another layout
+        raise SetupError(f"--resume: checkpoint.npz does not fit this run ({type(e).__name__} "
+                         "while restoring it); rerun without --resume") from None
+
+
+def _restore_run(data: dict[str, Any], method: Any, cracks: Any, rec: Recorder,
+                 plan: StepPlan) -> tuple[int, float]:
+    """The network, the state, the integrals and histories of a checkpoint into the run."""
+    from fenics_rockfrac.run.checkpoint import restore
+
+    meta = data["meta"]
     if cracks is not None:
         if "nucleation" not in meta:
             raise SetupError("--resume: the checkpoint holds no crack network (written by a "
@@ -324,7 +348,7 @@ def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPla
     summary["balance"] = {"closed": flag is None, "tolerance": BALANCE_TOLERANCE,
                           "residual_rel": balance_fraction(summary["energies"])}
     summary["warnings"] = [*(notes or []), *([flag] if flag else [])]
-    if flag and domain.comm.rank == 0:
+    if flag and domain.comm.rank == 0 and not status.startswith("failed"):  # else said
         warnings.warn(flag, ResolutionWarning, stacklevel=3)
     summary["wall_s"] = wall_time(wall0, domain.comm)
     rec.write(method, summary, t, plan.nsteps)
