@@ -22,7 +22,12 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rockfrac", description="Dynamic fracture in rock (DG).")
     ap.add_argument("--version", action="version", version=f"rockfrac {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="run a scene (built-in name or TOML file)")
+    r = sub.add_parser("run", help="run a scene (built-in name or TOML file)",
+                       epilog="Scene keys: 'rockfrac show NAME' prints a built-in scene as "
+                       "TOML with every key and its default (a file to edit), 'rockfrac "
+                       "schema' the JSON Schema of the format (each key's type, unit and "
+                       "allowed values); --set takes them as section.key=value, entries of "
+                       "[[arrays]] by index (--set boundary.0.kind=absorbing).")
     r.add_argument("scene", nargs="?", default=None,
                    help="a built-in scene (see 'rockfrac scenes') or a TOML file")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
@@ -47,7 +52,9 @@ def _parser() -> argparse.ArgumentParser:
                         " and the Fig. 5 curve")
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    st.add_argument("--out", default="out/strength", help="folder for fig5.png and fig5.csv")
+    st.add_argument("--out", default=None, metavar="DIR",
+                    help="write fig5.png and fig5.csv (the Fig. 5 curve) there (default: "
+                    "nothing is written)")
     wb = sub.add_parser("weibull", help="Weibull strength statistics (eq. 22) of a region")
     wb.add_argument("--m", type=float, required=True, help="Weibull modulus")
     wb.add_argument("--s0", type=float, required=True, help="scale s0 (Pa)")
@@ -71,7 +78,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _strength(args: argparse.Namespace) -> int:
-    import json
     import math
 
     import numpy as np
@@ -83,7 +89,10 @@ def _strength(args: argparse.Namespace) -> int:
         print(f"rockfrac: error: --k = {args.k}: allowed 0 <= k <= 1", file=sys.stderr)
         return 2
     rows = strength_table(args.k)
-    out = Path(args.out)
+    if args.out is None:
+        _strength_print(args, rows, None)
+        return 0
+    out = _out_dir(args.out)
     ks = np.linspace(0.0, 1.0, 101)
     curves = {m: np.array([r["p_bar/tau_bar"] for kk in ks for r in strength_table(float(kk))
                            if r["model"] == m]) for m in ("l2", "mc")}
@@ -105,17 +114,39 @@ def _strength(args: argparse.Namespace) -> int:
     ax.legend()
     fig.savefig(out / "fig5.png", dpi=110)
     plt.close(fig)
-    if args.json:
-        print(json.dumps({"k": args.k, "models": rows, "fig5": str(out / "fig5.png")}, indent=1))
-    else:
-        print(f"uniaxial compression, k = {args.k:g} (s_bar: tensile strength, "
-              "tau_bar = k s_bar: shear strength)")
-        print(f"{'model':10s} {'p_bar/s_bar':>12s} {'p_bar/tau_bar':>14s} {'theta (deg)':>12s}")
-        for r in rows:
-            print(f"{r['model']:10s} {r['p_bar/s_bar']:12.4f} {r['p_bar/tau_bar']:14.4f} "
-                  f"{r['theta_deg']:12.2f}")
-        print(f"Fig. 5 curve: {out / 'fig5.png'}, {out / 'fig5.csv'}")
+    _strength_print(args, rows, out)
     return 0
+
+
+def _strength_print(args: argparse.Namespace, rows: list[dict[str, Any]],
+                    out: Path | None) -> None:
+    """The table of ``rockfrac strength`` (and where the Fig. 5 curve went, if written)."""
+    import json
+
+    if args.json:
+        res: dict[str, Any] = {"k": args.k, "models": rows}
+        if out is not None:
+            res["fig5"] = str(out / "fig5.png")
+        print(json.dumps(res, indent=1))
+        return
+    print(f"uniaxial compression, k = {args.k:g} (s_bar: tensile strength, "
+          "tau_bar = k s_bar: shear strength)")
+    print(f"{'model':10s} {'p_bar/s_bar':>12s} {'p_bar/tau_bar':>14s} {'theta (deg)':>12s}")
+    for r in rows:
+        print(f"{r['model']:10s} {r['p_bar/s_bar']:12.4f} {r['p_bar/tau_bar']:14.4f} "
+              f"{r['theta_deg']:12.2f}")
+    if out is not None:
+        print(f"Fig. 5 curve: {out / 'fig5.png'}, {out / 'fig5.csv'}")
+
+
+def _out_dir(value: str, flag: str = "--out") -> Path:
+    """An output folder given on the command line; an empty one is refused."""
+    from fenics_rockfrac.errors import InputError
+
+    if not value.strip():
+        raise InputError(f"{flag} {value!r}: an empty folder name; give a folder, or omit "
+                         f"{flag} for the default")
+    return Path(value)
 
 
 def _weibull(args: argparse.Namespace) -> int:
@@ -231,7 +262,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.cmd == "ensemble":
         from fenics_rockfrac.ensemble import run_ensemble
 
-        out = Path(args.out) if args.out else Path("out") / f"{Path(args.scene).stem}-ensemble"
+        out = (_out_dir(args.out) if args.out is not None
+               else Path("out") / f"{Path(args.scene).stem}-ensemble")
         t = run_ensemble(args.scene, args.seeds, out, args.jobs, args.set, args.sweep)
         for val, row in t["values"].items():
             n = row["nucleations"]
@@ -248,7 +280,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         import fenics_rockfrac  # noqa: F401
         from fenics_rockfrac.study import run_study
 
-        run_study(Path(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
+        run_study(_out_dir(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
         if MPI.COMM_WORLD.rank == 0:
             print(f"wrote {args.out}/study.json, study.png, study.md")
         return 0
@@ -311,8 +343,9 @@ def _run(args: argparse.Namespace) -> int:
         raise SceneError("rockfrac run: give a SCENE (built-in name or TOML file) or "
                          "--resume DIR")
     else:
+        out_arg = _out_dir(args.out) if args.out is not None else None
         scene = load_scene(args.scene, args.set)
-        out = Path(args.out) if args.out else Path("out") / scene.name
+        out = out_arg if out_arg is not None else Path("out") / scene.name
     refuse_package_folder(out)
     check_cell_budget(scene, args.max_cells)
     if args.resume is None:

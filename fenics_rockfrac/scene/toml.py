@@ -91,11 +91,18 @@ def apply_set(data: dict[str, Any], path: list[str], value: Any) -> None:
 def load_scene(source: str | Path, overrides: list[str] | None = None) -> Scene:
     """Load a built-in name or a TOML file, apply ``--set`` overrides and validate."""
     src = str(source)
-    if src.endswith(".toml") or Path(src).exists():
+    if Path(src).is_dir():
+        text = _folder_named(src)
+    elif src.endswith(".toml") or Path(src).exists():
         p = Path(src)
         if not p.is_file():
             raise SceneError(f"scene file {src!r} not found")
-        text = p.read_text()
+        try:
+            text = p.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise SceneError(f"scene file {src!r} is not UTF-8 text (byte {e.start}: "
+                             f"0x{e.object[e.start]:02x}); TOML files are UTF-8: save it as "
+                             "UTF-8") from None
     else:
         text = builtin_text(src)
     try:
@@ -105,6 +112,31 @@ def load_scene(source: str | Path, overrides: list[str] | None = None) -> Scene:
     for path, value in parse_set(overrides or []):
         apply_set(data, path, value)
     return validate(data)
+
+
+def _folder_named(src: str) -> str:
+    """A scene argument that is a folder: the built-in of that name, said so, or a refusal.
+
+    A folder is never a scene, so where a built-in has its name (``rockfrac run plane-wave``
+    beside a folder ``plane-wave/``) the built-in is what was meant: it runs, with a one-line
+    warning naming both. Any other folder is refused in one line.
+    """
+    import warnings
+
+    name = Path(src).name
+    if src.rstrip("/") == name and name in builtin_names():
+        warnings.warn(f"scene {src!r}: a folder of that name is here, and a folder is no scene "
+                      f"file: running the built-in scene {name!r} (a scene file is a .toml "
+                      "file)", SceneWarning, stacklevel=3)
+        return builtin_text(name)
+    hint = f" (to continue the run in it: rockfrac run --resume {src})" if (
+        Path(src) / "scene.toml").is_file() else ""
+    raise SceneError(f"scene {src!r} is a folder, not a scene file (a .toml file) or a "
+                     f"built-in ({', '.join(builtin_names())}){hint}")
+
+
+class SceneWarning(UserWarning):
+    """A scene argument read otherwise than it might look (a folder named like a built-in)."""
 
 
 def _value(v: Any) -> str:
