@@ -31,9 +31,12 @@ def gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
     """
     import gmsh
 
+    from .fltk_prefs import fltk_prefs_untouched
+
     was_init = gmsh.isInitialized()
     if not was_init:
-        gmsh.initialize(interruptible=False)
+        with fltk_prefs_untouched():  # no ~/.fltk, /etc/fltk rewrites, no ~/.gmshrc
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.option.setNumber("General.NumThreads", 1)
     model = gmsh.model
