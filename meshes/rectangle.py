@@ -40,9 +40,12 @@ def _gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
                sizes: dict[str, float], restore: Callable[[], None]) -> dmesh.Mesh:
     import gmsh
 
+    from .fltk_prefs import fltk_prefs_untouched
+
     was_init = gmsh.isInitialized()
     if not was_init:
-        gmsh.initialize(interruptible=False)
+        with fltk_prefs_untouched():  # no ~/.fltk, /etc/fltk rewrites, no ~/.gmshrc
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
         restore()  # a SIGTERM while meshing is then acted on once gmsh returns
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.option.setNumber("General.NumThreads", 1)

@@ -151,7 +151,8 @@ def test_too_fine_mesh_names_the_key_at_fault(tmp_path, capsys):
     msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "geometry.h=1e-5",
                    "--set", "geometry.h_bore=1e-6")  # both small: h is what does not fit
     assert msg.startswith("rockfrac: error: geometry.h = 1e-05: the mesh would have")
-    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "material.E=1e300")
+    msg = _refused(tmp_path, capsys, "wellbore-blast", "--set", "material.E=1e300",
+                   "--set", "nucleation.enabled=false")  # the outer radius from t_end
     assert msg.startswith("rockfrac: error: geometry.outer_radius = 0 (r_b + c_d t_end + 2 h")
 
 

@@ -193,10 +193,19 @@ class Boundary:
 
 @dataclass(frozen=True, kw_only=True)
 class Source:
-    """``[[source]]``: a point force or an explosive (isotropic moment), spread by a Gaussian."""
+    """``[[source]]``: a point force or an explosive (isotropic moment), spread by a Gaussian.
+
+    Where a side cuts the Gaussian, its kind decides: a ``symmetry`` side is a mirror, so a
+    source centred on it is the full model's source on the plane and the domain carries the
+    half of it that it holds (a quarter at a corner of two symmetry sides; a point force there
+    must lie along the side); a source near it but off it has a mirror source in the full
+    model. Any other side (free, absorbing, loaded) does not mirror: the load is scaled back to
+    the asked force or moment (a force at a free surface acts whole), with a warning.
+    """
 
     kind: str = choice(REQUIRED, "point-force", "explosive")
-    x: Vec2 = vec(REQUIRED, 2, "[x, y]")
+    x: Vec2 = vec(REQUIRED, 2, "[x, y]", doc="centre; on a symmetry side: the half model of "
+                  "a source on the plane (half of it here)")
     radius: float = num(REQUIRED, gt=0, allowed="> 0 (m)", doc="Gaussian radius")
     force: Vec2 = vec((0.0, 0.0), 2, "[fx, fy]", doc="N/m")
     moment: float = num(0.0, doc="isotropic moment M0 (N)")
@@ -305,7 +314,13 @@ class Nucleation:
                                  doc="nucleations per check (a cap that binds is reported)")
     max_speed: float = num(0.0, ge=0, allowed=">= 0 (m/s; 0: the Rayleigh speed)",
                            doc="crack-tip speed")
-    length: float = num(0.0, ge=0, allowed=">= 0 (m; 0: adapt.h_tip)",
+    zone: float = num(0.0, ge=0, allowed=">= 0 (m; 0: c_R tau, the Rayleigh speed times the "
+                      "damage relaxation time)",
+                      doc="process-zone length: flaws (potential nuclei) lie one per zone^2 "
+                      "with the Weibull strength of that area; a flaw and a tip see the mean "
+                      "stress of the disc of this radius; no crack nucleates within it of "
+                      "another (see fenics_rockfrac.cracks.zone)")
+    length: float = num(0.0, ge=0, allowed=">= 0 (m; 0: nucleation.zone)",
                         doc="initial length of each side of a nucleated crack")
     branch_margin: float = num(1.0, ge=0, allowed=">= 0 (0: branch whenever both planes "
                                "fail)", doc="a tip branches where the other plane's s_eff "
@@ -321,10 +336,10 @@ class Adapt:
 
     h_tip: float = num(0.0, ge=0, allowed=">= 0 (m; 0: geometry.h / 2)",
                        doc="cell size at active crack tips and along active cracks")
-    tip_radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: 2 geometry.h)",
-                            doc="radius refined to h_tip around each active tip; also the "
-                            "process zone: the tip's stress is the mean within it, and no "
-                            "crack nucleates inside it")
+    tip_radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: the larger of nucleation.zone "
+                            "and 4 adapt.h_tip)",
+                            doc="radius refined to h_tip around each active tip (a resolution "
+                            "setting: the process zone is nucleation.zone)")
     grading: float = num(0.5, gt=0, le=2, allowed="0 < grading <= 2",
                          doc="growth of the cell size per unit distance beyond the radius")
     refine: bool = flag(True, doc="refine at all (false: cracks follow the mesh as it is)")

@@ -285,6 +285,20 @@ def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
         if s.radius < 1e-9 * scale:
             raise SceneError(f"{key}.radius = {s.radius:g}: allowed >= 1e-9 of the domain "
                              f"size ({1e-9 * scale:g} m)")
+        _check_mirrors(sc, i, s)
+
+
+def _check_mirrors(sc: Scene, i: int, s: Any) -> None:
+    """Images within reach; a point force centred on a symmetry side must lie along it."""
+    from fenics_rockfrac.symmetry import source_images
+
+    key = f"source[{i}]"
+    for side, on in source_images(sc, s, i).sides:
+        axis = 0 if side in ("left", "right") else 1
+        if on and s.kind == "point-force" and s.force[axis] != 0.0:
+            raise SceneError(f"{key}.force = {list(s.force)!r}: a point force centred on the "
+                             f"symmetry side {side} must lie along it (its mirror cancels the "
+                             f"component normal to the side); set force[{axis}] = 0")
 
 
 def _on_grid_lines(key: str, side: str, iv: tuple[float, float], lo: float, L: float,
@@ -432,8 +446,25 @@ def _along_side(pts: list[Any], box: tuple[float, float, float, float]) -> str:
 
 def _check_nucleation(sc: Scene) -> None:
     n = sc.nucleation
-    if n.enabled:
-        _check_model("nucleation", n.model, n.k)
+    if not n.enabled:
+        return
+    _check_model("nucleation", n.model, n.k)
+    from fenics_rockfrac.cracks.zone import MAX_FLAWS, zone_length
+    from fenics_rockfrac.material import material_from_spec
+
+    ms, g = sc.material, sc.geometry
+    zone = zone_length(n, material_from_spec(ms, ms.plane).c_R)
+    if g.kind == "wellbore":
+        c = max(material_from_spec(m, ms.plane).c_d for m in [ms, *ms.regions])
+        W = H = 2 * (g.outer_radius or g.radius + c * sc.scene.t_end + 2 * g.h)
+    else:
+        W, H = g.width, g.height
+    flaws = (W / zone + 1) * (H / zone + 1)
+    if flaws > MAX_FLAWS:
+        what = (f"nucleation.zone = {n.zone:g} m" if n.zone else
+                f"nucleation.zone = 0 (c_R tau = {zone:.3g} m, nucleation.tau = {n.tau:g} s)")
+        raise SceneError(f"{what}: the body would hold {flaws:.3g} flaws (one per zone^2, at "
+                         f"most {MAX_FLAWS:.0e}); set a larger nucleation.zone")
 
 
 def _check_initial(sc: Scene) -> None:
