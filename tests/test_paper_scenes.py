@@ -129,3 +129,18 @@ def test_segment_angles_against_references():
     assert r[0] == pytest.approx(0.0) and r[1] == pytest.approx(0.0)
     assert r[2] == pytest.approx(0.0)
     assert r[3] == pytest.approx(45.0 - math.degrees(math.atan2(1.5, 0.5)))
+
+
+def test_a_crack_ending_on_the_polygonal_bore_wall_is_an_interface_of_the_ring():
+    """The mesh's bore is a polygon of chords about h_bore long; a crack ends on a boundary
+    vertex of a chord, up to its sagitta inside the circle: accepted as in the ring. A
+    segment through the bore itself is still refused."""
+    sc = load_scene("wellbore-blast").to_dict()
+    r_b, hb = sc["geometry"]["radius"], sc["geometry"]["h_bore"]
+    a = 2 * math.asin(hb / (2 * r_b))  # a chord of length h_bore
+    mid = r_b * math.cos(a / 2)  # its midpoint, the sagitta inside the circle
+    sc["interface"] = [{"polyline": [[mid, 0.0], [r_b + 0.05, 0.0]]}]
+    validate(sc)
+    sc["interface"] = [{"polyline": [[0.9 * r_b, 0.0], [r_b + 0.05, 0.0]]}]
+    with pytest.raises(SceneError, match="passes through the bore"):
+        validate(sc)

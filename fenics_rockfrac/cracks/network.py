@@ -447,8 +447,12 @@ class CrackNetwork:
     def _vertex_at(self, p: np.ndarray) -> int | None:
         """A mesh vertex at p (a flaw): made where p lies, the mesh resolving it.
 
-        A free vertex of p's cell near p moved onto it, else the cell split at p, else (p
-        next to an edge) that edge split at p's projection; None where p lies in no cell.
+        The cell holding p split at p where p is well inside it (every barycentric >= 0.2:
+        the three cells keep a fifth of its area or more); else the free vertex of that cell
+        nearest p moved onto it where the star stays above the angle floor; else, next to a
+        free edge, that edge split at p's projection (clipped to its middle half); else that
+        nearest free vertex as it is (p resolved to within the cell size). None where p lies
+        in no cell or its cell has no free vertex.
         """
         mesh = self.mesh
         c, lam = Locator(mesh.x, mesh.cells).locate(p[None])
@@ -456,22 +460,18 @@ class CrackNetwork:
             return None
         tri = [int(v) for v in mesh.cells[c[0]]]
         lam = lam[0]
-        P = mesh.x[tri]
-        h_loc = float(np.max(np.linalg.norm(P - np.roll(P, 1, axis=0), axis=1)))
-        j = int(np.argmax(lam))
-        v = tri[j]
-        if (np.linalg.norm(P[j] - p) < 0.25 * h_loc and mesh.is_free_vertex(v)
-                and mesh.move_vertex(v, p, min_angle=self.spec.min_angle) is not None):
-            return v
-        if lam.min() > 0.05:
+        if lam.min() >= 0.2:
             return mesh.split_cell(int(c[0]), p)[0]
+        free = [k for k in np.argsort(-lam) if mesh.is_free_vertex(tri[k])]
+        if free and mesh.move_vertex(tri[free[0]], p, min_angle=self.spec.min_angle):
+            return tri[free[0]]
         i = int(np.argmin(lam))
         a, b = tri[(i + 1) % 3], tri[(i + 2) % 3]
         xa, xb = mesh.x[a], mesh.x[b]
-        s = float(np.clip((p - xa) @ (xb - xa) / ((xb - xa) @ (xb - xa)), 0.1, 0.9))
+        s = float(np.clip((p - xa) @ (xb - xa) / ((xb - xa) @ (xb - xa)), 0.25, 0.75))
         if mesh.edge_tag(a, b)[0] == FREE:
             return mesh.split_edge(a, b, xa + s * (xb - xa))[0]
-        return v if mesh.is_free_vertex(v) else None
+        return tri[free[0]] if free else None
 
     def _new_crack(self, t: float, flaw: int, theta: float, s_eff: float,
                    touched: list[int]) -> int | None:

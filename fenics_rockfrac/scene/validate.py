@@ -426,7 +426,10 @@ def _in_annulus(sc: Scene, what: str, pieces: list[tuple[float, float, float, fl
         dx, dy = q[2] - q[0], q[3] - q[1]
         s = min(1.0, max(0.0, ((cx - q[0]) * dx + (cy - q[1]) * dy) / (dx * dx + dy * dy)))
         px, py = q[0] + s * dx, q[1] + s * dy
-        if math.hypot(px - cx, py - cy) < g.radius * (1 - 1e-9):
+        # the mesh's bore is a polygon of chords about h_bore long: a crack ending on its
+        # wall lies up to a chord's sagitta (L^2 / 8 r_b, L <= 2 h_bore) inside the circle
+        hb = g.h_bore or g.h
+        if math.hypot(px - cx, py - cy) < g.radius * (1 - 1e-9) - hb * hb / (2 * g.radius):
             raise SceneError(f"{what}: partly outside the domain: it passes through the bore "
                              f"(at [{px:.4g}, {py:.4g}], within geometry.radius = {g.radius:g} of "
                              "its centre)")
@@ -454,17 +457,22 @@ def _check_nucleation(sc: Scene) -> None:
 
     ms, g = sc.material, sc.geometry
     zone = zone_length(n, material_from_spec(ms, ms.plane).c_R)
+    body = ""
     if g.kind == "wellbore":
         c = max(material_from_spec(m, ms.plane).c_d for m in [ms, *ms.regions])
-        W = H = 2 * (g.outer_radius or g.radius + c * sc.scene.t_end + 2 * g.h)
+        R = g.outer_radius or g.radius + c * sc.scene.t_end + 2 * g.h
+        W = H = 2 * R
+        if not g.outer_radius:
+            body = (f" (geometry.outer_radius = 0: r_b + c_d t_end + 2 h = {R:.3g} m, c_d = "
+                    f"{c:.3g} m/s)")
     else:
         W, H = g.width, g.height
     flaws = (W / zone + 1) * (H / zone + 1)
     if flaws > MAX_FLAWS:
         what = (f"nucleation.zone = {n.zone:g} m" if n.zone else
                 f"nucleation.zone = 0 (c_R tau = {zone:.3g} m, nucleation.tau = {n.tau:g} s)")
-        raise SceneError(f"{what}: the body would hold {flaws:.3g} flaws (one per zone^2, at "
-                         f"most {MAX_FLAWS:.0e}); set a larger nucleation.zone")
+        raise SceneError(f"{what}: the body{body} would hold {flaws:.3g} flaws (one per "
+                         f"zone^2, at most {MAX_FLAWS:.0e}); set a larger nucleation.zone")
 
 
 def _check_initial(sc: Scene) -> None:
