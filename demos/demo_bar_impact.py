@@ -34,12 +34,19 @@ res = run_scene(scene, out, comm, progress=False)
 # -
 
 # ## Interface history against the closed form
+#
+# `interfaces.csv` is in long format: a row per sampled time and interface, with the columns
+# t, interface (its index), length, mean_D, min_gap, mean_gap, max_gap, mean_sBn, mean_sn,
+# mean_st. This scene has one interface (index 0), sampled at every step.
 
 # +
-itf = res.method.interfaces
-t = res.history[1: len(itf.history) + 1, 0]
-h = np.array(itf.history)
-s_n = h[:, 3]  # mean bonded normal traction on the interface
+rows = np.loadtxt(out / "interfaces.csv", delimiter=",", skiprows=1, ndmin=2)
+with open(out / "interfaces.csv") as f:
+    col = {name: i for i, name in enumerate(f.readline().strip().split(","))}
+rows = rows[rows[:, col["interface"]] == 0]
+t = rows[:, col["t"]]
+s_n = rows[:, col["mean_sBn"]]  # mean bonded normal traction on the interface
+max_gap = rows[:, col["max_gap"]]
 rock = Material.from_young(65e9, 0.27, 2600.0)
 L, v0 = 0.1, 1.0
 contact = s_n < -0.5 * rock.Z_1 * v0
@@ -65,7 +72,7 @@ if comm.rank == 0:
     ax[0].axvline(2 * L / rock.c_d * 1e6, color="k", ls="--", label="2L/c_d")
     ax[0].set_ylabel("MPa")
     ax[0].legend(fontsize=8)
-    ax[1].plot(t * 1e6, h[:, 2] * 1e6, label="gap (max)")
+    ax[1].plot(t * 1e6, max_gap * 1e6, label="gap (max)")
     ax[1].set_ylabel("gap (um)")
     ax[1].set_xlabel("t (us)")
     fig.savefig(out / "interface.png", dpi=110)

@@ -1,4 +1,6 @@
-"""Diagnostics: probes (seismograms) and the energy history, reduced over MPI ranks.
+"""Diagnostics: probes (seismograms), the energy history and the interface samples.
+
+Everything here is reduced over MPI ranks (the same on every rank).
 
 A probe point is evaluated in exactly one cell on exactly one rank: among the owned cells
 containing it (on any rank), the one with the smallest *original* (input-mesh) index. That
@@ -13,9 +15,13 @@ import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
 
-__all__ = ["EnergyHistory", "Probes", "StateViews", "collapse_dg"]
+__all__ = ["INTERFACE_QUANTITIES", "EnergyHistory", "InterfaceLog", "Probes", "StateViews",
+           "collapse_dg"]
 
 PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
+# what interfaces.csv holds per interface and sampled time (InterfaceSet.sample computes them)
+INTERFACE_QUANTITIES = ("length", "mean_D", "min_gap", "mean_gap", "max_gap", "mean_sBn",
+                        "mean_sn", "mean_st")
 
 
 def collapse_dg(W: fem.FunctionSpace, i: int) -> tuple[fem.FunctionSpace, np.ndarray]:
@@ -167,6 +173,55 @@ class EnergyHistory:
     def array(self) -> np.ndarray:
         """The history as an array (rows, 6)."""
         return np.array(self.rows).reshape(-1, len(self.header))
+
+
+class InterfaceLog:
+    """The interface samples of a run (interfaces.csv) in long format.
+
+    A row per sampled time and interface, so the width stays fixed whatever the number of
+    interfaces and cracks.
+    Columns ``t``, ``interface`` (the interface's index: the scene's ``[[interface]]`` tables
+    first, then the nucleated cracks in the order they appeared, crack k being interface
+    n_scene + k; the order of summary.json's ``interfaces``) and :data:`INTERFACE_QUANTITIES`:
+    its length, the length-weighted means of D and of the gap with the gap's minimum and
+    maximum, and the means of the bonded normal traction ``sB_n`` and of the target tractions
+    ``s_n``, ``s_t`` (along the piece's normal e_n and its tangent e). An interface appears from
+    the first sample after it exists.
+    """
+
+    header = ("t", "interface", *INTERFACE_QUANTITIES)
+
+    def __init__(self) -> None:
+        self.blocks: list[np.ndarray] = []
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        """Append one sample: ``values`` (interfaces, quantities) at time t."""
+        v = np.asarray(values, dtype=float).reshape(-1, len(INTERFACE_QUANTITIES))
+        n = v.shape[0]
+        self.blocks.append(np.column_stack([np.full(n, t), np.arange(n, dtype=float), v]))
+
+    @property
+    def times(self) -> list[float]:
+        """The sampled times."""
+        return [float(b[0, 0]) for b in self.blocks if b.size]
+
+    def array(self) -> np.ndarray:
+        """Every row, (rows, len(header))."""
+        if not self.blocks:
+            return np.zeros((0, len(self.header)))
+        return np.concatenate(self.blocks)
+
+    def restore(self, rows: np.ndarray) -> None:
+        """The samples of :meth:`array` (from a checkpoint)."""
+        rows = np.asarray(rows, dtype=float).reshape(-1, len(self.header))
+        cut = np.flatnonzero(np.diff(rows[:, 0]) != 0) + 1
+        self.blocks = [b for b in np.split(rows, cut) if b.size]
+
+    def series(self, interface: int, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+        """(times, values) of one quantity of one interface, over the samples that hold it."""
+        rows = self.array()
+        rows = rows[rows[:, 1] == interface]
+        return rows[:, 0], rows[:, self.header.index(quantity)]
 
 
 class ExactError:

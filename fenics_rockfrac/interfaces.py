@@ -116,7 +116,6 @@ class InterfaceSet:
         self._p0 = np.array([float(s.pressure) for s in specs])[self.iface]
         self.set_time(0.0)
         self._weights: np.ndarray | None = None
-        self.history: list[list[float]] = []
         self.laws = [law_of(s) for s in specs]
         # interfaces with the same law are advanced together
         groups: dict[tuple[Any, ...], tuple[DamageLaw, list[int]]] = {}
@@ -124,10 +123,6 @@ class InterfaceSet:
             if self.evolving[i]:
                 groups.setdefault(law.key(), (law, []))[1].append(i)
         self._groups = [(np.isin(self.iface, idx), law) for law, idx in groups.values()]
-        self._header = [f"{spec.name or f'interface{i}'}.{c}"
-                        for i, spec in enumerate(specs)
-                        for c in ("mean_D", "min_gap", "max_gap", "mean_sBn", "mean_sn",
-                                  "mean_st")]
         self.dS = ufl.Measure("dS", msh, subdomain_data=domain.dS_data,
                               metadata={"quadrature_degree": self.qdeg})
 
@@ -250,26 +245,29 @@ class InterfaceSet:
         """Advance gap, eta and D over a completed step (the state is the step's end)."""
         self.gap.x.array[:] += gap_increment
         s1, tb = self.bonded_tractions()
-        self._record(s1)
         D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb, self.gap.x.array, dt,
                                 gap_tol=self.gap_tol, t_contact=self.par["t_contact"],
                                 s_bar=self.s_bar.x.array, c0=self.par["c0"], laws=self._groups)
         self.D.x.array[:] = D
         self.eta.x.array[:] = eta
 
-    def history_header(self) -> list[str]:
-        """Columns of :attr:`history` (after the time column)."""
-        return list(self._header)
+    def sample(self) -> np.ndarray:
+        """The quantities of interfaces.csv at the current state, a row per interface.
 
-    def _record(self, s1: np.ndarray) -> None:
+        Columns :data:`~fenics_rockfrac.diagnostics.INTERFACE_QUANTITIES`: the length, the
+        length-weighted means of D and of the gap (with its min and max) over the interface's
+        points, and the means of the bonded normal traction and of the target tractions s_n,
+        s_t. Collective (reduced over ranks); the forms must be built.
+        """
         assert self._weights is not None
         n = self.n_owned
         ni = len(self.specs)
+        s1 = self._point_values(self._sn_form)[:n]
         tsn = self._point_values(self._tsn_form, divide=False)[:n]  # weight x value
         tst = self._point_values(self._tst_form, divide=False)[:n]
         idx, w, g = self.iface[:n], self._weights[:n], self.gap.x.array[:n]
         sums = np.stack([np.bincount(idx, weights=v, minlength=ni)
-                         for v in (w, w * self.D.x.array[:n], w * s1[:n], tsn, tst)])
+                         for v in (w, w * self.D.x.array[:n], w * g, w * s1, tsn, tst)])
         gmin = np.full(ni, math.inf)
         gmax = np.full(ni, -math.inf)
         np.minimum.at(gmin, idx, g)
@@ -277,8 +275,9 @@ class InterfaceSet:
         for arr, op in ((sums, MPI.SUM), (gmin, MPI.MIN), (gmax, MPI.MAX)):  # elementwise
             self.comm.Allreduce(MPI.IN_PLACE, arr, op=op)
         L = sums[0]
-        row = np.column_stack([sums[1] / L, gmin, gmax, sums[2] / L, sums[3] / L, sums[4] / L])
-        self.history.append(row.ravel().tolist())
+        with np.errstate(invalid="ignore", divide="ignore"):  # an interface without points
+            mean = sums[1:] / L
+        return np.column_stack([L, mean[0], gmin, mean[1], gmax, mean[2], mean[3], mean[4]])
 
     def point_coordinates(self) -> np.ndarray:
         """Coordinates (n_local_dofs, 2) of the quadrature points of the facet fields."""

@@ -180,7 +180,7 @@ def test_bar_impact_with_a_d1_interface_matches_the_closed_form():
     e = res["energies"]
     assert 0 < e["dissipated"] < 0.06 * e["initial"]  # upwind loss at the fronts, p = 1
     # the gap: closed (round-off) in contact, then opening at 2 v0
-    g = np.array(res.method.gap_history).reshape(-1, 5)
+    g = _gaps(res)
     contact = g[:, 0] < 1.8 * L / m.c_d
     assert np.abs(g[contact, 1:4]).max() < 1e-9 * v0 * 2 * L / m.c_d
     late = g[:, 0] > 2.3 * L / m.c_d
@@ -231,6 +231,13 @@ def test_velocity_driven_bar_carries_minus_z_v0():
     assert e["radiated"] == pytest.approx(0.0, abs=1e-9 * e["work"])  # nothing reached x = 1
 
 
+def _gaps(res):
+    """Columns t, min, mean, max gap and mean D of interface 0's samples (interfaces.csv)."""
+    log = res.interface_log
+    return np.column_stack([log.series(0, "mean_D")[0]] + [
+        log.series(0, q)[1] for q in ("min_gap", "mean_gap", "max_gap", "mean_D")])
+
+
 # the DG-RK damage-onset bar (test_interfaces.py), coarser, as an aSDG run
 BAR = deep_update(test_interfaces.BAR, {
     "geometry": {"h": 0.01},
@@ -250,7 +257,7 @@ def test_damage_stays_zero_below_threshold_and_breaks_above():
          "time": {"kind": "smooth", "t_ramp": 2e-5}}],
         "scene": {"t_end": 4e-5}, "numerics": {"dt": 2.5e-7}})
     res = run_scene(validate(strong), None, progress=False)
-    g = np.array(res.method.gap_history).reshape(-1, 5)
+    g = _gaps(res)
     assert np.all(np.diff(g[:, 4]) >= 0)
     assert g[-1, 4] == pytest.approx(1.0)
     assert g[-1, 1] > 0  # open everywhere at the end

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import deep_update
 
+from fenics_rockfrac.diagnostics import INTERFACE_QUANTITIES
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.material import Material
 from fenics_rockfrac.run import run_scene
@@ -13,12 +14,11 @@ from fenics_rockfrac.timefunctions import smooth_ramp
 ROCK = Material.from_young(65e9, 0.27, 2600.0)
 
 
-def _interface_history(res):
-    itf = res.method.interfaces
-    t = res.history[1: len(itf.history) + 1, 0]
-    cols = itf.history_header()
-    h = np.array(itf.history)
-    return t, {c.split(".", 1)[1]: h[:, i] for i, c in enumerate(cols)}
+def _interface_history(res, interface=0):
+    """Times and quantities of one interface's samples (interfaces.csv, long format)."""
+    log = res.interface_log
+    t = log.series(interface, "mean_D")[0]
+    return t, {q: log.series(interface, q)[1] for q in INTERFACE_QUANTITIES}
 
 
 def test_bar_impact_contact_time_velocities_energy_gap():

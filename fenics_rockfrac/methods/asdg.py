@@ -12,7 +12,8 @@ Interfaces and cracks. The solver keeps the interface point fields (D, eta, gap,
 Gauss points of its interface edges; at every flat front they are also held by an
 :class:`~fenics_rockfrac.interfaces.InterfaceSet` of the domain (the same points), the store
 every other part of a run reads and writes: the crack driver gathers them for its check and
-sets them on the modified mesh, the interface statistics of the summary read them. Each step
+sets them on the modified mesh, the interface statistics of the summary and the samples of
+interfaces.csv read them (its forms are compiled on a mesh's first read). Each step
 ends by writing the solver's fields into the store and the next starts by reading them back,
 so the store is always the current one. On a modified mesh
 (:meth:`ASDG.rebuild`) a new solver is built on the new domain with the transferred traces,
@@ -60,8 +61,6 @@ class ASDG(DGStateMethod):
         self._done = dict.fromkeys(_COUNTS, 0.0)  # totals of the solvers before this one
         self._build(0.0)
         self.y = self.solver.state()
-        self.gap_history: list[tuple[float, ...]] = []  # t, min, mean, max gap, mean D
-        self._record_gap(0.0)
 
     def _build(self, t0: float) -> None:
         """Space, solver (front flat at t0) and interface store on the current domain."""
@@ -151,14 +150,7 @@ class ASDG(DGStateMethod):
         self.y = self.solver.state()
         self.integrals["work"] = self._done["work"] + self.solver.work
         self.integrals["radiated"] = self._done["radiated"] + self.solver.radiated
-        self._record_gap(target)
         self.count_step()
-
-    def _record_gap(self, t: float) -> None:
-        if self.scene.interface:
-            g = self.solver.gap
-            self.gap_history.append((t, float(g.min()), float(g.mean()), float(g.max()),
-                                     float(self.solver.D.mean())))
 
     def _total(self, key: str) -> float:
         s = self.solver
@@ -226,16 +218,11 @@ class ASDG(DGStateMethod):
             "safety": float(self.scene.numerics.cfl), "solve_s": self.solve_s,
             "us_per_element": 1e6 * self.solve_s / n_el if n_el else None,
             "rebuilds": self.rebuilds}
-        if self.gap_history:
-            g = self.gap_history[-1]
-            out["asdg_interfaces"] = {"min_gap": g[1], "mean_gap": g[2], "max_gap": g[3],
-                                 "mean_D": g[4],
-                                 "mode_iterations": int(self._total("mode_iterations")),
-                                 "tents_unconverged_modes": int(self._total("mode_unconverged"))}
+        if self.scene.interface and self.solver.gap.size:
+            g, D = self.solver.gap, self.solver.D
+            out["asdg_interfaces"] = {"min_gap": float(g.min()), "mean_gap": float(g.mean()),
+                                      "max_gap": float(g.max()), "mean_D": float(D.mean()),
+                                      "mode_iterations": int(self._total("mode_iterations")),
+                                      "tents_unconverged_modes":
+                                          int(self._total("mode_unconverged"))}
         return out
-
-    def interface_table(self) -> tuple[list[str], np.ndarray] | None:
-        """interfaces.csv of aSDG: the gap range and mean D at every flat front."""
-        if not self.gap_history:
-            return None
-        return ["t", "min_gap", "mean_gap", "max_gap", "mean_D"], np.array(self.gap_history)

@@ -35,27 +35,12 @@ from fenics_rockfrac.timestepping.lts import LTSRK, cluster_levels, coarse_step
 __all__ = ["DGRK", "transfer_interface_fields"]
 
 
-def carry_history(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
-    """The interface history of ``old`` on ``new`` (interfaces it did not have: NaN)."""
-    if new is None:
-        return
-    if old is None:
-        new.history = []
-        return
-    ncol = len(new.history_header())
-    new.history = [list(r) + [np.nan] * (ncol - len(r)) for r in old.history]
-
-
 def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
     """Copy D, eta, gap and s_bar from old points to the same points of ``new``.
 
-    Points are matched by position; the interface history carries over (new interfaces: NaN
-    columns).
+    Points are matched by position.
     """
-    if new is None:
-        return
-    if old is None:
-        new.history = []
+    if new is None or old is None:
         return
     index = {(round(a, 12), round(b, 12)): i
              for i, (a, b) in enumerate(old.point_coordinates())}
@@ -64,7 +49,6 @@ def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None
         if i is not None:
             for name in ("D", "eta", "gap", "s_bar"):
                 getattr(new, name).x.array[j] = getattr(old, name).x.array[i]
-    carry_history(old, new)
 
 
 class DGRK(DGStateMethod):
@@ -183,7 +167,6 @@ class DGRK(DGStateMethod):
             transfer_interface_fields(old, self.system.interfaces)
             self.y = y
             return
-        carry_history(old, self.system.interfaces)
         if coeffs is not None:
             from fenics_rockfrac.cracks.mirror import scatter_cells
 

@@ -3,8 +3,9 @@
 A checkpoint is one NumPy archive written by rank 0 through a temporary file and a rename,
 so a kill at any moment leaves the previous complete checkpoint readable. The DG state is
 stored per cell keyed by the cell's original (input-mesh) index; interface facet fields per
-quadrature point keyed by the point's coordinates; histories, integrals, time and step as they
-are (they are the same on every rank). Resuming on any number of ranks maps the keys back.
+quadrature point keyed by the point's coordinates; histories (energy, probes, interface
+samples), integrals, time and step as they are (they are the same on every rank). Resuming
+on any number of ranks maps the keys back.
 """
 
 from __future__ import annotations
@@ -31,8 +32,12 @@ def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
 
 def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
                     hist: np.ndarray, probes: Any, cracks: Any = None,
-                    extra: dict[str, Any] | None = None) -> None:
+                    extra: dict[str, Any] | None = None,
+                    interface_log: np.ndarray | None = None) -> None:
     """Write outdir/checkpoint.npz (collective; rank 0 writes).
+
+    ``hist``, ``probes`` and ``interface_log`` are the recorder's energy history, probes and
+    interface samples (:meth:`~fenics_rockfrac.diagnostics.InterfaceLog.array`).
 
     With ``cracks`` (a run whose mesh and cracks change) it also holds rank 0's serial mesh
     (vertices, cells, crack edges) and the crack network's state; the state is keyed by the
@@ -58,7 +63,6 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
         if comm.rank == 0:
             for k, name in enumerate(("xy", "D", "eta", "gap", "s_bar")):
                 fields[f"itf_{name}"] = np.concatenate([p[k] for p in fparts])
-            fields["itf_history"] = np.array(itf.history).reshape(len(itf.history), -1)
     if comm.rank != 0:
         return
     orig_all = np.concatenate([p[0] for p in parts])
@@ -71,6 +75,8 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
         meta["nucleation"] = nuc_state
         meta["crack_t_next"] = cracks.t_next
     fields.update(crack_arrays)
+    if interface_log is not None:
+        fields["interface_log"] = np.asarray(interface_log, dtype=float)
     arrays = {"cells": orig_all[order], "state": np.concatenate([p[1] for p in parts])[order],
               "displacement": np.concatenate([p[2] for p in parts])[order],
               "history": hist, "probes": prob, "meta": np.array(json.dumps(meta)), **fields}
@@ -129,4 +135,3 @@ def restore(data: dict[str, Any], method: Any) -> None:
             raise SetupError("checkpoint: interface points do not match this mesh") from None
         for name, f in (("D", itf.D), ("eta", itf.eta), ("gap", itf.gap), ("s_bar", itf.s_bar)):
             f.x.array[:] = data[f"itf_{name}"][j]
-        itf.history = [list(r) for r in data["itf_history"]]

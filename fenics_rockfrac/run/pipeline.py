@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
+from fenics_rockfrac.diagnostics import InterfaceLog
 from fenics_rockfrac.domain import Domain, build_mesh
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
@@ -68,7 +69,9 @@ class StepPlan:
 class RunResult:
     """What a run returns: its summary (also summary.json) and the objects behind it.
 
-    ``result["key"]`` reads ``summary["key"]``. ``extra["timings"]``: wall time (s) of the
+    ``interface_log`` holds the interface samples of interfaces.csv
+    (:class:`~fenics_rockfrac.diagnostics.InterfaceLog`). ``result["key"]`` reads
+    ``summary["key"]``. ``extra["timings"]``: wall time (s) of the
     meshing (``mesh_s``), the method's set-up (``method_s``: spaces, forms and their JIT),
     everything before the first step (``setup_s``, both included) and the stepping
     (``stepping_s``: steps, records, crack checks, checkpoints), on this rank.
@@ -81,6 +84,7 @@ class RunResult:
     cracks: Any = None
     crack_table: dict[str, Any] | None = None
     out: Path | None = None
+    interface_log: InterfaceLog | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
@@ -229,7 +233,8 @@ class _Stepper:
         save_checkpoint(self.outdir, self.method, self.step, self.t, plan.dt, self.rec.hist.array(),
                         self.rec.probes, cracks=self.cracks,
                         extra={"nsteps": plan.nsteps, "t_base": plan.t_base,
-                               "step_base": plan.step_base, "scene_hash": self.hash})
+                               "step_base": plan.step_base, "scene_hash": self.hash},
+                        interface_log=self.rec.interface_log.array())
 
 
 def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
@@ -281,7 +286,8 @@ def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPla
     summary["wall_s"] = wall_time(wall0, domain.comm)
     rec.write(method, summary, t, plan.nsteps)
     return RunResult(summary=summary, method=method, probes=rec.probes,
-                     history=rec.hist.array(), cracks=cracks, crack_table=table, out=outdir)
+                     history=rec.hist.array(), cracks=cracks, crack_table=table, out=outdir,
+                     interface_log=rec.interface_log)
 
 
 def _checkpoint_due(outcfg: Any, step: int, last: float, comm: MPI.Comm) -> bool:

@@ -2,9 +2,13 @@
 
 Probes (seismograms) at every ``output.probe_every`` steps, the energy budget at every step,
 fields for ParaView (fields.pvd, fields/*.vtu) at every ``output.every`` steps (and at the
-end), and at the end summary.json, probes.csv, energy.csv, interfaces.csv, final.png and the
-crack outputs. Every file is written atomically by rank 0, so a killed run never leaves a
-half-written table. At the end every output is tried even when one fails (a full disk): what
+end), interface samples (:class:`~fenics_rockfrac.diagnostics.InterfaceLog`, long format: a row
+per time and interface) at t = 0, every ``output.interface_interval`` of simulated time (else
+every ``output.probe_every`` steps) and at t_end, and at the end summary.json, probes.csv,
+energy.csv, interfaces.csv, final.png and the crack outputs. interfaces.csv thus holds at most
+(t_end / interface_interval + 2) x (interfaces) rows of fixed width, whatever the step.
+Every file is written atomically by rank 0, so a killed run never leaves a half-written
+table. At the end every output is tried even when one fails (a full disk): what
 fits is written, summary.json last (with ``output_errors`` naming what could not be
 written), and then the first error is raised (exit status 4).
 """
@@ -18,7 +22,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from fenics_rockfrac.diagnostics import EnergyHistory, ExactError, Probes
+from fenics_rockfrac.diagnostics import EnergyHistory, ExactError, InterfaceLog, Probes
 from fenics_rockfrac.io import FieldWriter, plot_state, write_csv, write_json
 
 __all__ = ["Recorder"]
@@ -44,6 +48,7 @@ class Recorder:
         self.probes = Probes(views, [p.name for p in pr],
                              np.array([p.x for p in pr]).reshape(-1, 2))
         self.hist = EnergyHistory()
+        self.interface_log = InterfaceLog()
         self.writer: FieldWriter | None = None
         self._end_only = fields_at_end_only
         kin, strain = method.energies()
@@ -61,6 +66,7 @@ class Recorder:
         if not resumed:
             self.hist.record(t, kin, strain, *self.budget(method, kin, strain))
             self.probes.record(t)
+            self.sample_interfaces(method, t)
         if self.outdir is not None and self.cfg.fields and not self._end_only:
             views = method.views()
             self.writer = FieldWriter(self.outdir, views.v, views.sigma, views.u)
@@ -70,13 +76,38 @@ class Recorder:
                    energy: tuple[float, float]) -> None:
         """The energy row; probes and fields when due."""
         kin, strain = energy
+        t_prev = self.hist.rows[-1][0] if self.hist.rows else 0.0
         self.hist.record(t, kin, strain, *self.budget(method, kin, strain))
         if step % self.cfg.probe_every == 0 or step == nsteps:
             method.views()
             self.probes.record(t)
+        if self.interfaces_due(step, t, t_prev, nsteps):
+            self.sample_interfaces(method, t)
         if self.writer is not None and self.cfg.every and step % self.cfg.every == 0:
             method.views()
             self.writer.write(t)
+
+    def interfaces_due(self, step: int, t: float, t_prev: float, nsteps: int) -> bool:
+        """Whether the step from t_prev to t (step ``step`` of ``nsteps``) takes a sample.
+
+        The last step does; else, with ``output.interface_interval`` > 0, the first step at or
+        past each multiple of it; else every ``output.probe_every`` steps. The decision reads
+        only the step and its two times, so a resumed run samples where the first would have.
+        """
+        if step == nsteps:
+            return True
+        every = self.cfg.interface_interval
+        if every > 0:
+            return math.floor(t / every + 1e-9) > math.floor(t_prev / every + 1e-9)
+        return step % self.cfg.probe_every == 0
+
+    def sample_interfaces(self, method: Any, t: float) -> None:
+        """One interface sample of the current state (collective; no interfaces: nothing)."""
+        itf = method.interfaces
+        if itf is None:
+            return
+        method.sync_state()  # the traces the point-value forms read (aSDG: builds them)
+        self.interface_log.record(t, itf.sample())
 
     def relocate(self, method: Any) -> None:
         """The mesh changed: the probes find their cells again (their records are kept)."""
@@ -93,6 +124,8 @@ class Recorder:
         self.energy0 = self.hist.rows[0][1] + self.hist.rows[0][2]
         self.probes.times = [float(r[0]) for r in data["probes"]]
         self.probes.rows = [np.array(r[1:]) for r in data["probes"]]
+        if "interface_log" in data:
+            self.interface_log.restore(data["interface_log"])
 
     # --- at the end -------------------------------------------------------------------------
     def energies(self, method: Any) -> dict[str, Any]:
@@ -173,15 +206,10 @@ class Recorder:
             raise errors[0][1]
 
     def interface_table(self, method: Any) -> tuple[list[str], np.ndarray] | None:
-        """interfaces.csv: the method's own table, or the DG interface history."""
-        own = getattr(method, "interface_table", None)
-        if own is not None:
-            return own()
-        itf = method.interfaces
-        if itf is None or not itf.history:
+        """interfaces.csv (header, rows): the interface samples, None without any."""
+        if not self.interface_log.blocks:
             return None
-        times = self.hist.array()[1: len(itf.history) + 1, :1]
-        return ["t", *itf.history_header()], np.column_stack([times, np.array(itf.history)])
+        return list(self.interface_log.header), self.interface_log.array()
 
 
 def _attempt(name: str, fn: Any, errors: list[tuple[str, OSError]], comm: MPI.Comm) -> None:

@@ -68,8 +68,10 @@ Keys (units SI):
 - ``[[probes]]`` name (an identifier, unique), x = [x, y]
 - ``[output]`` fields (fields.pvd + fields/*.vtu for ParaView or pyvista), every (steps between
   field outputs, 0 = end only),
-  png, probe_every (steps), checkpoint_every (steps) and checkpoint_seconds (wall time): a
-  checkpoint.npz to continue with ``rockfrac run --resume DIR`` (methods with checkpoints)
+  png, probe_every (steps), interface_interval (simulated seconds between the samples of
+  interfaces.csv; 0 = every probe_every steps), checkpoint_every (steps) and
+  checkpoint_seconds (wall time): a checkpoint.npz to continue with
+  ``rockfrac run --resume DIR`` (methods with checkpoints)
 """
 
 from fenics_rockfrac.errors import SceneError

@@ -345,7 +345,14 @@ class Output:
     every: int = integer(0, ge=0, allowed=">= 0 steps", doc="steps between field outputs "
                          "(0: the end only)")
     png: bool = flag(True)
-    probe_every: int = integer(1, ge=1, allowed=">= 1 steps")
+    probe_every: int = integer(1, ge=1, allowed=">= 1 steps",
+                               doc="steps between probe rows (probes.csv) and, unless "
+                               "interface_interval is set, interface samples (interfaces.csv)")
+    interface_interval: float = num(
+        0.0, ge=0, allowed=">= 0 s of simulated time (0: every probe_every steps)",
+        doc="simulated time between the interface samples of interfaces.csv (one row per "
+        "interface at the first step at or past each multiple, and at t = 0 and t_end), so "
+        "that its size follows t_end / interval and the crack count, not the step count")
     checkpoint_every: int = integer(0, ge=0, allowed=">= 0 steps (0: off)")
     checkpoint_seconds: float = num(0.0, ge=0, allowed=">= 0 s of wall time (0: off)")
 
