@@ -4,6 +4,7 @@ CG-Newmark's energy budget, interruption and fields (issue 15.4, 12, 17, 19)."""
 
 import errno
 import json
+import math
 import os
 import subprocess
 
@@ -361,3 +362,108 @@ def test_a_scene_runs_on_a_given_mesh():
     assert given["cells"] == own["cells"] == 2 * n * n
     assert given["error_energy_rel"] == pytest.approx(own["error_energy_rel"], rel=1e-9)
     assert given["error_energy_rel"] == pytest.approx(0.0243, abs=5e-4)
+
+
+# --- issue 19.3: interfaces.csv sampled, in long format ----------------------------------------
+def _csv(path):
+    """Header and rows (2D) of a CSV the recorder wrote."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def _crack_run(tmp_path, name, **changes):
+    """A tiny crack run (test_cracks' weak compressed rectangle) written to tmp_path / name."""
+    from test_cracks import _scene
+
+    from fenics_rockfrac.scene import scene_with
+
+    sc = _scene("mc", t_end=4e-6, seed=1)
+    sc = scene_with(sc, {f"nucleation.{k}" if k != "interface_interval" else
+                         "output.interface_interval": v for k, v in changes.items()})
+    out = tmp_path / name
+    return run_scene(sc, out, progress=False), out
+
+
+def test_interfaces_csv_of_crack_runs_is_long_bounded_by_its_sampling_and_matches_the_end(
+        tmp_path):
+    """Two crack runs with different crack counts: interfaces.csv has one fixed header (t,
+    interface, quantities), at most (t_end / interval + 2) samples x interfaces rows (a row at
+    most 10 numbers of 24 characters), samples at the first step past each multiple of
+    output.interface_interval and at t_end, and its last sample is the end state: length, mean
+    D and mean gap of every crack as in summary.json, mean D as cracks.csv's length-weighted
+    segment D."""
+    from fenics_rockfrac.diagnostics import InterfaceLog
+
+    every = 1e-6
+    runs = [_crack_run(tmp_path, f"n{m}", max_per_check=m, interface_interval=every)
+            for m in (1, 4)]
+    counts = [len(res["interfaces"]) for res, _ in runs]
+    assert counts[0] < counts[1]
+    headers = []
+    for res, out in runs:
+        header, rows = _csv(out / "interfaces.csv")
+        headers.append(header)
+        assert header == list(InterfaceLog.header)
+        n_itf = len(res["interfaces"])
+        t_end = res["t_end"]
+        samples = math.floor(t_end / every) + 2
+        assert len(rows) <= samples * n_itf
+        assert (out / "interfaces.csv").stat().st_size <= (samples * n_itf + 1) * 10 * 25
+        # the sampled times: the first step at or past each multiple, and t_end
+        steps = np.loadtxt(out / "energy.csv", delimiter=",", skiprows=1)[:, 0]
+        times = np.unique(rows[:, 0])
+        want = [steps[np.argmax(steps >= k * every - 1e-9 * every)]
+                for k in range(1, math.floor(t_end / every + 1e-9) + 1)]
+        want = [t for t in want if t >= times[0]] + [t_end]  # from the first crack on
+        np.testing.assert_array_equal(times, np.unique(want))
+        last = rows[rows[:, 0] == t_end]
+        assert np.array_equal(last[:, 1], np.arange(n_itf))  # every crack, in order
+        col = {c: i for i, c in enumerate(header)}
+        for i, s in enumerate(res["interfaces"]):
+            for q in ("length", "mean_D", "mean_gap"):
+                assert last[i, col[q]] == pytest.approx(s[q], rel=1e-12, abs=1e-300), (i, q)
+        cheader, seg = _csv(out / "cracks.csv")
+        cc = {c: i for i, c in enumerate(cheader)}
+        for k in range(n_itf):  # no scene interfaces: crack k is interface k
+            m = seg[:, cc["crack"]] == k
+            L = seg[m, cc["length"]]
+            assert last[k, col["mean_D"]] == pytest.approx(
+                (L * seg[m, cc["D"]]).sum() / L.sum(), rel=1e-9, abs=1e-12)
+    assert headers[0] == headers[1]
+
+
+def test_interface_samples_are_a_subset_of_every_steps_and_follow_probe_every(tmp_path):
+    """Sampling is passive: a run sampled every 1 us holds exactly (bitwise) the rows of the
+    same run sampled at every step, at its times; without an interval the samples are taken
+    with the probes (output.probe_every), t = 0 and t_end included."""
+    full, _ = _crack_run(tmp_path, "full", max_per_check=2)
+    thin, out = _crack_run(tmp_path, "thin", max_per_check=2, interface_interval=1e-6)
+    a, b = full.interface_log.array(), thin.interface_log.array()
+    assert 0 < len(b) < len(a)
+    assert full["steps"] == thin["steps"] and full["interfaces"] == thin["interfaces"]
+    keep = np.isin(a[:, 0], b[:, 0])
+    np.testing.assert_array_equal(a[keep], b)
+    assert len(np.unique(a[:, 0])) == full["steps"] - np.argmax(
+        full.history[:, 0] >= a[0, 0]) + 1  # every step from the first crack on
+
+    from test_interfaces import BAR
+
+    sc = validate(deep_update(BAR, {"scene": {"t_end": 2e-5}, "geometry": {"h": 0.01},
+                                    "output": {"probe_every": 7}}))
+    res = run_scene(sc, tmp_path / "bar", progress=False)
+    _, rows = _csv(tmp_path / "bar" / "interfaces.csv")
+    _, probes = _csv(tmp_path / "bar" / "probes.csv")
+    np.testing.assert_array_equal(rows[:, 0], probes[:, 0])  # one interface: a row per time
+    assert rows[0, 0] == 0.0 and rows[-1, 0] == res["t_end"]
+    assert len(rows) == res["steps"] // 7 + 1 + (res["steps"] % 7 != 0)
+
+
+def test_interface_interval_is_in_the_schema_with_its_range():
+    from fenics_rockfrac.scene import SceneError
+    from fenics_rockfrac.scene.jsonschema import json_schema
+
+    prop = json_schema()["properties"]["output"]["properties"]["interface_interval"]
+    assert prop["minimum"] == 0 and "simulated time" in prop["description"]
+    with pytest.raises(SceneError, match=r"output.interface_interval = -1"):
+        load_scene("bar-impact", ["output.interface_interval=-1"])
