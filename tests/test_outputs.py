@@ -433,6 +433,30 @@ def test_interfaces_csv_of_crack_runs_is_long_bounded_by_its_sampling_and_matche
     assert headers[0] == headers[1]
 
 
+def test_asdg_crack_run_writes_the_same_long_format(tmp_path):
+    """aSDG samples its interface store at the flat fronts (its forms compiled on each new
+    mesh's first sample): the same header, the same bound, the end state at t_end."""
+    from test_asdg_cracks import _asdg
+
+    from fenics_rockfrac.diagnostics import InterfaceLog
+    from fenics_rockfrac.scene import scene_with
+
+    every = 1e-6
+    sc = scene_with(_asdg("mc", t_end=4e-6, seed=1, max_per_check=2),
+                    {"output.interface_interval": every})
+    res = run_scene(sc, tmp_path, progress=False)
+    assert res["rebuilds"] >= 2
+    header, rows = _csv(tmp_path / "interfaces.csv")
+    assert header == list(InterfaceLog.header)
+    n_itf = len(res["interfaces"])
+    assert len(rows) <= (math.floor(res["t_end"] / every) + 2) * n_itf
+    last = rows[rows[:, 0] == res["t_end"]]
+    assert np.array_equal(last[:, 1], np.arange(n_itf))
+    for i, s in enumerate(res["interfaces"]):
+        assert last[i, 2] == pytest.approx(s["length"], rel=1e-12)
+        assert last[i, 3] == pytest.approx(s["mean_D"], rel=1e-12, abs=1e-15)
+
+
 def test_interface_samples_are_a_subset_of_every_steps_and_follow_probe_every(tmp_path):
     """Sampling is passive: a run sampled every 1 us holds exactly (bitwise) the rows of the
     same run sampled at every step, at its times; without an interval the samples are taken
