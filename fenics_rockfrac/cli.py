@@ -22,7 +22,12 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rockfrac", description="Dynamic fracture in rock (DG).")
     ap.add_argument("--version", action="version", version=f"rockfrac {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="run a scene (built-in name or TOML file)")
+    r = sub.add_parser("run", help="run a scene (built-in name or TOML file)",
+                       epilog="Scene keys: 'rockfrac show NAME' prints a built-in scene as "
+                       "TOML with every key and its default (a file to edit), 'rockfrac "
+                       "schema' the JSON Schema of the format (each key's type, unit and "
+                       "allowed values); --set takes them as section.key=value, entries of "
+                       "[[arrays]] by index (--set boundary.0.kind=absorbing).")
     r.add_argument("scene", nargs="?", default=None,
                    help="a built-in scene (see 'rockfrac scenes') or a TOML file")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
@@ -36,6 +41,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--max-cells", type=int, default=None, metavar="N",
                    help="refuse meshes estimated above N cells (default: what fits in half "
                    "of the available memory)")
+    r.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="refuse runs estimated above N time steps (default: 1e9)")
     sub.add_parser("scenes", help="list the built-in scenes")
     pl = sub.add_parser("plot", help="probes.png (seismograms) and energy.png (the energy "
                         "budget) of a run folder")
@@ -47,7 +54,9 @@ def _parser() -> argparse.ArgumentParser:
                         " and the Fig. 5 curve")
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    st.add_argument("--out", default="out/strength", help="folder for fig5.png and fig5.csv")
+    st.add_argument("--out", default=None, metavar="DIR",
+                    help="write fig5.png and fig5.csv (the Fig. 5 curve) there (default: "
+                    "nothing is written)")
     wb = sub.add_parser("weibull", help="Weibull strength statistics (eq. 22) of a region")
     wb.add_argument("--m", type=float, required=True, help="Weibull modulus")
     wb.add_argument("--s0", type=float, required=True, help="scale s0 (Pa)")
@@ -71,7 +80,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _strength(args: argparse.Namespace) -> int:
-    import json
     import math
 
     import numpy as np
@@ -83,7 +91,10 @@ def _strength(args: argparse.Namespace) -> int:
         print(f"rockfrac: error: --k = {args.k}: allowed 0 <= k <= 1", file=sys.stderr)
         return 2
     rows = strength_table(args.k)
-    out = Path(args.out)
+    if args.out is None:
+        _strength_print(args, rows, None)
+        return 0
+    out = _out_dir(args.out)
     ks = np.linspace(0.0, 1.0, 101)
     curves = {m: np.array([r["p_bar/tau_bar"] for kk in ks for r in strength_table(float(kk))
                            if r["model"] == m]) for m in ("l2", "mc")}
@@ -105,17 +116,39 @@ def _strength(args: argparse.Namespace) -> int:
     ax.legend()
     fig.savefig(out / "fig5.png", dpi=110)
     plt.close(fig)
-    if args.json:
-        print(json.dumps({"k": args.k, "models": rows, "fig5": str(out / "fig5.png")}, indent=1))
-    else:
-        print(f"uniaxial compression, k = {args.k:g} (s_bar: tensile strength, "
-              "tau_bar = k s_bar: shear strength)")
-        print(f"{'model':10s} {'p_bar/s_bar':>12s} {'p_bar/tau_bar':>14s} {'theta (deg)':>12s}")
-        for r in rows:
-            print(f"{r['model']:10s} {r['p_bar/s_bar']:12.4f} {r['p_bar/tau_bar']:14.4f} "
-                  f"{r['theta_deg']:12.2f}")
-        print(f"Fig. 5 curve: {out / 'fig5.png'}, {out / 'fig5.csv'}")
+    _strength_print(args, rows, out)
     return 0
+
+
+def _strength_print(args: argparse.Namespace, rows: list[dict[str, Any]],
+                    out: Path | None) -> None:
+    """The table of ``rockfrac strength`` (and where the Fig. 5 curve went, if written)."""
+    import json
+
+    if args.json:
+        res: dict[str, Any] = {"k": args.k, "models": rows}
+        if out is not None:
+            res["fig5"] = str(out / "fig5.png")
+        print(json.dumps(res, indent=1))
+        return
+    print(f"uniaxial compression, k = {args.k:g} (s_bar: tensile strength, "
+          "tau_bar = k s_bar: shear strength)")
+    print(f"{'model':10s} {'p_bar/s_bar':>12s} {'p_bar/tau_bar':>14s} {'theta (deg)':>12s}")
+    for r in rows:
+        print(f"{r['model']:10s} {r['p_bar/s_bar']:12.4f} {r['p_bar/tau_bar']:14.4f} "
+              f"{r['theta_deg']:12.2f}")
+    if out is not None:
+        print(f"Fig. 5 curve: {out / 'fig5.png'}, {out / 'fig5.csv'}")
+
+
+def _out_dir(value: str, flag: str = "--out") -> Path:
+    """An output folder given on the command line; an empty one is refused."""
+    from fenics_rockfrac.errors import InputError
+
+    if not value.strip():
+        raise InputError(f"{flag} {value!r}: an empty folder name; give a folder, or omit "
+                         f"{flag} for the default")
+    return Path(value)
 
 
 def _weibull(args: argparse.Namespace) -> int:
@@ -169,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     warnings.formatwarning = _one_line_warning
+    _RUN.clear()
     args = _parser().parse_args(argv)
     from fenics_rockfrac.errors import InputError
     from fenics_rockfrac.material import MaterialError
@@ -191,8 +225,12 @@ def main(argv: list[str] | None = None) -> int:
         return 4
     except KeyboardInterrupt as e:
         sig = getattr(e, "signal_name", "Ctrl-C")
-        done = bool(_OUT) and (_OUT[0] / "summary.json").is_file()
-        where = f"; the outputs of what was computed are in {_OUT[0]}/" if done else ""
+        out = _RUN.get("out")
+        where = ""
+        if out is not None and not _RUN.get("started"):
+            where = f" during the set-up, before the first step; nothing was written to {out}/"
+        elif out is not None and (out / "summary.json").is_file():
+            where = f"; the outputs of what was computed are in {out}/"
         _say(f"rockfrac: interrupted ({sig}){where}")
         return 143 if sig == "SIGTERM" else 130
 
@@ -231,7 +269,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.cmd == "ensemble":
         from fenics_rockfrac.ensemble import run_ensemble
 
-        out = Path(args.out) if args.out else Path("out") / f"{Path(args.scene).stem}-ensemble"
+        out = (_out_dir(args.out) if args.out is not None
+               else Path("out") / f"{Path(args.scene).stem}-ensemble")
         t = run_ensemble(args.scene, args.seeds, out, args.jobs, args.set, args.sweep)
         for val, row in t["values"].items():
             n = row["nucleations"]
@@ -248,33 +287,15 @@ def _dispatch(args: argparse.Namespace) -> int:
         import fenics_rockfrac  # noqa: F401
         from fenics_rockfrac.study import run_study
 
-        run_study(Path(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
+        run_study(_out_dir(args.out), quick=args.quick, comm=MPI.COMM_WORLD)
         if MPI.COMM_WORLD.rank == 0:
             print(f"wrote {args.out}/study.json, study.png, study.md")
         return 0
     return _run(args)
 
 
-_OUT: list[Path] = []  # the folder of the run in progress (for the interrupt message)
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C: the run ends with status ``interrupted``."""
-
-    signal_name = "SIGTERM"
-
-
-def _on_sigterm(signum: int, frame: Any) -> None:
-    """Stop the run like Ctrl-C; later SIGTERMs are ignored while the outputs are written."""
-    import signal
-
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    f = frame
-    while f is not None:  # already writing the outputs at the end: let it finish
-        if f.f_code.co_name == "_finish" and f.f_code.co_filename.endswith("pipeline.py"):
-            return
-        f = f.f_back
-    raise Terminated()
+# the run in progress, for the interrupt message: its folder, and whether it began writing
+_RUN: dict[str, Any] = {}
 
 
 def _quiet_stdout() -> None:
@@ -290,20 +311,29 @@ def _quiet_stdout() -> None:
 
 def _run(args: argparse.Namespace) -> int:
     """``rockfrac run``."""
-    import signal
-
     from fenics_rockfrac.errors import SceneError
-    from fenics_rockfrac.run.budget import check_cell_budget
+    from fenics_rockfrac.run import interrupt
+    from fenics_rockfrac.run.budget import check_cell_budget, check_steps
     from fenics_rockfrac.run.outdir import refuse_package_folder
     from fenics_rockfrac.scene import load_scene
 
-    if args.max_cells is not None and args.max_cells < 1:
-        raise SceneError(f"--max-cells {args.max_cells}: allowed an integer >= 1")
+    for flag, value in (("--max-cells", args.max_cells), ("--max-steps", args.max_steps)):
+        if value is not None and value < 1:
+            raise SceneError(f"{flag} {value}: allowed an integer >= 1")
     if args.resume is not None:
         out = Path(args.resume)
         if args.set:
             raise SceneError("--resume continues the run as its scene.toml says; --set "
                              "cannot change it (start a new run instead)")
+        if args.scene is not None:
+            raise SceneError(f"--resume {out} continues the scene of {out}/scene.toml; a SCENE "
+                             f"({args.scene!r}) cannot be given with it")
+        if args.out is not None:
+            raise SceneError(f"--resume {out} continues the run in {out}; --out "
+                             f"({args.out!r}) cannot be given with it")
+        if args.overwrite:
+            raise SceneError(f"--resume {out} continues the run in {out}; --overwrite cannot "
+                             "be given with it")
         if not (out / "scene.toml").is_file():
             raise SceneError(f"--resume {out}: no scene.toml there (not a run folder)")
         scene = load_scene(str(out / "scene.toml"))
@@ -311,22 +341,23 @@ def _run(args: argparse.Namespace) -> int:
         raise SceneError("rockfrac run: give a SCENE (built-in name or TOML file) or "
                          "--resume DIR")
     else:
+        out_arg = _out_dir(args.out) if args.out is not None else None
         scene = load_scene(args.scene, args.set)
-        out = Path(args.out) if args.out else Path("out") / scene.name
+        out = out_arg if out_arg is not None else Path("out") / scene.name
     refuse_package_folder(out)
     check_cell_budget(scene, args.max_cells)
+    check_steps(scene, args.max_steps)
     if args.resume is None:
         _guard_out(out, scene, args.overwrite)
     from mpi4py import MPI  # the package import above already ran the MPI bootstrap
 
     comm = MPI.COMM_WORLD
     lock = _lock(out, comm)
-    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        _OUT.append(out)
-        return _run_locked(args, scene, out, comm)
+        _RUN.update(out=out, started=False)
+        with interrupt.catching(comm):
+            return _run_locked(args, scene, out, comm)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         if lock is not None:
             lock.release()
 
@@ -357,16 +388,22 @@ def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> i
         from fenics_rockfrac.run.checkpoint import load_checkpoint
 
         resume = load_checkpoint(out)
-    elif comm.rank == 0:
-        from fenics_rockfrac.io import atomic_write_text
-        from fenics_rockfrac.run.outdir import clear_outputs
-        from fenics_rockfrac.scene import scene_to_toml
 
-        clear_outputs(out)  # nothing of an earlier run stays beside the new outputs
-        atomic_write_text(out / "scene.toml", scene_to_toml(scene))
-    comm.Barrier()
-    summary = run_scene(scene, out, comm, progress=not args.no_progress,
-                        resume=resume, max_cells=args.max_cells).summary
+    def start() -> None:
+        """Once the method is built: an earlier run's outputs go, this scene.toml comes."""
+        if resume is None and comm.rank == 0:
+            from fenics_rockfrac.io import atomic_write_text
+            from fenics_rockfrac.run.outdir import clear_outputs
+            from fenics_rockfrac.scene import scene_to_toml
+
+            clear_outputs(out)  # nothing of an earlier run stays beside the new outputs
+            atomic_write_text(out / "scene.toml", scene_to_toml(scene))
+        comm.Barrier()
+        _RUN["started"] = True
+
+    summary = run_scene(scene, out, comm, progress=not args.no_progress, resume=resume,
+                        max_cells=args.max_cells, max_steps=args.max_steps,
+                        on_start=start).summary
     if comm.rank == 0:
         e = summary["energies"]
         msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "

@@ -5,14 +5,17 @@ from the registry, divides t_end into steps of the size the method asks for, and
 step records the budget (and probes and fields when due), checks health, runs the crack check
 when due (the method continues on the modified domain; the rest of the run is re-divided to
 its new step) and writes a checkpoint when due. Whatever happens during stepping (an
-exception, Ctrl-C), the outputs and a summary with ``status`` are written for what was
-computed.
+exception, Ctrl-C, SIGTERM), the outputs and a summary with ``status`` are written for what
+was computed; a signal is acted on between steps, on every rank together, and held back while
+the outputs are written (:mod:`~fenics_rockfrac.run.interrupt`). Nothing is written before
+the method is built (a run stopped or refused during its set-up leaves the folder as it was).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,11 +28,12 @@ from fenics_rockfrac.domain import Domain, build_mesh
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.registry import method_class, refuse_unsupported
+from fenics_rockfrac.run import interrupt
 from fenics_rockfrac.run.health import check_health
 from fenics_rockfrac.run.recorder import Recorder, wall_time
 from fenics_rockfrac.scene import Scene, scene_hash
 
-__all__ = ["RunResult", "StepPlan", "run_scene"]
+__all__ = ["ResolutionWarning", "RunResult", "StepPlan", "run_scene"]
 
 
 @dataclass
@@ -117,7 +121,8 @@ def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
 def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.COMM_WORLD,
               progress: bool = True, resume: dict[str, Any] | None = None,
               extensions: Extensions | None = None, max_cells: int | None = None,
-              mesh: Any = None) -> RunResult:
+              mesh: Any = None, max_steps: int | None = None,
+              on_start: Callable[[], None] | None = None) -> RunResult:
     """Run a validated scene and write its outputs to ``out`` (None: write nothing).
 
     Args:
@@ -131,32 +136,49 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
             fits in half of the available memory, :mod:`fenics_rockfrac.run.budget`).
         mesh: A DOLFINx triangle mesh of the scene's geometry to run on instead of the one
             the scene's ``[geometry]`` makes (its boundary sides are found by position).
+        max_steps: Refuse a run of more steps than this, estimated before meshing and counted
+            once the method is built (None:
+            :data:`~fenics_rockfrac.run.budget.DEFAULT_MAX_STEPS`).
+        on_start: Called on every rank once the method is built and before anything is
+            written to ``out`` (the command line clears an earlier run's outputs there).
 
     Returns:
         The :class:`RunResult`.
     """
-    from fenics_rockfrac.run.budget import check_cell_budget
+    from fenics_rockfrac.run.budget import check_cell_budget, check_planned_steps, check_steps
 
     check_cell_budget(scene, max_cells)
+    check_steps(scene, max_steps)
     wall0 = time.perf_counter()
     outdir = Path(out) if out is not None else None
     if outdir is not None and comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}  # wall time of the phases (RunResult.extra, rank 0's)
     method = _build(scene, comm, extensions, timings, mesh)
-    cracks = None
-    if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
-        from fenics_rockfrac.cracks.driver import CrackDriver
-
-        cracks = CrackDriver(method)
-    rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
+    interrupt.poll(comm)  # a signal during the set-up: stop before anything is written
     plan = StepPlan(scene.scene.t_end)
     plan.divide(0.0, 0, method.target_dt())
-    step, t = 0, 0.0
-    if resume is not None:
-        step, t = _resume(resume, scene, method, cracks, rec, plan)
-    rec.start(method, t, resumed=resume is not None)
-    run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
+    if method.name != "asdg":  # aSDG's steps are its flat fronts, not its tents
+        check_planned_steps(plan.nsteps, plan.dt, plan.t_end, max_steps)
+    notes = _time_resolution(scene, method, plan, comm) if resume is None else []
+    with interrupt.held():  # from the first output on, a signal stops at the first step
+        if on_start is not None:
+            on_start()
+        cracks = None
+        if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
+            from fenics_rockfrac.cracks.driver import CrackDriver
+
+            cracks = CrackDriver(method)
+        rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
+        step, t = 0, 0.0
+        if resume is not None:  # the plan as the checkpoint left it
+            step, t = _resume(resume, scene, method, cracks, rec, plan)
+            notes = _time_resolution(scene, method, plan, comm)
+        rec.start(method, t, resumed=resume is not None)
+        run = _Stepper(scene, method, cracks, rec, plan, outdir, progress)
+        run.notes = notes
+        if resume is not None:
+            run.kept = (step, t)
     status = "running"
     t_step = time.perf_counter()
     timings["setup_s"] = t_step - wall0
@@ -172,7 +194,9 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     finally:
         step, t = run.step, run.t
         timings["stepping_s"] = time.perf_counter() - t_step
-        result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir)
+        with interrupt.shielded():  # a signal now would lose the summary: held back
+            result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir,
+                             notes)
         result.extra["timings"] = timings
     return result
 
@@ -187,20 +211,20 @@ class _Stepper:
         self.outdir, self.progress = outdir, progress
         self.step, self.t = 0, 0.0
         self.hash = scene_hash(scene)
+        self.notes: list[str] = []  # the loads the step does not resolve
+        self.kept: tuple[int, float] | None = None  # (step, t) of this run's last checkpoint
 
     def loop(self, step: int, t: float) -> tuple[int, float]:
         method, plan, rec, cracks = self.method, self.plan, self.rec, self.cracks
         self.step, self.t = step, t
         comm = method.domain.comm
-        bar = None
-        if self.progress and comm.rank == 0:
-            from tqdm import tqdm
-
-            bar = tqdm(total=plan.nsteps, initial=step, desc=self.scene.name, unit="step",
-                       leave=False)
+        bar = _progress_bar(self.scene.name, plan.t_end, t) if (
+            self.progress and comm.rank == 0) else None
+        step0, clock0 = step, time.perf_counter()
         last_ckpt = time.perf_counter()
         try:
             while self.step < plan.nsteps:
+                interrupt.poll(comm)  # a signal on any rank stops every rank here
                 before = method.before_step()
                 method.step(self.t, plan.dt)
                 method.after_step(plan.dt, before)
@@ -209,21 +233,36 @@ class _Stepper:
                 if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
                     if cracks.check(method, self.t):
                         rec.relocate(method)
-                        if plan.adapt(self.t, self.step, method.target_dt()) and bar is not None:
-                            bar.total = plan.nsteps
+                        plan.adapt(self.t, self.step, method.target_dt())
                 energy = method.energies()
-                check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                try:
+                    check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                except FloatingPointError as e:
+                    raise FloatingPointError(f"{e}{self.failure_note()}") from None
                 rec.after_step(method, self.step, self.t, plan.nsteps, energy)
                 if self.outdir is not None and self.step < plan.nsteps and _checkpoint_due(
                         self.scene.output, self.step, last_ckpt, comm):
                     self.checkpoint()
                     last_ckpt = time.perf_counter()
                 if bar is not None:
-                    bar.update(1)
+                    rate = (self.step - step0) / max(time.perf_counter() - clock0, 1e-9)
+                    bar.set_postfix_str(f"step {self.step}, {rate:.3g} steps/s", refresh=False)
+                    bar.update(self.t - bar.n)
         finally:
             if bar is not None:
                 bar.close()
         return self.step, self.t
+
+    def failure_note(self) -> str:
+        """What the health check's message adds: the kept checkpoint, the unresolved loads."""
+        note = ""
+        if self.notes:
+            note += "; the step does not resolve " + "; ".join(
+                n.split(":")[0] for n in self.notes) + " (see the warnings)"
+        if self.kept is not None and self.outdir is not None:
+            note += (f"; the last checkpoint (step {self.kept[0]}, t = {self.kept[1]:.6g} s) is "
+                     f"kept in {self.outdir / 'checkpoint.npz'}")
+        return note
 
     def checkpoint(self) -> None:
         from fenics_rockfrac.run.checkpoint import save_checkpoint
@@ -235,17 +274,44 @@ class _Stepper:
                         extra={"nsteps": plan.nsteps, "t_base": plan.t_base,
                                "step_base": plan.step_base, "scene_hash": self.hash},
                         interface_log=self.rec.interface_log.array())
+        self.kept = (self.step, self.t)
+
+
+def _progress_bar(name: str, t_end: float, t: float) -> Any:
+    """A progress bar in physical time, t / t_end (the step count changes with the mesh).
+
+    The steps taken and their rate are its postfix; its remaining time follows the physical
+    time, so a crack check that shortens the step shows as a later end, not a new total.
+    """
+    from tqdm import tqdm
+
+    return tqdm(total=t_end, initial=t, desc=name, leave=False,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g} / {total:.4g} s "
+                           "[{elapsed}<{remaining}{postfix}]")
 
 
 def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
             plan: StepPlan) -> tuple[int, float]:
-    """Continue from a checkpoint: the network, the state, the integrals and histories."""
-    from fenics_rockfrac.run.checkpoint import restore
-
+    """Continue from a checkpoint of this scene (refused in one line if it does not fit)."""
     meta = data["meta"]
     if meta.get("scene_hash") != scene_hash(scene):
         raise SetupError("--resume: the checkpoint was written by another scene (its hash "
                          "differs from this folder's scene.toml); rerun without --resume")
+    try:
+        return _restore_run(data, method, cracks, rec, plan)
+    except SetupError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError) as e:  # arrays of another layout
+        raise SetupError(f"--resume: checkpoint.npz does not fit this run ({type(e).__name__} "
+                         "while restoring it); rerun without --resume") from None
+
+
+def _restore_run(data: dict[str, Any], method: Any, cracks: Any, rec: Recorder,
+                 plan: StepPlan) -> tuple[int, float]:
+    """The network, the state, the integrals and histories of a checkpoint into the run."""
+    from fenics_rockfrac.run.checkpoint import restore
+
+    meta = data["meta"]
     if cracks is not None:
         if "nucleation" not in meta:
             raise SetupError("--resume: the checkpoint holds no crack network (written by a "
@@ -266,10 +332,30 @@ def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: R
     return int(meta["step"]), float(meta["t"])
 
 
+def _time_resolution(scene: Scene, method: Any, plan: StepPlan, comm: MPI.Comm) -> list[str]:
+    """Refuse a pulse the step cannot represent; warn (rank 0) of under-resolved loads."""
+    import warnings
+
+    from fenics_rockfrac.run.resolution import check_time_resolution
+
+    notes = check_time_resolution(scene, method.load_dt(plan.dt))
+    if comm.rank == 0:
+        for line in notes:
+            warnings.warn(line, ResolutionWarning, stacklevel=3)
+    return notes
+
+
+class ResolutionWarning(UserWarning):
+    """A load the time step does not resolve, or an energy balance that does not close."""
+
+
 def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
             status: str, step: int, t: float, wall0: float,
-            outdir: Path | None) -> RunResult:
+            outdir: Path | None, notes: list[str] | None = None) -> RunResult:
     """The summary and every output, for whatever was computed."""
+    import warnings
+
+    from fenics_rockfrac.run.resolution import BALANCE_TOLERANCE, balance_flag, balance_fraction
     domain = method.domain
     summary: dict[str, Any] = {
         "scene": scene.name, "status": status, "method": method.name,
@@ -283,6 +369,12 @@ def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPla
         method.sync_state()
         summary["interfaces"] = method.interfaces.stats()
     summary.update(rec.errors(method, t))
+    flag = balance_flag(summary["energies"])
+    summary["balance"] = {"closed": flag is None, "tolerance": BALANCE_TOLERANCE,
+                          "residual_rel": balance_fraction(summary["energies"])}
+    summary["warnings"] = [*(notes or []), *([flag] if flag else [])]
+    if flag and domain.comm.rank == 0 and not status.startswith("failed"):  # else said
+        warnings.warn(flag, ResolutionWarning, stacklevel=3)
     summary["wall_s"] = wall_time(wall0, domain.comm)
     rec.write(method, summary, t, plan.nsteps)
     return RunResult(summary=summary, method=method, probes=rec.probes,
