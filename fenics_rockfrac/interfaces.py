@@ -252,8 +252,12 @@ class InterfaceSet:
         self.eta.x.array[:] = eta
 
     def damage_means(self) -> tuple[float, float, float]:
-        """(length, mean D, mean target D_t) over every interface point (reduced)."""
-        assert self._weights is not None
+        """(length, mean D, mean target D_t) over every interface point (reduced).
+
+        NaN where the set's forms were never built (aSDG keeps only the point fields here).
+        """
+        if self._weights is None:
+            return math.nan, math.nan, math.nan
         n = self.n_owned
         s1, tb = self.bonded_tractions()
         Dt = damage_targets(s1, tb, s_bar=self.s_bar.x.array, c0=self.par["c0"],
