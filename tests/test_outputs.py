@@ -124,9 +124,17 @@ def test_fields_after_crack_rebuilds_are_on_the_new_mesh_with_the_displacement(t
     assert u[y > 0.155, 1].max() < 0 < u[y < 0.005, 1].min()
     np.testing.assert_allclose(u, np.column_stack(
         [_eval_at_nodes(res.method.views().u, grid), np.zeros(len(u))]), atol=1e-15)
-    # the mean vertical displacement of the top grows steadily: no jump at any rebuild
-    tops = [grid.point_data["displacement"][np.asarray(grid.points)[:, 1] > 0.155, 1].mean()
-            for _, grid in frames[1:]]
+    # the mean vertical displacement of the top side (its integral along the side over the
+    # width; a mean over nodes would weigh the refined stretches more) grows steadily: no jump
+    # at any rebuild
+    def top_mean(grid):
+        P, uy = np.asarray(grid.points), grid.point_data["displacement"][:, 1]
+        on = P[:, 1] > 0.16 - 1e-9
+        xs, inv = np.unique(np.round(P[on, 0], 12), return_inverse=True)
+        u_at = np.bincount(inv, weights=uy[on]) / np.bincount(inv)  # DG: one value per x
+        return np.trapezoid(u_at, xs) / (xs[-1] - xs[0])
+
+    tops = [top_mean(grid) for _, grid in frames[1:]]
     assert np.all(np.diff(tops) < 0)
 
 
