@@ -110,7 +110,7 @@ def member_values(folder: Path, area: float) -> dict[str, Any] | None:
     def num(v: Any) -> float:
         return math.nan if v is None else float(v)
 
-    small = s.get("min_cell_over_h_tip", s.get("min_inradius_ratio"))
+    small = s.get("min_inscribed_over_h_tip")  # the smallest cell's inscribed diameter
     return {"nucleations_per_area": n / area, "crack_length_per_area": s["crack_length"] / area,
             "crack_length_per_crack": s["crack_length"] / n if n else math.nan,
             "fully_damaged_fraction": s["fully_damaged_fraction"],
