@@ -190,6 +190,10 @@ def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seed
                "median_run_s": float(np.median(walls)) if ok else None,
                "slowest_run_s": float(np.max(walls)) if ok else None,
                "slowest_over_median": float(np.max(walls) / np.median(walls)) if ok else None,
+               # the same from the step counts: what the mesh costs, free of machine noise
+               "most_steps_over_median": (float(np.max([m["steps"] for m in ok])
+                                                / np.median([m["steps"] for m in ok]))
+                                          if ok else None),
                "median_cells": float(np.median([m["cells"] for m in ok])) if ok else None,
                "min_cell_over_h_tip": _finite_min([m["min_cell_over_h_tip"] for m in ok]),
                "min_angle_deg": _finite_min([m["min_angle_deg"] for m in ok]),
