@@ -17,7 +17,8 @@ ASKS = {
     "sources": {"source": [{"kind": "point-force", "x": [0.5, 0.5], "radius": 0.1,
                             "force": [1.0, 0.0]}]},
     "interfaces": {"interface": [{"segment": [0.5, 0.0, 0.5, 1.0]}]},
-    "nucleation": {"nucleation": {"enabled": True}},
+    # a zone the unit body resolves (the default c_R tau is 0.6 um for this unit material)
+    "nucleation": {"nucleation": {"enabled": True, "zone": 0.1}},
     "checkpoints": {"output": {"checkpoint_every": 10}},
     "crack_pressure": {"interface": [{"segment": [0.5, 0.0, 0.5, 1.0], "pressure": 1e5}]},
 }

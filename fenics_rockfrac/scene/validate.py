@@ -135,15 +135,16 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_boundaries(sc, box)
     _check_sources(sc, box)
     _check_interfaces(sc, box)
+    # what the method cannot do at all is named before the details of what it was asked
+    from fenics_rockfrac.capabilities import refuse_unsupported
+
+    refuse_unsupported(sc)
     _check_nucleation(sc)
     _check_initial(sc)
     _check_probes(sc, box)
     if sc.numerics.lts and sc.numerics.kernel == "ufl":
         raise SceneError("numerics.lts = true: the clusters run the bulk kernel; use "
                          "numerics.kernel = 'c' or 'numpy'")
-    from fenics_rockfrac.capabilities import refuse_unsupported
-
-    refuse_unsupported(sc)
     return sc
 
 
