@@ -10,6 +10,8 @@ vids created and moved):
 - :func:`refine_to`, :func:`refine_near`: conforming longest-edge bisection to a size field;
 - :func:`flip_edges`, :func:`smooth`, :func:`repair`: raise the minimum angle;
 - :func:`coarsen`: edge collapse of free vertices toward a target size;
+- :func:`remove_slivers`: flips and collapses, also of crack and boundary vertices on straight
+  runs (the geometry kept exactly), of cells with a tiny inscribed diameter;
 - :func:`transfer`, :func:`transfer_facet_fields`: conservative transfer of the DG state and
   of the crack facet fields onto the edited mesh; :func:`state_energy`: energy and momentum.
 
@@ -39,6 +41,7 @@ from fenics_rockfrac.remesh.mesh import (
     rectangle_sides,
     triangle_areas,
     triangle_diameters,
+    triangle_inscribed_diameters,
     triangle_min_angles,
 )
 from fenics_rockfrac.remesh.quality import coarsen, flip_edges, repair, smooth
@@ -50,6 +53,7 @@ from fenics_rockfrac.remesh.refine import (
     tip_size,
 )
 from fenics_rockfrac.remesh.segment import SegmentResult, insert_segment
+from fenics_rockfrac.remesh.slivers import SLIVER_AIM, remove_slivers, run_neighbours
 from fenics_rockfrac.remesh.transfer import (
     ancestor_pairs,
     clip_triangles,
@@ -61,9 +65,10 @@ from fenics_rockfrac.remesh.transfer import (
     transfer_facet_fields,
 )
 
-__all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "SegmentResult", "TriMesh", "ancestor_pairs",
-           "clip_triangles", "coarsen", "dg_element", "flip_edges", "insert_segment",
-           "rectangle_sides", "refine_cells", "refine_near", "refine_to", "reorient", "repair",
-           "reversed_nodes", "segment_size", "smooth", "state_energy", "tip_size", "transfer",
+__all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "SegmentResult", "TriMesh",
+           "ancestor_pairs", "clip_triangles", "coarsen", "dg_element", "flip_edges",
+           "insert_segment", "rectangle_sides", "refine_cells", "refine_near", "refine_to",
+           "remove_slivers", "reorient", "repair", "reversed_nodes", "run_neighbours",
+           "segment_size", "smooth", "state_energy", "tip_size", "transfer",
            "transfer_facet_fields", "triangle_areas", "triangle_diameters",
-           "triangle_min_angles"]
+           "triangle_inscribed_diameters", "triangle_min_angles"]

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "rectangle_sides", "triangle_areas",
-           "triangle_diameters", "triangle_min_angles", "triangles_overlap"]
+           "triangle_diameters", "triangle_inscribed_diameters", "triangle_min_angles",
+           "triangles_overlap"]
 
 FREE, BOUNDARY, CRACK = 0, 1, 2
 _NXT = (1, 2, 0)
@@ -90,6 +91,16 @@ def triangle_diameters(P: np.ndarray) -> np.ndarray:
     """Longest edge of triangles ``P`` (..., 3, 2)."""
     e = P[..., [1, 2, 0], :] - P
     return np.sqrt(np.max(np.sum(e * e, axis=-1), axis=-1))
+
+
+def triangle_inscribed_diameters(P: np.ndarray) -> np.ndarray:
+    """Inscribed-circle diameter 4 |area| / perimeter of triangles ``P`` (..., 3, 2).
+
+    The length the explicit time step follows (:func:`~fenics_rockfrac.dgsystem.stability_limit`).
+    """
+    e = P[..., [1, 2, 0], :] - P
+    per = np.sum(np.sqrt(np.sum(e * e, axis=-1)), axis=-1)
+    return 4.0 * np.abs(triangle_areas(P)) / np.where(per > 0, per, 1.0)
 
 
 def triangles_overlap(S: np.ndarray, T: np.ndarray, tol: float = 1e-12) -> np.ndarray:

@@ -35,12 +35,14 @@ from fenics_rockfrac.remesh.geometry import (
     rectangle_sides,
     triangle_areas,
     triangle_diameters,
+    triangle_inscribed_diameters,
     triangle_min_angles,
     triangles_overlap,
 )
 
 __all__ = ["BOUNDARY", "CRACK", "FREE", "Change", "TriMesh", "rectangle_sides", "triangle_areas",
-           "triangle_diameters", "triangle_min_angles", "triangles_overlap"]
+           "triangle_diameters", "triangle_inscribed_diameters", "triangle_min_angles",
+           "triangles_overlap"]
 
 _NXT = (1, 2, 0)
 _PRV = (2, 0, 1)
@@ -103,6 +105,8 @@ class TriMesh:
         self._cbox = np.zeros((nc, 4))  # bounding box per cid (xmin, ymin, xmax, ymax)
         self._log_boxes(self._cid, x[cells])
         self.edge_parent: dict[tuple[int, int], tuple[int, int]] = {}  # split crack edges (vids)
+        # merged crack edges (vids): the two edges a collapse along a straight run joined
+        self.edge_merged: dict[tuple[int, int], tuple[tuple[int, int], tuple[int, int]]] = {}
         self._tag_boundary(boundary_label)
         self._reserve_cells(nc + nc // 4 + 64)  # headroom: the first edits copy nothing
         for name in ("_x", "_vid", "_locked", "_v2c"):
@@ -200,6 +204,7 @@ class TriMesh:
         self._plen[:] = 0
         self._npflat = 0
         self.edge_parent.clear()
+        self.edge_merged.clear()
 
     def parents(self, cid: int) -> np.ndarray:
         """The cids of the removed cells that cell ``cid`` may intersect (none: an original)."""
@@ -223,6 +228,10 @@ class TriMesh:
     def diameters(self) -> np.ndarray:
         """Longest edge of each cell."""
         return triangle_diameters(self.triangles())
+
+    def inscribed_diameters(self) -> np.ndarray:
+        """Inscribed-circle diameter of each cell (what the explicit time step follows)."""
+        return triangle_inscribed_diameters(self.triangles())
 
     # ---- topology queries -----------------------------------------------------------------
     def local(self, c: int, v: int) -> int:

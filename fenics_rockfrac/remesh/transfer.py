@@ -365,6 +365,88 @@ def _lagrange(nodes: np.ndarray, s: np.ndarray) -> np.ndarray:
     return out
 
 
+def _old_sources(key: tuple[int, int], okey: dict[tuple[int, int], int],
+                 new: TriMesh) -> set[int]:
+    """The old crack edges (indices) a crack edge of ``new`` descends from.
+
+    Through the split records (a piece lies on its parent) and the merge records (a merged
+    edge covers its two parts), back to edges of the old mesh.
+    """
+    out: set[int] = set()
+    stack, seen = [key], set()
+    while stack:
+        k = stack.pop()
+        if k in seen:
+            continue
+        seen.add(k)
+        if k in okey:
+            out.add(okey[k])
+            continue
+        if k in new.edge_parent:
+            stack.append(new.edge_parent[k])
+        if k in new.edge_merged:
+            stack += list(new.edge_merged[k])
+    return out
+
+
+def _overlaps(old: TriMesh, oe: np.ndarray, new_ends: np.ndarray,
+              sources: list[set[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of new edges covered by old ones: (new edge, old edge, t0, t1) rows.
+
+    t0 < t1 are the ends of the overlap as parameters on the new edge (from its lower-vid
+    vertex); the old edges of one new edge lie on its line (crack geometry is exact), and,
+    being distinct edges of a conforming mesh, do not overlap each other.
+    """
+    rows = [(k, j) for k, src in enumerate(sources) for j in sorted(src)]
+    if not rows:
+        z = np.zeros(0, dtype=np.int64)
+        return np.stack([z, z], axis=1), np.zeros(0), np.zeros(0)
+    kj = np.array(rows, dtype=np.int64)
+    pa, pb = new_ends[kj[:, 0], 0], new_ends[kj[:, 0], 1]
+    e = pb - pa
+    ee = np.sum(e * e, axis=1)
+    ta = np.sum((old.x[oe[kj[:, 1], 0]] - pa) * e, axis=1) / ee
+    tb = np.sum((old.x[oe[kj[:, 1], 1]] - pa) * e, axis=1) / ee
+    t0 = np.clip(np.minimum(ta, tb), 0.0, 1.0)
+    t1 = np.clip(np.maximum(ta, tb), 0.0, 1.0)
+    keep = t1 - t0 > 1e-12
+    return kj[keep], t0[keep], t1[keep]
+
+
+def _project_merged(old: TriMesh, oe: np.ndarray, new_ends: np.ndarray, kj: np.ndarray,
+                    t0: np.ndarray, t1: np.ndarray, vals: np.ndarray, fill: float,
+                    xi: np.ndarray, w: np.ndarray, n: int, mode: str) -> np.ndarray:
+    """The L2 projection onto degree p of each new edge of the old values on its parts.
+
+    Uncovered parts count as ``fill``. The Gauss points' Lagrange basis is orthogonal (the
+    p + 1 point rule is exact for degree 2p), so coefficient i is the integral of the field
+    against basis i over the edge divided by w_i: the integral over the edge is kept exactly
+    (a constant stays that constant, a field of degree <= p is reproduced).
+    """
+    out = np.full((n, len(xi)), fill)
+    if not len(kj):
+        return out
+    k, j = kj[:, 0], kj[:, 1]
+    pa = new_ends[k, 0]
+    e = new_ends[k, 1] - pa
+    qa = old.x[oe[j, 0]]
+    qe = old.x[oe[j, 1]] - qa
+    t = t0[:, None] + xi[None, :] * (t1 - t0)[:, None]  # the part's Gauss points, new param
+    X = pa[:, None, :] + t[..., None] * e[:, None, :]
+    s = np.sum((X - qa[:, None, :]) * qe[:, None, :], axis=2) / np.sum(qe * qe, axis=1)[:, None]
+    if mode == "constant":
+        f = np.broadcast_to((vals[j] @ w / w.sum())[:, None], t.shape)
+    else:
+        f = np.einsum("kmq,kq->km", _lagrange(xi, s), vals[j])
+    Lt = _lagrange(xi, t)  # (parts, m, q): new basis at the part's points
+    contrib = np.einsum("km,kmq->kq", (f - fill) * w[None, :] * (t1 - t0)[:, None], Lt)
+    np.add.at(out, k, contrib / w[None, :])
+    if mode == "constant":
+        mean = out @ w / w.sum()
+        out = np.broadcast_to(mean[:, None], out.shape).copy()
+    return out
+
+
 def transfer_facet_fields(old: TriMesh, new: TriMesh, fields: dict[str, np.ndarray],
                           degree: int, mode: str = "interpolant",
                           bounds: dict[str, tuple[float, float]] | None = None,
@@ -372,22 +454,37 @@ def transfer_facet_fields(old: TriMesh, new: TriMesh, fields: dict[str, np.ndarr
                           ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Crack facet fields onto the crack edges of ``new``.
 
-    ``fields[name]`` has p + 1 Gauss values per edge of ``old.crack_edges()``.
+    ``fields[name]`` has p + 1 Gauss values per edge of ``old.crack_edges()``. A piece of an
+    old edge gets its interpolant (or mean, ``mode="constant"``); an edge merged from several
+    (:func:`~fenics_rockfrac.remesh.remove_slivers`) gets the L2 projection of the old values
+    on its parts (the length-weighted mean in constant mode), with ``fill`` on any part no old
+    edge covers: the integral along the crack is kept.
 
-    Returns the fields on ``new.crack_edges()`` and a mask of the edges that have no parent
-    (new crack edges, set to ``fill[name]``, default 0).
+    Returns the fields on ``new.crack_edges()`` and a mask of the edges not wholly covered by
+    old ones (new crack edges, set to ``fill[name]``, default 0, where not covered).
     """
     xi, w = _gauss(degree)
     oe, _ = old.crack_edges()
     ne, _ = new.crack_edges()
     okey = {(int(old.vid[a]), int(old.vid[b])): k for k, (a, b) in enumerate(oe)}
     src = np.full(len(ne), -1)
+    keys = []
     for k, (a, b) in enumerate(ne):
         key = (int(new.vid[a]), int(new.vid[b]))
+        keys.append(key)
         while key not in okey and key in new.edge_parent:
             key = new.edge_parent[key]
         src[k] = okey.get(key, -1)
     has = src >= 0
+    # edges with a merge in their history: the projection of the old edges they cover
+    merged = np.flatnonzero(~has) if new.edge_merged else np.zeros(0, dtype=np.int64)
+    sources = [_old_sources(keys[k], okey, new) for k in merged]
+    ends = new.x[ne[merged]]
+    kj, t0, t1 = _overlaps(old, oe, ends, sources)
+    covered = np.zeros(len(merged))
+    np.add.at(covered, kj[:, 0], t1 - t0)
+    whole = np.zeros(len(ne), dtype=bool)
+    whole[merged] = covered >= 1.0 - 1e-9
     pa, pb = old.x[oe[src[has], 0]], old.x[oe[src[has], 1]]  # the parents' ends, lower vid first
     e = pb - pa
     ee = np.sum(e * e, axis=1)
@@ -397,14 +494,18 @@ def transfer_facet_fields(old: TriMesh, new: TriMesh, fields: dict[str, np.ndarr
     out = {}
     for name, vals in fields.items():
         vals = np.asarray(vals, dtype=float)
-        res = np.full((len(ne), len(xi)), (fill or {}).get(name, 0.0))
+        fv = (fill or {}).get(name, 0.0)
+        res = np.full((len(ne), len(xi)), fv)
         pv = vals[src[has]]
         if mode == "constant":
             res[has] = (pv @ w / w.sum())[:, None]
         else:
             s = s0[has, None] + xi[None, :] * (s1 - s0)[has, None]
             res[has] = np.einsum("kmq,kq->km", _lagrange(xi, s), pv)
+        if len(merged):
+            res[merged] = _project_merged(old, oe, ends, kj, t0, t1, vals, fv, xi, w,
+                                          len(merged), mode)
         if bounds and name in bounds:
             res = np.clip(res, *bounds[name])
         out[name] = res
-    return out, ~has
+    return out, ~(has | whole)
