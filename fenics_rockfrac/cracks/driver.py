@@ -37,7 +37,7 @@ __all__ = ["CrackDriver", "angle_center"]
 SERIES = ("t", "mean_sxx", "mean_syy", "mean_sxy", "crack_length", "mean_D", "mean_D_target",
           "cracks")
 PUBLIC = ("events", "growths", "coalescences", "branchings", "limits_hit", "remesh_energy",
-          "min_angle", "segment_log")
+          "min_angle", "min_inscribed", "h_tip", "segment_log")
 
 
 def angle_center(scene: Any) -> tuple[float, float]:
@@ -80,6 +80,8 @@ class CrackDriver:
     limits_hit: dict[str, int]
     remesh_energy: float
     min_angle: float
+    min_inscribed: float  # smallest inscribed diameter of any cell over the run (m)
+    h_tip: float
     segment_log: list[dict[str, Any]]
 
     def __init__(self, method: Any) -> None:
@@ -262,7 +264,14 @@ class CrackDriver:
                         "limits_hit": dict(self.limits_hit),
                         "min_angle_deg": (self.min_angle if math.isfinite(self.min_angle)
                                           else None),
-                        "min_angle_floor_deg": spec.min_angle})
+                        "min_angle_floor_deg": spec.min_angle,
+                        # the smallest cell of the run, which the time step followed
+                        "min_inscribed_diameter": (self.min_inscribed
+                                                   if math.isfinite(self.min_inscribed)
+                                                   else None),
+                        "min_inscribed_over_h_tip": (self.min_inscribed / self.h_tip
+                                                     if math.isfinite(self.min_inscribed)
+                                                     else None)})
         table: dict[str, Any] = {"length": np.zeros(0)}
         itf = method.interfaces
         first = len(self.scene.interface)

@@ -33,7 +33,12 @@ the critical planes of the cracks' effective stress:
 
 Every limit that binds is counted in ``limits_hit``: ``speed`` (a growth step limited by the
 tip speed), ``max_per_check`` (a cap on nucleations), ``blocked`` (a segment that could not be
-inserted), ``quality`` (a check that left an angle below the floor).
+inserted), ``quality`` (a check that left an angle below the floor), ``sliver`` (a check that
+left a cell whose inscribed diameter, which the time step follows, is below SLIVER_LIMIT h_tip:
+after the refinement and repair the cells below SLIVER_AIM h_tip next to the cracks are
+flipped or collapsed, crack and boundary vertices on straight runs included,
+:func:`~fenics_rockfrac.remesh.remove_slivers`; what is left is the geometry of two cracks
+that meet or pass at a small angle).
 """
 
 from __future__ import annotations
@@ -64,16 +69,19 @@ from fenics_rockfrac.interface.strength import (
 )
 from fenics_rockfrac.remesh import (
     FREE,
+    SLIVER_AIM,
     TriMesh,
     coarsen,
     insert_segment,
     refine_to,
+    remove_slivers,
     repair,
     state_energy,
     transfer,
     transfer_facet_fields,
     triangle_diameters,
 )
+from fenics_rockfrac.remesh.quality import grow_region
 
 __all__ = ["Crack", "CrackNetwork", "Tip", "check_interval"]
 
@@ -93,6 +101,17 @@ JOIN_DIST = 0.03
 # its requested end (no last edge is shorter); the tip's clock keeps the difference (_extend)
 END_SNAP = 0.5
 MIN_EDGE = 0.25
+# a segment crossing a crack edge at less than ACUTE_DEG ends at that edge's nearer end (ahead
+# of it) instead of splitting it next to a crack vertex: at 15 deg the wedge cell between the
+# two cracks, sides of h_tip, still has an inscribed diameter of 0.23 h_tip, above the aim
+ACUTE_DEG = 15.0
+# ... and one passing a crack (fixed boundary) vertex ahead within ACUTE_GAP h_tip of its ray
+# ends there: the cells between the ray and that vertex would be about the gap thin, so the
+# gap is the study's bound on the inscribed diameter (SLIVER_LIMIT)
+ACUTE_GAP = 0.05
+# a check that leaves a cell with an inscribed diameter below SLIVER_LIMIT h_tip counts a
+# ``sliver`` limit: the bound of the study (issue 19), the time step 20x below the tip cells'
+SLIVER_LIMIT = 0.05
 
 
 @dataclass
@@ -172,6 +191,7 @@ class CrackNetwork:
         self.limits_hit: dict[str, int] = {}
         self.remesh_energy = 0.0
         self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
+        self.min_inscribed = float(mesh.inscribed_diameters().min()) if mesh.nc else math.inf
         be, _ = mesh.boundary_edges()
         self.flaws = Flaws.in_body(Locator(mesh.x, mesh.cells),
                                    (mesh.x[be[:, 0]], mesh.x[be[:, 1]]), self.zone, self.spec)
@@ -328,7 +348,8 @@ class CrackNetwork:
         """insert_segment from vertex i along d; the chain's direction is logged against d."""
         res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
                              join_angle=JOIN_DEG, join_dist=JOIN_DIST * self.h_tip,
-                             end_snap=END_SNAP, min_edge=MIN_EDGE * self.h_tip)
+                             end_snap=END_SNAP, min_edge=MIN_EDGE * self.h_tip,
+                             acute_deg=ACUTE_DEG, acute_gap=ACUTE_GAP * self.h_tip)
         if len(res.vertices) >= 2:
             x = self.mesh.x
             e = x[res.vertices[-1]] - x[res.vertices[0]]
@@ -544,6 +565,7 @@ class CrackNetwork:
         mesh = self.mesh
         floor = self.spec.min_angle
         chains = np.unique(np.array(touched, dtype=np.int64))
+        chain_vids = mesh.vid[chains].copy()  # coarsening renames vertices: keep the ids
         size = self.size_field() if self.scene.adapt.refine else (
             lambda T: np.full(len(T), self.h))
         if self.scene.adapt.refine:
@@ -552,10 +574,30 @@ class CrackNetwork:
         repair(mesh, floor, region=region)
         # slivers left by crossings near vertices, and refinement a tip has left behind
         coarsen(mesh, size, min_angle_floor=floor)
+        self._remove_slivers(chain_vids, floor)
         q = float(mesh.min_angles().min())
         self.min_angle = min(self.min_angle, q)
         if q < floor:
             self._count("quality")
+        d = float(mesh.inscribed_diameters().min())
+        self.min_inscribed = min(self.min_inscribed, d)
+        if d < SLIVER_LIMIT * self.h_tip:
+            self._count("sliver")
+
+    def _remove_slivers(self, chain_vids: np.ndarray, floor: float) -> None:
+        """Cells below SLIVER_AIM h_tip at the cracks or near this check's chains, removed.
+
+        Only there: a fine part of the scene's own mesh (e.g. a wellbore's wall) is left as
+        it was made. Every tip stays (its vertex is where the crack grows from).
+        """
+        mesh = self.mesh
+        ce, _ = mesh.crack_edges()
+        index = self._index()
+        chains = np.array([index[int(v)] for v in chain_vids if int(v) in index], dtype=np.int64)
+        near = grow_region(mesh, chains, 2)
+        region = np.unique(np.concatenate([ce.ravel(), near]))
+        keep = [tp.vid for c in self.cracks for tp in c.tips]
+        remove_slivers(mesh, self.h_tip, SLIVER_AIM, floor, region=region, keep=keep)
 
     def _low_quality_vertices(self, floor: float) -> np.ndarray:
         bad = np.flatnonzero(self.mesh.min_angles() < floor)
@@ -614,6 +656,8 @@ class CrackNetwork:
                 "branchings": self.branchings, "limits_hit": self.limits_hit,
                 "remesh_energy": self.remesh_energy,
                 "min_angle": self.min_angle if math.isfinite(self.min_angle) else None,
+                "min_inscribed": (self.min_inscribed if math.isfinite(self.min_inscribed)
+                                  else None),
                 "flaws_used": [int(i) for i in np.flatnonzero(self.flaws.used)],
                 "series": self.series}
 
@@ -630,6 +674,9 @@ class CrackNetwork:
         self.branchings, self.limits_hit = st["branchings"], dict(st["limits_hit"])
         self.remesh_energy = st["remesh_energy"]
         self.min_angle = math.inf if st["min_angle"] is None else st["min_angle"]
+        mi = st.get("min_inscribed")  # absent in checkpoints written before it was kept
+        if mi is not None:
+            self.min_inscribed = float(mi)
         self.series = [list(r) for r in st.get("series", [])]
         self.flaws.used[:] = False
         self.flaws.used[np.asarray(st.get("flaws_used", []), dtype=np.int64)] = True

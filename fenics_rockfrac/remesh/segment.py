@@ -7,7 +7,17 @@ the crossing itself. The chain ends at the requested length (a vertex inside a t
 an edge), at the boundary, or on another crack (a coalescence: the crossing crack edge is split
 there). Every new crack edge joins two vertices that lie on the ray to round-off (vertices
 already on it within ``join_tol`` are used as they are), except a join of a crack vertex within
-``join_angle`` or ``join_dist`` (both off by default), which the result reports.
+``join_angle`` or ``join_dist``, or one of the acute rules (all off by default), which the
+result reports.
+
+The acute rules. A ray crossing a crack edge at an angle below ``acute_deg`` ends at the
+crossed edge's end nearest the crossing that lies ahead, rather than splitting the edge: the
+split would make a junction next to an existing crack vertex (a tiny crack edge, and cells as
+small beside it) with a wedge of that angle at it. A ray passing a crack or fixed boundary
+vertex ahead of the chain within ``acute_gap`` (distance from the ray) is joined there: every
+cell between the ray and that vertex, which cannot move, would be about the gap thin. Either
+join is a coalescence (or, at the boundary, the chain's end) bending the chain's last edge by
+the vertex's offset, which ``max_offset`` reports.
 """
 
 from __future__ import annotations
@@ -81,6 +91,8 @@ class _Opts:
     floor: float
     min_edge: float = 0.0
     join_dist: float = 0.0
+    acute_deg: float = 0.0
+    acute_gap: float = 0.0
 
     def end_tol(self, h: float) -> float:
         """How far short of the requested end a chain vertex may end it (local edge h)."""
@@ -214,6 +226,28 @@ def _within_join_angle(mesh: TriMesh, q: int, ray: _Ray, o: _Opts) -> bool:
     return ang <= o.join_angle
 
 
+def _acute_join(mesh: TriMesh, v: int, u: int, w: int, t: float, kind: int, ray: _Ray,
+                o: _Opts) -> int | None:
+    """A vertex of the crossed edge (u, w) the chain joins by the acute rules, or None.
+
+    (Module docstring.) Only vertices ahead of v; the one nearer the crossing first.
+    """
+    x = mesh.x
+    ahead = [q for q in ((u, w) if t < 0.5 else (w, u)) if ray.along(x[q]) > ray.along(x[v])]
+    if kind == CRACK and o.acute_deg > 0 and ahead:
+        e = x[w] - x[u]
+        sin = abs(float(ray.d[0] * e[1] - ray.d[1] * e[0])) / float(np.hypot(*e))
+        if sin < math.sin(math.radians(o.acute_deg)):
+            return ahead[0]
+    if o.acute_gap > 0:
+        for q in ahead:
+            if (abs(ray.side(x[q])) <= o.acute_gap and not mesh.is_free_vertex(q)
+                    and _arrival(mesh, q, v)[0] in ("coalescence", "boundary")
+                    and _slide_target(mesh, q, ray) is None):
+                return q
+    return None
+
+
 def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
            res: SegmentResult) -> int:
     """The next chain vertex where the ray leaves cell c = (v, u, w) through edge (u, w)."""
@@ -226,6 +260,9 @@ def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
         if near and _near_vertex(mesh, q, v, ray, o, res, gap):
             return q
     kind = int(mesh.edge_kind[c, i])
+    q_acute = _acute_join(mesh, v, u, w, t, kind, ray, o)
+    if q_acute is not None:
+        return q_acute
     tiny = 1e-9
     if t < tiny or t > 1 - tiny:  # only a constrained vertex off the ray can get here
         q = u if t < 0.5 else w
@@ -298,7 +335,8 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
 def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, crack_id: int,
                    *, snap: float = 0.25, end_snap: float = 0.2, join_tol: float = 1e-12,
                    join_angle: float = 0.0, min_angle_floor: float = 20.0,
-                   min_edge: float = 0.0, join_dist: float = 0.0) -> SegmentResult:
+                   min_edge: float = 0.0, join_dist: float = 0.0, acute_deg: float = 0.0,
+                   acute_gap: float = 0.0) -> SegmentResult:
     """Make the segment from vertex ``start`` along ``direction`` a chain of crack edges.
 
     Args:
@@ -328,13 +366,19 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             So the ray splits no edge closer than ``join_dist`` to such a vertex, however
             fine the mesh around it (a join angle seen from a start close to the vertex
             allows a large offset).
+        acute_deg: A crack edge crossed at an angle below this (degrees) is not split: the
+            chain ends at its end nearest the crossing ahead of the chain (a coalescence);
+            0 (default) never. See the module docstring.
+        acute_gap: A crack (or fixed boundary) vertex of a crossed edge, ahead of the chain
+            and within this distance of the ray, is joined as it is; 0 (default) never.
 
     Returns:
         The chain; the mesh then has the new crack edges tagged ``crack_id``.
     """
     ray = _Ray(mesh.x[start].copy(), _direction(direction))
     o = _Opts(float(length), int(crack_id), snap, end_snap, join_tol, join_angle,
-              min_angle_floor, float(min_edge), float(join_dist))
+              min_angle_floor, float(min_edge), float(join_dist), float(acute_deg),
+              float(acute_gap))
     res = SegmentResult(vertices=[start])
     v = start
     while True:
