@@ -193,3 +193,68 @@ def test_damage_profile_against_the_radius_of_a_synthetic_network():
     assert fr["width"] == pytest.approx(0.15, abs=1e-9)
     assert fr["length_fraction"] == pytest.approx(0.5, abs=1e-12)
     assert fr["mean_D"] == pytest.approx(0.2, abs=1e-12)
+
+
+def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05):
+    """n segments at random angles and lengths, from random free vertices or from earlier
+    tips, on a unit square of cells h = h_tip, inserted with the network's options (its
+    joins and, with ``slivers``, its acute rules), each followed by the repair and (with
+    ``slivers``) the sliver removal of the network's _adapt. Returns the mesh and the smallest
+    inscribed diameter over h_tip after each step."""
+    from test_remesh import assert_valid, gmsh_square
+
+    from fenics_rockfrac.cracks.network import (
+        ACUTE_DEG,
+        ACUTE_GAP,
+        END_SNAP,
+        JOIN_DEG,
+        JOIN_DIST,
+        MIN_EDGE,
+    )
+    from fenics_rockfrac.remesh import insert_segment, remove_slivers, repair
+
+    rng = np.random.default_rng(seed)
+    m, h_tip = gmsh_square(h), h
+    tips: list[int] = []
+    smallest = []
+    for k in range(n):
+        if tips and rng.uniform() < 0.5:  # a crack grows on from one of its tips
+            index = {int(v): i for i, v in enumerate(m.vid)}
+            v = index[tips.pop(int(rng.integers(len(tips))))]
+        else:
+            v = int(np.argmin(np.linalg.norm(m.x - rng.uniform(0.1, 0.9, 2), axis=1)))
+            if not m.is_free_vertex(v):
+                continue
+        res = insert_segment(m, v, rng.uniform(0, 2 * math.pi), rng.uniform(0.05, 0.3), k + 1,
+                             join_angle=JOIN_DEG, join_dist=JOIN_DIST * h_tip,
+                             end_snap=END_SNAP, min_edge=MIN_EDGE * h_tip,
+                             acute_deg=ACUTE_DEG if slivers else 0.0,
+                             acute_gap=ACUTE_GAP * h_tip if slivers else 0.0)
+        if len(res.vertices) > 1 and res.stop == "length":
+            tips.append(int(m.vid[res.vertices[-1]]))
+        repair(m, 20.0, region=np.array(res.vertices))
+        if slivers:
+            before = m.copy()
+            remove_slivers(m, h_tip, min_angle_floor=20.0, keep=tips)
+            assert_valid(before, m)  # every crack (and the square) the same point set
+        smallest.append(float(m.inscribed_diameters().min()) / h_tip)
+    m.check()
+    return m, smallest
+
+
+def test_dense_random_crack_networks_leave_no_cell_below_a_twentieth_of_h_tip():
+    """Four dense networks (30 random segments, many crossing at small angles or passing
+    close to crack vertices): with the acute joins and the sliver removal the smallest
+    inscribed diameter stays >= SLIVER_LIMIT h_tip after every step, the mesh valid and every
+    crack's geometry kept by each removal; without them the same draws leave cells below it
+    (so the bound is not the mesh's anyway)."""
+    from fenics_rockfrac.cracks.network import SLIVER_LIMIT
+
+    with_, without = [], []
+    for seed in range(4):
+        m, d = _random_network(seed, True)
+        assert len(m.crack_edges()[0]) > 60  # dense: many crack edges
+        with_.append(min(d))
+        without.append(min(_random_network(seed, False)[1]))
+    assert min(with_) >= SLIVER_LIMIT, with_
+    assert min(without) < SLIVER_LIMIT, without

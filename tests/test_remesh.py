@@ -23,6 +23,7 @@ from fenics_rockfrac.remesh import (
     refine_near,
     reorient,
     repair,
+    run_neighbours,
     segment_size,
     smooth,
     state_energy,
@@ -826,3 +827,125 @@ def test_random_crack_networks_stay_valid_exact_and_conservative(seed):
         ne = len(first.crack_edges()[0])
         new, fresh = transfer_facet_fields(first, m, {"D": np.full((ne, 3), 0.25)}, 2)
         np.testing.assert_allclose(new["D"][~fresh], 0.25, rtol=1e-13)
+
+
+# ---- slivers -----------------------------------------------------------------------------------
+def _crossing_near_a_crack_vertex(delta: float) -> tuple[TriMesh, int, int]:
+    """Crack 1 along y = 0.5 (x 0.2 .. 0.8, through the vertices of a 10 x 10 grid), crack 2
+    from (0.5, 0.2) ending on it at x = 0.5 + delta: the split of crack 1 next to its vertex
+    F = (0.5, 0.5), which cannot move, leaves cells about delta thin. Returns the mesh and the
+    vertex index of F and of the junction."""
+    m = structured(10, "right")
+    insert_segment(m, centre_vertex(m, (0.2, 0.5)), 0.0, 0.6, 1)
+    s = centre_vertex(m, (0.5, 0.2))
+    d = np.array([0.5 + delta, 0.5]) - m.x[s]
+    res = insert_segment(m, s, math.atan2(d[1], d[0]), 1.0, 2)
+    assert res.stop == "coalescence" and res.joined == 1
+    return m, centre_vertex(m, (0.5, 0.5)), res.vertices[-1]
+
+
+def _gauss_values(m: TriMesh, f) -> np.ndarray:
+    """f(x, y) at the 3 Gauss points of every crack edge (crack_edges order)."""
+    xi = np.array([0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10])
+    e, _ = m.crack_edges()
+    P = m.x[e[:, 0]][:, None] * (1 - xi)[:, None] + m.x[e[:, 1]][:, None] * xi[:, None]
+    return f(P[..., 0], P[..., 1])
+
+
+def _crack_integral(m: TriMesh, vals: np.ndarray) -> float:
+    e, _ = m.crack_edges()
+    return float((vals @ (np.array([5, 8, 5]) / 18)) @ np.linalg.norm(m.x[e[:, 1]] - m.x[e[:, 0]],
+                                                                       axis=1))
+
+
+def test_a_sliver_between_fixed_crack_vertices_is_collapsed_along_the_straight_run():
+    """Crack 2 meets crack 1 0.002 from its vertex F (h_tip 0.1): cells 0.014 h_tip across,
+    whose vertices are all on cracks. F lies between two collinear edges of crack 1, so it is
+    collapsed along them: no cell is left below SLIVER_AIM h_tip, every crack vertex is still on
+    its segment and every crack is the same point set, crack ends and junctions are kept, the
+    DG state's transfer is conservative (a degree-p state reproduced, momentum to round-off,
+    no energy gained), and the facet fields on the merged edge are the length-weighted
+    projection of the two old edges: a constant and a linear field reproduced, the integral
+    along the crack of a random one kept."""
+    from fenics_rockfrac.remesh import SLIVER_AIM, remove_slivers
+
+    h_tip = 0.1
+    m, F, X = _crossing_near_a_crack_vertex(0.002)
+    assert m.inscribed_diameters().min() < 0.02 * h_tip
+    old = m.copy()
+    fixed = {int(m.vid[v]) for v in range(m.nv)
+             if m.vertex_constraints(v)[1] and run_neighbours(m, v) is None}
+    gone = int(m.vid[F])
+    fields = {"c": np.full((len(old.crack_edges()[0]), 3), 0.3),
+              "lin": _gauss_values(old, lambda x, y: 0.2 + x + 3 * y),
+              "rand": np.random.default_rng(0).uniform(-1, 1, (len(old.crack_edges()[0]), 3))}
+    ch = remove_slivers(m, h_tip)
+    assert m.inscribed_diameters().min() >= SLIVER_AIM * h_tip
+    assert gone not in set(m.vid.tolist()) and len(ch.removed)
+    assert fixed <= set(m.vid.tolist())  # ends, junctions (and corners) all kept
+    assert_valid(old, m)  # each crack the same point set, its vertices on the old segments
+    e, lab = m.crack_edges()
+    on1 = np.unique(e[lab == 1])
+    np.testing.assert_allclose(m.x[on1, 1], 0.5, rtol=0, atol=1e-12)
+    assert_conservative(old, m, 2)
+    new, fresh = transfer_facet_fields(old, m, fields, 2)
+    assert not fresh.any()
+    np.testing.assert_allclose(new["c"], 0.3, rtol=1e-14)
+    np.testing.assert_allclose(new["lin"], _gauss_values(m, lambda x, y: 0.2 + x + 3 * y),
+                               rtol=1e-13)
+    assert _crack_integral(m, new["rand"]) == pytest.approx(_crack_integral(old, fields["rand"]),
+                                                            rel=1e-13)
+    const, _ = transfer_facet_fields(old, m, fields, 2, mode="constant")
+    assert _crack_integral(m, const["rand"]) == pytest.approx(
+        _crack_integral(old, fields["rand"]), rel=1e-13)
+
+
+def test_a_tip_next_to_a_crack_is_never_removed_and_its_sliver_is_left():
+    """A crack tip 0.002 below another crack's straight run: every cell between the tip, which
+    cannot be removed, and that run is about 0.002 thin, whatever is collapsed along the run.
+    The tip stays (with or without ``keep``), the run stays on its line, the mesh is valid:
+    the sliver is the geometry's (the network counts it in limits_hit["sliver"])."""
+    from fenics_rockfrac.remesh import remove_slivers
+
+    h_tip = 0.1
+    m = structured(10, "right")
+    insert_segment(m, centre_vertex(m, (0.2, 0.5)), 0.0, 0.6, 1)
+    res = insert_segment(m, centre_vertex(m, (0.5, 0.2)), math.pi / 2, 0.298, 2, end_snap=0.0)
+    tip = int(m.vid[res.vertices[-1]])
+    assert res.stop == "length" and m.x[res.vertices[-1], 1] == pytest.approx(0.498, abs=1e-12)
+    old = m.copy()
+    remove_slivers(m, h_tip)
+    assert tip in set(m.vid.tolist())
+    assert m.inscribed_diameters().min() < 0.05 * h_tip  # forced: the tip is 0.002 from it
+    assert_valid(old, m)
+    e, lab = m.crack_edges()
+    np.testing.assert_allclose(m.x[np.unique(e[lab == 1]), 1], 0.5, rtol=0, atol=1e-12)
+    assert_conservative(old, m, 1)
+
+
+def test_a_boundary_sliver_is_collapsed_along_its_side_and_the_rectangle_stays_exact():
+    """A boundary edge split 0.001 from its end leaves a sliver on the bottom side; the new
+    vertex (or its neighbour) is collapsed along the side: the domain is the same unit square
+    (area, side lengths, every boundary vertex on its side, the corners kept), the cells are
+    valid and the transfer conservative."""
+    from fenics_rockfrac.remesh import remove_slivers
+
+    m = structured(10, "right")
+    a, b = centre_vertex(m, (0.3, 0.0)), centre_vertex(m, (0.4, 0.0))
+    m.split_edge(a, b, (0.301, 0.0))
+    assert m.inscribed_diameters().min() < 0.002
+    old = m.copy()
+    remove_slivers(m, 0.1)
+    assert m.inscribed_diameters().min() >= 0.02
+    assert m.nv == old.nv - 1
+    assert_valid(old, m)
+    assert m.areas().sum() == pytest.approx(1.0, rel=1e-15)
+    be, side = m.boundary_edges()
+    P = m.x[be]
+    for k, (axis, val) in enumerate(((0, 0.0), (0, 1.0), (1, 0.0), (1, 1.0)), start=1):
+        np.testing.assert_array_equal(P[side == k][..., axis], val)
+        L = np.linalg.norm(P[side == k, 1] - P[side == k, 0], axis=1).sum()
+        assert L == pytest.approx(1.0, rel=1e-15)
+    for corner in ((0, 0), (1, 0), (1, 1), (0, 1)):
+        assert np.min(np.linalg.norm(m.x - np.array(corner), axis=1)) == 0.0
+    assert_conservative(old, m, 2)

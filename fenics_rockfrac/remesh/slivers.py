@@ -70,6 +70,9 @@ _GAIN = 1.05
 # two run edges are collinear when the cross product of their directions is below this
 # fraction of their lengths' product (round-off of vertices put exactly on one ray)
 _COLLINEAR = 1e-10
+# degrees: round-off in the smallest angle (a wedge's angle at a junction is the same after a
+# collapse along one of its cracks; computed again it may differ in the last bits)
+_ANGLE_TOL = 1e-9
 # passes over the cells below the aim (each pass re-selects them; few are ever needed)
 _PASSES = 6
 
@@ -139,7 +142,7 @@ def _accept(old: np.ndarray, new: np.ndarray, floor: float) -> float | None:
         return None
     d_old, a_old = _quality(old)
     d_new, a_new = _quality(new)
-    if d_new <= _GAIN * d_old or a_new < min(floor, a_old):
+    if d_new <= _GAIN * d_old or a_new < min(floor, a_old) - _ANGLE_TOL:
         return None
     return d_new
 
