@@ -27,7 +27,9 @@ the critical planes of the cracks' effective stress:
    depend on h: :mod:`~fenics_rockfrac.cracks.zone`.
 3. **Mesh.** Refinement to ``adapt.h_tip`` within ``adapt.tip_radius`` (default the larger of
    the zone and 4 h_tip) of every active tip and
-   along the cracks that have one, then flips and smoothing toward the angle floor; the DG
+   along the cracks that have one, then flips and smoothing toward the angle floor, and the
+   removal of the cells at the cracks below SLIVER_AIM h_tip (flips, and collapses that may
+   remove crack vertices along straight runs: the crack geometry stays exact); the DG
    state and the crack facet fields move by the conservative transfer of
    :mod:`~fenics_rockfrac.remesh` and the energy change is booked (``remesh_energy``).
 
