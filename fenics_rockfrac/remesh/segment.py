@@ -17,7 +17,10 @@ small beside it) with a wedge of that angle at it. A ray passing a crack or fixe
 vertex ahead of the chain within ``acute_gap`` (distance from the ray) is joined there: every
 cell between the ray and that vertex, which cannot move, would be about the gap thin. Either
 join is a coalescence (or, at the boundary, the chain's end) bending the chain's last edge by
-the vertex's offset, which ``max_offset`` reports.
+the vertex's offset, which ``max_offset`` reports. A segment that would end within
+``acute_gap`` short of a crack or boundary edge (or ending at a crossing that close to one)
+goes on to it, and one ending that close to
+a crack or fixed boundary vertex ends there (a tip left that close would be as thin a gap).
 """
 
 from __future__ import annotations
@@ -274,6 +277,49 @@ def _cross(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
     return m
 
 
+def _end_near_fixed(mesh: TriMesh, v: int, c: int, i: int, ray: _Ray, o: _Opts,
+                    s_hit: float) -> int | None:
+    """Where an end in cell c = (v, u, w) within ``acute_gap`` of what cannot move goes.
+
+    -1: on to the crossing of the exit edge (u, w), a crack or boundary edge that little
+    beyond the end; a vertex u or w (a crack or fixed boundary vertex) that close to the end,
+    ahead of v: the end joins it; None: the end stays where it is. A tip left that close to
+    a crack or the boundary would leave cells about the gap thin between them.
+    """
+    if o.acute_gap <= 0:
+        return None
+    if mesh.edge_kind[c, i] != FREE and s_hit - o.length <= o.acute_gap:
+        return -1
+    x, E = mesh.x, ray.at(o.length)
+    for q in (int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])):
+        if (float(np.hypot(*(x[q] - E))) <= o.acute_gap and ray.along(x[q]) > ray.along(x[v])
+                and not mesh.is_free_vertex(q)
+                and _arrival(mesh, q, v)[0] in ("coalescence", "boundary")):
+            return q
+    return None
+
+
+def _gap_ahead(mesh: TriMesh, v: int, ray: _Ray, o: _Opts) -> tuple[int, int] | None:
+    """The crack or boundary edge (cell, local index) the ray meets just beyond the end v.
+
+    With v within ``acute_gap`` of the edge's line, else None: a tip left that close to what
+    cannot move would leave cells about that thin.
+    """
+    if o.acute_gap <= 0:
+        return None
+    how = _leave(mesh, v, ray, o.join_tol)
+    if how is None or how[0] != "cell":
+        return None
+    _, c, i = how
+    if mesh.edge_kind[c, i] == FREE:
+        return None
+    x = mesh.x
+    u, w = int(mesh.cells[c, _NXT[i]]), int(mesh.cells[c, _PRV[i]])
+    e, r = x[w] - x[u], x[v] - x[u]
+    dist = abs(float(e[0] * r[1] - e[1] * r[0])) / float(np.hypot(*e))  # v from its line
+    return (c, i) if dist <= o.acute_gap else None
+
+
 def _end_in_cell(mesh: TriMesh, c: int, E: np.ndarray, res: SegmentResult) -> int:
     """The end point E as a vertex in cell c, without a degenerate cell.
 
@@ -326,7 +372,11 @@ def _step(mesh: TriMesh, v: int, ray: _Ray, o: _Opts, res: SegmentResult) -> tup
     fu, fw = ray.side(x[u]), ray.side(x[w])
     s_hit = ray.along(x[u] + fu / (fu - fw) * (x[w] - x[u]))
     if o.length < s_hit - o.end_tol(h):
-        return _end_in_cell(mesh, c, ray.at(o.length), res), True
+        near = _end_near_fixed(mesh, v, c, i, ray, o, s_hit)
+        if near is None:
+            return _end_in_cell(mesh, c, ray.at(o.length), res), True
+        if near >= 0:
+            return near, True
     q = _cross(mesh, v, c, i, ray, o, res)
     # where the chain vertex really is (a vertex moved onto the ray sits off the crossing)
     return q, ray.along(mesh.x[q]) >= o.length - o.end_tol(h)
@@ -370,7 +420,9 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             chain ends at its end nearest the crossing ahead of the chain (a coalescence);
             0 (default) never. See the module docstring.
         acute_gap: A crack (or fixed boundary) vertex of a crossed edge, ahead of the chain
-            and within this distance of the ray, is joined as it is; 0 (default) never.
+            and within this distance of the ray, is joined as it is, and an end within it of
+            a crack or boundary edge ahead, or of such a vertex, goes there; 0 (default)
+            never.
 
     Returns:
         The chain; the mesh then has the new crack edges tagged ``crack_id``.
@@ -381,8 +433,14 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
               float(acute_gap))
     res = SegmentResult(vertices=[start])
     v = start
+    force: tuple[int, int] | None = None
+    forced = False
     while True:
-        q, done = _step(mesh, v, ray, o, res)
+        if force is not None:  # on to the crack or boundary edge just ahead of the end
+            q, done = _cross(mesh, v, force[0], force[1], ray, o, res), True
+            force, forced = None, True
+        else:
+            q, done = _step(mesh, v, ray, o, res)
         if q == v:
             break
         tag, owner = mesh.edge_tag(v, q)
@@ -401,6 +459,9 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             res.stop, res.joined = stop, lab
             break
         if done:
+            force = None if forced else _gap_ahead(mesh, v, ray, o)
+            if force is not None:
+                continue
             res.stop = "length"
             break
     x = mesh.x[res.vertices]
