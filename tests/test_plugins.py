@@ -52,6 +52,7 @@ every = 2
 s0 = 1e5
 s_min = 1e3
 A0 = 1.0
+zone = 0.02  # a few flaws: the test is about the plug-in, not the network
 model = "quadratic"
 k = 1.0
 [numerics]
