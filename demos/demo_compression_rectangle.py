@@ -21,7 +21,7 @@
 # trends with their scatter use `rockfrac ensemble compression-rectangle --seeds N --sweep
 # nucleation.A0=1,0.1,0.01,0.001`.
 #
-# `python demo_compression_rectangle.py --quick` runs a coarser mesh to 40 us (a minute);
+# `python demo_compression_rectangle.py --quick` runs a coarser mesh to 25 us (half a minute);
 # without it, the scene's default size to 150 us (several minutes). Serial here: the sweep runs
 # its eight scenes one after another on one rank (a run on several ranks gives the same
 # network, tests/test_cracks.py).
@@ -53,7 +53,7 @@ for model in models:
         sc["output"].update({"fields": False, "png": False})
         if quick:
             sc["geometry"]["h"] = 0.01
-            sc["scene"]["t_end"] = 4e-5
+            sc["scene"]["t_end"] = 2.5e-5
         res = run_scene(validate(sc), out / f"{model}-A0={A0:g}", MPI.COMM_SELF, progress=False)
         results[model, A0] = res
         a = res["crack_angle_deg"]["median_abs"]

@@ -18,7 +18,7 @@
 # Expected (paper): a zone of nearly uniform full damage, contact and slip next to the bore;
 # cracks running beyond it with little damage; MC cracks slightly steeper and more spread.
 #
-# `python demo_wellbore_blast.py --quick` uses a coarse mesh to 30 us (about a minute);
+# `python demo_wellbore_blast.py --quick` uses a coarse mesh to 30 us (under a minute);
 # without it the scene's default to 57.5 us (a few minutes per model). Serial only.
 
 # +
