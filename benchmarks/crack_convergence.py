@@ -166,10 +166,11 @@ def welch_half(a: dict[str, Any], b: dict[str, Any]) -> float | None:
     return float(stats.t.ppf(0.975, dof) * math.sqrt(va + vb))
 
 
-def run_case(name: str, case: dict[str, Any], levels: list[dict[str, Any]], seeds: int,
+def run_case(name: str, case: dict[str, Any], levels: list[int], seeds: int,
              jobs: int, out: Path, extra: list[str]) -> list[dict[str, Any]]:
     rows = []
-    for k, lev in enumerate(levels):
+    for k in levels:
+        lev = case["levels"][k]
         sets = [f"nucleation.model={case['model']}", f"scene.t_end={case['t_end']}",
                 "output.png=false", "output.fields=false", *case.get("sets", []),
                 *(f"{key}={v}" for key, v in lev.items()), *extra]
@@ -226,6 +227,8 @@ def _limits(members: list[dict[str, Any]]) -> dict[str, float]:
 
 def convergence(rows: list[dict[str, Any]], model: str) -> dict[str, Any]:
     """The change between the two finest levels against its allowance, per statistic."""
+    if len(rows) < 2:
+        return {}
     a, b = rows[-2], rows[-1]
     out: dict[str, Any] = {}
     for st in (*STATS, *(RADIAL if "fully_damaged_radius" in a and
@@ -472,6 +475,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--a0-level", type=int, default=1)
+    ap.add_argument("--levels", default="0,1,2",
+                    help="the levels to run now (comma-separated; the JSON keeps the others)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a scene override for every run (e.g. adapt.tip_radius=0.02)")
@@ -487,10 +492,16 @@ def main() -> None:
     results = json.loads(j_path.read_text()) if j_path.is_file() else {}
     want = {"rectangle": ["rectangle-l2", "rectangle-mc"], "wellbore": ["wellbore-mc"],
             "all": list(CASES), "a0": [], **{c: [c] for c in CASES}}[args.part]
+    levels = [int(k) for k in args.levels.split(",")]
     for name in want:
         case = CASES[name]
-        levels = case["levels"]
-        rows = run_case(name, case, levels, seeds, args.jobs, out, extra)
+        # rows of levels run before (same seeds and settings) are kept beside the new ones
+        old = results.get(name, {})
+        same = old.get("seeds") == seeds and old.get("sets") == [*case.get("sets", []), *extra]
+        kept = {r["level"]: r for r in old.get("levels", [])} if same else {}
+        kept.update({r["level"]: r for r in run_case(name, case, levels, seeds, args.jobs,
+                                                     out, extra)})
+        rows = [kept[k] for k in sorted(kept)]
         results[name] = {"scene": case["scene"], "model": case["model"], "seeds": seeds,
                          "t_end": case["t_end"], "sets": [*case.get("sets", []), *extra],
                          "levels": rows,
