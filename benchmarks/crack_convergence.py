@@ -185,7 +185,7 @@ def run_case(name: str, case: dict[str, Any], levels: list[int], seeds: int,
         members = [member_values(folder / "runs" / f"seed{i}", area) for i in range(seeds)]
         ok = [m for m in members if m is not None]
         walls = [m["wall_s"] for m in ok]
-        row = {"level": k, "sets": lev, "h": sc.geometry.h,
+        row = {"level": k, "sets": lev, "h": sc.geometry.h, "seeds": seeds,
                "h_tip": sc.adapt.h_tip or 0.5 * sc.geometry.h, "runs": len(ok),
                "study_wall_s": wall, "area": area,
                "median_run_s": float(np.median(walls)) if ok else None,
@@ -495,14 +495,16 @@ def main() -> None:
     levels = [int(k) for k in args.levels.split(",")]
     for name in want:
         case = CASES[name]
-        # rows of levels run before (same seeds and settings) are kept beside the new ones
+        # rows of levels run before (same settings; each row says how many seeds it has) are
+        # kept beside the new ones
         old = results.get(name, {})
-        same = old.get("seeds") == seeds and old.get("sets") == [*case.get("sets", []), *extra]
+        same = old.get("sets") == [*case.get("sets", []), *extra]
         kept = {r["level"]: r for r in old.get("levels", [])} if same else {}
         kept.update({r["level"]: r for r in run_case(name, case, levels, seeds, args.jobs,
                                                      out, extra)})
         rows = [kept[k] for k in sorted(kept)]
-        results[name] = {"scene": case["scene"], "model": case["model"], "seeds": seeds,
+        results[name] = {"scene": case["scene"], "model": case["model"],
+                         "seeds": max(r.get("seeds", 0) for r in rows),
                          "t_end": case["t_end"], "sets": [*case.get("sets", []), *extra],
                          "levels": rows,
                          "convergence": convergence(rows, case["model"])}
