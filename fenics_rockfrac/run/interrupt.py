@@ -3,7 +3,7 @@
 :func:`catching` (the command line wraps a run in it) installs handlers for SIGINT and SIGTERM:
 
 - in serial the handler raises at once (:class:`KeyboardInterrupt`, or :class:`Terminated`
-  for SIGTERM), as Python's own Ctrl-C does;
+  for SIGTERM) outside the sections below (e.g. while meshing), as Python's own Ctrl-C does;
 - under MPI it only records the signal: a rank raising in the middle of a collective call
   would leave the others waiting for it for ever (``mpiexec`` forwards a SIGTERM or Ctrl-C it
   receives to every rank, but not at the same instant). :func:`poll`, called by the pipeline
@@ -12,8 +12,10 @@
 
 While the final outputs are written (:func:`shielded`) the handlers only record: what was
 computed is written in full, and the signal is then dropped (the run ends as it would have).
-Between the first output and the first step (:func:`held`) they record too, and the first
-step's :func:`poll` stops the run with its outputs.
+Between the first output and the first step, and during every step (:func:`held`), they
+record too, and the next :func:`poll` (before the next step) stops the run with its outputs:
+a step is never cut in the middle, so the state, the step count and every table written
+agree (in serial the handler would otherwise raise between a step and its energy row).
 Without :func:`catching` (library use) :func:`shielded` still holds Ctrl-C back there.
 
 gmsh's ``initialize`` resets the process's signal handlers to the defaults (SIGTERM would then

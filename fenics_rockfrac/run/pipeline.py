@@ -225,29 +225,33 @@ class _Stepper:
         try:
             while self.step < plan.nsteps:
                 interrupt.poll(comm)  # a signal on any rank stops every rank here
-                before = method.before_step()
-                method.step(self.t, plan.dt)
-                method.after_step(plan.dt, before)
-                self.step += 1
-                self.t = plan.time(self.step)
-                if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
-                    if cracks.check(method, self.t):
-                        rec.relocate(method)
-                        plan.adapt(self.t, self.step, method.target_dt())
-                energy = method.energies()
-                try:
-                    check_health(method, sum(energy), rec.energy0, self.step, self.t)
-                except FloatingPointError as e:
-                    raise FloatingPointError(f"{e}{self.failure_note()}") from None
-                rec.after_step(method, self.step, self.t, plan.nsteps, energy)
-                if self.outdir is not None and self.step < plan.nsteps and _checkpoint_due(
-                        self.scene.output, self.step, last_ckpt, comm):
-                    self.checkpoint()
-                    last_ckpt = time.perf_counter()
-                if bar is not None:
-                    rate = (self.step - step0) / max(time.perf_counter() - clock0, 1e-9)
-                    bar.set_postfix_str(f"step {self.step}, {rate:.3g} steps/s", refresh=False)
-                    bar.update(self.t - bar.n)
+                # a step is whole or not taken: a signal during it is acted on at the next
+                # poll, so the state, the step count and the tables the outputs are written
+                # from always agree
+                with interrupt.held():
+                    before = method.before_step()
+                    method.step(self.t, plan.dt)
+                    method.after_step(plan.dt, before)
+                    self.step += 1
+                    self.t = plan.time(self.step)
+                    if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
+                        if cracks.check(method, self.t):
+                            rec.relocate(method)
+                            plan.adapt(self.t, self.step, method.target_dt())
+                    energy = method.energies()
+                    try:
+                        check_health(method, sum(energy), rec.energy0, self.step, self.t)
+                    except FloatingPointError as e:
+                        raise FloatingPointError(f"{e}{self.failure_note()}") from None
+                    rec.after_step(method, self.step, self.t, plan.nsteps, energy)
+                    if self.outdir is not None and self.step < plan.nsteps and _checkpoint_due(
+                            self.scene.output, self.step, last_ckpt, comm):
+                        self.checkpoint()
+                        last_ckpt = time.perf_counter()
+                    if bar is not None:
+                        rate = (self.step - step0) / max(time.perf_counter() - clock0, 1e-9)
+                        bar.set_postfix_str(f"step {self.step}, {rate:.3g} steps/s", refresh=False)
+                        bar.update(self.t - bar.n)
         finally:
             if bar is not None:
                 bar.close()
