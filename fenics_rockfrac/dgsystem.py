@@ -11,7 +11,6 @@ Time schemes only call :meth:`DGSystem.rhs` and :meth:`DGSystem.rates`.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,8 +32,7 @@ from fenics_rockfrac.sources import source_force
 from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
 
-__all__ = ["CFL_LIMIT", "DGSystem", "RateForms", "UFLForms", "gaussian_source",
-           "stability_limit"]
+__all__ = ["CFL_LIMIT", "DGSystem", "RateForms", "UFLForms", "stability_limit"]
 
 # Stable Courant numbers dt c_d,max (2p+1) / h_min (h_min: smallest inscribed-circle diameter)
 # per (RK order, degree p). Measured from the eigenvalues of the assembled operator on
@@ -80,20 +78,6 @@ class RateForms:
     work: fem.Form | None = None
     radiated: fem.Form | None = None
     dissipation: list[tuple[str, fem.Form | None]] = field(default_factory=list)
-
-
-def gaussian_source(src: Any, x: Any, g: Any) -> Any:
-    """Body force density of a point force or an isotropic moment spread by a Gaussian.
-
-    The continuous density as a UFL expression (for reference and tests): a fixed quadrature
-    degree integrates it badly once the radius is small against the cells, so the methods
-    load :func:`fenics_rockfrac.sources.source_force`, its exact projection.
-    """
-    r2 = (x[0] - src.x[0]) ** 2 + (x[1] - src.x[1]) ** 2
-    G = ufl.exp(-r2 / src.radius ** 2) / (math.pi * src.radius ** 2)
-    if src.kind == "point-force":
-        return g * G * ufl.as_vector(list(src.force))
-    return -g * float(src.moment) * ufl.grad(G)  # isotropic moment M0 I: -M0 grad G
 
 
 class DGSystem:

@@ -2,9 +2,10 @@
 
 :meth:`Domain.from_scene` builds it once from a validated scene; every method (DG-RK,
 DG-slab, CG-Newmark, aSDG) and the crack machinery take a Domain. A crack check that moves
-vertices calls :meth:`Domain.refresh`; one that inserts cracks builds a new Domain on the same
-mesh with the cracks as further interfaces (:meth:`Domain.with_scene`), which the method is
-handed to rebuild itself.
+vertices calls :meth:`Domain.refresh`; one that inserts cracks builds a new Domain of the
+scene with the cracks as further interfaces on the new mesh
+(:class:`~fenics_rockfrac.cracks.driver.CrackDriver`), which the method is handed to rebuild
+itself.
 
 Interfaces (MODEL.md section 4) are straight pieces of mesh edges. Their '+' side is fixed by
 the piece's normal e_n = (-dy, dx)/L (:meth:`InterfaceGeometry.integration_data`), so no
@@ -241,10 +242,6 @@ class Domain:
                    mesh: dmesh.Mesh | None = None) -> Domain:
         """Mesh the scene's geometry (or take ``mesh``) and build the domain on it."""
         return cls(scene, comm, mesh if mesh is not None else build_mesh(scene, comm))
-
-    def with_scene(self, scene: Scene) -> Domain:
-        """A domain of another scene on this mesh (same geometry; e.g. more interfaces)."""
-        return Domain(scene, self.comm, self.msh)
 
     # --- set-up -----------------------------------------------------------------------------
     def _material(self) -> None:

@@ -34,7 +34,7 @@ from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, quadrature
-from fenics_rockfrac.domain import IFACE_TAG, Domain, facet_lengths
+from fenics_rockfrac.domain import IFACE_TAG, Domain
 from fenics_rockfrac.interface.modes import mode_weights
 from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
 from fenics_rockfrac.interface.riemann import bonded
@@ -125,9 +125,6 @@ class InterfaceSet:
         self._groups = [(np.isin(self.iface, idx), law) for law, idx in groups.values()]
         self.dS = ufl.Measure("dS", msh, subdomain_data=domain.dS_data,
                               metadata={"quadrature_degree": self.qdeg})
-
-    def _lengths(self, facets: np.ndarray) -> np.ndarray:
-        return facet_lengths(self.msh, facets)
 
     # --- forms ------------------------------------------------------------------------------
     @property

@@ -4,7 +4,7 @@
                           c(v, w) = absorbing dashpot Z1 (v.n)(w.n) + Z2 (v_t . w_t) on ds,
                           F = tractions, pressures and body forces.
 
-The time scheme (Newmark / generalised-alpha) is in :mod:`fenics_rockfrac.cg`.
+The time scheme (Newmark / generalised-alpha) is in :mod:`fenics_rockfrac.methods.cg_newmark`.
 """
 
 from __future__ import annotations

@@ -30,7 +30,6 @@ tabulated together and the tents solved as a stack of dense systems. Interface f
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -455,8 +454,3 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
             sol[rows.ravel()] = x.reshape(nt * m, nd)
         return sol
 
-
-def output_times(t_end: float, dt: float) -> np.ndarray:
-    """Flat-front (output) times: every dt (> 0), else 20 equal intervals, ending at t_end."""
-    n = max(1, math.ceil(t_end / dt - 1e-12)) if dt > 0 else 20
-    return t_end * np.arange(1, n + 1) / n

@@ -46,7 +46,6 @@ from fenics_rockfrac.remesh.mesh import (
 )
 from fenics_rockfrac.remesh.quality import coarsen, flip_edges, repair, smooth
 from fenics_rockfrac.remesh.refine import (
-    refine_cells,
     refine_near,
     refine_to,
     segment_size,
@@ -67,7 +66,7 @@ from fenics_rockfrac.remesh.transfer import (
 
 __all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "SegmentResult", "TriMesh",
            "ancestor_pairs", "clip_triangles", "coarsen", "dg_element", "flip_edges",
-           "insert_segment", "rectangle_sides", "refine_cells", "refine_near", "refine_to",
+           "insert_segment", "rectangle_sides", "refine_near", "refine_to",
            "remove_slivers", "reorient", "repair", "reversed_nodes", "run_neighbours",
            "segment_size", "smooth", "state_energy", "tip_size", "transfer",
            "transfer_facet_fields", "triangle_areas", "triangle_diameters",

@@ -24,7 +24,7 @@ import numpy as np
 
 from fenics_rockfrac.remesh.mesh import CRACK, Change, TriMesh, _grow, triangle_diameters
 
-__all__ = ["refine_cells", "refine_near", "refine_to", "segment_size", "tip_size"]
+__all__ = ["refine_near", "refine_to", "segment_size", "tip_size"]
 
 Size = Callable[[np.ndarray], np.ndarray]
 
@@ -205,19 +205,6 @@ def _install(mesh: TriMesh, cells: np.ndarray, tris: np.ndarray, par: np.ndarray
     mesh._log_boxes(new_cids, mesh._x[tris])
     mesh._v2c[tris.ravel()] = np.repeat(slots, 3)
     return np.sort(old_cids), new_cids, slots
-
-
-def refine_cells(mesh: TriMesh, marked: np.ndarray) -> Change:
-    """One round of conforming longest-edge bisection of the ``marked`` cells.
-
-    ``marked`` is a bool mask or indices; the closure adds what conformity needs.
-    """
-    marked = np.asarray(marked)
-    if marked.dtype != bool:
-        mask = np.zeros(mesh.nc, dtype=bool)
-        mask[marked] = True
-        marked = mask
-    return _refine(mesh, np.flatnonzero(marked))[0]
 
 
 def _refine(mesh: TriMesh, marked: np.ndarray) -> tuple[Change, np.ndarray]:
