@@ -32,7 +32,8 @@ crack points' mean damage target D_t against time (crack_series.csv of every run
 
 writes convergence.json / convergence.png / wellbore_damage.png, a0.json / a0.png /
 a0_series.png and fig7.png (one seed's crack networks per A0 and model, coloured by D).
-``--quick`` (2 seeds, short runs) checks the script, its numbers mean nothing. Runs are
+``--tables`` writes tables.md (the README's tables) from the JSON already there, running
+nothing. ``--quick`` (2 seeds, short runs) checks the script, its numbers mean nothing. Runs are
 long: see the timings in the JSON.
 """
 
@@ -468,6 +469,56 @@ def plot_fig7(path: Path, out: Path, res: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+def _pm(st: dict[str, Any], digits: int = 3) -> str:
+    """'mean ± half' of a summary, in ``digits`` significant figures ('-' without a mean)."""
+    if st.get("mean") is None:
+        return "-"
+    m = f"{st['mean']:.{digits}g}"
+    return m if st.get("half") is None else f"{m} ± {st['half']:.2g}"
+
+
+def markdown_tables(results: dict[str, Any], a0: dict[str, Any] | None) -> str:
+    """The README's tables from the JSON: per case and level, and the A0 sweep."""
+    out = ["| case | h (m) | runs | nucleations / m^2 | crack length / m^2 | fully damaged "
+           "| sliding | whole-crack direction (deg) | median run (s) | slowest / median "
+           "| smallest cell / h_tip |", "|" + "---|" * 11]
+    for name, res in results.items():
+        for r in res["levels"]:
+            small = r.get("min_cell_over_h_tip")
+            out.append(
+                f"| {name} | {r['h']:g} | {r['runs']} | {_pm(r['nucleations_per_area'])} "
+                f"| {_pm(r['crack_length_per_area'])} | {_pm(r['fully_damaged_fraction'], 2)} "
+                f"| {_pm(r['sliding_fraction'], 2)} | {_pm(r['crack_direction_median_abs'])} "
+                f"| {r['median_run_s']:.0f} | {r['slowest_over_median']:.2f} "
+                f"| {'-' if small is None else f'{small:.3f}'} |")
+    wb = [(r["h"], r) for r in results.get("wellbore-mc", {}).get("levels", [])]
+    if wb:
+        out += ["", "| wellbore-mc h (m) | fully damaged radius (m) | fringe width (m) "
+                "| fringe mean D |", "|---|---|---|---|"]
+        out += [f"| {h:g} | {_pm(r['fully_damaged_radius'])} | {_pm(r['fringe_width'])} "
+                f"| {_pm(r['fringe_mean_D'], 2)} |" for h, r in wb]
+    conv = ["", "| case | statistic | change between the two finest levels | allowance "
+            "| converged |", "|---|---|---|---|---|"]
+    for name, res in results.items():
+        for st, c in res.get("convergence", {}).items():
+            if isinstance(c, dict) and c.get("converged") is not None:
+                conv.append(f"| {name} | {st} | {c['change']:.3g} | {c['allowance']:.3g} "
+                            f"| {'yes' if c['converged'] else 'no'} |")
+    if len(conv) > 3:
+        out += conv
+    if a0:
+        out += ["", "| model | A0 (m^2) | runs | nucleations | crack length per crack (m) "
+                "| fully damaged | sliding | late mean D_t |", "|" + "---|" * 8]
+        for model, rows in a0["models"].items():
+            for r in rows:
+                dt = r.get("late_mean_mean_D_target", {})
+                out.append(f"| {model} | {r['A0']:g} | {r['runs']} | {_pm(r['nucleations'])} "
+                           f"| {_pm(r['crack_length_per_crack'])} "
+                           f"| {_pm(r['fully_damaged_fraction'], 2)} "
+                           f"| {_pm(r['sliding_fraction'], 2)} | {_pm(dt, 2)} |")
+    return "\n".join(out) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--part", default="all",
@@ -478,6 +529,8 @@ def main() -> None:
     ap.add_argument("--levels", default="0,1,2",
                     help="the levels to run now (comma-separated; the JSON keeps the others)")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--tables", action="store_true",
+                    help="only write tables.md from the JSON already there (runs nothing)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a scene override for every run (e.g. adapt.tip_radius=0.02)")
     ap.add_argument("--out", default="benchmarks/results/crack_convergence")
@@ -490,6 +543,12 @@ def main() -> None:
     extra = [*extra, *args.set]
     j_path = out / "convergence.json"
     results = json.loads(j_path.read_text()) if j_path.is_file() else {}
+    a_path = out / "a0.json"
+    if args.tables:
+        a0 = json.loads(a_path.read_text()) if a_path.is_file() else None
+        (out / "tables.md").write_text(markdown_tables(results, a0))
+        print(f"wrote {out / 'tables.md'}")
+        return
     want = {"rectangle": ["rectangle-l2", "rectangle-mc"], "wellbore": ["wellbore-mc"],
             "all": list(CASES), "a0": [], **{c: [c] for c in CASES}}[args.part]
     levels = [int(k) for k in args.levels.split(",")]
@@ -514,7 +573,7 @@ def main() -> None:
         plot_wellbore_damage(out / "wellbore_damage.png", results)
     if args.part in ("a0", "all"):
         res = run_a0(args.a0_level, seeds, args.jobs, out, extra)
-        (out / "a0.json").write_text(json.dumps(res, indent=2) + "\n")
+        a_path.write_text(json.dumps(res, indent=2) + "\n")
         plot_a0(out / "a0.png", res)
         plot_a0_series(out / "a0_series.png", res)
         plot_fig7(out / "fig7.png", out, res)
