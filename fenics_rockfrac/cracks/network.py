@@ -111,6 +111,13 @@ ACUTE_DEG = 15.0
 # ends there: the cells between the ray and that vertex would be about the gap thin, so the
 # gap is the study's bound on the inscribed diameter (SLIVER_LIMIT)
 ACUTE_GAP = 0.05
+# a segment ending on a crack or boundary edge (a coalescence, the boundary) within END_JOIN
+# h_tip of a vertex of it that no sliver pass can remove (a crack bend, end or junction, a
+# corner of the bore polygon) ends at that vertex: the edge between the two, of length L, would
+# bound every cell at it to an inscribed diameter below L (0.58 L when equilateral), so L must
+# be about 2 SLIVER_LIMIT for the cells to clear it; it bends the last edge by at most that
+# (measured: rectangle seed 0 and the wellbore seeds, crack_direction_deg in the report)
+END_JOIN = 0.1
 # a check that leaves a cell with an inscribed diameter below SLIVER_LIMIT h_tip counts a
 # ``sliver`` limit: the bound of the study (issue 19), the time step 20x below the tip cells'
 SLIVER_LIMIT = 0.05
@@ -351,7 +358,8 @@ class CrackNetwork:
         res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
                              join_angle=JOIN_DEG, join_dist=JOIN_DIST * self.h_tip,
                              end_snap=END_SNAP, min_edge=MIN_EDGE * self.h_tip,
-                             acute_deg=ACUTE_DEG, acute_gap=ACUTE_GAP * self.h_tip)
+                             acute_deg=ACUTE_DEG, acute_gap=ACUTE_GAP * self.h_tip,
+                             end_join=END_JOIN * self.h_tip)
         if len(res.vertices) >= 2:
             x = self.mesh.x
             e = x[res.vertices[-1]] - x[res.vertices[0]]

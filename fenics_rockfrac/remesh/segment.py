@@ -21,6 +21,10 @@ the vertex's offset, which ``max_offset`` reports. A segment that would end with
 ``acute_gap`` short of a crack or boundary edge (or ending at a crossing that close to one)
 goes on to it, and one ending that close to
 a crack or fixed boundary vertex ends there (a tip left that close would be as thin a gap).
+A chain ending
+on a crack or boundary edge within ``end_join`` of a vertex of that edge that no sliver pass can
+remove (a crack end, bend or junction, a corner) ends at that vertex: the edge between the
+crossing and it would be that short, and bound every cell at it to that inscribed diameter.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ class _Opts:
     join_dist: float = 0.0
     acute_deg: float = 0.0
     acute_gap: float = 0.0
+    end_join: float = 0.0
 
     def end_tol(self, h: float) -> float:
         """How far short of the requested end a chain vertex may end it (local edge h)."""
@@ -229,6 +234,19 @@ def _within_join_angle(mesh: TriMesh, q: int, ray: _Ray, o: _Opts) -> bool:
     return ang <= o.join_angle
 
 
+def _removable(mesh: TriMesh, q: int) -> bool:
+    """Whether q lies on a straight run of one crack or boundary side (a sliver pass may remove it).
+
+    Such a vertex is collapsed along its run by
+    :func:`~fenics_rockfrac.remesh.remove_slivers` without any change of geometry; every other
+    constrained vertex (a crack end, bend or junction, a corner, a vertex of the bore polygon)
+    stays where it is for good.
+    """
+    from fenics_rockfrac.remesh.slivers import run_neighbours
+
+    return run_neighbours(mesh, q) is not None
+
+
 def _acute_join(mesh: TriMesh, v: int, u: int, w: int, t: float, kind: int, ray: _Ray,
                 o: _Opts) -> int | None:
     """A vertex of the crossed edge (u, w) the chain joins by the acute rules, or None.
@@ -242,6 +260,14 @@ def _acute_join(mesh: TriMesh, v: int, u: int, w: int, t: float, kind: int, ray:
         sin = abs(float(ray.d[0] * e[1] - ray.d[1] * e[0])) / float(np.hypot(*e))
         if sin < math.sin(math.radians(o.acute_deg)):
             return ahead[0]
+    if o.end_join > 0 and kind in (CRACK, BOUNDARY) and ahead:
+        L = float(np.hypot(*(x[w] - x[u])))
+        q = ahead[0]
+        gap = (t if q == u else 1.0 - t) * L
+        if (gap <= o.end_join and not mesh.is_free_vertex(q)
+                and _arrival(mesh, q, v)[0] in ("coalescence", "boundary")
+                and not _removable(mesh, q)):
+            return q
     if o.acute_gap > 0:
         for q in ahead:
             if (abs(ray.side(x[q])) <= o.acute_gap and not mesh.is_free_vertex(q)
@@ -386,7 +412,7 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
                    *, snap: float = 0.25, end_snap: float = 0.2, join_tol: float = 1e-12,
                    join_angle: float = 0.0, min_angle_floor: float = 20.0,
                    min_edge: float = 0.0, join_dist: float = 0.0, acute_deg: float = 0.0,
-                   acute_gap: float = 0.0) -> SegmentResult:
+                   acute_gap: float = 0.0, end_join: float = 0.0) -> SegmentResult:
     """Make the segment from vertex ``start`` along ``direction`` a chain of crack edges.
 
     Args:
@@ -423,6 +449,12 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
             and within this distance of the ray, is joined as it is, and an end within it of
             a crack or boundary edge ahead, or of such a vertex, goes there; 0 (default)
             never.
+        end_join: A ray ending on a crack or boundary edge (a coalescence, or the boundary)
+            within this distance of a vertex of that edge that no sliver pass can remove (a
+            crack end, bend or junction, a corner: not a vertex on a straight run) ends at
+            that vertex instead: the edge left between the two would be that short, and no
+            cell at an edge of length L between two vertices that cannot move has an
+            inscribed diameter above L; 0 (default) never.
 
     Returns:
         The chain; the mesh then has the new crack edges tagged ``crack_id``.
@@ -430,7 +462,7 @@ def insert_segment(mesh: TriMesh, start: int, direction: Any, length: float, cra
     ray = _Ray(mesh.x[start].copy(), _direction(direction))
     o = _Opts(float(length), int(crack_id), snap, end_snap, join_tol, join_angle,
               min_angle_floor, float(min_edge), float(join_dist), float(acute_deg),
-              float(acute_gap))
+              float(acute_gap), float(end_join))
     res = SegmentResult(vertices=[start])
     v = start
     force: tuple[int, int] | None = None
