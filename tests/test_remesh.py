@@ -949,3 +949,66 @@ def test_a_boundary_sliver_is_collapsed_along_its_side_and_the_rectangle_stays_e
     for corner in ((0, 0), (1, 0), (1, 1), (0, 1)):
         assert np.min(np.linalg.norm(m.x - np.array(corner), axis=1)) == 0.0
     assert_conservative(old, m, 2)
+
+
+def _coalescence_near_a_bend(end_join: float, h_tip: float = 0.05):
+    """Crack 1 bent 30 deg at B; crack 2 meets its straight part 0.06 h_tip short of B.
+
+    Both inserted with the network's options (``end_join`` as given), then repaired and the
+    slivers removed as the network's _adapt does. Returns (mesh before crack 2, mesh after,
+    crack 2's chain, whether it ends at B).
+    """
+    from fenics_rockfrac.cracks.network import (
+        ACUTE_DEG,
+        ACUTE_GAP,
+        END_SNAP,
+        JOIN_DEG,
+        JOIN_DIST,
+        MIN_EDGE,
+    )
+    from fenics_rockfrac.remesh import remove_slivers
+
+    opts = {"join_angle": JOIN_DEG, "join_dist": JOIN_DIST * h_tip, "end_snap": END_SNAP,
+            "min_edge": MIN_EDGE * h_tip, "acute_deg": ACUTE_DEG,
+            "acute_gap": ACUTE_GAP * h_tip, "end_join": end_join}
+    m = gmsh_square(h_tip)
+    a = int(np.argmin(np.linalg.norm(m.x - [0.3, 0.5], axis=1)))
+    r1 = insert_segment(m, a, 0.0, 0.2, 1, **opts)
+    B = r1.vertices[-1]
+    r2 = insert_segment(m, B, math.radians(30.0), 0.2, 1, **opts)
+    repair(m, 20.0, region=np.array(r1.vertices + r2.vertices))
+    xb = m.x[B].copy()
+    p = xb - [0.06 * h_tip, 0.0]  # where crack 2 meets crack 1
+    q = p - [0.0, 0.05]  # the start: B seen from it 3.4 deg off the ray, no join_angle join
+    P = m.x[m.cells]
+    e = [P[:, (i + 2) % 3] - P[:, (i + 1) % 3] for i in range(3)]
+    r = [q - P[:, (i + 1) % 3] for i in range(3)]
+    lam = np.stack([e[i][:, 0] * r[i][:, 1] - e[i][:, 1] * r[i][:, 0] for i in range(3)], axis=1)
+    s, _ = m.split_cell(int(np.flatnonzero((lam > 0).all(axis=1))[0]), q)
+    before = m.copy()
+    res = insert_segment(m, s, p - m.x[s], 0.3, 2, **opts)
+    end = int(m.vid[res.vertices[-1]])
+    repair(m, 20.0, region=np.array(res.vertices))
+    tips = [int(m.vid[r2.vertices[-1]]), int(m.vid[r1.vertices[0]])]
+    remove_slivers(m, h_tip, min_angle_floor=20.0, keep=tips)
+    return before, m, res, end == int(before.vid[B])
+
+
+def test_a_coalescence_next_to_a_bend_ends_at_the_bend_and_leaves_no_sliver():
+    """Crack 2 meets crack 1 0.06 h_tip short of its bend B (a vertex no sliver pass can
+    remove). With END_JOIN it ends at B: no cell below SLIVER_LIMIT h_tip, the last edge bent
+    by less than END_JOIN h_tip, crack 1 the same point set, the state transferred
+    conservatively. Without it the 0.06 h_tip crack edge left between the junction and B keeps
+    a cell below the bound."""
+    from fenics_rockfrac.cracks.network import END_JOIN, SLIVER_LIMIT
+
+    h_tip = 0.05
+    before, m, res, at_b = _coalescence_near_a_bend(END_JOIN * h_tip, h_tip)
+    assert res.stop == "coalescence" and at_b
+    assert 0 < res.max_offset <= END_JOIN * h_tip
+    assert m.inscribed_diameters().min() >= SLIVER_LIMIT * h_tip
+    assert_valid(before, m, new_cracks={2})  # crack 1 and the square kept exactly
+    assert_conservative(before, m, 2)
+    _, m0, res0, at_b0 = _coalescence_near_a_bend(0.0, h_tip)
+    assert res0.stop == "coalescence" and not at_b0  # crack 1 split beside its bend
+    assert m0.inscribed_diameters().min() < SLIVER_LIMIT * h_tip
