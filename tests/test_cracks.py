@@ -203,14 +203,7 @@ def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05):
     inscribed diameter over h_tip after each step."""
     from test_remesh import assert_valid, gmsh_square
 
-    from fenics_rockfrac.cracks.network import (
-        ACUTE_DEG,
-        ACUTE_GAP,
-        END_SNAP,
-        JOIN_DEG,
-        JOIN_DIST,
-        MIN_EDGE,
-    )
+    from fenics_rockfrac.cracks.network import insert_options
     from fenics_rockfrac.remesh import insert_segment, remove_slivers, repair
 
     rng = np.random.default_rng(seed)
@@ -226,10 +219,7 @@ def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05):
             if not m.is_free_vertex(v):
                 continue
         res = insert_segment(m, v, rng.uniform(0, 2 * math.pi), rng.uniform(0.05, 0.3), k + 1,
-                             join_angle=JOIN_DEG, join_dist=JOIN_DIST * h_tip,
-                             end_snap=END_SNAP, min_edge=MIN_EDGE * h_tip,
-                             acute_deg=ACUTE_DEG if slivers else 0.0,
-                             acute_gap=ACUTE_GAP * h_tip if slivers else 0.0)
+                             **insert_options(h_tip, sliver_rules=slivers))
         if len(res.vertices) > 1 and res.stop == "length":
             tips.append(int(m.vid[res.vertices[-1]]))
         repair(m, 20.0, region=np.array(res.vertices))

@@ -958,19 +958,10 @@ def _coalescence_near_a_bend(end_join: float, h_tip: float = 0.05):
     slivers removed as the network's _adapt does. Returns (mesh before crack 2, mesh after,
     crack 2's chain, whether it ends at B).
     """
-    from fenics_rockfrac.cracks.network import (
-        ACUTE_DEG,
-        ACUTE_GAP,
-        END_SNAP,
-        JOIN_DEG,
-        JOIN_DIST,
-        MIN_EDGE,
-    )
+    from fenics_rockfrac.cracks.network import insert_options
     from fenics_rockfrac.remesh import remove_slivers
 
-    opts = {"join_angle": JOIN_DEG, "join_dist": JOIN_DIST * h_tip, "end_snap": END_SNAP,
-            "min_edge": MIN_EDGE * h_tip, "acute_deg": ACUTE_DEG,
-            "acute_gap": ACUTE_GAP * h_tip, "end_join": end_join}
+    opts = {**insert_options(h_tip), "end_join": end_join}
     m = gmsh_square(h_tip)
     a = int(np.argmin(np.linalg.norm(m.x - [0.3, 0.5], axis=1)))
     r1 = insert_segment(m, a, 0.0, 0.2, 1, **opts)

@@ -85,7 +85,7 @@ from fenics_rockfrac.remesh import (
 )
 from fenics_rockfrac.remesh.quality import grow_region
 
-__all__ = ["Crack", "CrackNetwork", "Tip", "check_interval"]
+__all__ = ["Crack", "CrackNetwork", "Tip", "check_interval", "insert_options"]
 
 FIELDS = ("D", "eta", "gap", "s_bar")
 # a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
@@ -150,6 +150,20 @@ class Crack:
 def _unit(theta: float) -> np.ndarray:
     return np.array([math.cos(theta), math.sin(theta)])
 
+
+
+def insert_options(h_tip: float, sliver_rules: bool = True) -> dict[str, float]:
+    """The options the network inserts every segment with (:func:`insert_segment` keywords).
+
+    Args:
+        h_tip: The tip cell size the lengths are scaled by (m).
+        sliver_rules: False turns the acute-crossing, gap and end joins off (what they
+            prevent can then be seen).
+    """
+    on = 1.0 if sliver_rules else 0.0
+    return {"join_angle": JOIN_DEG, "join_dist": JOIN_DIST * h_tip, "end_snap": END_SNAP,
+            "min_edge": MIN_EDGE * h_tip, "acute_deg": on * ACUTE_DEG,
+            "acute_gap": on * ACUTE_GAP * h_tip, "end_join": on * END_JOIN * h_tip}
 
 
 def check_interval(scene: Any, h: float, c_d: float) -> float:
@@ -356,10 +370,7 @@ class CrackNetwork:
     def _insert(self, i: int, d: np.ndarray, length: float, label: int, t: float) -> Any:
         """insert_segment from vertex i along d; the chain's direction is logged against d."""
         res = insert_segment(self.mesh, i, d, length, label, min_angle_floor=self.spec.min_angle,
-                             join_angle=JOIN_DEG, join_dist=JOIN_DIST * self.h_tip,
-                             end_snap=END_SNAP, min_edge=MIN_EDGE * self.h_tip,
-                             acute_deg=ACUTE_DEG, acute_gap=ACUTE_GAP * self.h_tip,
-                             end_join=END_JOIN * self.h_tip)
+                             **insert_options(self.h_tip))
         if len(res.vertices) >= 2:
             x = self.mesh.x
             e = x[res.vertices[-1]] - x[res.vertices[0]]

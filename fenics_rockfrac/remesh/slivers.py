@@ -49,13 +49,13 @@ import numpy as np
 from fenics_rockfrac.remesh.mesh import (
     BOUNDARY,
     CRACK,
-    FREE,
     Change,
     TriMesh,
     triangle_areas,
     triangle_inscribed_diameters,
     triangle_min_angles,
 )
+from fenics_rockfrac.remesh.quality import _free_star
 
 __all__ = ["SLIVER_AIM", "remove_slivers", "run_neighbours"]
 
@@ -112,20 +112,6 @@ def run_neighbours(mesh: TriMesh, v: int) -> tuple[int, int, int, int] | None:
     if abs(float(e[0] * r[1] - e[1] * r[0])) > _COLLINEAR * ee or not 0 < float(r @ e) < ee:
         return None
     return int(a), int(b), int(ka), int(la)
-
-
-def _free(mesh: TriMesh, v: int) -> bool:
-    """Interior, unlocked, only free edges and one material around v."""
-    if mesh.locked[v]:
-        return False
-    cells, closed = mesh.star(v)
-    if not closed:
-        return False
-    for c in cells:
-        i = mesh.local(c, v)
-        if mesh.edge_kind[c, (i + 1) % 3] != FREE or mesh.edge_kind[c, (i + 2) % 3] != FREE:
-            return False
-    return len(set(mesh.mat[cells].tolist())) == 1
 
 
 def _quality(P: np.ndarray) -> tuple[float, float]:
@@ -185,9 +171,8 @@ def _collapse_edits(mesh: TriMesh, v: int, keep: set[int], floor: float) -> list
     if run is not None:
         a, b, kind, lab = run
         targets = [(b, (a, kind, lab)), (a, (b, kind, lab))]
-    elif _free(mesh, v):
-        ring, _, _ = mesh.ring(v)
-        targets = [(int(w), None) for w in ring]
+    elif (star := _free_star(mesh, v)) is not None:  # the rule coarsening collapses by
+        targets = [(int(w), None) for w in star[0]]
     else:
         return []
     out = []
