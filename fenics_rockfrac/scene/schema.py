@@ -121,7 +121,15 @@ class SceneInfo:
 
 @dataclass(frozen=True, kw_only=True)
 class Geometry:
-    """``[geometry]``: a rectangle or a wellbore (a disc with a bore)."""
+    """``[geometry]``: a rectangle or a wellbore (a disc with a bore).
+
+    A rectangle has width, height, origin (its lower-left corner) and h; splits_x and
+    splits_y embed lines in the mesh (material boundaries); grading = 1 is uniform. A
+    wellbore is a disc with a bore centred at origin: radius (the bore), outer_radius (0: as
+    far as the fastest wave gets by t_end, plus 2 h), h (the size outside) and h_bore (the size
+    at the bore, at most h); its sides are ``bore`` and ``outer``. Lengths (sides, radii, the
+    ring's width, interface pieces) are at least 1e-6 m.
+    """
 
     kind: str = choice("rectangle", "rectangle", "wellbore")
     radius: float = num(0.15, gt=0, allowed="> 0 (m; wellbore: the bore radius)")
@@ -159,7 +167,10 @@ class MaterialRegion:
 
 @dataclass(frozen=True, kw_only=True)
 class MaterialSpec:
-    """``[material]``: E, nu, rho or lam, mu, rho."""
+    """``[material]``: E, nu, rho or lam, mu, rho.
+
+    ``[[material.regions]]`` are boxes with their own E, nu, rho (or lam, mu, rho).
+    """
 
     E: float | None = num(None, doc="Young's modulus (Pa)")
     nu: float | None = num(None, doc="Poisson ratio")
@@ -177,7 +188,15 @@ BOUNDARY_KIND_NAMES = ("free", "traction", "pressure", "velocity", "absorbing", 
 
 @dataclass(frozen=True, kw_only=True)
 class Boundary:
-    """``[[boundary]]``: a whole side or an interval of a side, and its kind."""
+    """``[[boundary]]``: a whole side or an interval of a side, and its kind.
+
+    Sides not listed are free surfaces; where parts overlap the later one wins. An interval
+    (a loaded patch, rectangles) is made a part of the mesh, structured or not. ``exact``
+    takes the exterior state from the exact plane wave of ``[initial]``. A traction part may
+    also carry a pressure, scaled by pressure_time (default: the part's own time function).
+    An absorbing part may carry far_stress, the stress of the undisturbed rock outside (the
+    in-situ state), so that a run starting in it is in equilibrium.
+    """
 
     side: str = choice(REQUIRED, *BOUNDARY_SIDES, doc="rectangle: left|right|bottom|top; "
                        "wellbore: bore|outer")
@@ -223,7 +242,11 @@ class InitialRegion:
 
 @dataclass(frozen=True, kw_only=True)
 class Initial:
-    """``[initial]``: rest, a uniform state (with regions), or a plane wave."""
+    """``[initial]``: rest, a uniform state (with regions), or a plane wave.
+
+    uniform: v and sigma, and ``[[initial.regions]]`` boxes with their own v and sigma;
+    plane-wave: wave, angle, amplitude, profile, wavelength (sine) or width (gaussian), x0.
+    """
 
     kind: str = choice("rest", "rest", "uniform", "plane-wave")
     v: Vec2 = vec((0.0, 0.0), 2, "[vx, vy]")
@@ -243,7 +266,17 @@ METHOD_NAMES = ("dg-rk", "dg-slab", "cg-newmark", "asdg")
 
 @dataclass(frozen=True, kw_only=True)
 class Numerics:
-    """``[numerics]``: the method and its parameters."""
+    """``[numerics]``: the method and its parameters.
+
+    dt > 0 is a fixed step, refused above the stability limit. method = dg-rk (explicit RK
+    of rk_order; lts = true with kernel c or numpy: clustered local time stepping) | dg-slab
+    (spacetime DG slabs of time degree q, implicit, solver direct or iterative) | cg-newmark
+    (CG P1/P2 displacement, time_scheme newmark or generalized-alpha with rho_inf, mass
+    consistent or lumped) | asdg (asynchronous spacetime DG by tent pitching, serial: cfl < 1
+    is the fraction of the causal front slope, dt > 0 the interval of the flat-front output
+    times). cfl may exceed 1 for the implicit methods (it stays a multiple of the explicit DG
+    limit). The method registry refuses combinations a method does not support.
+    """
 
     degree: int = integer(2, ge=1, le=4, allowed="an integer 1..4")
     rk_order: int = integer(4, ge=3, le=4, allowed="3 or 4")
@@ -268,7 +301,12 @@ class Numerics:
 
 @dataclass(frozen=True, kw_only=True)
 class Interface:
-    """``[[interface]]``: a pre-existing interface with its contact/damage model."""
+    """``[[interface]]``: a pre-existing interface with its contact/damage model.
+
+    Give a segment or a polyline; it is meshed conformingly (rectangles and wellbores), lies
+    inside the domain and not through the bore; interfaces may cross or meet, not overlap.
+    The crack-face pressure acts on the separated part, scaled by time.
+    """
 
     name: str = text("")
     segment: tuple[float, float, float, float] | None = vec(None, 4, "[x0, y0, x1, y1]")
@@ -290,7 +328,11 @@ class Interface:
 
 @dataclass(frozen=True, kw_only=True)
 class Nucleation:
-    """``[nucleation]``: Weibull strengths, the nucleation test and crack growth."""
+    """``[nucleation]``: Weibull strengths, the nucleation test and crack growth.
+
+    m, s0, s_min, A0 and seed define the Weibull strengths (paper eq. 22); model, k, c0, tau
+    and a the effective stress and damage law of the nucleated cracks.
+    """
 
     enabled: bool = flag(False)
     interval: float = num(0.0, ge=0, allowed=">= 0 (s; 0: half of adapt.h_tip / c_d)",
@@ -355,7 +397,12 @@ class Probe:
 
 @dataclass(frozen=True, kw_only=True)
 class Output:
-    """``[output]``."""
+    """``[output]``.
+
+    fields writes fields.pvd and fields/*.vtu (ParaView or pyvista); checkpoint_every or
+    checkpoint_seconds keeps a checkpoint.npz to continue with ``rockfrac run --resume DIR``
+    (methods with checkpoints).
+    """
 
     fields: bool = flag(True, doc="velocity and stress for ParaView")
     every: int = integer(0, ge=0, allowed=">= 0 steps", doc="steps between field outputs "
