@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 JOBS ?= 2
 
-.PHONY: env demo test lint bench clean
+.PHONY: env demo test lint bench docs clean
 
 env:
 	@bash scripts/env.sh
@@ -25,5 +25,13 @@ lint: env
 bench: env
 	$(PY) benchmarks/throughput.py
 
+# The documentation (docs/, Sphinx with myst-parser): installs the `docs` extras into .venv/,
+# renders the demos (not run) and the scene reference generated from the schema, and fails on
+# any warning. Output: docs/_build/html/index.html. From a fresh state (no docs/_build,
+# docs/_generated, docs extras already installed) it takes about TIME_TBD s on this machine.
+docs: env
+	$(VENV)/bin/pip install --quiet -e '.[docs]'
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) out results
+	rm -rf $(VENV) out results docs/_build docs/_generated

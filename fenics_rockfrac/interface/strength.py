@@ -152,8 +152,8 @@ def critical_planes(sxx: Any, syy: Any, sxy: Any, model: str | Callable[..., Any
     """For each stress state, the plane direction maximising s_eff (vectorised over states).
 
     Plane direction angles theta in [0, pi) from the x axis; the traction on a plane of normal
-    n = (-sin theta, cos theta) gives s1 = n.sigma.n and tau = |t.sigma.n|. The best of a grid
-    of n_angles is refined by three parabolic steps on shrinking brackets (to ~1e-12 for a
+    n = (-sin theta, cos theta) gives s1 = n.sigma.n and tau = ``|t.sigma.n|``. The best of a
+    grid of n_angles is refined by three parabolic steps on shrinking brackets (to ~1e-12 for a
     smooth maximum).
 
     Returns:
