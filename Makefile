@@ -2,6 +2,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 JOBS ?= 2
+DOCS_STAMP := $(VENV)/.rockfrac-docs-installed
 
 .PHONY: env demo test lint bench docs clean
 
@@ -25,13 +26,19 @@ lint: env
 bench: env
 	$(PY) benchmarks/throughput.py
 
-# The documentation (docs/, Sphinx with myst-parser): installs the `docs` extras into .venv/,
-# renders the demos (not run) and the scene reference generated from the schema, and fails on
-# any warning. Output: docs/_build/html/index.html. From a fresh state (no docs/_build,
-# docs/_generated, docs extras already installed) it takes about TIME_TBD s on this machine.
-docs: env
+# The documentation (docs/, Sphinx with myst-parser): installs the `docs` extras into .venv/
+# once (again when pyproject.toml changes), writes the demos (shown, not run) and the scene
+# reference generated from the schema into docs/_generated/, and fails on any warning (-W;
+# -E rereads every page, so a changed docstring is never missed). Output:
+# docs/_build/html/index.html. Measured on this machine (2 shared cores) from a fresh state
+# (no docs/_build, docs/_generated, Sphinx or its dependencies; .venv/ already there): 20 s,
+# 13 s of it installing the extras; 7 s for a rebuild.
+docs: $(DOCS_STAMP)
+	$(VENV)/bin/sphinx-build -E -W --keep-going -q -b html docs docs/_build/html
+
+$(DOCS_STAMP): pyproject.toml | env
 	$(VENV)/bin/pip install --quiet -e '.[docs]'
-	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	touch $@
 
 clean:
 	rm -rf $(VENV) out results docs/_build docs/_generated

@@ -32,7 +32,7 @@ crack points' mean damage target D_t against time (crack_series.csv of every run
 
 writes convergence.json / convergence.png / wellbore_damage.png, a0.json / a0.png /
 a0_series.png and fig7.png (one seed's crack networks per A0 and model, coloured by D).
-``--tables`` writes tables.md (the README's tables) from the JSON already there, running
+``--tables`` writes tables.md (the tables of docs/results.md) from the JSON already there, running
 nothing. ``--quick`` (2 seeds, short runs) checks the script, its numbers mean nothing. Runs are
 long: see the timings in the JSON.
 """
@@ -478,7 +478,7 @@ def _pm(st: dict[str, Any], digits: int = 3) -> str:
 
 
 def markdown_tables(results: dict[str, Any], a0: dict[str, Any] | None) -> str:
-    """The README's tables from the JSON: per case and level, and the A0 sweep."""
+    """The tables of docs/results.md from the JSON: per case and level, and the A0 sweep."""
     out = ["| case | h (m) | runs | nucleations / m^2 | crack length / m^2 | fully damaged "
            "| sliding | whole-crack direction (deg) | median run (s) | slowest / median "
            "| smallest cell / h_tip |", "|" + "---|" * 11]
