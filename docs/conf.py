@@ -52,7 +52,7 @@ def _demos() -> list[str]:
     names = []
     for src in sorted((ROOT / "demos").glob("demo_*.py")):
         nb = jupytext.read(src, fmt="py:light")
-        nb.metadata = {}
+        nb.metadata = {"jupytext": {"notebook_metadata_filter": "-all"}}  # no front matter
         text = jupytext.writes(nb, fmt="md")
         text += (f"\n\n---\n\nThis page is `demos/{src.name}`; run it from the repository root "
                  f"with `.venv/bin/python demos/{src.name}`.\n")

@@ -92,7 +92,11 @@ TIME_KINDS = ("constant", "ramp", "smooth", "ricker", "table")
 
 @dataclass(frozen=True, kw_only=True)
 class TimeFunction:
-    """A load's time function g(t) (``{kind = ..., ...}``)."""
+    """A load's time function g(t) (``{kind = ..., ...}``).
+
+    A table is a measured history (e.g. a pressure record) as times t and values, linear
+    between them and held constant outside.
+    """
 
     kind: str = choice("constant", *TIME_KINDS, doc="ramp: ramp-and-hold over t_ramp; smooth: "
                        "a C1 ramp over t_ramp from t0; ricker: f0, t0; table: t, value")
