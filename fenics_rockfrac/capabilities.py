@@ -1,23 +1,41 @@
-"""The methods a scene can name, what each supports, and the refusal of everything else.
+"""The method registry: every method a scene can name, its class, capabilities and options.
 
-Each method declares its capabilities as data here (:class:`Capabilities`, the table
-:data:`METHODS`); the scene validator calls :func:`refuse_unsupported`, so a scene that asks a
-method for something it does not do (a source, an interface, nucleation, checkpoints, several
-MPI ranks, crack-face pressure, a boundary kind, a degree, a step above its limit) is refused
-with one line before any mesh exists. The table is data only, so it sits below the scene layer;
-:mod:`fenics_rockfrac.methods.registry` (the method classes' side) imports a class from it
-when a run builds one.
+One table, :data:`METHODS`, holds for each ``numerics.method`` name a :class:`MethodEntry`:
+the class (a ``"module:Class"`` path imported when a run builds one, or the class itself),
+what it supports (:class:`Capabilities`) and its own ``[numerics]`` keys (``options``: a
+dataclass of fields declared like the scene format's, :mod:`fenics_rockfrac.scene.schema`).
+The scene validator reads the names (``numerics.method``), validates the chosen method's
+options and calls :func:`refuse_unsupported`, so a scene that asks a method for something it
+does not do (a source, an interface, nucleation, checkpoints, several MPI ranks, crack-face
+pressure, a boundary kind, a degree, a step above its limit) is refused with one line before
+any mesh exists; ``rockfrac schema`` and ``rockfrac methods`` export the same entries.
+
+:func:`register_method` (also :func:`fenics_rockfrac.methods.register_method`) adds a method;
+packages can register theirs from the entry point group ``fenics_rockfrac.methods`` (each
+entry a callable run once, with no arguments, before the names are first read). The table is
+data only, so it sits below the scene layer.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+import dataclasses
+import importlib
+import re
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from fenics_rockfrac.errors import SceneError
+from fenics_rockfrac.scene.schema import NewmarkOptions, Numerics, RKOptions, SlabOptions
 
-__all__ = ["METHODS", "Capabilities", "MethodEntry", "refuse_unsupported", "register_method",
-           "world_size"]
+if TYPE_CHECKING:
+    from fenics_rockfrac.methods.base import Method
+    from fenics_rockfrac.scene.schema import Scene
+
+__all__ = ["ENTRY_POINT_GROUP", "METHODS", "Capabilities", "MethodEntry", "method_class",
+           "method_names", "method_options", "option_fields", "refuse_unsupported",
+           "register_method", "world_size"]
+
+ENTRY_POINT_GROUP = "fenics_rockfrac.methods"
 
 ALL_BOUNDARIES = frozenset({"free", "traction", "pressure", "velocity", "absorbing",
                             "symmetry", "exact"})
@@ -61,12 +79,30 @@ class Capabilities:
 
 @dataclass(frozen=True)
 class MethodEntry:
-    """A registered method: its dotted class path and capabilities."""
+    """A registered method.
 
-    path: str
+    Attributes:
+        path: Its class, or the class's ``"package.module:Class"`` (imported on first use).
+        capabilities: What it supports.
+        summary: One line (``rockfrac methods``).
+        options: A dataclass of its own ``[numerics]`` keys (fields declared with the helpers
+            of :mod:`fenics_rockfrac.scene.schema`: ``num``, ``integer``, ``choice``, ``flag``,
+            ...), or None. The built-ins' are tables of :class:`~.scene.schema.Numerics`; a
+            registered method's keys are new ``[numerics]`` keys, read when it is chosen.
+    """
+
+    path: str | type[Method]
     capabilities: Capabilities
     summary: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
+    options: type | None = None
+
+    def load(self) -> type[Method]:
+        """The method's class."""
+        if isinstance(self.path, type):
+            return self.path
+        mod, _, cls = self.path.partition(":")
+        out: type[Method] = getattr(importlib.import_module(mod), cls)
+        return out
 
 
 METHODS: dict[str, MethodEntry] = {
@@ -77,18 +113,19 @@ METHODS: dict[str, MethodEntry] = {
                      cfl_max=(1.0, True, "numerics.cfl = {cfl:g} exceeds the explicit stability "
                               "limit (cfl <= 1 is the fraction of it); use an implicit method "
                               "(numerics.method = 'dg-slab' or 'cg-newmark') for larger steps")),
-        "DG in space, explicit Runge-Kutta (3 or 4) with compiled kernels"),
+        "DG in space, explicit Runge-Kutta (3 or 4) with compiled kernels", RKOptions),
     "dg-slab": MethodEntry(
         "fenics_rockfrac.methods.dg_slab:DGSlabMethod",
         Capabilities(sources=True, interfaces=False, nucleation=False, checkpoints=True,
                      mpi=True, crack_pressure=False, user_terms=True),
-        "spacetime DG slabs dG(q), implicit (linear scenes)"),
+        "spacetime DG slabs dG(q), implicit (linear scenes)", SlabOptions),
     "cg-newmark": MethodEntry(
         "fenics_rockfrac.methods.cg_newmark:CGNewmark",
         Capabilities(sources=True, interfaces=False, nucleation=False, checkpoints=False,
                      mpi=True, crack_pressure=False, user_terms=False, far_stress=False,
                      degrees=(1, 2)),
-        "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)"),
+        "continuous P1/P2 displacement, Newmark / generalised-alpha (the FEniCS baseline)",
+        NewmarkOptions),
     "asdg": MethodEntry(
         "fenics_rockfrac.methods.asdg:ASDG",
         Capabilities(sources=True, interfaces=True, nucleation=True, checkpoints=False,
@@ -99,9 +136,106 @@ METHODS: dict[str, MethodEntry] = {
 }
 
 
-def register_method(name: str, path: str, capabilities: Capabilities, summary: str = "") -> None:
-    """Add a method (``path``: ``"package.module:Class"``) to the registry."""
-    METHODS[name] = MethodEntry(path, capabilities, summary)
+_NAME = re.compile(r"[a-z][a-z0-9_.\-]*\Z")
+_plugins_loaded = False
+
+
+def register_method(name: str, cls: str | type[Method], capabilities: Capabilities,
+                    summary: str = "", options: type | None = None,
+                    replace: bool = False) -> MethodEntry:
+    """Add a method to the registry; scenes can then name it in ``numerics.method``.
+
+    Args:
+        name: The ``numerics.method`` name (lower case letters, digits, '_', '-', '.').
+        cls: The class (a :class:`~fenics_rockfrac.methods.base.Method` whose ``name`` is
+            ``name``), or its ``"package.module:Class"`` path.
+        capabilities: What it supports (the validator refuses the rest).
+        summary: One line for ``rockfrac methods``.
+        options: A frozen dataclass of its own ``[numerics]`` keys, fields declared with the
+            helpers of :mod:`fenics_rockfrac.scene.schema`; they must not be keys of
+            :class:`~fenics_rockfrac.scene.schema.Numerics` or of another method.
+        replace: Replace a registered method of the same name (else refused).
+
+    Returns:
+        The entry.
+
+    Raises:
+        ValueError: a bad name, a name taken, or options that are not such a dataclass.
+    """
+    if not _NAME.match(name):
+        raise ValueError(f"method name {name!r}: allowed lower case letters, digits, '_', '-', "
+                         "'.', starting with a letter")
+    if name in METHODS and not replace:
+        raise ValueError(f"method {name!r} is registered already (replace=True replaces it)")
+    if isinstance(cls, type) and getattr(cls, "name", name) != name:
+        raise ValueError(f"method {name!r}: its class's name is {cls.name!r}")
+    if options is not None:
+        _check_options(name, options)
+    entry = MethodEntry(cls, capabilities, summary, options)
+    METHODS[name] = entry
+    return entry
+
+
+def _check_options(name: str, options: type) -> None:
+    if not dataclasses.is_dataclass(options):
+        raise ValueError(f"method {name!r}: options must be a dataclass")
+    taken = {f.name for f in dataclasses.fields(Numerics)}
+    for other, e in METHODS.items():
+        if other != name and e.options is not None:
+            taken |= {f.name for f in dataclasses.fields(e.options)}
+    for f in dataclasses.fields(options):
+        if "kind" not in f.metadata or f.metadata["kind"] in ("table", "tables", "extra"):
+            raise ValueError(f"method {name!r}: option {f.name!r} is not declared with a "
+                             "scene.schema helper (num, integer, choice, flag, text, vec, ...)")
+        if f.name in taken:
+            raise ValueError(f"method {name!r}: option {f.name!r} is a [numerics] key already")
+        if f.default is dataclasses.MISSING:
+            raise ValueError(f"method {name!r}: option {f.name!r} needs a default")
+
+
+def _load_plugins() -> None:
+    """Run the ``fenics_rockfrac.methods`` entry points once (each registers its methods)."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        ep.load()()
+
+
+def method_names() -> list[str]:
+    """The registered names, built-ins first."""
+    _load_plugins()
+    return list(METHODS)
+
+
+def method_class(name: str) -> type[Method]:
+    """The class of a registered method (imported on first use)."""
+    return METHODS[name].load()
+
+
+def option_fields(name: str) -> tuple[dataclasses.Field[Any], ...]:
+    """The declarations of a method's own ``[numerics]`` keys (none: an empty tuple)."""
+    opts = METHODS[name].options
+    return dataclasses.fields(opts) if opts is not None else ()
+
+
+def method_options(scene: Scene) -> Any:
+    """The chosen method's options (an instance of its ``options`` dataclass; None without).
+
+    Built-in methods' keys are read from the scene's ``[numerics]`` fields, a registered
+    method's from those given (``Numerics.extra``), defaults filled in.
+    """
+    num = scene.numerics
+    opts = METHODS[num.method].options
+    if opts is None:
+        return None
+    given = dict(num.extra)
+    values = {f.name: given[f.name] if f.name in given else getattr(num, f.name)
+              for f in dataclasses.fields(opts) if f.name in given or hasattr(num, f.name)}
+    return opts(**values)
 
 
 def world_size() -> int:
@@ -119,7 +253,7 @@ def _supporters(what: str) -> str:
     return ", ".join(repr(n) for n in names) or "none"
 
 
-def refuse_unsupported(sc: Any, ranks: int | None = None) -> None:
+def refuse_unsupported(sc: Scene, ranks: int | None = None) -> None:
     """Raise SceneError for the first thing the (validated) scene's method does not support."""
     name = sc.numerics.method
     cap = METHODS[name].capabilities

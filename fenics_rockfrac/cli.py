@@ -11,7 +11,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["main"]
 
@@ -50,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("show", help="print a built-in scene as TOML")
     s.add_argument("scene", help="a built-in scene name")
     sub.add_parser("schema", help="print the JSON Schema of the scene format (for editors)")
+    sub.add_parser("methods", help="list the registered methods, their summaries and their own "
+                   "[numerics] keys")
     st = sub.add_parser("strength", help="compressive strength and fracture angle (eq. 20-21)"
                         " and the Fig. 5 curve")
     st.add_argument("--k", type=float, default=0.3, help="friction coefficient (0 <= k <= 1)")
@@ -77,6 +82,16 @@ def _parser() -> argparse.ArgumentParser:
     bn.add_argument("--quick", action="store_true", help="reduced study (fewer mesh sizes)")
     bn.add_argument("--out", default="out/bench", help="folder for study.json/.png/.md")
     return ap
+
+
+def _methods() -> int:
+    """``rockfrac methods``: every registered method, its summary and its own keys."""
+    from fenics_rockfrac.capabilities import METHODS, method_names, option_fields
+
+    for name in method_names():
+        keys = ", ".join(f.name for f in option_fields(name)) or "-"
+        print(f"{name:12s} {METHODS[name].summary}\n{'':12s} options: {keys}")
+    return 0
 
 
 def _strength(args: argparse.Namespace) -> int:
@@ -180,7 +195,7 @@ def _weibull(args: argparse.Namespace) -> int:
     return 0
 
 
-def _guard_out(out: Path, scene: Any, overwrite: bool) -> None:
+def _guard_out(out: Path, scene: Scene, overwrite: bool) -> None:
     """Refuse a folder holding another scene's results (unless overwrite)."""
     import json
 
@@ -249,6 +264,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.cmd == "show":
         print(builtin_text(args.scene), end="")
         return 0
+    if args.cmd == "methods":
+        return _methods()
     if args.cmd == "schema":
         import json
 
@@ -379,7 +396,7 @@ def _lock(out: Path, comm: Any) -> Any:
     return lock
 
 
-def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> int:
+def _run_locked(args: argparse.Namespace, scene: Scene, out: Path, comm: Any) -> int:
     """The run itself, once the folder is ours."""
     from fenics_rockfrac.run import run_scene
 
@@ -407,7 +424,7 @@ def _run_locked(args: argparse.Namespace, scene: Any, out: Path, comm: Any) -> i
     if comm.rank == 0:
         e = summary["energies"]
         msg = (f"{summary['scene']}: {summary['steps']} steps, {summary['cells']} cells, "
-               f"{summary['dofs']} dofs, {summary['wall_s']:.2f} s; energy "
+               f"{summary.get('dofs', '?')} dofs, {summary['wall_s']:.2f} s; energy "
                f"{e['total']:.6g} (initial {e['initial']:.6g}, work {e['work']:.4g}, "
                f"radiated {e['radiated']:.4g}, dissipated {e['dissipated']:.4g})")
         if "error_energy_rel" in summary:

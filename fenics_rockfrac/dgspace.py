@@ -10,7 +10,7 @@ mass scaled per cell (:class:`~fenics_rockfrac.kernels.mass.ReferenceMass`, C or
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import basix.ufl
 import numpy as np
@@ -26,6 +26,9 @@ from fenics_rockfrac.kernels.mass import ReferenceMass
 from fenics_rockfrac.kernels.massinv import BlockMass
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
+
 __all__ = ["DGSpace", "cell_jacobian_dets", "plane_wave_state"]
 
 
@@ -37,12 +40,12 @@ def cell_jacobian_dets(domain: Domain) -> np.ndarray:
     return np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
 
 
-def plane_wave_state(scene: Any, x: Any, t: Any, mat: Any) -> tuple[Any, Any]:
+def plane_wave_state(scene: Scene, x: Any, t: Any, mat: Any) -> tuple[Any, Any]:
     """The scene's plane wave (v, sigma) at points x and time t (UFL or NumPy)."""
     ini = scene.initial
     length = ini.wavelength if ini.profile == "sine" else ini.width
     return plane_wave(x, t, wave=ini.wave, angle_deg=ini.angle, amplitude=ini.amplitude,
-                      kind=ini.profile, length=length, x0=tuple(ini.x0), rho=mat.rho,
+                      kind=ini.profile, length=length, x0=ini.x0, rho=mat.rho,
                       lam=mat.lam, mu=mat.mu)
 
 

@@ -9,11 +9,14 @@ choice does not depend on the partition, so serial and parallel runs record the 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["INTERFACE_QUANTITIES", "EnergyHistory", "InterfaceLog", "Probes", "StateViews",
            "collapse_dg"]
@@ -232,7 +235,7 @@ class ExactError:
     fronts), integrated with degree 2p + 4.
     """
 
-    def __init__(self, views: StateViews, scene: Any, mat: Any, degree: int) -> None:
+    def __init__(self, views: StateViews, scene: Scene, mat: Any, degree: int) -> None:
         import ufl
 
         from fenics_rockfrac import forms as F

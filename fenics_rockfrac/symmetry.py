@@ -29,11 +29,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fenics_rockfrac.errors import SceneError
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["CUTOFF", "SourceImages", "source_images", "symmetry_sides"]
 
@@ -60,7 +63,7 @@ class SourceImages:
     sides: tuple[tuple[str, bool], ...]
 
 
-def _part_kind(sc: Any, side: str, s: float) -> str:
+def _part_kind(sc: Scene, side: str, s: float) -> str:
     """The kind of the boundary part of ``side`` covering the coordinate s along it."""
     kind = "free"
     for b in sc.boundary:  # later parts win where they overlap (as Domain tags facets)
@@ -69,7 +72,7 @@ def _part_kind(sc: Any, side: str, s: float) -> str:
     return kind
 
 
-def symmetry_sides(sc: Any, x: Any) -> list[tuple[str, int, float]]:
+def symmetry_sides(sc: Scene, x: Any) -> list[tuple[str, int, float]]:
     """The rectangle sides that mirror a point x: (side, axis, coordinate of the side line)."""
     g = sc.geometry
     if g.kind != "rectangle":
@@ -103,7 +106,7 @@ def _axis_images(xs: float, lines: list[float], lo: float, hi: float, reach: flo
     return [(sg, c) for sg, c in out if lo - reach - tol <= c <= hi + reach + tol]
 
 
-def source_images(sc: Any, src: Any, index: int = 0) -> SourceImages:
+def source_images(sc: Scene, src: Any, index: int = 0) -> SourceImages:
     """The images of ``src`` across the symmetry sides within reach of its Gaussian.
 
     Args:

@@ -63,7 +63,8 @@ def _gmsh_mesh(comm: MPI.Comm, name: str, build: Callable[[Any], None],
             gmsh.option.setNumber("Mesh.Algorithm", 6)
             gmsh.option.setNumber("Mesh.RandomSeed", 1)
             model.mesh.generate(2)
-        partitioner = dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
+        partitioner = dmesh.create_cell_partitioner(  # type: ignore[call-arg, unused-ignore]
+            dmesh.GhostMode.shared_facet, 2)
         data = dolfinx.io.gmsh.model_to_mesh(model, comm, 0, gdim=2, partitioner=partitioner)
     finally:
         model.remove()

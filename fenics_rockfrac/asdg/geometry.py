@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.domain import Domain
 
 __all__ = ["Exterior", "facet_normal", "plane_wave_exterior"]
 
@@ -22,7 +25,7 @@ def facet_normal(X: np.ndarray, f: int) -> np.ndarray:
     return n
 
 
-def plane_wave_exterior(domain: Any) -> Exterior:
+def plane_wave_exterior(domain: Domain) -> Exterior:
     """The scene's plane wave as exterior data: (x (2, n), t (n,)) -> (5, n)."""
     from fenics_rockfrac.dgspace import plane_wave_state
     from fenics_rockfrac.forms import MaterialFields

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mpi4py import MPI
@@ -30,6 +30,10 @@ from fenics_rockfrac.io import write_csv
 from fenics_rockfrac.remesh import TriMesh, rectangle_sides, reorient
 from fenics_rockfrac.scene import scene_with
 
+if TYPE_CHECKING:
+    from fenics_rockfrac.methods.base import DGStateMethod
+    from fenics_rockfrac.scene.schema import Scene
+
 __all__ = ["CrackDriver", "angle_center"]
 
 # crack_series.csv, a row per check: the body's mean stress (the load the cracks relax, paper
@@ -40,7 +44,7 @@ PUBLIC = ("events", "growths", "coalescences", "branchings", "limits_hit", "reme
           "min_angle", "min_inscribed", "h_tip", "segment_log")
 
 
-def angle_center(scene: Any) -> tuple[float, float]:
+def angle_center(scene: Scene) -> tuple[float, float]:
     """Centre of the radial angle reference: nucleation.center, else the geometry's centre."""
     c = scene.nucleation.center
     if c is not None:
@@ -51,7 +55,7 @@ def angle_center(scene: Any) -> tuple[float, float]:
     return float(g.origin[0]), float(g.origin[1])
 
 
-def boundary_labels(scene: Any) -> Any:
+def boundary_labels(scene: Scene) -> Any:
     """Side ids of boundary edges.
 
     The rectangle's four sides (a vertex may slide along one); on the wellbore every edge its
@@ -68,8 +72,8 @@ class CrackDriver:
     """The crack network of a run with ``[nucleation] enabled``.
 
     Args:
-        method: A DG-state method (``space``, ``y``, ``rebuild``); its domain's scene is the
-            run's scene.
+        method: A DG-state method (``space``, ``y``, ``rebuild``, the displacement); its
+            domain's scene is the run's scene.
     """
 
     # rank 0's network statistics, mirrored on every rank after each check (:meth:`_sync`)
@@ -84,7 +88,7 @@ class CrackDriver:
     h_tip: float
     segment_log: list[dict[str, Any]]
 
-    def __init__(self, method: Any) -> None:
+    def __init__(self, method: DGStateMethod) -> None:
         self.scene = scene = method.domain.scene
         self.comm: MPI.Comm = method.domain.comm
         self.degree = method.space.degree
@@ -128,7 +132,7 @@ class CrackDriver:
         return t >= self.t_next * (1 - 1e-12) - 0.5 * dt
 
     # --- the check --------------------------------------------------------------------------
-    def check(self, method: Any, t: float) -> bool:
+    def check(self, method: DGStateMethod, t: float) -> bool:
         """Run the network's test at time t; True if the mesh (and the method) changed."""
         self.t_next = t + self.interval
         y = mirror.gather_cells(method.space, method.y)
@@ -191,7 +195,7 @@ class CrackDriver:
         j = mirror.match(pts[0], gp.reshape(-1, 2), self.h)
         return {k: pts[1][k][j].reshape(gp.shape[:2]) for k in FIELDS}
 
-    def _rebuild(self, method: Any, x: np.ndarray, cells: np.ndarray,
+    def _rebuild(self, method: DGStateMethod, x: np.ndarray, cells: np.ndarray,
                  tables: list[dict[str, Any]], coeffs: np.ndarray, gp: np.ndarray,
                  fields: dict[str, np.ndarray], disp: np.ndarray) -> None:
         """Every rank: the new distributed mesh, its domain, the method on it, its state."""
@@ -224,7 +228,7 @@ class CrackDriver:
                 "crack_flipped": (self._flipped if self._flipped is not None
                                   else np.zeros(m.nc, dtype=bool))}
 
-    def resume(self, method: Any, meta: dict[str, Any], data: dict[str, Any]) -> None:
+    def resume(self, method: DGStateMethod, meta: dict[str, Any], data: dict[str, Any]) -> None:
         """Continue from a checkpoint: the serial mesh, the network, the method on it."""
         out: Any = None
         if self.comm.rank == 0:
@@ -251,7 +255,7 @@ class CrackDriver:
             method.rebuild(domain, coeffs=None)
 
     # --- outputs ----------------------------------------------------------------------------
-    def outputs(self, summary: dict[str, Any], method: Any, outdir: Path | None, t: float,
+    def outputs(self, summary: dict[str, Any], method: DGStateMethod, outdir: Path | None, t: float,
                 png: bool) -> dict[str, Any]:
         """Crack statistics into the summary; cracks.csv, nucleations.csv and the figures."""
         spec = self.scene.nucleation

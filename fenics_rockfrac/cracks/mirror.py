@@ -10,16 +10,20 @@ Interface facet fields are matched by the coordinates of their Gauss points.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mpi4py import MPI
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.domain import Domain
+    from fenics_rockfrac.interfaces import InterfaceSet
 
 __all__ = ["build_mesh", "gather_cells", "gather_mesh", "gather_points", "gauss_points",
            "scatter_cells", "set_points"]
 
 
-def gather_mesh(domain: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+def gather_mesh(domain: Domain) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """Rank 0: (x, cells, region per cell, interface edges with labels) in input numbering."""
     msh, comm = domain.msh, domain.comm
     inp = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
@@ -43,6 +47,7 @@ def gather_mesh(domain: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
                          domain.cell_region[:nc], edges), root=0)
     if comm.rank != 0:
         return None
+    assert parts is not None
     ids = np.concatenate([p[0] for p in parts])
     x = np.zeros((int(ids.max()) + 1, 2))
     x[ids] = np.concatenate([p[1] for p in parts])
@@ -78,7 +83,7 @@ def scatter_cells(space: Any, coeffs: np.ndarray) -> np.ndarray:
     return y
 
 
-def gather_points(itf: Any) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+def gather_points(itf: InterfaceSet) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
     """Rank 0: coordinates and facet-field values (D, eta, gap, s_bar) of every point."""
     n = itf.n_owned
     xy = itf.point_coordinates()[:n]
@@ -114,7 +119,7 @@ def match(points: np.ndarray, at: np.ndarray, scale: float) -> np.ndarray:
     return np.asarray(j, dtype=np.int64)
 
 
-def set_points(itf: Any, coords: np.ndarray, values: dict[str, np.ndarray],
+def set_points(itf: InterfaceSet, coords: np.ndarray, values: dict[str, np.ndarray],
                scale: float) -> None:
     """Facet fields of the interface set from values at coordinates (every local point)."""
     j = match(coords, itf.point_coordinates(), scale)

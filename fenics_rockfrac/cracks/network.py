@@ -48,7 +48,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -84,6 +84,9 @@ from fenics_rockfrac.remesh import (
     triangle_diameters,
 )
 from fenics_rockfrac.remesh.quality import grow_region
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["Crack", "CrackNetwork", "Tip", "check_interval", "insert_options"]
 
@@ -166,7 +169,7 @@ def insert_options(h_tip: float, sliver_rules: bool = True) -> dict[str, float]:
             "acute_gap": on * ACUTE_GAP * h_tip, "end_join": on * END_JOIN * h_tip}
 
 
-def check_interval(scene: Any, h: float, c_d: float) -> float:
+def check_interval(scene: Scene, h: float, c_d: float) -> float:
     """Physical time between crack checks: ``nucleation.interval``, else h_tip / (2 c_d)."""
     h_tip = scene.adapt.h_tip or 0.5 * h
     return float(scene.nucleation.interval or 0.5 * h_tip / c_d)
@@ -184,7 +187,7 @@ class CrackNetwork:
         boundary_label: Side ids of boundary edges (:func:`~fenics_rockfrac.remesh.TriMesh`).
     """
 
-    def __init__(self, mesh: TriMesh, scene: Any, degree: int, materials: np.ndarray,
+    def __init__(self, mesh: TriMesh, scene: Scene, degree: int, materials: np.ndarray,
                  h: float, c_d: float, c_R: float, boundary_label: Any = None) -> None:
         self.mesh, self.scene, self.degree = mesh, scene, degree
         self.h = h

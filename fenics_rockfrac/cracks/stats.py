@@ -15,10 +15,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mpi4py import MPI
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.interfaces import InterfaceSet
 
 __all__ = ["crack_summary", "damage_profile", "draw_network", "mesh_triangulation",
            "plot_cracks", "segment_angles", "segment_table", "whole_crack_directions"]
@@ -27,7 +30,7 @@ ONE = 1.0 - 1e-9  # "= 1" for D and a_SL (both reach 1 exactly in the model)
 COLUMNS = ("crack", "x0", "y0", "x1", "y1", "length", "angle_deg", "D", "eta", "gamma", "a_SL")
 
 
-def segment_table(itf: Any, first: int = 0) -> dict[str, np.ndarray]:
+def segment_table(itf: InterfaceSet, first: int = 0) -> dict[str, np.ndarray]:
     """Per-segment crack data of interfaces ``first, first + 1, ...`` (the same on all ranks).
 
     Args:

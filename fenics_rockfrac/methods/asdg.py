@@ -53,6 +53,7 @@ class ASDG(DGStateMethod):
     """
 
     name: ClassVar[str] = "asdg"
+    counts_planned_steps: ClassVar[bool] = False  # the steps are flat fronts, not tents
 
     def __init__(self, domain: Domain, extensions: Extensions | None = None) -> None:
         super().__init__(domain, extensions)

@@ -8,6 +8,11 @@ integrals (:attr:`Method.integrals`), evaluates probes and fields through its vi
 (:meth:`Method.views`), and after a crack check hands it a modified domain
 (:meth:`Method.rebuild`) or tells it that vertices moved (:meth:`Method.refresh_geometry`).
 
+Everything the pipeline, the recorder (:mod:`~fenics_rockfrac.run.recorder`), the health
+check (:mod:`~fenics_rockfrac.run.health`), checkpoints and the crack driver
+(:mod:`~fenics_rockfrac.cracks.driver`) use of a method is declared here, with a default where
+a method may do without it; the crack driver and checkpoints take a :class:`DGStateMethod`.
+
 Energy bookkeeping is the same for every method: ``integrals`` holds the time integrals of
 the load work, the radiated power and, where the method has one, the power dE/dt as the
 scheme sees it; what is left of E - E0 = work + radiated - dissipated is the dissipation.
@@ -20,7 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from fenics_rockfrac.capabilities import METHODS, Capabilities
+from fenics_rockfrac.capabilities import METHODS, Capabilities, method_options
 
 if TYPE_CHECKING:
     from fenics_rockfrac.dgspace import DGSpace
@@ -28,6 +33,7 @@ if TYPE_CHECKING:
     from fenics_rockfrac.domain import Domain
     from fenics_rockfrac.forms.user import Extensions
     from fenics_rockfrac.interfaces import InterfaceSet
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["DGStateMethod", "Method"]
 
@@ -41,9 +47,16 @@ class Method(ABC):
         integrals: Energy time integrals (``work``, ``radiated``, ``power`` when the scheme
             integrates dE/dt, ``remesh``, and method-specific ones).
         steps_by_method: Steps taken under each scheme (the pipeline reports it).
+        energy_slack: The fraction of the load work the scheme may gain by itself (the health
+            check allows it; 0: none).
+        counts_planned_steps: Whether the pipeline's steps are the method's own, so that their
+            number is refused above ``--max-steps`` before stepping (aSDG's are its flat
+            fronts, not its tents: False).
     """
 
     name: ClassVar[str]
+    counts_planned_steps: ClassVar[bool] = True
+    energy_slack: float = 0.0
 
     def __init__(self, domain: Domain, extensions: Extensions | None = None) -> None:
         self.domain = domain
@@ -57,9 +70,14 @@ class Method(ABC):
         return METHODS[cls.name].capabilities
 
     @property
-    def scene(self) -> Any:
+    def scene(self) -> Scene:
         """The scene of the current domain."""
         return self.domain.scene
+
+    @property
+    def options(self) -> Any:
+        """The method's own ``[numerics]`` options (its registry entry's dataclass; or None)."""
+        return method_options(self.scene)
 
     # --- stepping ---------------------------------------------------------------------------
     @abstractmethod
@@ -120,6 +138,14 @@ class Method(ABC):
         """The interface fields (methods with interfaces)."""
         return None
 
+    def sync_state(self) -> None:
+        """Make the state readable by the interface fields' forms (before sampling them)."""
+        return None
+
+    def state_vector(self) -> np.ndarray | None:
+        """The state as a DG vector (DG-state methods; None otherwise)."""
+        return None
+
     def model_terms(self) -> list[str]:
         """Names of the terms and kernels the method assembles."""
         return []
@@ -129,8 +155,14 @@ class Method(ABC):
         return {}
 
     # --- meshes that change -----------------------------------------------------------------
-    def rebuild(self, domain: Domain) -> None:
-        """Continue on a modified domain (same state layout; methods with nucleation)."""
+    def rebuild(self, domain: Domain, coeffs: np.ndarray | None = None) -> None:
+        """Continue on a modified domain (methods with nucleation).
+
+        Args:
+            domain: The same mesh with more interfaces (the state carries over), or a new mesh.
+            coeffs: On a new mesh, the DG coefficients by original cell index (None: the state
+                is left zero, for a restore).
+        """
         raise NotImplementedError(f"method {self.name!r} cannot continue on a modified mesh")
 
     def refresh_geometry(self) -> None:
@@ -216,6 +248,14 @@ class DGStateMethod(Method):
     def sync_state(self) -> None:
         """Put the state into the space's Function (UFL evaluations read it)."""
         self.space.q.x.array[:] = self.y
+
+    def state_vector(self) -> np.ndarray:
+        """The DG state vector ``y``."""
+        return self.y
+
+    def summary(self) -> dict[str, Any]:
+        """The degree and the dofs of the DG space."""
+        return {"degree": self.space.degree, "dofs": self.space.num_dofs}
 
     def checkpoint_state(self) -> np.ndarray:
         """The DG state vector."""

@@ -188,7 +188,7 @@ class CGNewmark(Method):
         length = ini.wavelength if ini.profile == "sine" else ini.width
         return plane_wave_displacement(x, t, wave=ini.wave, angle_deg=ini.angle,
                                        amplitude=ini.amplitude, kind=ini.profile,
-                                       length=length, x0=tuple(ini.x0), rho=self.mat.rho,
+                                       length=length, x0=ini.x0, rho=self.mat.rho,
                                        lam=self.mat.lam, mu=self.mat.mu)
 
     def _lump(self, M: PETSc.Mat) -> PETSc.Mat:

@@ -31,9 +31,12 @@ the mesh is built (:func:`check_planned_steps`).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 from fenics_rockfrac.errors import SceneError
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import MaterialRegion, MaterialSpec, Scene
 
 __all__ = ["DEFAULT_MAX_STEPS", "GMSH_FACTOR", "available_memory", "bytes_per_cell",
            "check_cell_budget", "check_planned_steps", "check_steps", "default_max_cells",
@@ -44,7 +47,7 @@ DEFAULT_MAX_STEPS = 10**9
 BYTES_PER_BASIS = 1050.0  # peak bytes per cell and scalar basis function (measured, see above)
 
 
-def estimate_cells(scene: Any, h_bore: float | None = None, outer: float | None = None) -> int:
+def estimate_cells(scene: Scene, h_bore: float | None = None, outer: float | None = None) -> int:
     """The number of triangles the scene's mesh will have (before meshing).
 
     ``h_bore``, ``outer``: a wellbore's size at the bore and outer radius in place of the
@@ -106,7 +109,7 @@ def _size(b: float) -> str:
     return f"{b / 1e3:.3g} kB"
 
 
-def check_cell_budget(scene: Any, max_cells: int | None = None) -> int:
+def check_cell_budget(scene: Scene, max_cells: int | None = None) -> int:
     """Refuse a scene whose mesh would exceed the cell limit, before meshing.
 
     Args:
@@ -136,7 +139,7 @@ def check_cell_budget(scene: Any, max_cells: int | None = None) -> int:
                      f"cells ({why}); {fix} or pass --max-cells N")
 
 
-def _finest_key(scene: Any, limit: int) -> tuple[str, str, str]:
+def _finest_key(scene: Scene, limit: int) -> tuple[str, str, str]:
     """The key that makes the mesh exceed ``limit`` cells: (key, its value as shown, fix)."""
     g = scene.geometry
     if g.kind == "wellbore":
@@ -154,14 +157,15 @@ def _finest_key(scene: Any, limit: int) -> tuple[str, str, str]:
     return "geometry.h", f"{g.h:g}", "raise geometry.h"
 
 
-def _fastest_wave(scene: Any) -> tuple[float, str]:
+def _fastest_wave(scene: Scene) -> tuple[float, str]:
     """The largest c_d of the scene's materials, and the keys it comes from."""
     from fenics_rockfrac.material import material_from_spec
 
     ms = scene.material
     best, where = -1.0, ""
-    for key, m in [("material", ms), *((f"material.regions[{i}]", r)
-                                       for i, r in enumerate(ms.regions))]:
+    specs: list[tuple[str, MaterialSpec | MaterialRegion]] = [
+        ("material", ms), *((f"material.regions[{i}]", r) for i, r in enumerate(ms.regions))]
+    for key, m in specs:
         c = material_from_spec(m, ms.plane).c_d
         if c > best:
             moduli = (f"{key}.E = {m.E:g} Pa" if m.E is not None else
@@ -170,7 +174,7 @@ def _fastest_wave(scene: Any) -> tuple[float, str]:
     return best, where
 
 
-def smallest_cell(scene: Any) -> tuple[float, str]:
+def smallest_cell(scene: Scene) -> tuple[float, str]:
     """About the smallest inscribed-circle diameter of the scene's mesh, and the keys behind it.
 
     gmsh's triangles of size s (0.5 h .. h) have inscribed diameters down to about 0.45 s,
@@ -201,7 +205,7 @@ def smallest_cell(scene: Any) -> tuple[float, str]:
     return d, key
 
 
-def estimate_steps(scene: Any) -> tuple[float, float, str]:
+def estimate_steps(scene: Scene) -> tuple[float, float, str]:
     """(steps, step in s, the keys behind the step in words) of the scene's run, before meshing.
 
     aSDG: the tent layers (t_end over the causal step cfl h / c_d).
@@ -241,7 +245,7 @@ def _step_limit(max_steps: int | None) -> tuple[int, str]:
     return max_steps, "--max-steps"
 
 
-def check_steps(scene: Any, max_steps: int | None = None) -> float:
+def check_steps(scene: Scene, max_steps: int | None = None) -> float:
     """Refuse a scene whose run would take more steps than the limit, before meshing.
 
     Args:

@@ -15,11 +15,16 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fenics_rockfrac.errors import SetupError
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.cracks.driver import CrackDriver
+    from fenics_rockfrac.diagnostics import Probes
+    from fenics_rockfrac.methods.base import DGStateMethod
 
 __all__ = ["load_checkpoint", "restore", "save_checkpoint"]
 
@@ -30,8 +35,8 @@ def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
     return [(round(float(a), 12), round(float(b), 12)) for a, b in xy]
 
 
-def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
-                    hist: np.ndarray, probes: Any, cracks: Any = None,
+def save_checkpoint(outdir: Path, method: DGStateMethod, step: int, t: float, dt: float,
+                    hist: np.ndarray, probes: Probes, cracks: CrackDriver | None = None,
                     extra: dict[str, Any] | None = None,
                     interface_log: np.ndarray | None = None) -> None:
     """Write outdir/checkpoint.npz (collective; rank 0 writes).
@@ -61,10 +66,12 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
         fparts = comm.gather((xy, itf.D.x.array[:n], itf.eta.x.array[:n], itf.gap.x.array[:n],
                               itf.s_bar.x.array[:n]), root=0)
         if comm.rank == 0:
+            assert fparts is not None
             for k, name in enumerate(("xy", "D", "eta", "gap", "s_bar")):
                 fields[f"itf_{name}"] = np.concatenate([p[k] for p in fparts])
     if comm.rank != 0:
         return
+    assert parts is not None
     orig_all = np.concatenate([p[0] for p in parts])
     order = np.argsort(orig_all)
     header, prob = probes.table()
@@ -72,6 +79,7 @@ def save_checkpoint(outdir: Path, method: Any, step: int, t: float, dt: float,
             "steps_by_method": dict(method.steps_by_method), "probe_header": header,
             **(extra or {})}
     if nuc_state is not None:
+        assert cracks is not None
         meta["nucleation"] = nuc_state
         meta["crack_t_next"] = cracks.t_next
     fields.update(crack_arrays)
@@ -153,7 +161,7 @@ def _check_layout(data: dict[str, Any], where: str) -> None:
                           "interface point of 'itf_xy'")
 
 
-def restore(data: dict[str, Any], method: Any) -> None:
+def restore(data: dict[str, Any], method: DGStateMethod) -> None:
     """Put a checkpoint's state into the method (owned and ghost cells) and the facet fields."""
     cells = data["cells"]
     space = method.space

@@ -12,21 +12,26 @@ the step does not resolve (:mod:`fenics_rockfrac.run.resolution`), the usual cau
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from mpi4py import MPI
 
+from fenics_rockfrac.methods.base import DGStateMethod
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.methods.base import Method
+
 __all__ = ["check_health"]
 
 
-def check_health(method: Any, energy: float, energy0: float, step: int, t: float) -> None:
+def check_health(method: Method, energy: float, energy0: float, step: int, t: float) -> None:
     """Raise FloatingPointError for a non-finite or growing energy (see the module)."""
     work, radiated = method.work, method.radiated
     supplied = energy0 + work + radiated
     scale = energy0 + abs(work) + abs(radiated)
     bad = not math.isfinite(energy)
-    slack = 1e-3 + float(getattr(method, "energy_slack", 0.0))
+    slack = 1e-3 + float(method.energy_slack)
     if not bad and energy <= supplied + slack * scale + 1e-300:
         return
     what = ("non-finite state" if bad else
@@ -36,11 +41,11 @@ def check_health(method: Any, energy: float, energy0: float, step: int, t: float
     raise FloatingPointError(f"{what} at step {step}, t = {t:.6g} s{at}")
 
 
-def _worst_cell(method: Any) -> tuple[int, float, float] | None:
+def _worst_cell(method: Method) -> tuple[int, float, float] | None:
     """(original index, midpoint) of the cell with the largest |state| (DG-state methods)."""
-    space = getattr(method, "space", None)
-    if space is None:
+    if not isinstance(method, DGStateMethod):
         return None
+    space = method.space
     from dolfinx import mesh as dmesh
 
     d = space.domain

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mpi4py import MPI
@@ -27,11 +27,16 @@ from fenics_rockfrac.diagnostics import InterfaceLog
 from fenics_rockfrac.domain import Domain, build_mesh
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
-from fenics_rockfrac.methods.registry import method_class, refuse_unsupported
+from fenics_rockfrac.methods.base import DGStateMethod, Method
+from fenics_rockfrac.methods.registry import METHODS, method_class, refuse_unsupported
 from fenics_rockfrac.run import interrupt
 from fenics_rockfrac.run.health import check_health
 from fenics_rockfrac.run.recorder import Recorder, wall_time
 from fenics_rockfrac.scene import Scene, scene_hash
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.cracks.driver import CrackDriver
+    from fenics_rockfrac.diagnostics import Probes
 
 __all__ = ["ResolutionWarning", "RunResult", "StepPlan", "run_scene"]
 
@@ -82,10 +87,10 @@ class RunResult:
     """
 
     summary: dict[str, Any]
-    method: Any
-    probes: Any
+    method: Method
+    probes: Probes
     history: np.ndarray
-    cracks: Any = None
+    cracks: CrackDriver | None = None
     crack_table: dict[str, Any] | None = None
     out: Path | None = None
     interface_log: InterfaceLog | None = None
@@ -100,20 +105,24 @@ class RunResult:
     @property
     def state(self) -> np.ndarray | None:
         """The final DG state (DG-state methods)."""
-        return getattr(self.method, "y", None)
+        return self.method.state_vector()
 
 
 def _build(scene: Scene, comm: MPI.Comm, extensions: Extensions | None,
-           timings: dict[str, float], mesh: Any = None) -> Any:
+           timings: dict[str, float], mesh: Any = None) -> Method:
     refuse_unsupported(scene, comm.size)
     cls = method_class(scene.numerics.method)
     if extensions and not cls.capabilities().user_terms:
+        takes = ", ".join(repr(n) for n, e in METHODS.items() if e.capabilities.user_terms)
         raise SetupError(f"numerics.method = {scene.numerics.method!r} does not take user "
-                         "terms; methods that do: 'dg-rk', 'dg-slab'")
+                         f"terms; methods that do: {takes}")
     t0 = time.perf_counter()
     msh = build_mesh(scene, comm) if mesh is None else mesh
     t1 = time.perf_counter()
     method = cls(Domain.from_scene(scene, comm, mesh=msh), extensions)
+    if scene.nucleation.enabled and not isinstance(method, DGStateMethod):
+        raise SetupError(f"numerics.method = {scene.numerics.method!r}: nucleation: only for "
+                         "methods with a DG state (a DGStateMethod)")
     timings.update(mesh_s=t1 - t0, method_s=time.perf_counter() - t1)
     return method
 
@@ -158,7 +167,7 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
     interrupt.poll(comm)  # a signal during the set-up: stop before anything is written
     plan = StepPlan(scene.scene.t_end)
     plan.divide(0.0, 0, method.target_dt())
-    if method.name != "asdg":  # aSDG's steps are its flat fronts, not its tents
+    if method.counts_planned_steps:  # aSDG's steps are its flat fronts, not its tents
         check_planned_steps(plan.nsteps, plan.dt, plan.t_end, max_steps)
     notes = _time_resolution(scene, method, plan, comm) if resume is None else []
     with interrupt.held():  # from the first output on, a signal stops at the first step
@@ -168,6 +177,7 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         if scene.nucleation.enabled:  # strengths from the patches of the unmodified mesh
             from fenics_rockfrac.cracks.driver import CrackDriver
 
+            assert isinstance(method, DGStateMethod)  # refused in _build otherwise
             cracks = CrackDriver(method)
         rec = Recorder(method, outdir)  # crack runs too: the writer moves with the mesh
         step, t = 0, 0.0
@@ -204,8 +214,8 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
 class _Stepper:
     """The step loop (kept apart so that the run's state survives an exception)."""
 
-    def __init__(self, scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
-                 outdir: Path | None, progress: bool) -> None:
+    def __init__(self, scene: Scene, method: Method, cracks: CrackDriver | None, rec: Recorder,
+                 plan: StepPlan, outdir: Path | None, progress: bool) -> None:
         self.scene, self.method, self.cracks, self.rec, self.plan = (scene, method, cracks, rec,
                                                                       plan)
         self.outdir, self.progress = outdir, progress
@@ -235,7 +245,7 @@ class _Stepper:
                     self.step += 1
                     self.t = plan.time(self.step)
                     if cracks is not None and cracks.due(self.step, plan.nsteps, self.t, plan.dt):
-                        if cracks.check(method, self.t):
+                        if cracks.check(_dg_state(method, "nucleation"), self.t):
                             rec.relocate(method)
                             plan.adapt(self.t, self.step, method.target_dt())
                     energy = method.energies()
@@ -273,12 +283,21 @@ class _Stepper:
 
         assert self.outdir is not None
         plan = self.plan
-        save_checkpoint(self.outdir, self.method, self.step, self.t, plan.dt, self.rec.hist.array(),
+        save_checkpoint(self.outdir, _dg_state(self.method, "checkpoints"), self.step, self.t,
+                        plan.dt, self.rec.hist.array(),
                         self.rec.probes, cracks=self.cracks,
                         extra={"nsteps": plan.nsteps, "t_base": plan.t_base,
                                "step_base": plan.step_base, "scene_hash": self.hash},
                         interface_log=self.rec.interface_log.array())
         self.kept = (self.step, self.t)
+
+
+def _dg_state(method: Method, what: str) -> DGStateMethod:
+    """The method as a DG-state method (checkpoints hold a DG state), else refused."""
+    if not isinstance(method, DGStateMethod):
+        raise SetupError(f"numerics.method = {method.name!r}: {what}: only for methods with a "
+                         "DG state (a DGStateMethod)")
+    return method
 
 
 def _progress_bar(name: str, t_end: float, t: float) -> Any:
@@ -294,8 +313,8 @@ def _progress_bar(name: str, t_end: float, t: float) -> Any:
                            "[{elapsed}<{remaining}{postfix}]")
 
 
-def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: Recorder,
-            plan: StepPlan) -> tuple[int, float]:
+def _resume(data: dict[str, Any], scene: Scene, method: Method, cracks: CrackDriver | None,
+            rec: Recorder, plan: StepPlan) -> tuple[int, float]:
     """Continue from a checkpoint of this scene (refused in one line if it does not fit)."""
     meta = data["meta"]
     if meta.get("scene_hash") != scene_hash(scene):
@@ -310,12 +329,13 @@ def _resume(data: dict[str, Any], scene: Scene, method: Any, cracks: Any, rec: R
                          "while restoring it); rerun without --resume") from None
 
 
-def _restore_run(data: dict[str, Any], method: Any, cracks: Any, rec: Recorder,
-                 plan: StepPlan) -> tuple[int, float]:
+def _restore_run(data: dict[str, Any], method: Method, cracks: CrackDriver | None,
+                 rec: Recorder, plan: StepPlan) -> tuple[int, float]:
     """The network, the state, the integrals and histories of a checkpoint into the run."""
     from fenics_rockfrac.run.checkpoint import restore
 
     meta = data["meta"]
+    method = _dg_state(method, "--resume")
     if cracks is not None:
         if "nucleation" not in meta:
             raise SetupError("--resume: the checkpoint holds no crack network (written by a "
@@ -336,7 +356,7 @@ def _restore_run(data: dict[str, Any], method: Any, cracks: Any, rec: Recorder,
     return int(meta["step"]), float(meta["t"])
 
 
-def _time_resolution(scene: Scene, method: Any, plan: StepPlan, comm: MPI.Comm) -> list[str]:
+def _time_resolution(scene: Scene, method: Method, plan: StepPlan, comm: MPI.Comm) -> list[str]:
     """Refuse a pulse the step cannot represent; warn (rank 0) of under-resolved loads."""
     import warnings
 
@@ -353,8 +373,8 @@ class ResolutionWarning(UserWarning):
     """A load the time step does not resolve, or an energy balance that does not close."""
 
 
-def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPlan,
-            status: str, step: int, t: float, wall0: float,
+def _finish(scene: Scene, method: Method, cracks: CrackDriver | None, rec: Recorder,
+            plan: StepPlan, status: str, step: int, t: float, wall0: float,
             outdir: Path | None, notes: list[str] | None = None) -> RunResult:
     """The summary and every output, for whatever was computed."""
     import warnings
@@ -368,7 +388,8 @@ def _finish(scene: Scene, method: Any, cracks: Any, rec: Recorder, plan: StepPla
         **method.summary(), "energies": rec.energies(method), "model": method.model_terms()}
     table = None
     if cracks is not None:
-        table = cracks.outputs(summary, method, outdir, t, scene.output.png)
+        table = cracks.outputs(summary, _dg_state(method, "nucleation"), outdir, t,
+                               scene.output.png)
     if method.interfaces is not None:
         method.sync_state()
         summary["interfaces"] = method.interfaces.stats()

@@ -17,13 +17,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mpi4py import MPI
 
 from fenics_rockfrac.diagnostics import EnergyHistory, ExactError, InterfaceLog, Probes
 from fenics_rockfrac.io import FieldWriter, plot_state, write_csv, write_json
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.methods.base import Method
 
 __all__ = ["Recorder"]
 
@@ -37,7 +40,7 @@ class Recorder:
         fields_at_end_only: Write fields only at the end (meshes that change during the run).
     """
 
-    def __init__(self, method: Any, outdir: Path | None,
+    def __init__(self, method: Method, outdir: Path | None,
                  fields_at_end_only: bool = False) -> None:
         self.scene = method.scene
         self.outdir = outdir
@@ -56,11 +59,11 @@ class Recorder:
         self.error: ExactError | None = None
 
     # --- during the run ---------------------------------------------------------------------
-    def budget(self, method: Any, kin: float, strain: float) -> tuple[float, float, float]:
+    def budget(self, method: Method, kin: float, strain: float) -> tuple[float, float, float]:
         """(work, radiated, dissipated) of the method's integrals for energy kin + strain."""
         return method.work, method.radiated, method.dissipated(kin + strain, self.energy0)
 
-    def start(self, method: Any, t: float, resumed: bool = False) -> None:
+    def start(self, method: Method, t: float, resumed: bool = False) -> None:
         """Record the first row and probe (unless resumed) and open the field writer."""
         kin, strain = method.energies()
         if not resumed:
@@ -72,7 +75,7 @@ class Recorder:
             self.writer = FieldWriter(self.outdir, views.v, views.sigma, views.u)
             self.writer.write(t)
 
-    def after_step(self, method: Any, step: int, t: float, nsteps: int,
+    def after_step(self, method: Method, step: int, t: float, nsteps: int,
                    energy: tuple[float, float]) -> None:
         """The energy row; probes and fields when due."""
         kin, strain = energy
@@ -101,7 +104,7 @@ class Recorder:
             return math.floor(t / every + 1e-9) > math.floor(t_prev / every + 1e-9)
         return step % self.cfg.probe_every == 0
 
-    def sample_interfaces(self, method: Any, t: float) -> None:
+    def sample_interfaces(self, method: Method, t: float) -> None:
         """One interface sample of the current state (collective; no interfaces: nothing)."""
         itf = method.interfaces
         if itf is None:
@@ -109,7 +112,7 @@ class Recorder:
         method.sync_state()  # the traces the point-value forms read (aSDG: builds them)
         self.interface_log.record(t, itf.sample())
 
-    def relocate(self, method: Any) -> None:
+    def relocate(self, method: Method) -> None:
         """The mesh changed: the probes find their cells again (their records are kept)."""
         views = method.views()
         probes = Probes(views, self.probes.names, self.probes.points[:, :2])
@@ -128,7 +131,7 @@ class Recorder:
             self.interface_log.restore(data["interface_log"])
 
     # --- at the end -------------------------------------------------------------------------
-    def energies(self, method: Any) -> dict[str, Any]:
+    def energies(self, method: Method) -> dict[str, Any]:
         """The energy budget of summary.json."""
         kin, strain = method.energies()
         work, radiated, dissipated = self.budget(method, kin, strain)
@@ -146,7 +149,7 @@ class Recorder:
             out["terms"] = terms
         return out
 
-    def errors(self, method: Any, t: float) -> dict[str, float]:
+    def errors(self, method: Method, t: float) -> dict[str, float]:
         """Relative errors against the exact solution, where the scene has one."""
         if not method.domain.has_exact_solution or method.extensions:
             return {}  # user terms change the equations: the plane wave is no longer exact
@@ -156,7 +159,7 @@ class Recorder:
             self.error = ExactError(views, self.scene, method.domain.mat, deg)
         return {"error_energy_rel": self.error(t), "error_velocity_rel": self.error(t, "velocity")}
 
-    def write(self, method: Any, summary: dict[str, Any], t: float, nsteps: int) -> None:
+    def write(self, method: Method, summary: dict[str, Any], t: float, nsteps: int) -> None:
         """Every output file (rank 0 writes; collective where the state is gathered).
 
         Each output is attempted even if an earlier one failed; summary.json is written last
@@ -205,7 +208,7 @@ class Recorder:
         if errors:
             raise errors[0][1]
 
-    def interface_table(self, method: Any) -> tuple[list[str], np.ndarray] | None:
+    def interface_table(self, method: Method) -> tuple[list[str], np.ndarray] | None:
         """interfaces.csv (header, rows): the interface samples, None without any."""
         if not self.interface_log.blocks:
             return None
@@ -225,7 +228,7 @@ def _attempt(name: str, fn: Any, errors: list[tuple[str, OSError]], comm: MPI.Co
         errors.append((name, err if err is not None else OSError(first[0], first[1])))
 
 
-def _segments(method: Any) -> np.ndarray | None:
+def _segments(method: Method) -> np.ndarray | None:
     """The straight pieces (x0, y0, x1, y1) of the domain's interfaces and cracks."""
     geo = method.domain.interfaces
     if geo is None:

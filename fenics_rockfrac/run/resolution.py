@@ -28,9 +28,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fenics_rockfrac.errors import SetupError
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["BALANCE_TOLERANCE", "MIN_PULSE_STEPS", "MIN_RISE_STEPS", "MIN_STEPS", "TimeScale",
            "balance_flag", "balance_fraction", "check_time_resolution", "time_scales"]
@@ -76,7 +79,7 @@ def _scale(key: str, tf: Any) -> TimeScale | None:
     return None
 
 
-def time_scales(scene: Any) -> list[TimeScale]:
+def time_scales(scene: Scene) -> list[TimeScale]:
     """The time scale of every load of the scene that has one."""
     found: list[tuple[str, Any]] = []
     for i, b in enumerate(scene.boundary):
@@ -91,7 +94,7 @@ def time_scales(scene: Any) -> list[TimeScale]:
     return [s for s in scales if s is not None]
 
 
-def check_time_resolution(scene: Any, dt: float) -> list[str]:
+def check_time_resolution(scene: Scene, dt: float) -> list[str]:
     """The warnings of the rule above for a load step dt (the module explains the rule).
 
     Returns:

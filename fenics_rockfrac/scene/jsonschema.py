@@ -5,6 +5,10 @@ Taplo / Even Better TOML: ``#:schema ./rockfrac-scene.schema.json`` on a scene's
 completion and checks of keys, types, choices and bounds as a scene is typed. Checks that
 involve several keys (an interval inside its side, E with nu) are in
 :func:`~fenics_rockfrac.scene.validate` only.
+
+``numerics.method`` lists the registered methods; ``[numerics]`` holds the keys of every
+registered method's options (each described with the method it belongs to, valid only with
+it) and ``x-methods``: for each method its summary and its own keys.
 """
 
 from __future__ import annotations
@@ -46,12 +50,39 @@ def _scalar(meta: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _method_options(props: dict[str, Any]) -> dict[str, Any]:
+    """Registered methods' own keys into ``props``; the ``x-methods`` table."""
+    from fenics_rockfrac.capabilities import METHODS
+
+    table: dict[str, Any] = {}
+    for name, entry in METHODS.items():
+        keys = []
+        for f in dataclasses.fields(entry.options) if entry.options is not None else ():
+            keys.append(f.name)
+            if f.name in props:  # a built-in's: a field of Numerics
+                continue
+            meta = dict(f.metadata)
+            prop = _scalar(meta)
+            if f.default is not None and f.default is not dataclasses.MISSING:
+                prop["default"] = list(f.default) if isinstance(f.default, tuple) else f.default
+            desc = "; ".join(s for s in (meta.get("doc"), meta.get("allowed")) if s)
+            prop["description"] = f"numerics.method = {name!r} only" + (f": {desc}" if desc
+                                                                        else "")
+            props[f.name] = prop
+        table[name] = {"summary": entry.summary, "options": keys}
+    return table
+
+
 def _object(cls: type) -> dict[str, Any]:
     props: dict[str, Any] = {}
     required = []
+    methods = False
     for f in dataclasses.fields(cls):
         meta = dict(f.metadata)
         kind = meta["kind"]
+        if kind == "extra":
+            methods = True
+            continue
         if kind == "table":
             prop = _object(meta["cls"])
         elif kind == "tables":
@@ -68,6 +99,8 @@ def _object(cls: type) -> dict[str, Any]:
             prop["description"] = desc
         props[f.name] = prop
     out: dict[str, Any] = {"type": "object", "properties": props, "additionalProperties": False}
+    if methods:
+        out["x-methods"] = _method_options(props)
     if cls.__doc__:
         out["title"] = cls.__doc__.strip().splitlines()[0]
     if required:

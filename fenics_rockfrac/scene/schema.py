@@ -13,12 +13,14 @@ fixed-length number lists (``origin = [x0, y0]``) are tuples of floats.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 __all__ = [
     "REQUIRED", "Adapt", "Boundary", "Geometry", "Initial", "InitialRegion", "Interface",
-    "MaterialRegion", "MaterialSpec", "Nucleation", "Numerics", "Output", "PressureTime",
+    "MaterialRegion", "MaterialSpec", "NewmarkOptions", "Nucleation", "Numerics",
+    "NumericsBase", "Output", "PressureTime", "RKOptions", "RegisteredMethods", "SlabOptions",
     "Probe", "SceneInfo", "Scene", "Source", "TimeFunction",
 ]
 
@@ -238,32 +240,102 @@ class Initial:
     regions: tuple[InitialRegion, ...] = tables(InitialRegion)
 
 
-METHOD_NAMES = ("dg-rk", "dg-slab", "cg-newmark", "asdg")
+class RegisteredMethods(Sequence[str]):
+    """The names of the registered methods, read from the registry when asked.
+
+    The choices of ``numerics.method``: a method registered after this module is imported
+    (:func:`fenics_rockfrac.methods.register_method`) is accepted like the built-ins.
+    """
+
+    def _names(self) -> list[str]:
+        from fenics_rockfrac.capabilities import method_names
+
+        return method_names()
+
+    @overload
+    def __getitem__(self, i: int) -> str: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> Sequence[str]: ...
+
+    def __getitem__(self, i: int | slice) -> str | Sequence[str]:
+        return self._names()[i]
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+
+def method_choice(default: str, doc: str = "") -> Any:
+    """One of the registered methods (:class:`RegisteredMethods`)."""
+    return _meta("choice", default, choices=RegisteredMethods(), doc=doc)
+
+
+def extra(doc: str = "") -> Any:
+    """The keys of a table that registered methods declare (validated by the chosen method)."""
+    return field(default=(), metadata={"kind": "extra", "doc": doc})
 
 
 @dataclass(frozen=True, kw_only=True)
-class Numerics:
-    """``[numerics]``: the method and its parameters."""
+class NumericsBase:
+    """The ``[numerics]`` keys every method reads."""
 
     degree: int = integer(2, ge=1, le=4, allowed="an integer 1..4")
-    rk_order: int = integer(4, ge=3, le=4, allowed="3 or 4")
     cfl: float = num(0.5, gt=0, le=1000, allowed="0 < cfl (fraction of the explicit limit; <= "
                      "1 for dg-rk)")
     dt: float = num(0.0, ge=0, allowed=">= 0 (s; 0 = from cfl)")
     kernel: str = choice("c", "c", "numpy", "ufl", doc="compiled kernels, their NumPy "
                          "reference, or every term assembled by DOLFINx")
-    method: str = choice("dg-rk", *METHOD_NAMES)
-    q: int = integer(1, ge=0, le=3, allowed="an integer 0..3", doc="dg-slab time degree")
-    solver: str = choice("direct", "direct", "iterative", doc="dg-slab")
-    time_scheme: str = choice("newmark", "newmark", "generalized-alpha", doc="cg-newmark")
-    rho_inf: float = num(0.8, ge=0, le=1, allowed="0 <= rho_inf <= 1", doc="generalized-alpha")
-    mass: str = choice("consistent", "consistent", "lumped", doc="cg-newmark")
+    method: str = method_choice("dg-rk", doc="a registered method (rockfrac methods)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RKOptions:
+    """``dg-rk``'s own ``[numerics]`` keys (rk_order also sets dg-slab's explicit limit)."""
+
+    rk_order: int = integer(4, ge=3, le=4, allowed="3 or 4")
     lts: bool = flag(False, doc="dg-rk: clustered local time stepping (cells grouped by their "
                      "own stability limit, fenics_rockfrac.timestepping.lts)")
     lts_rate: int = integer(2, ge=2, le=8, allowed="an integer 2..8", doc="ratio of the steps "
                             "of neighbouring clusters")
     lts_clusters: int = integer(0, ge=0, le=30, allowed="an integer 0..30 (0: as many as the "
                                 "grading needs)", doc="most clusters at the start of the run")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SlabOptions:
+    """``dg-slab``'s own ``[numerics]`` keys."""
+
+    q: int = integer(1, ge=0, le=3, allowed="an integer 0..3", doc="dg-slab time degree")
+    solver: str = choice("direct", "direct", "iterative", doc="dg-slab")
+
+
+@dataclass(frozen=True, kw_only=True)
+class NewmarkOptions:
+    """``cg-newmark``'s own ``[numerics]`` keys."""
+
+    time_scheme: str = choice("newmark", "newmark", "generalized-alpha", doc="cg-newmark")
+    rho_inf: float = num(0.8, ge=0, le=1, allowed="0 <= rho_inf <= 1", doc="generalized-alpha")
+    mass: str = choice("consistent", "consistent", "lumped", doc="cg-newmark")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Numerics(NewmarkOptions, SlabOptions, RKOptions, NumericsBase):
+    """``[numerics]``: the method and its parameters.
+
+    The keys of :class:`NumericsBase` and those of the built-in methods' option tables (each
+    method's own, :attr:`fenics_rockfrac.capabilities.MethodEntry.options`); ``extra`` holds
+    the keys of registered methods' option tables, as given (``(key, value)`` pairs, checked
+    against the chosen method's table by the validator; TOML writes them as ``[numerics]``
+    keys).
+    """
+
+    extra: tuple[tuple[str, Any], ...] = extra(doc="registered methods' own keys")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -410,8 +482,12 @@ def _plain(obj: Any) -> Any:
     import dataclasses
 
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if getattr(obj, f.name) is not None}
+        out = {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+               if getattr(obj, f.name) is not None and f.metadata.get("kind") != "extra"}
+        for f in dataclasses.fields(obj):  # registered methods' keys: keys of the table
+            if f.metadata.get("kind") == "extra":
+                out.update({k: _plain(v) for k, v in getattr(obj, f.name)})
+        return out
     if isinstance(obj, tuple | list):
         return [_plain(x) for x in obj]
     if isinstance(obj, dict):

@@ -91,9 +91,10 @@ def read_table(prefix: str, data: Any, cls: type) -> Any:
     if not isinstance(data, Mapping):
         raise SceneError(f"{prefix} = {data!r}: expected a table")
     fields = dataclasses.fields(cls)
-    names = [f.name for f in fields]
+    names = [f.name for f in fields if f.metadata["kind"] != "extra"]
+    spill = next((f.name for f in fields if f.metadata["kind"] == "extra"), None)
     unknown = [k for k in data if k not in names]
-    if unknown:
+    if unknown and spill is None:
         raise SceneError(f"unknown key {prefix + '.' if prefix else ''}{printable(unknown[0])}; "
                          f"allowed: {', '.join(names)}")
     out: dict[str, Any] = {}
@@ -101,7 +102,9 @@ def read_table(prefix: str, data: Any, cls: type) -> Any:
         key = f"{prefix}.{f.name}" if prefix else f.name
         meta = f.metadata
         kind = meta["kind"]
-        if kind == "table":
+        if kind == "extra":  # the keys no field declares, checked by the caller
+            out[f.name] = tuple((k, data[k]) for k in unknown)
+        elif kind == "table":
             out[f.name] = read_table(key, data.get(f.name, {}), meta["cls"])
         elif kind == "tables":
             items = data.get(f.name, [])
@@ -129,6 +132,7 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     if isinstance(data, Scene):
         data = data.to_dict()
     sc: Scene = read_table("", data, Scene)
+    sc = _method_options(sc)
     box = _domain_box(sc)
     _check_geometry(sc, box)
     _check_material(sc)
@@ -146,6 +150,44 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
         raise SceneError("numerics.lts = true: the clusters run the bulk kernel; use "
                          "numerics.kernel = 'c' or 'numpy'")
     return sc
+
+
+def _method_options(sc: Scene) -> Scene:
+    """The keys of ``[numerics]`` no built-in declares: the chosen method's own options.
+
+    Each is read by the chosen method's declaration (:attr:`MethodEntry.options
+    <fenics_rockfrac.capabilities.MethodEntry.options>`); a key of another registered
+    method's options, or of none, is refused with one line.
+    """
+    from fenics_rockfrac.capabilities import METHODS
+
+    num = sc.numerics
+    if not num.extra:
+        return sc
+    name = num.method
+    own = METHODS[name].options
+    mine = {f.name: f for f in dataclasses.fields(own)} if own is not None else {}
+    builtin = {f.name for f in dataclasses.fields(num)}
+    mine = {k: f for k, f in mine.items() if k not in builtin}
+    out = []
+    for k, v in num.extra:
+        key = f"numerics.{printable(k)}"
+        f = mine.get(k)
+        if f is None:
+            owner = next((n for n, e in METHODS.items() if e.options is not None
+                          and k in {g.name for g in dataclasses.fields(e.options)}), None)
+            if owner is not None:
+                raise SceneError(f"{key}: an option of numerics.method = {owner!r}, not of "
+                                 f"{name!r}" + (f" (its own: {', '.join(mine)})" if mine
+                                                else ""))
+            names = [g.name for g in dataclasses.fields(num) if g.metadata["kind"] != "extra"]
+            names += [m for m in mine if m not in names]
+            raise SceneError(f"unknown key {key}; allowed: {', '.join(names)}")
+        meta = f.metadata
+        value = (_read_list(key, v, meta) if meta["kind"] in ("vec", "numbers", "points")
+                 else _read_scalar(key, v, meta))
+        out.append((k, value))
+    return dataclasses.replace(sc, numerics=dataclasses.replace(num, extra=tuple(out)))
 
 
 def _domain_box(sc: Scene) -> tuple[float, float, float, float]:
