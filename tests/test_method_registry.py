@@ -18,6 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
+from fenics_rockfrac.forms.user import Extensions
 
 from fenics_rockfrac import cli
 from fenics_rockfrac.capabilities import METHODS, Capabilities
@@ -25,7 +26,6 @@ from fenics_rockfrac.dgspace import DGSpace
 from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SceneError
-from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods import DGStateMethod, register_method
 from fenics_rockfrac.run.pipeline import run_scene
 from fenics_rockfrac.scene import load_scene
