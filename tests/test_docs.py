@@ -3,6 +3,7 @@
 import dataclasses
 import re
 
+from fenics_rockfrac.capabilities import method_names
 from fenics_rockfrac.scene import schema
 from fenics_rockfrac.scene.reference import scene_reference
 
@@ -42,7 +43,8 @@ def test_every_scene_key_is_in_the_reference():
         heading = [h for h in sections if header in h.split(", ")]
         assert len(heading) == 1, f"{header}: no section (or several) in the reference"
         rows = _rows(sections[heading[0]])
-        names = [f.name for f in dataclasses.fields(cls)]
+        # (an "extra" field holds registered methods' keys: no key of its own)
+        names = [f.name for f in dataclasses.fields(cls) if f.metadata.get("kind") != "extra"]
         assert list(rows) == names, f"{header}: keys {list(rows)} != schema {names}"
 
 
@@ -51,7 +53,7 @@ def test_reference_rows_carry_type_default_bounds_and_doc():
     numerics = rows["`[numerics]`"]
     assert numerics["degree"][:3] == ["integer", "`2`", "an integer 1..4"]
     assert numerics["method"][2] == " \\| ".join(
-        f'`"{m}"`' for m in schema.METHOD_NAMES).strip()
+        f'`"{m}"`' for m in method_names()).strip()
     assert rows["`[scene]`"]["t_end"][:3] == ["number", "required", "> 0 (s)"]
     assert rows["`[[boundary]]`"]["kind"][1] == "required"
     assert rows["`[nucleation]`"]["zone"][3].startswith("process-zone length")
@@ -60,6 +62,6 @@ def test_reference_rows_carry_type_default_bounds_and_doc():
     # every field's doc text is in its row
     for path, cls, _ in _tables(schema.Scene):
         for f in dataclasses.fields(cls):
-            doc = f.metadata.get("doc", "")
+            doc = f.metadata.get("doc", "") if f.metadata.get("kind") != "extra" else ""
             if doc:
                 assert doc.replace("|", "\\|") in scene_reference(), f"{path}.{f.name}"

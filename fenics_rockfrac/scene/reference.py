@@ -148,7 +148,13 @@ def _section(path: str, cls: type, paths: dict[type, str]) -> list[str]:
     if doc:
         lines += [doc, ""]
     lines += ["| key | type | default | allowed | meaning |", "|---|---|---|---|---|"]
-    lines += [_row(f, paths) for f in dataclasses.fields(cls)]
+    fields = dataclasses.fields(cls)
+    lines += [_row(f, paths) for f in fields if f.metadata.get("kind") != "extra"]
+    if any(f.metadata.get("kind") == "extra" for f in fields):
+        # not a key of its own: where the options of methods registered from Python go
+        lines += ["", "A method registered from Python (`fenics_rockfrac.methods.register_method`)"
+                  " adds its own keys to this table, checked when it is the chosen method;"
+                  " `rockfrac methods` lists every method with its keys."]
     return lines + [""]
 
 
