@@ -28,6 +28,7 @@ from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS, boundary_flux
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
+from fenics_rockfrac.material import impedances
 from fenics_rockfrac.sources import source_force
 from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
@@ -113,8 +114,8 @@ class DGSystem:
         if kernel != "ufl":
             d = self.domain
             exclude = self.interfaces.all_facets if self.interfaces is not None else None
-            self.bulk = BulkOperator(space.W, np.sqrt(d.cell_rho * (d.cell_lam + 2 * d.cell_mu)),
-                                     np.sqrt(d.cell_rho * d.cell_mu), backend=kernel,
+            self.bulk = BulkOperator(space.W, *impedances(d.cell_rho, d.cell_lam, d.cell_mu),
+                                     backend=kernel,
                                      exclude=exclude)
 
     # --- forms ------------------------------------------------------------------------------

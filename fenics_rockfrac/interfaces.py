@@ -35,9 +35,9 @@ from mpi4py import MPI
 from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain
-from fenics_rockfrac.interface.modes import mode_weights
+from fenics_rockfrac.interface.modes import bonded_parts, interface_modes, target_values
 from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
-from fenics_rockfrac.interface.riemann import bonded
+from fenics_rockfrac.interface.riemann import bonded, separation, slip
 from fenics_rockfrac.interface.strength import effective_stress, model_parameters
 from fenics_rockfrac.timefunctions import from_spec
 
@@ -148,26 +148,18 @@ class InterfaceSet:
         """Compile the point-value and energy forms (after :meth:`measure`)."""
         q = ufl.TestFunction(self.Q)
         nn = n("+")
-        s_p, s_m = ufl.dot(sigma("+"), nn), ufl.dot(sigma("-"), nn)
-        Z1, Z2 = mat.Z1, mat.Z2
-        B = bonded(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), nn)
-        sB_n = ufl.dot(B.s, nn)
-        sB_t = B.s - sB_n * nn
-        tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
+        P, M = F.interior_sides(v, sigma, mat, nn)
+        s_p, s_m = P.s, M.s
+        sB_n, tau_B = bonded_parts(bonded(P, M, nn).s, nn)
         em = [self.emap]
         dS = self.dS_all
         self._w_form = fem.form(q("+") * dS, entity_maps=em)
         self._sn_form = fem.form(sB_n * q("+") * dS, entity_maps=em)
         self._tb_form = fem.form(tau_B * q("+") * dS, entity_maps=em)
-        from fenics_rockfrac.interface.modes import is_separating, stick_indicator, target_values
-        from fenics_rockfrac.interface.riemann import separation, slip
-
         k = self.k("+")
         S = -self.pressure("+") * nn
-        eta_eff = self.eta("+") * (1 - is_separating(sB_n, self.opening()))
-        gam = stick_indicator(sB_n, tau_B, k)
-        T = target_values(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"),
-                          nn, self.D("+"), eta_eff, gam, k, S)
+        modes = interface_modes(sB_n, tau_B, self.opening(), self.D("+"), self.eta("+"), k)
+        T = target_values(P, M, nn, self.D("+"), modes.eta, modes.gamma, k, S)
         # the gap rate, as the right-hand side sees it; target tractions on the side whose
         # outward normal is the piece's fixed normal e_n = n('+') (integration_data), with
         # e = (e_n,y, -e_n,x) along the piece: signed normal and shear tractions
@@ -176,9 +168,9 @@ class InterfaceSet:
         e = ufl.as_vector([nn[1], -nn[0]])
         self._tsn_form = fem.form(ufl.dot(T.s, nn) * q("+") * dS, entity_maps=em)
         self._tst_form = fem.form(ufl.dot(T.s, e) * q("+") * dS, entity_maps=em)
-        SL = slip(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), k, nn)
-        SE = separation(s_p, s_m, v("+"), v("-"), Z1("+"), Z2("+"), Z1("-"), Z2("-"), S, nn)
-        _, a_SL, a_S = mode_weights(self.D("+"), eta_eff, gam)
+        SL = slip(P, M, k, nn)
+        SE = separation(P, M, S, nn)
+        a_SL, a_S = modes.a_SL, modes.a_S
         fric = -a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus) * dS
         press = a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dS
         # all energy lost on the interface facet: interface work minus its power change
@@ -313,12 +305,10 @@ class InterfaceSet:
         """
         assert self._weights is not None
         s1, tb = self.bonded_tractions()
-        gamma = np.where(tb > self.par["k"] * np.maximum(-s1, 0.0), 0.0, 1.0)
-        sep = (s1 > 0) | (self.gap.x.array > self.gap_tol)
-        eta_eff = self.eta.x.array * (~sep)
-        a_B, a_SL, a_S = mode_weights(self.D.x.array, eta_eff, gamma)
-        return {"D": self.D.x.array.copy(), "eta": eta_eff, "gamma": gamma, "a_B": a_B,
-                "a_SL": a_SL, "a_S": a_S, "w": self._weights.copy(), "iface": self.iface}
+        m = interface_modes(s1, tb, self.gap.x.array - self.gap_tol, self.D.x.array,
+                            self.eta.x.array, self.par["k"])
+        return {"D": self.D.x.array.copy(), "eta": m.eta, "gamma": m.gamma, "a_B": m.a_B,
+                "a_SL": m.a_SL, "a_S": m.a_S, "w": self._weights.copy(), "iface": self.iface}
 
     def stats(self) -> list[dict[str, Any]]:
         """Per interface: length, mean D, length fractions sliding, separated, with D = 1."""

@@ -11,7 +11,23 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Material", "MaterialError", "material_from_spec"]
+__all__ = ["Material", "MaterialError", "impedances", "material_from_spec"]
+
+
+def impedances(rho: Any, lam: Any, mu: Any) -> tuple[Any, Any]:
+    """Normal and tangential impedances (Z1, Z2) = (rho c_d, rho c_s) of eq. (2).
+
+    Z1 = sqrt(rho (lam + 2 mu)), Z2 = sqrt(rho mu): the one place these are written. Works
+    elementwise on floats (returns floats), NumPy arrays and UFL expressions (``lam``: the 2D
+    Lame constant, plane stress already folded in).
+    """
+    from fenics_rockfrac.ops import ops_for  # lazy: UFL is not needed for plain numbers
+
+    ops = ops_for(rho, lam, mu)
+    Z1, Z2 = ops.sqrt(rho * (lam + 2 * mu)), ops.sqrt(rho * mu)
+    if all(isinstance(a, int | float) for a in (rho, lam, mu)):
+        return float(Z1), float(Z2)
+    return Z1, Z2
 
 
 class MaterialError(ValueError):
@@ -122,12 +138,12 @@ class Material:
     @property
     def Z_1(self) -> float:
         """Normal impedance rho c_d, eq. (2)."""
-        return self.rho * self.c_d
+        return float(impedances(self.rho, self.lam2d, self.mu)[0])
 
     @property
     def Z_2(self) -> float:
         """Tangential impedance rho c_s, eq. (2)."""
-        return self.rho * self.c_s
+        return float(impedances(self.rho, self.lam2d, self.mu)[1])
 
 
 def material_from_spec(m: Any, plane: str = "strain") -> Material:

@@ -25,7 +25,8 @@ from typing import Any
 
 import ufl
 
-from ..interface.riemann import FacetFlux, bonded
+from ..interface.riemann import FacetFlux, Side, bonded
+from ..material import impedances
 
 __all__ = [
     "MaterialFields",
@@ -35,6 +36,7 @@ __all__ = [
     "energy_density",
     "facet_side",
     "interface_flux_term",
+    "interior_sides",
     "interior_flux_term",
     "mass_term",
     "source_term",
@@ -56,12 +58,19 @@ class MaterialFields:
     @property
     def Z1(self) -> Any:
         """Normal impedance rho c_d."""
-        return ufl.sqrt(self.rho * (self.lam + 2 * self.mu))
+        return impedances(self.rho, self.lam, self.mu)[0]
 
     @property
     def Z2(self) -> Any:
         """Tangential impedance rho c_s."""
-        return ufl.sqrt(self.rho * self.mu)
+        return impedances(self.rho, self.lam, self.mu)[1]
+
+    def side(self, s: Any, v: Any, restriction: str | None = None) -> Side:
+        """A facet side with traction s, velocity v and these impedances (restricted)."""
+        Z1, Z2 = self.Z1, self.Z2
+        if restriction is not None:
+            Z1, Z2 = Z1(restriction), Z2(restriction)
+        return Side(s, v, Z1, Z2)
 
 
 def compliance(sigma: Any, lam: Any, mu: Any) -> Any:
@@ -95,10 +104,15 @@ def facet_side(t_star: Any, t: Any, v_star: Any, v: Any, w: Any, tau_n: Any) -> 
 InteriorFlux = Callable[..., FacetFlux]
 
 
+def interior_sides(v: Any, sigma: Any, mat: MaterialFields, n: Any) -> tuple[Side, Side]:
+    """The '+' and '-' sides of interior facets; ``n`` is n('+') (already restricted)."""
+    return (mat.side(ufl.dot(sigma("+"), n), v("+"), "+"),
+            mat.side(ufl.dot(sigma("-"), n), v("-"), "-"))
+
+
 def bonded_flux(s_p: Any, s_m: Any, v_p: Any, v_m: Any, mat: MaterialFields, n: Any) -> FacetFlux:
     """The default interior flux: the bonded Riemann solution with each side's impedances."""
-    Z1, Z2 = mat.Z1, mat.Z2
-    return bonded(s_p, s_m, v_p, v_m, Z1("+"), Z2("+"), Z1("-"), Z2("-"), n)
+    return bonded(mat.side(s_p, v_p, "+"), mat.side(s_m, v_m, "-"), n)
 
 
 def interior_flux_term(v: Any, sigma: Any, w: Any, tau: Any, mat: MaterialFields, n: Any,
@@ -132,20 +146,13 @@ def interface_flux_term(v: Any, sigma: Any, w: Any, tau: Any, mat: MaterialField
     are decided at every evaluation from the bonded traction of the current traces: separation
     where s_B,1 > 0 or gap > 0 (eta acts only in contact), slip where (6) holds.
     """
-    from ..interface.modes import is_separating, stick_indicator, target_values
+    from ..interface.modes import bonded_parts, interface_modes, target_values
 
     n = n("+")
-    s_p, s_m = ufl.dot(sigma("+"), n), ufl.dot(sigma("-"), n)
-    v_p, v_m = v("+"), v("-")
-    Z1, Z2 = mat.Z1, mat.Z2
-    B = bonded(s_p, s_m, v_p, v_m, Z1("+"), Z2("+"), Z1("-"), Z2("-"), n)
-    sB_n = ufl.dot(B.s, n)
-    sB_t = B.s - sB_n * n
-    tau_B = ufl.sqrt(ufl.dot(sB_t, sB_t))
-    eta_eff = eta * (1 - is_separating(sB_n, gap))
-    gamma = stick_indicator(sB_n, tau_B, k)
-    F = target_values(s_p, s_m, v_p, v_m, Z1("+"), Z2("+"), Z1("-"), Z2("-"), n, D, eta_eff,
-                      gamma, k, S)
-    plus = facet_side(F.s, s_p, F.v_plus, v_p, w("+"), ufl.dot(tau("+"), n))
-    minus = facet_side(-F.s, -s_m, F.v_minus, v_m, w("-"), -ufl.dot(tau("-"), n))
+    p, m = interior_sides(v, sigma, mat, n)
+    sB_n, tau_B = bonded_parts(bonded(p, m, n).s, n)
+    M = interface_modes(sB_n, tau_B, gap, D, eta, k)
+    F = target_values(p, m, n, D, M.eta, M.gamma, k, S)
+    plus = facet_side(F.s, p.s, F.v_plus, p.v, w("+"), ufl.dot(tau("+"), n))
+    minus = facet_side(-F.s, -m.s, F.v_minus, m.v, w("-"), -ufl.dot(tau("-"), n))
     return (plus + minus) * dS

@@ -55,6 +55,7 @@ __all__ = [
     "SpacetimeSpaces",
     "front_term",
     "load_data_term",
+    "slip_flux",
     "slip_terms",
     "spacetime_forms",
     "split_state",
@@ -145,7 +146,7 @@ def vertical_self_term(U: Any, W: Any, mat: MaterialFields, mat_m: MaterialField
     s = ufl.dot(sigma, n)
     zero = ufl.as_vector([0.0, 0.0])
     if kind == "bonded":
-        F = riemann.bonded(s, zero, v, zero, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, n)
+        F = riemann.bonded(mat.side(s, v), mat_m.side(zero, zero), n)
     elif kind in BOUNDARY_KINDS:  # the boundary table's flux at zero data
         F = boundary_flux(kind, s, v, mat.Z1, mat.Z2, n)
     else:
@@ -162,8 +163,7 @@ def vertical_neighbour_term(Um: Any, W: Any, mat: MaterialFields, mat_m: Materia
     v_m, sigma_m = split_state(Um)
     w, tau = split_state(W)
     zero = ufl.as_vector([0.0, 0.0])
-    F = riemann.bonded(zero, ufl.dot(sigma_m, n), zero, v_m, mat.Z1, mat.Z2, mat_m.Z1,
-                       mat_m.Z2, n)
+    F = riemann.bonded(mat.side(zero, zero), mat_m.side(ufl.dot(sigma_m, n), v_m), n)
     return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
 
 
@@ -181,14 +181,18 @@ def load_data_term(G: Any, W: Any, mat: MaterialFields, N: Any, kind: str) -> An
     return -facet_side(F.s, zero, F.v_plus, zero, w, ufl.dot(tau, n))
 
 
-def _slip_flux(s_p: Any, s_m: Any, v_p: Any, v_m: Any, mat: MaterialFields,
-               mat_m: MaterialFields, n: Any, k: Any, sign: Any) -> riemann.FacetFlux:
-    """Slip of MODEL.md (7) for a given slip direction, in contact (linear in the traces)."""
-    B = riemann.bonded(s_p, s_m, v_p, v_m, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, n)
+def slip_flux(p: riemann.Side, m: riemann.Side, n: Any, k: Any, sign: Any) -> riemann.FacetFlux:
+    """Slip of MODEL.md (7) for a given slip direction, in contact (linear in the traces).
+
+    ``sign``: the sign of the bonded tangential traction along (-n_y, n_x), as the mode
+    iteration decides it; in contact (s_B,1 < 0) with that sign this equals
+    :func:`~fenics_rockfrac.interface.riemann.slip` (checked in tests).
+    """
+    B = riemann.bonded(p, m, n)
     sB_n = ufl.dot(B.s, n)
     e_tau = sign * ufl.as_vector([-n[1], n[0]])
     S = sB_n * n - k * sB_n * e_tau
-    return riemann.separation(s_p, s_m, v_p, v_m, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, S, n)
+    return riemann.separation(p, m, S, n)
 
 
 def slip_terms(U: Any, Um: Any, W: Any, mat: MaterialFields, mat_m: MaterialFields, N: Any,
@@ -199,10 +203,10 @@ def slip_terms(U: Any, Um: Any, W: Any, mat: MaterialFields, mat_m: MaterialFiel
     zero = ufl.as_vector([0.0, 0.0])
     v, sigma = split_state(U)
     s = ufl.dot(sigma, n)
-    F = _slip_flux(s, zero, v, zero, mat, mat_m, n, k, sign)
+    F = slip_flux(mat.side(s, v), mat_m.side(zero, zero), n, k, sign)
     own = -facet_side(F.s, s, F.v_plus, v, w, ufl.dot(tau, n))
     v_m, sigma_m = split_state(Um)
-    Fm = _slip_flux(zero, ufl.dot(sigma_m, n), zero, v_m, mat, mat_m, n, k, sign)
+    Fm = slip_flux(mat.side(zero, zero), mat_m.side(ufl.dot(sigma_m, n), v_m), n, k, sign)
     other = -facet_side(Fm.s, zero, Fm.v_plus, zero, w, ufl.dot(tau, n))
     return own, other
 

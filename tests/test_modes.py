@@ -31,7 +31,7 @@ def _dot(a, b):
 def test_separation_traction_and_characteristics():
     s_p, s_m, v_p, v_m, (Z1p, Z2p, Z1m, Z2m), n = _random_state()
     S = rng.normal(size=(2, N))
-    F = R.separation(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, S, n)
+    F = R.separation(R.Side(s_p, v_p, Z1p, Z2p), R.Side(s_m, v_m, Z1m, Z2m), S, n)
     np.testing.assert_allclose(F.s, S)
     t = np.array([-n[1], n[0]])
     # each side keeps its outgoing characteristic with the traction S
@@ -46,13 +46,13 @@ def test_pulled_apart_bars_separate_freely():
     # equal bars at rest pulled apart at v0 each: free faces keep their velocity, zero traction
     n = np.array([[1.0], [0.0]])
     v0, Z = 2.0, 3.0
-    F = R.separation(np.zeros((2, 1)), np.zeros((2, 1)), -v0 * n, v0 * n, Z, Z, Z, Z,
-                     np.zeros((2, 1)), n)
+    zero = np.zeros((2, 1))
+    F = R.separation(R.Side(zero, -v0 * n, Z, Z), R.Side(zero, v0 * n, Z, Z), zero, n)
     np.testing.assert_allclose(F.v_plus, -v0 * n)
     np.testing.assert_allclose(F.v_minus, v0 * n)
     # a bar under tension s0 with a free face: face velocity jumps by s0/Z toward the pull
     s0 = 1.5
-    F = R.separation(s0 * n, s0 * n, 0 * n, 0 * n, Z, Z, Z, Z, 0 * n, n)
+    F = R.separation(R.Side(s0 * n, 0 * n, Z, Z), R.Side(s0 * n, 0 * n, Z, Z), 0 * n, n)
     assert F.v_plus[0, 0] == pytest.approx(-s0 / Z)  # '+' face pulled back (along -n)
     assert F.v_minus[0, 0] == pytest.approx(s0 / Z)
 
@@ -61,7 +61,7 @@ def test_impact_of_different_bars_closed_form():
     # bar '+' (Z1) at +v0 along n hits bar '-' (Z2) at rest: 1D contact/bonded solution
     n = np.array([[1.0], [0.0]])
     Z1, Z2, v0 = 3.0, 1.0, 1.0
-    F = R.bonded(0 * n, 0 * n, v0 * n, 0 * n, Z1, 0.5 * Z1, Z2, 0.5 * Z2, n)
+    F = R.bonded(R.Side(0 * n, v0 * n, Z1, 0.5 * Z1), R.Side(0 * n, 0 * n, Z2, 0.5 * Z2), n)
     v_star = Z1 * v0 / (Z1 + Z2)
     assert F.v_plus[0, 0] == pytest.approx(v_star)
     assert F.s[0, 0] == pytest.approx(-Z1 * Z2 * v0 / (Z1 + Z2))  # compressive
@@ -70,8 +70,9 @@ def test_impact_of_different_bars_closed_form():
 def test_slip_mode():
     s_p, s_m, v_p, v_m, (Z1p, Z2p, Z1m, Z2m), n = _random_state()
     k = 0.4
-    B = R.bonded(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, n)
-    F = R.slip(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, k, n)
+    P, M = R.Side(s_p, v_p, Z1p, Z2p), R.Side(s_m, v_m, Z1m, Z2m)
+    B = R.bonded(P, M, n)
+    F = R.slip(P, M, k, n)
     t = np.array([-n[1], n[0]])
     # normal traction and normal velocity as bonded, and continuous
     np.testing.assert_allclose(_dot(F.s, n), _dot(B.s, n), atol=1e-12)
@@ -98,8 +99,9 @@ def test_slip_with_zero_tangential_traction_sticks():
     n = np.array([[0.0], [1.0]])
     s = np.array([[0.0], [-2.0]])  # pure normal compression, no shear: direction undefined
     v = np.zeros((2, 1))
-    F = R.slip(s, s, v, v, 2.0, 1.0, 2.0, 1.0, 0.3, n)
-    B = R.bonded(s, s, v, v, 2.0, 1.0, 2.0, 1.0, n)
+    P = R.Side(s, v, 2.0, 1.0)
+    F = R.slip(P, P, 0.3, n)
+    B = R.bonded(P, P, n)
     np.testing.assert_allclose(F.s, B.s)
     np.testing.assert_allclose(F.v_plus, B.v_plus)
     assert stick_indicator(np.array([-2.0]), np.array([0.0]), 0.3)[0] == 1.0
@@ -110,14 +112,15 @@ def test_weights_sum_to_one_and_undamaged_targets_are_bonded():
     gamma = rng.integers(0, 2, 100).astype(float)
     np.testing.assert_allclose(sum(mode_weights(D, eta, gamma)), 1.0, atol=1e-15)
     s_p, s_m, v_p, v_m, (Z1p, Z2p, Z1m, Z2m), n = _random_state()
-    B = R.bonded(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, n)
+    P, M = R.Side(s_p, v_p, Z1p, Z2p), R.Side(s_m, v_m, Z1m, Z2m)
+    B = R.bonded(P, M, n)
     zero = np.zeros(N)
-    T = target_values(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, n, zero, rng.uniform(0, 1, N),
+    T = target_values(P, M, n, zero, rng.uniform(0, 1, N),
                       rng.integers(0, 2, N).astype(float), 0.3, rng.normal(size=(2, N)))
     for a, b in ((T.s, B.s), (T.v_plus, B.v_plus), (T.v_minus, B.v_minus)):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * np.abs(b).max())
     one = np.ones(N)
-    T = target_values(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, n, one, zero, one, 0.3, 0 * n)
+    T = target_values(P, M, n, one, zero, one, 0.3, 0 * n)
     np.testing.assert_allclose(T.s, 0.0, atol=1e-15)  # fully damaged, separated: free faces
 
 

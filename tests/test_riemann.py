@@ -54,7 +54,7 @@ def test_vector_split_uses_each_impedance():
     t = np.array([-n[1], n[0]])
     s_p, s_m, v_p, v_m = rng.normal(size=(4, 2, 30))
     Z1p, Z2p, Z1m, Z2m = rng.uniform(1, 4, size=(4, 30))
-    F = R.bonded(s_p, s_m, v_p, v_m, Z1p, Z2p, Z1m, Z2m, n)
+    F = R.bonded(R.Side(s_p, v_p, Z1p, Z2p), R.Side(s_m, v_m, Z1m, Z2m), n)
     for e, Zp, Zm in ((n, Z1p, Z1m), (t, Z2p, Z2m)):
         comp = [np.sum(a * e, axis=0) for a in (s_p, s_m, v_p, v_m)]
         s, v = R.bonded_scalar(*comp, Zp, Zm)
@@ -105,12 +105,13 @@ def test_same_function_builds_ufl():
     vals = {k: rng.normal(size=2) for k in ("s_p", "s_m", "v_p", "v_m")}
     c = {k: fem.Constant(msh, v) for k, v in vals.items()}
     Z = (2.0, 1.0, 3.0, 1.5)
-    Fu = R.bonded(c["s_p"], c["s_m"], c["v_p"], c["v_m"], *Z, n)
+    Fu = R.bonded(R.Side(c["s_p"], c["v_p"], *Z[:2]), R.Side(c["s_m"], c["v_m"], *Z[2:]), n)
     left = mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[0], 0.0))
     tags = mesh.meshtags(msh, 1, np.sort(left), np.ones(left.size, dtype=np.int32))
     ds = ufl.Measure("ds", msh, subdomain_data=tags)
     nn = np.array([[-1.0], [0.0]])
-    Fn = R.bonded(*(vals[k][:, None] for k in ("s_p", "s_m", "v_p", "v_m")), *Z, nn)
+    s_p, s_m, v_p, v_m = (vals[k][:, None] for k in ("s_p", "s_m", "v_p", "v_m"))
+    Fn = R.bonded(R.Side(s_p, v_p, *Z[:2]), R.Side(s_m, v_m, *Z[2:]), nn)
     for comp in range(2):
         for fu, fn in ((Fu.s, Fn.s), (Fu.v_plus, Fn.v_plus)):
             got = fem.assemble_scalar(fem.form(fu[comp] * ds(1)))

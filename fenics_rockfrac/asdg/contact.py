@@ -38,9 +38,10 @@ import numpy as np
 from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
-from fenics_rockfrac.interface.modes import mode_weights, stick_indicator
+from fenics_rockfrac.interface.modes import interface_modes
 from fenics_rockfrac.interface.points import advance_points
-from fenics_rockfrac.interface.riemann import bonded, separation, slip
+from fenics_rockfrac.interface.riemann import Side, bonded, separation, slip
+from fenics_rockfrac.material import impedances
 from fenics_rockfrac.timefunctions import from_spec
 
 __all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
@@ -197,9 +198,7 @@ class InterfaceTents:
             ii, j, n = b["ii"], b["j"], b["n"]
             Up = np.einsum("qa,eac->eqc", b["tab_own"], cs[ii])
             Um = np.einsum("eqa,eac->eqc", b["tab_nb"], cs[j])
-            mp, mm = self.material[cell[ii]], self.material[cell[j]]
-            Z = [np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None] for m in (mp, mm)]
-            Zs = [np.sqrt(m[:, 0] * m[:, 2])[:, None] for m in (mp, mm)]
+            Z = [impedances(*self.material[c].T[:, :, None]) for c in (cell[ii], cell[j])]
             nv = np.broadcast_to(n.T[:, :, None], (2, ii.size, Up.shape[1]))
 
             def traction(U: np.ndarray, nv: np.ndarray = nv) -> np.ndarray:
@@ -207,17 +206,15 @@ class InterfaceTents:
                 return np.array([sxx * nv[0] + sxy * nv[1], sxy * nv[0] + syy * nv[1]])
 
             vel = [np.moveaxis(U[..., :2], -1, 0) for U in (Up, Um)]
-            B = bonded(traction(Up), traction(Um), vel[0], vel[1], Z[0], Zs[0], Z[1], Zs[1], nv)
+            B = bonded(Side(traction(Up), vel[0], *Z[0]), Side(traction(Um), vel[1], *Z[1]), nv)
             sB_n = (B.s[0] * nv[0] + B.s[1] * nv[1]).mean(axis=1)
             tau_s = (-B.s[0] * nv[1] + B.s[1] * nv[0]).mean(axis=1)
             itf = b["itf"]
             k = self.iface_par["k"][itf]
             D, eta = self.D[b["edge"]].mean(axis=1), self.eta[b["edge"]].mean(axis=1)
             gap = self.gap[b["edge"]].mean(axis=1)
-            separating = ((sB_n > 0) | (gap > self.gap_tol)).astype(float)
-            gamma = stick_indicator(sB_n, np.abs(tau_s), k)
-            a_B, a_SL, a_S = mode_weights(D, eta * (1 - separating), gamma)
-            res.append(np.column_stack([a_B, a_SL, a_S, np.where(tau_s < 0, -1.0, 1.0)]))
+            M = interface_modes(sB_n, np.abs(tau_s), gap - self.gap_tol, D, eta, k)
+            res.append(np.column_stack([M.a_B, M.a_SL, M.a_S, np.where(tau_s < 0, -1.0, 1.0)]))
         # both sides of an edge: the modes of the side with the lower cell index
         ii_all = np.concatenate([b["ii"] for b in blocks])
         j_all = np.concatenate([b["j"] for b in blocks])
@@ -335,16 +332,15 @@ class InterfaceTents:
             return np.array([U[..., 2] * nv[0] + U[..., 4] * nv[1],
                              U[..., 4] * nv[0] + U[..., 3] * nv[1]])
 
-        mp, mm = self.material[cp], self.material[cm]
-        Z = [np.sqrt(q[:, 0] * (q[:, 1] + 2 * q[:, 2]))[:, None, None] for q in (mp, mm)]
-        Zs = [np.sqrt(q[:, 0] * q[:, 2])[:, None, None] for q in (mp, mm)]
-        sp_, sm_ = traction(Up), traction(Um)
-        vp, vm = np.moveaxis(Up[..., :2], -1, 0), np.moveaxis(Um[..., :2], -1, 0)
-        args = (sp_, sm_, vp, vm, Z[0], Zs[0], Z[1], Zs[1])
-        B = bonded(*args, nv)
+        sp_ = traction(Up)
+        P = Side(sp_, np.moveaxis(Up[..., :2], -1, 0),
+                 *impedances(*self.material[cp].T[..., None, None]))
+        M = Side(traction(Um), np.moveaxis(Um[..., :2], -1, 0),
+                 *impedances(*self.material[cm].T[..., None, None]))
+        B = bonded(P, M, nv)
         k = self.iface_par["k"][itf][:, None, None]
-        SL = slip(*args, k, nv)
-        SE = separation(*args, 0.0 * sp_ if S is None else S, nv)
+        SL = slip(P, M, k, nv)
+        SE = separation(P, M, 0.0 * sp_ if S is None else S, nv)
         a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
         jump: np.ndarray = a_B * (B.v_minus - B.v_plus)
         for a, F in ((a_SL, SL), (a_S, SE)):

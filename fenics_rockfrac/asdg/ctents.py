@@ -69,32 +69,8 @@ SOLVERS = {"structured": 0, "lapack": 1, "dense": 2}
 # energy (free and symmetry boundaries carry no power)
 _POWER_ORDER = ("absorbing", "exact", "traction", "pressure", "velocity")
 _BCODE = {name: i + 1 for i, name in enumerate(_POWER_ORDER)}
-_CDEF = """
-typedef struct
-{
-    const double *x;
-    const int64_t *cells;
-    const int64_t *across;
-    const int32_t *fform;
-    const double *material;
-    const double *kfric;
-    const double *S;
-    const double *Mh;
-    const int32_t *fnodes;
-    const double *P;
-    const double *Q;
-    const double *Xt;
-    const double *coef;
-    const int32_t *mexp;
-    uintptr_t fn[10];
-    uintptr_t dgetrf, dgetrs, dgemm;
-    int solver;
-} tent_ctx;
-int tent_chunk(const tent_ctx *ctx, int ntent, const int64_t *tent_ptr, const int64_t *cell,
-               const int32_t *kloc, const double *coords, const double *trace,
-               const double *rhs_extra, const double *modes, double *sol, double *trace_out,
-               double *timers);
-"""
+# the declarations, written once in _tents.h: the C source includes it, cffi's cdef reads it
+_CDEF = _SRC.with_name("_tents.h").read_text()
 _modules: dict[int, Any] = {}
 # the bulk kernel's flags, with FMA contraction (off by default under -std=c99): the dense
 # kernels are GEMM-bound, and their round-off need not match another machine's bit for bit
@@ -111,7 +87,8 @@ def load_module(degree: int) -> Any:
     # -march=native: the binary is tied to this processor, so its identity is in the cache key
     tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id() + " ".join(_TENT_FLAGS))
                          .encode()).hexdigest()[:16]
-    mod = compile_cached(f"_rockfrac_tents_p{degree}_{tag}", _CDEF, src, _TENT_FLAGS)
+    mod = compile_cached(f"_rockfrac_tents_p{degree}_{tag}", _CDEF, src, _TENT_FLAGS,
+                         [str(_SRC.parent)])
     _modules[degree] = mod
     return mod
 

@@ -23,6 +23,7 @@ from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.interface import riemann
+from fenics_rockfrac.material import impedances
 
 __all__ = ["BoundaryPower", "load_values"]
 
@@ -122,8 +123,7 @@ class BoundaryPower:
         pts = Y[:, :1] + xi[None, :, :1] * e1[:, None] + xi[None, :, 1:] * e2[:, None]
         nv = np.broadcast_to(n.T[:, :, None], (2, n.shape[0], xi.shape[0]))
         m = self.material[cell]
-        Z1 = np.sqrt(m[:, 0] * (m[:, 1] + 2 * m[:, 2]))[:, None]
-        Z2 = np.sqrt(m[:, 0] * m[:, 2])[:, None]
+        Z1, Z2 = impedances(*m.T[:, :, None])
 
         def traction(V: np.ndarray) -> np.ndarray:
             return np.array([V[..., 2] * nv[0] + V[..., 4] * nv[1],

@@ -21,9 +21,13 @@ from fenics_rockfrac.kernels._cbulk import compile_cached
 
 __all__ = ["ElementKernels", "tabulate_reference"]
 
-_LOOP_SRC = r"""
-#include <stdint.h>
-#include <string.h>
+# the loop's declaration, written once: cffi's cdef reads it and the source starts with it (the
+# compiler checks the definition against it)
+_LOOP_CDEF = """
+void tabulate_many(uintptr_t fn, int n, int size, double *A, const double *coords,
+                   const double *consts, int nconst, const int *facet);
+"""
+_LOOP_SRC = "#include <stdint.h>\n#include <string.h>\n" + _LOOP_CDEF + r"""
 typedef void (*tabulate_t)(double *, const double *, const double *, const double *,
                            const int *, const uint8_t *, void *);
 
@@ -41,10 +45,6 @@ void tabulate_many(uintptr_t fn, int n, int size, double *A, const double *coord
       facet ? facet + e : NULL, perm, NULL);
   }
 }
-"""
-_LOOP_CDEF = """
-void tabulate_many(uintptr_t fn, int n, int size, double *A, const double *coords,
-                   const double *consts, int nconst, const int *facet);
 """
 _loop: Any = None
 _compiled: dict[int, Any] = {}

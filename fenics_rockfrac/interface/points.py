@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from fenics_rockfrac.interface.damage import integrate_damage, target_damage
-from fenics_rockfrac.interface.modes import contact_fraction_step
+from fenics_rockfrac.interface.modes import contact_fraction_step, is_separating
 
 __all__ = ["DamageLaw", "advance_points", "damage_targets"]
 
@@ -57,7 +57,7 @@ def advance_points(D: np.ndarray, eta: np.ndarray, s1: np.ndarray, tb: np.ndarra
     ``s_bar`` and ``c0`` broadcast against them. ``laws`` pairs a boolean mask over the first
     axis with the law of those points; points in no mask (e.g. D = 1 from the start) keep D.
     """
-    sep = (s1 > 0) | (gap > gap_tol)
+    sep = is_separating(np.asarray(s1, dtype=float), np.asarray(gap, dtype=float) - gap_tol)
     eta_new = contact_fraction_step(eta, sep, dt, t_contact)
     D_new = np.array(D, dtype=float, copy=True)
     dt_a = np.broadcast_to(np.asarray(dt, dtype=float), D_new.shape)

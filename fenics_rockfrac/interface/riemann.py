@@ -13,16 +13,20 @@ floats, NumPy arrays, UFL scalars or, for the tangential part in 3D, vectors). T
 functions split traction and velocity into normal and tangential parts with ``n`` and return a
 :class:`FacetFlux` ``(s, v_plus, v_minus)``: the traction the flux imposes (with ``n``) and the
 velocity each side sees. NumPy vectors are component-first (see :mod:`fenics_rockfrac.ops`).
+Two-sided solutions (bonded, separation, slip) take each side's trace as one :class:`Side`;
+the one-sided boundary solutions take the body's trace and impedances as separate arguments.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from fenics_rockfrac.ops import ops_for
 
 __all__ = [
     "FacetFlux",
+    "Side",
     "absorbing",
     "bonded",
     "separation",
@@ -43,6 +47,23 @@ class FacetFlux(NamedTuple):
     s: Any
     v_plus: Any
     v_minus: Any
+
+
+@dataclass(frozen=True)
+class Side:
+    """The trace of one side of a facet, as the two-sided Riemann solutions take it.
+
+    Attributes:
+        s: Traction sigma n (with the facet's normal n, the '+' side's outward normal).
+        v: Velocity.
+        Z1: Normal impedance (:func:`~fenics_rockfrac.material.impedances`).
+        Z2: Tangential impedance.
+    """
+
+    s: Any
+    v: Any
+    Z1: Any
+    Z2: Any
 
 
 # --- one component -------------------------------------------------------------------------
@@ -79,15 +100,20 @@ def _split(a: Any, n: Any) -> tuple[Any, Any]:
     return a_n, a - a_n * n
 
 
-def bonded(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any, Z2_m: Any,
-           n: Any) -> FacetFlux:
-    """Bonded Riemann solution across a facet between two (possibly different) materials."""
-    sp_n, sp_t = _split(s_p, n)
-    sm_n, sm_t = _split(s_m, n)
-    vp_n, vp_t = _split(v_p, n)
-    vm_n, vm_t = _split(v_m, n)
-    s_n, v_n = bonded_scalar(sp_n, sm_n, vp_n, vm_n, Z1_p, Z1_m)
-    s_t, v_t = bonded_scalar(sp_t, sm_t, vp_t, vm_t, Z2_p, Z2_m)
+def bonded(p: Side, m: Side, n: Any) -> FacetFlux:
+    """Bonded Riemann solution across a facet between two (possibly different) materials.
+
+    Args:
+        p: The '+' side (n is its outward normal).
+        m: The '-' side.
+        n: Unit normal.
+    """
+    sp_n, sp_t = _split(p.s, n)
+    sm_n, sm_t = _split(m.s, n)
+    vp_n, vp_t = _split(p.v, n)
+    vm_n, vm_t = _split(m.v, n)
+    s_n, v_n = bonded_scalar(sp_n, sm_n, vp_n, vm_n, p.Z1, m.Z1)
+    s_t, v_t = bonded_scalar(sp_t, sm_t, vp_t, vm_t, p.Z2, m.Z2)
     v = v_n * n + v_t
     return FacetFlux(s_n * n + s_t, v, v)
 
@@ -124,7 +150,7 @@ def symmetry(s: Any, v: Any, Z1: Any, Z2: Any, n: Any) -> FacetFlux:
 
 def exterior_state(s: Any, v: Any, Z1: Any, Z2: Any, s_ext: Any, v_ext: Any, n: Any) -> FacetFlux:
     """Bonded to an exterior state of the same material (exact or far-field data)."""
-    return bonded(s, s_ext, v, v_ext, Z1, Z2, Z1, Z2, n)
+    return bonded(Side(s, v, Z1, Z2), Side(s_ext, v_ext, Z1, Z2), n)
 
 
 def absorbing(s: Any, v: Any, Z1: Any, Z2: Any, n: Any) -> FacetFlux:
@@ -135,25 +161,23 @@ def absorbing(s: Any, v: Any, Z1: Any, Z2: Any, n: Any) -> FacetFlux:
 # --- debonded modes (MODEL.md (4), (7)) -----------------------------------------------------
 
 
-def separation(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any,
-               Z2_m: Any, S: Any, n: Any) -> FacetFlux:
+def separation(p: Side, m: Side, S: Any, n: Any) -> FacetFlux:
     """Separation: both crack faces carry the traction S (with n), MODEL.md (4a)-(4b).
 
     Each side keeps its outgoing characteristic: v+* = v+ + (S - s+)/Z+, v-* = v- - (S - s-)/Z-.
     """
     S_n, S_t = _split(S, n)
     out = []
-    for s, v, Z1, Z2, sign in ((s_p, v_p, Z1_p, Z2_p, 1.0), (s_m, v_m, Z1_m, Z2_m, -1.0)):
-        s_n, s_t = _split(s, n)
-        v_n, v_t = _split(v, n)
-        w_n = v_n + sign * (S_n - s_n) / Z1
-        w_t = v_t + sign * (S_t - s_t) / Z2
+    for side, sign in ((p, 1.0), (m, -1.0)):
+        s_n, s_t = _split(side.s, n)
+        v_n, v_t = _split(side.v, n)
+        w_n = v_n + sign * (S_n - s_n) / side.Z1
+        w_t = v_t + sign * (S_t - s_t) / side.Z2
         out.append(w_n * n + w_t)
     return FacetFlux(S, out[0], out[1])
 
 
-def slip(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any, Z2_m: Any,
-         k: Any, n: Any) -> FacetFlux:
+def slip(p: Side, m: Side, k: Any, n: Any) -> FacetFlux:
     """Contact-slip with Coulomb friction k, MODEL.md (7).
 
     Normal traction and velocity as bonded; tangential traction of magnitude k <-s_B,1>+ along
@@ -161,8 +185,8 @@ def slip(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any
     with that traction, as in (4b). Where tau_B = 0 the direction is undefined and the interface
     sticks (the bonded solution is returned there).
     """
-    ops = ops_for(s_p, s_m, v_p, v_m, n)
-    B = bonded(s_p, s_m, v_p, v_m, Z1_p, Z2_p, Z1_m, Z2_m, n)
+    ops = ops_for(p.s, m.s, p.v, m.v, n)
+    B = bonded(p, m, n)
     sB_n, sB_t = _split(B.s, n)
     vB_n, _ = _split(B.v_plus, n)
     tau_B = ops.sqrt(ops.dot(sB_t, sB_t))
@@ -170,10 +194,10 @@ def slip(s_p: Any, s_m: Any, v_p: Any, v_m: Any, Z1_p: Any, Z2_p: Any, Z1_m: Any
     e_tau = sB_t / ops.max(tau_B, 1e-300)
     S_t = k * ops.max(-sB_n, 0.0) * e_tau
     out = []
-    for s, v, Z2, sign in ((s_p, v_p, Z2_p, 1.0), (s_m, v_m, Z2_m, -1.0)):
-        _, s_t = _split(s, n)
-        _, v_t = _split(v, n)
-        out.append(vB_n * n + v_t + sign * (S_t - s_t) / Z2)
+    for side, sign in ((p, 1.0), (m, -1.0)):
+        _, s_t = _split(side.s, n)
+        _, v_t = _split(side.v, n)
+        out.append(vB_n * n + v_t + sign * (S_t - s_t) / side.Z2)
     S = sB_n * n + S_t
     return FacetFlux(moving * S + (1 - moving) * B.s,
                      moving * out[0] + (1 - moving) * B.v_plus,

@@ -10,6 +10,8 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "_bulk.h"
+
 #ifndef NB
 #error "compile with -DNB=<basis size> -DNQ=<facet points>"
 #endif
@@ -408,22 +410,7 @@ double cells_dot(int nc, const int64_t *cells, const double *x, const double *y)
  * (into b, and the flux register R), and the power z . b plus K_i = M^-1 b on its cells.
  * DOLFINx-assembled terms and the ghost update go between phases; without them one call does
  * all three (the per-stage Python and cffi overhead is what limits small fine clusters). */
-typedef struct
-{
-    int nc_owned, ns;
-    double *z, *y, *y0, *b, *R, *tmp;
-    double *K[4];
-    const double *Dt, *detJ, *Jinv, *Tf, *qw, *normal, *length, *zk;
-    const int64_t *fnodes, *fc, *flf, *fo;
-    const double *Minv, *inv_rho_detJ, *Winv;
-} lts_data;
-
-typedef struct
-{
-    int nc, nf, nhf, nhc, nrf;
-    const int64_t *cells, *facets, *halo_fine, *halo_coarse, *reflux;
-    const int32_t *modes;
-} lts_cluster;
+/* lts_data and lts_cluster: _bulk.h */
 
 enum { STAGE_STATE = 1, STAGE_BULK = 2, STAGE_SOLVE = 4 };
 

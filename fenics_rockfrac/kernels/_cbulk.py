@@ -40,41 +40,9 @@ class KernelCacheError(SetupError):
     """The kernel cache is not safe to load code from (another owner, writable by others)."""
 
 _SRC = Path(__file__).with_name("_bulk.c")
-_CDEF = """
-void bulk_volume(int nc, const int64_t *cells, int nb, const double *y, double *b,
-                 const int64_t *dofs, const double *Dt, const double *detJ, const double *Jinv,
-                 int add);
-void bulk_facets(int nf, const int64_t *sel, const int32_t *mode, double wf, int nc_owned,
-                 int nb, int nq, const double *y, double *b, double *bf, const int64_t *dofs,
-                 const double *Tf, const int64_t *fnodes, const double *qw, const int64_t *fc,
-                 const int64_t *flf, const int64_t *fo, const double *normal,
-                 const double *length, const double *zk);
-void mass_solve(int nc, const int64_t *cells, int nb, const double *b, double *out,
-                const int64_t *dofs, const double *Minv, const double *inv_rho_detJ,
-                const double *Winv);
-void cells_lincomb(int nc, const int64_t *cells, double *out, const double *x0, const double *a,
-                   const double *x1, const double *x2, const double *x3, const double *x4);
-void mass_energy(int nc_owned, int nb, const double *y, const int64_t *dofs, const double *M,
-                 const double *rho_detJ, const double *W, double *energies);
-typedef struct
-{
-    int nc_owned, ns;
-    double *z, *y, *y0, *b, *R, *tmp;
-    double *K[4];
-    const double *Dt, *detJ, *Jinv, *Tf, *qw, *normal, *length, *zk;
-    const int64_t *fnodes, *fc, *flf, *fo;
-    const double *Minv, *inv_rho_detJ, *Winv;
-} lts_data;
-typedef struct
-{
-    int nc, nf, nhf, nhc, nrf;
-    const int64_t *cells, *facets, *halo_fine, *halo_coarse, *reflux;
-    const int32_t *modes;
-} lts_cluster;
-double lts_stage(const lts_data *d, const lts_cluster *c, int i, const double *ast, double af,
-                 const double *ac, double wf, int phase);
-double lts_reflux(const lts_data *d, const lts_cluster *c);
-"""
+_HEADER = _SRC.with_name("_bulk.h")
+# the declarations, written once in _bulk.h: the C source includes it, cffi's cdef reads it
+_CDEF = _HEADER.read_text()
 _modules: dict[int, Any] = {}
 _failed: dict[str, KernelBuildError] = {}  # builds that failed in this process (not retried)
 
@@ -121,13 +89,14 @@ def _safe_cache() -> Path:
     return cache
 
 
-def _build(name: str, cdef: str, src: str, flags: list[str], cache: Path, target: Path) -> None:
+def _build(name: str, cdef: str, src: str, flags: list[str], cache: Path, target: Path,
+           include_dirs: list[str] | None = None) -> None:
     """Compile in a temporary folder of the cache and rename the library to ``target``."""
     import cffi
 
     ffi = cffi.FFI()
     ffi.cdef(cdef)
-    ffi.set_source(name, src, extra_compile_args=flags)
+    ffi.set_source(name, src, extra_compile_args=flags, include_dirs=include_dirs or [])
     with tempfile.TemporaryDirectory(dir=cache) as tmp:
         try:
             so = Path(ffi.compile(tmpdir=tmp, verbose=False))
@@ -140,8 +109,12 @@ def _build(name: str, cdef: str, src: str, flags: list[str], cache: Path, target
         os.replace(so, target)
 
 
-def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
+def compile_cached(name: str, cdef: str, src: str, flags: list[str],
+                   include_dirs: list[str] | None = None) -> Any:
     """The cffi module ``name`` (its source hash in the name), built once into the cache.
+
+    ``include_dirs``: where the source's ``#include "..."`` headers are (their text must be
+    part of ``cdef`` or ``src``, which the name's hash covers).
 
     Only ``cache_dir() / (name + EXT_SUFFIX)`` is loaded: the exact file built for this
     source. The build happens in a temporary folder and the library is renamed into place,
@@ -159,7 +132,7 @@ def compile_cached(name: str, cdef: str, src: str, flags: list[str]) -> Any:
         if name in _failed:
             raise _failed[name]
         try:
-            _build(name, cdef, src, flags, cache, target)
+            _build(name, cdef, src, flags, cache, target, include_dirs)
         except KernelBuildError as e:
             _failed[name] = e
             raise
@@ -178,7 +151,8 @@ def load_module(degree: int) -> Any:
     src = f"#define NB {nb}\n#define NQ {nq}\n" + _SRC.read_text()
     # -march=native: the binary is tied to this processor, so its identity is in the cache key
     tag = hashlib.sha256((src + _CDEF + sys.version + _cpu_id()).encode()).hexdigest()[:16]
-    mod = compile_cached(f"_rockfrac_bulk_p{degree}_{tag}", _CDEF, src, _FLAGS)
+    mod = compile_cached(f"_rockfrac_bulk_p{degree}_{tag}", _CDEF, src, _FLAGS,
+                         [str(_SRC.parent)])
     _modules[degree] = mod
     return mod
 

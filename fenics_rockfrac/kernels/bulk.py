@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from dolfinx import fem
 
-from fenics_rockfrac.interface.riemann import bonded
+from fenics_rockfrac.interface.riemann import Side, bonded
 from fenics_rockfrac.kernels.geometry import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
@@ -164,8 +164,8 @@ class BulkOperator:
 
         v0, t0 = traces(T0, c0)
         v1, t1 = traces(T1, c1)
-        F = bonded(t0, t1, v0, v1, self.Z1[c0][:, None], self.Z2[c0][:, None],
-                   self.Z1[c1][:, None], self.Z2[c1][:, None], n)
+        F = bonded(Side(t0, v0, self.Z1[c0][:, None], self.Z2[c0][:, None]),
+                   Side(t1, v1, self.Z1[c1][:, None], self.Z2[c1][:, None]), n)
         w = geo.length[sel][:, None] * ref.qw[None, :]  # (nf, nq)
         no = geo.nc_owned
         sign_f = np.where(modes & FLUX_NEG, -wf, wf)[:, None]
