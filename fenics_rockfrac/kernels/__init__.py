@@ -6,7 +6,7 @@ reference and as a C kernel (cffi), both equal to the UFL-assembled terms to rou
 """
 
 from fenics_rockfrac.kernels.bulk import BulkOperator
-from fenics_rockfrac.kernels.geometry import MeshGeometry
+from fenics_rockfrac.kernels.cellmaps import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
 __all__ = ["BulkOperator", "MeshGeometry", "ReferenceOperators"]

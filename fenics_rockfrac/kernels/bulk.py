@@ -15,7 +15,7 @@ import numpy as np
 from dolfinx import fem
 
 from fenics_rockfrac.interface.riemann import Side, bonded
-from fenics_rockfrac.kernels.geometry import MeshGeometry
+from fenics_rockfrac.kernels.cellmaps import MeshGeometry
 from fenics_rockfrac.kernels.reference import ReferenceOperators
 
 __all__ = ["FLUX0", "FLUX1", "FLUX_NEG", "FULL0", "FULL1", "BulkOperator", "check_layout"]

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.remesh.geometry import (
+from fenics_rockfrac.remesh.triangles import (
     BOUNDARY,
     CRACK,
     FREE,
