@@ -16,11 +16,16 @@ from typing import Any
 
 from fenics_rockfrac.errors import SceneError
 
-__all__ = ["METHODS", "Capabilities", "MethodEntry", "refuse_unsupported", "register_method",
-           "world_size"]
+__all__ = ["METHODS", "Capabilities", "MethodEntry", "boundary_kinds_of", "refuse_unsupported",
+           "register_method", "world_size"]
 
-ALL_BOUNDARIES = frozenset({"free", "traction", "pressure", "velocity", "absorbing",
-                            "symmetry", "exact"})
+
+
+def boundary_kinds_of(method: str) -> frozenset[str]:
+    """The registered scene boundary kinds a method runs (each kind declares it)."""
+    from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+
+    return frozenset(k.name for k in BOUNDARY_KINDS.values() if k.scene and k.runs_under(method))
 
 
 @dataclass(frozen=True)
@@ -39,7 +44,8 @@ class Capabilities:
             (:mod:`fenics_rockfrac.forms.user`).
         far_stress: an absorbing boundary's ``far_stress`` (the in-situ state outside).
         lts: ``numerics.lts``: clustered local time stepping.
-        boundaries: the boundary kinds it implements.
+        boundaries: the boundary kinds it implements (None: every registered kind that
+            declares it runs under the method, :func:`boundary_kinds_of`).
         degrees: the polynomial degrees it implements.
         cfl_max: the largest ``numerics.cfl`` (None: no bound), whether it is allowed, and the
             refusal's message (``{cfl}`` is the value asked for).
@@ -54,7 +60,7 @@ class Capabilities:
     user_terms: bool
     far_stress: bool = True
     lts: bool = False
-    boundaries: frozenset[str] = ALL_BOUNDARIES
+    boundaries: frozenset[str] | None = None
     degrees: tuple[int, ...] = (1, 2, 3, 4)
     cfl_max: tuple[float, bool, str] | None = None  # (bound, inclusive, meaning)
 
@@ -132,17 +138,18 @@ def refuse_unsupported(sc: Any, ranks: int | None = None) -> None:
             ("checkpoints", bool(sc.output.checkpoint_every or sc.output.checkpoint_seconds),
              "checkpoints (output.checkpoint_every / checkpoint_seconds)"),
             ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks"),
-            ("far_stress", any(any(b.far_stress) for b in sc.boundary if b.kind == "absorbing"),
+            ("far_stress", any(any(b.far_stress) for b in sc.boundary),  # (validated kinds)
              "an absorbing boundary's far_stress (the in-situ state outside)"),
             ("lts", sc.numerics.lts, "local time stepping (numerics.lts)")]
     for what, asked, label in asks:
         if asked and not getattr(cap, what):
             raise SceneError(f"{head} does not support {label}; methods that do: "
                              f"{_supporters(what)}")
+    kinds = cap.boundaries if cap.boundaries is not None else boundary_kinds_of(name)
     for i, b in enumerate(sc.boundary):
-        if b.kind not in cap.boundaries:
+        if b.kind not in kinds:
             raise SceneError(f"boundary[{i}].kind = {b.kind!r}: method {name!r} supports "
-                             + ", ".join(repr(k) for k in sorted(cap.boundaries)))
+                             + ", ".join(repr(k) for k in sorted(kinds)))
     if sc.numerics.degree not in cap.degrees:
         raise SceneError(f"numerics.degree = {sc.numerics.degree}: method {name!r} supports "
                          + ", ".join(str(d) for d in cap.degrees))

@@ -1,8 +1,8 @@
 """The semi-discrete DG system M dq/dt = R(t, q) of a domain: named terms, rhs, energy rates.
 
 R is a named sum of the terms of :mod:`fenics_rockfrac.forms` (volume, bonded interior flux,
-the interface targets, one term per boundary part with the kind's flux from
-:data:`~fenics_rockfrac.forms.boundary.BOUNDARY_KINDS`, sources, and the user's terms of
+the interface targets, one term per boundary part with its kind's data and flux
+(:class:`~fenics_rockfrac.forms.boundary.BoundaryKind`), sources, and the user's terms of
 :mod:`fenics_rockfrac.forms.user`). With ``numerics.kernel = "c"`` (or ``"numpy"``) the volume
 and bonded-flux terms come from the bulk kernel (equal to the UFL terms to round-off) and the
 rest is assembled by DOLFINx; ``"ufl"`` (or a user interior flux) assembles everything.
@@ -24,7 +24,7 @@ from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, set_constant
 from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
-from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS, boundary_flux
+from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_flux, boundary_kind
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interfaces import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
@@ -62,7 +62,8 @@ class UFLForms:
         L: Every term the bulk kernel does not evaluate (None: none).
         work: Power of the loads (boundary parts, sources, user work terms).
         radiated: Power through absorbing / exact / far-stress boundaries.
-        dissipation: (name, power) of each user dissipation term.
+        dissipation: (name, power) of each user dissipation term and each boundary part whose
+            kind books its power as dissipated (``boundary:<part name>``).
     """
 
     L: Any = None
@@ -124,25 +125,26 @@ class DGSystem:
         self._loads.append((g, c))
         return c
 
-    def _boundary_data(self, part: BoundaryPart, x: Any, n: Any) -> Any:
-        """The kind's data for a part: traction S, velocity V or exterior state (or None)."""
+    def _boundary_data(self, part: BoundaryPart, kind: BoundaryKind, x: Any,
+                       n: Any) -> tuple[Any, Any]:
+        """The kind's data for a part (None: none) and a static exterior traction (or None).
+
+        A load's time functions become Constants updated by :meth:`set_time`.
+        """
         b = part.spec
-        if part.kind == "traction":
-            S = self._constant(part.g) * ufl.as_vector(list(b.value))
-            if part.gp is not None:
-                S = S - self._constant(part.gp) * float(b.pressure) * n
-            return S
-        if part.kind == "pressure":
-            return -self._constant(part.g) * float(b.pressure) * n
-        if part.kind == "velocity":
-            return self._constant(part.g) * ufl.as_vector(list(b.value))
-        if part.kind == "exact":
+        if kind.load is not None:
+            g = self._constant(part.g)
+            gp = self._constant(part.gp) if part.gp is not None else None
+            return kind.load(b, g, gp, n, lambda c: ufl.as_vector([float(a) for a in c])), None
+        if kind.plane_wave:
             v_ex, sig_ex = plane_wave_state(self.domain.scene, x, self.t, self.domain.mat)
-            return ufl.dot(sig_ex, n), v_ex
-        if part.kind == "absorbing" and any(b.far_stress):
-            sxx, syy, sxy = b.far_stress
-            return ufl.dot(ufl.as_matrix([[sxx, sxy], [sxy, syy]]), n), ufl.as_vector([0., 0.])
-        return None
+            return (ufl.dot(sig_ex, n), v_ex), None
+        ext = kind.exterior(b) if kind.exterior is not None else None
+        if ext is not None:
+            vx, vy, sxx, syy, sxy = ext
+            s_ext = ufl.dot(ufl.as_matrix([[sxx, sxy], [sxy, syy]]), n)
+            return (s_ext, ufl.as_vector([vx, vy])), s_ext
+        return None, None
 
     def context(self) -> FormContext:
         """What term builders see (the state, tests, material, measures, time)."""
@@ -159,7 +161,7 @@ class DGSystem:
                            mesh=msh, degree=self.degree, test=test, state=self.q)
 
     def _boundary_terms(self, c: FormContext, terms: dict[str, Any], work: list[Any],
-                        radiated: list[Any]) -> None:
+                        radiated: list[Any], dissipation: list[tuple[str, Any]]) -> None:
         mat, n = self.domain.mat, c.n
         s = ufl.dot(c.sigma, n)
         if self.domain.free_count > 0:
@@ -168,17 +170,17 @@ class DGSystem:
                                                      self.ds(FREE_TAG))
         hi_q = {"quadrature_degree": 2 * self.degree + 4}
         for part in self.domain.active_parts():
-            kind = BOUNDARY_KINDS[part.kind]
-            dsi = self.ds(part.tag, metadata=hi_q) if part.kind == "exact" else self.ds(part.tag)
-            data = self._boundary_data(part, c.x, n)
-            flux = kind.riemann(s, c.v, mat.Z1, mat.Z2, n, data)
-            if part.kind == "absorbing" and data is not None:  # against a far stress
-                # the static far traction is a load (its work), the rest leaves as waves
-                work.append(ufl.dot(data[0], flux.v_plus) * dsi)
-                radiated.append(ufl.dot(flux.s - data[0], flux.v_plus) * dsi)
-            else:
-                {"work": work, "radiated": radiated}.get(kind.energy, []).append(
-                    ufl.dot(flux.s, flux.v_plus) * dsi)
+            kind = boundary_kind(part.kind)
+            # a plane wave is no polynomial: a higher quadrature
+            dsi = self.ds(part.tag, metadata=hi_q) if kind.plane_wave else self.ds(part.tag)
+            data, static = self._boundary_data(part, kind, c.x, n)
+            flux = kind.flux(s, c.v, mat.Z1, mat.Z2, n, data, kind.param_values(part.spec))
+            # a static exterior traction (a far stress) is a load: its power is work
+            for booked, power in kind.powers(flux, static).items():
+                if booked == "dissipated":
+                    dissipation.append((f"boundary:{part.name}", power * dsi))
+                else:
+                    {"work": work, "radiated": radiated}[booked].append(power * dsi)
             terms[f"boundary:{part.name}"] = F.boundary_term(c.v, c.sigma, c.w, c.tau, flux, n,
                                                              dsi)
 
@@ -200,14 +202,14 @@ class DGSystem:
             itf.build(c.v, c.sigma, mat, c.n)
         work: list[Any] = []
         radiated: list[Any] = []
-        self._boundary_terms(c, terms, work, radiated)
+        dissipation: list[tuple[str, Any]] = []
+        self._boundary_terms(c, terms, work, radiated, dissipation)
         dxq = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * self.degree + 4})
         for i, src in enumerate(self.domain.scene.source):
             f = source_force(src, msh, self.degree, self._constant(from_spec(src.time)), i,
                              source_images(self.domain.scene, src, i))
             terms[f"source:{src.kind}[{i}]"] = F.source_term(f, c.w, dxq)
             work.append(ufl.dot(f, c.v) * dxq)
-        dissipation: list[tuple[str, Any]] = []
         for term in self.extensions.terms:
             form = term.form(c)
             terms[f"user:{term.name}"] = form

@@ -25,6 +25,7 @@ from mpi4py import MPI
 
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms import MaterialFields
+from fenics_rockfrac.forms.boundary import boundary_kind
 from fenics_rockfrac.material import Material, material_from_spec
 from fenics_rockfrac.scene.schema import Boundary, Interface, Scene
 from fenics_rockfrac.timefunctions import from_spec
@@ -44,11 +45,11 @@ class BoundaryPart:
     Attributes:
         index: Position in the scene's ``[[boundary]]`` list.
         tag: Facet tag (index + 1).
-        kind: Boundary kind (see :data:`fenics_rockfrac.forms.boundary.BOUNDARY_KINDS`).
+        kind: Boundary kind (a name of :data:`fenics_rockfrac.forms.boundary.BOUNDARY_KINDS`).
         name: ``kind[index]:side``.
         spec: The scene's table.
-        g: Time function of the load (traction, pressure, velocity parts).
-        gp: Time function of a traction part's pressure.
+        g: Time function of the load (kinds that read ``time``).
+        gp: Time function of a traction part's pressure (kinds that read ``pressure_time``).
         facets: Local exterior facets of the part.
         count: Its facets over all ranks (a part without facets adds no term).
     """
@@ -304,9 +305,10 @@ class Domain:
             tags[mask] = i + 1
             part = BoundaryPart(index=i, tag=i + 1, kind=b.kind, name=f"{b.kind}[{i}]:{b.side}",
                                 spec=b)
-            if b.kind in ("traction", "pressure", "velocity"):
+            kind = boundary_kind(b.kind)
+            if kind.time_functions:
                 part.g = from_spec(b.time)
-                if b.kind == "traction" and b.pressure != 0.0:
+                if "pressure_time" in kind.fields and b.pressure != 0.0:
                     pt = b.pressure_time
                     part.gp = part.g if pt.kind == "same" else from_spec(pt)
             self.parts.append(part)
@@ -316,7 +318,7 @@ class Domain:
                                               + [int(np.sum(tags == FREE_TAG))]), op=MPI.SUM)
         for part, c in zip(self.parts, counts[:-1], strict=True):
             part.count = int(c)
-            if part.count == 0 and part.kind in ("traction", "pressure", "velocity"):
+            if part.count == 0 and part.g is not None:
                 raise SetupError(f"boundary[{part.index}] ({part.kind} on {part.spec.side}) "
                                  "gets no facet of the mesh (later parts cover it); a load "
                                  "is never dropped: remove it or change the intervals")
@@ -365,10 +367,10 @@ class Domain:
 
 def has_exact_solution(sc: Scene) -> bool:
     """One material, a plane-wave initial state, no source, every side 'exact'."""
-    sides = {b.side for b in sc.boundary if b.kind == "exact" and b.interval is None}
+    exact = [boundary_kind(b.kind).plane_wave for b in sc.boundary]
+    sides = {b.side for b, e in zip(sc.boundary, exact, strict=True) if e and b.interval is None}
     return (sc.initial.kind == "plane-wave" and not sc.material.regions and not sc.source
-            and sides == {"left", "right", "bottom", "top"}
-            and all(b.kind == "exact" for b in sc.boundary))
+            and sides == {"left", "right", "bottom", "top"} and all(exact))
 
 
 def outer_radius(sc: Scene) -> float:

@@ -54,7 +54,9 @@ __all__ = [
     "BOUNDARY_KINDS",
     "SpacetimeSpaces",
     "front_term",
+    "kind_params",
     "load_data_term",
+    "self_kinds",
     "slip_terms",
     "spacetime_forms",
     "split_state",
@@ -67,9 +69,25 @@ NCOMP = 5
 # constants: rho, lambda, mu (this side), rho, lambda, mu (the other side), friction k, and the
 # sign s of the slip direction e_tau = s (-n_y, n_x) (interface slip only)
 NCONST = 8
-# Boundary kinds whose flux depends on the trace only (no data): their self term; the trace
-# part of every scene kind is one of them (forms.boundary.BOUNDARY_KINDS[kind].trace_part).
-BOUNDARY_KINDS = tuple(sorted({k.trace_part for k in TABLE.values()}))
+# The built-in boundary kinds whose flux depends on the trace only (no data): their self term;
+# the trace part of every built-in kind is one of them (BoundaryKind.self_kind). Kinds
+# registered later add theirs (self_kinds()).
+BOUNDARY_KINDS = tuple(sorted({k.self_kind for k in TABLE.values()}))
+
+
+def self_kinds() -> tuple[str, ...]:
+    """Every registered kind's self kind (the built-ins' first, as in ``BOUNDARY_KINDS``)."""
+    extra = sorted({k.self_kind for k in TABLE.values()} - set(BOUNDARY_KINDS))
+    return (*BOUNDARY_KINDS, *extra)
+
+
+def kind_params(sp: SpacetimeSpaces, kind: str) -> tuple[Any, ...]:
+    """A self kind's parameters in the material constant's neighbour entries c[3], c[4], ...
+
+    On a boundary facet there is no neighbour, so those entries carry the kind's parameters
+    (the solver fills them per facet).
+    """
+    return tuple(sp.c[3 + i] for i in range(len(TABLE[kind].params)))
 
 
 class SpacetimeSpaces:
@@ -132,12 +150,14 @@ def _vertical_normal(N: Any) -> Any:
 
 
 def vertical_self_term(U: Any, W: Any, mat: MaterialFields, mat_m: MaterialFields, N: Any,
-                       kind: str = "bonded") -> Any:
+                       kind: str = "bonded", params: tuple[Any, ...] = ()) -> Any:
     """W.(F^ - F_n(U)) for the tetrahedron's own trace U on a vertical facet.
 
     ``kind``: "bonded" (an interior facet; the neighbour's part is
-    :func:`vertical_neighbour_term`), or a boundary kind of ``BOUNDARY_KINDS``. Exterior-state
-    ("exact") boundaries are "bonded" to the data, whose part is the neighbour term.
+    :func:`vertical_neighbour_term`), or a registered boundary kind whose flux at zero data
+    is its own (a self kind, :func:`self_kinds`), with its ``params`` (:func:`kind_params`).
+    Exterior-state ("exact") boundaries are "bonded" to the data, whose part is the
+    neighbour term.
     """
     n = _vertical_normal(N)
     v, sigma = split_state(U)
@@ -146,11 +166,11 @@ def vertical_self_term(U: Any, W: Any, mat: MaterialFields, mat_m: MaterialField
     zero = ufl.as_vector([0.0, 0.0])
     if kind == "bonded":
         F = riemann.bonded(s, zero, v, zero, mat.Z1, mat.Z2, mat_m.Z1, mat_m.Z2, n)
-    elif kind in BOUNDARY_KINDS:  # the boundary table's flux at zero data
-        F = boundary_flux(kind, s, v, mat.Z1, mat.Z2, n)
+    elif kind in self_kinds():  # the boundary table's flux at zero data
+        F = boundary_flux(kind, s, v, mat.Z1, mat.Z2, n, None, params)
     else:
         raise ValueError(f"vertical facet kind {kind!r}: use 'bonded' or one of "
-                         f"{', '.join(BOUNDARY_KINDS)}")
+                         f"{', '.join(self_kinds())}")
     # F^ - F_n(U) is minus the semi-discrete facet integrand (flux minus trace)
     return -facet_side(F.s, s, F.v_plus, v, w, ufl.dot(tau, n))
 
@@ -212,8 +232,9 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
 
     Returns:
         name -> bilinear form: "volume" (cell), "front" (exterior facet, W.F_N(U)),
-        "vertical:bonded", "vertical:free", "vertical:absorbing", "vertical:symmetry"
-        (exterior facet, own trace), "vertical:neighbour" (trial: the neighbour's state in
+        "vertical:bonded", "vertical:<self kind>" for every self kind (:func:`self_kinds`:
+        free, absorbing, symmetry, clamped and those of registered kinds; exterior facet,
+        own trace), "vertical:neighbour" (trial: the neighbour's state in
         this tetrahedron's basis), "vertical:data" (trial: exterior data in DG P_{p+1}),
         "vertical:traction-data" and "vertical:velocity-data" (trial: a prescribed traction or
         velocity in DG P_{p+1}, first two components),
@@ -228,8 +249,10 @@ def spacetime_forms(degree: int) -> dict[str, ufl.Form]:
     dx = ufl.Measure("dx", sp.domain, metadata={"quadrature_degree": q})
     ds = ufl.Measure("ds", sp.domain, metadata={"quadrature_degree": q})
     out = {"volume": volume_term(U, W, mat) * dx, "front": front_term(U, W, mat, N) * ds}
-    for kind in ("bonded", *BOUNDARY_KINDS):
-        out[f"vertical:{kind}"] = vertical_self_term(U, W, mat, mat_m, N, kind) * ds
+    out["vertical:bonded"] = vertical_self_term(U, W, mat, mat_m, N) * ds
+    for kind in self_kinds():
+        out[f"vertical:{kind}"] = vertical_self_term(U, W, mat, mat_m, N, kind,
+                                                     kind_params(sp, kind)) * ds
     out["vertical:neighbour"] = vertical_neighbour_term(U, W, mat, mat_m, N) * ds
     own, other = slip_terms(U, U, W, mat, mat_m, N, sp.c[6], sp.c[7])
     out["interface:slip"], out["interface:slip-neighbour"] = own * ds, other * ds

@@ -9,8 +9,4 @@ tent by tent and :mod:`~fenics_rockfrac.methods.asdg` runs a scene (``numerics.m
 
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher, front_gradient
 
-# Boundary kinds the aSDG solver supports ('exact': bonded to an exterior state).
-SUPPORTED_BOUNDARIES = ("free", "absorbing", "symmetry", "exact", "traction", "pressure",
-                        "velocity")
-
-__all__ = ["SUPPORTED_BOUNDARIES", "Batch", "TentPitcher", "front_gradient"]
+__all__ = ["Batch", "TentPitcher", "front_gradient"]

@@ -48,6 +48,7 @@ import numpy as np
 from fenics_rockfrac.asdg.kernels import reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch
 from fenics_rockfrac.compat import quadrature
+from fenics_rockfrac.forms.boundary import boundary_kind
 from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
 
 __all__ = ["FORMS", "SOLVERS", "CompiledTents", "TentReference", "coefficient_forms",
@@ -58,17 +59,8 @@ _SRC = Path(__file__).with_name("_tents.c")
 FORMS = ("volume", "front", "vertical:bonded", "vertical:free", "vertical:absorbing",
          "vertical:symmetry", "vertical:clamped", "vertical:neighbour", "interface:slip",
          "interface:slip-neighbour")
-# the self form of each boundary kind (exact: absorbing plus data, see solver.SELF_FORM)
-_KIND_FORM = {"free": "vertical:free", "absorbing": "vertical:absorbing",
-              "symmetry": "vertical:symmetry", "exact": "vertical:absorbing",
-              "traction": "vertical:free", "pressure": "vertical:free",
-              "velocity": "vertical:clamped"}
 # tent solvers: structured with hand-written kernels, structured with LAPACK/BLAS, dense
 SOLVERS = {"structured": 0, "lapack": 1, "dense": 2}
-# boundary kinds with Python work per chunk: data terms (all but absorbing) and boundary
-# energy (free and symmetry boundaries carry no power)
-_POWER_ORDER = ("absorbing", "exact", "traction", "pressure", "velocity")
-_BCODE = {name: i + 1 for i, name in enumerate(_POWER_ORDER)}
 _CDEF = """
 typedef struct
 {
@@ -99,6 +91,18 @@ _modules: dict[int, Any] = {}
 # the bulk kernel's flags, with FMA contraction (off by default under -std=c99): the dense
 # kernels are GEMM-bound, and their round-off need not match another machine's bit for bit
 _TENT_FLAGS = [*_FLAGS, "-ffp-contract=fast"]
+
+
+def has_c_code(kind: Any) -> bool:
+    """Whether the C kernel can run a boundary kind: its self form is one of :data:`FORMS`.
+
+    The built-in kinds' self forms are (free, absorbing, symmetry, clamped); a registered kind
+    with a self form of its own (or parameters) takes the NumPy path of the solver.
+    """
+    from fenics_rockfrac.forms.boundary import boundary_kind
+
+    self_kind = boundary_kind(kind.self_kind)
+    return f"vertical:{self_kind.name}" in FORMS and not self_kind.params
 
 
 def load_module(degree: int) -> Any:
@@ -269,16 +273,22 @@ class CompiledTents:
         ref = TentReference(self.p)
         fform = np.full((self.nc, 3), FORMS.index("vertical:bonded"), dtype=np.int32)
         bnd = self.across < 0
-        for kind, form in _KIND_FORM.items():
-            fform[bnd & (self.kind == kind)] = FORMS.index(form)
+        # per boundary kind: its self form, and a code where Python has work per chunk (data
+        # terms, boundary energy): the solver's one boundary dispatch
+        bcode = np.zeros((self.nc, 3), dtype=np.int8)
+        names = []
+        for name in self.boundary_names:
+            kind = boundary_kind(name)
+            on = bnd & (self.kind == name)
+            fform[on] = FORMS.index(f"vertical:{kind.self_kind}")
+            if kind.data is not None or kind.energy != "none":
+                names.append(name)
+                bcode[on] = len(names)
         fform[self.iface >= 0] = -1
         kfric = np.zeros((self.nc, 3))
         if self.iface_par["k"].size:
             on = self.iface >= 0
             kfric[on] = self.iface_par["k"][self.iface[on]]
-        bcode = np.zeros((self.nc, 3), dtype=np.int8)
-        for kind, code in _BCODE.items():
-            bcode[bnd & (self.kind == kind)] = code
         keep = {
             "x": np.ascontiguousarray(self.x, dtype=float),
             "cells": np.ascontiguousarray(self.cells, dtype=np.int64),
@@ -299,7 +309,7 @@ class CompiledTents:
         lp = lapack_pointers()
         ctx.dgetrf, ctx.dgetrs, ctx.dgemm = lp["dgetrf"], lp["dgetrs"], lp["dgemm"]
         ctx.solver = SOLVERS[self.tent_solver]
-        c = {"mod": mod, "ctx": ctx, "keep": keep, "bcode": bcode,
+        c = {"mod": mod, "ctx": ctx, "keep": keep, "bcode": bcode, "bnames": tuple(names),
              "timers": np.zeros(3)}
         self._cache["ctx"] = c
         return c
@@ -369,7 +379,8 @@ class CompiledTents:
         extra = None
         cell, k, X = T["cell"], T["k"], T["coords"]
         ne = cell.size
-        bcode = self._compiled()["bcode"]
+        comp = self._compiled()
+        bcode = comp["bcode"]
         # boundary tetrahedra per kind over both vertical facets: one energy evaluation per
         # kind and chunk (the numpy calls' overhead, not their size, is what costs)
         groups: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {}
@@ -380,17 +391,13 @@ class CompiledTents:
             if special.size:
                 const = np.zeros((special.size, 8))
                 const[:, :3] = const[:, 3:6] = self.material[cell[special]]
-                for name in _POWER_ORDER:
-                    sub = np.flatnonzero(code[special] == _BCODE[name])
+                for code_1, name in enumerate(comp["bnames"]):
+                    sub = np.flatnonzero(code[special] == code_1 + 1)
                     if sub.size == 0:
                         continue
                     sel = special[sub]
                     parts = self.part[cell[sel], lf[sel]]
-                    load = None
-                    if name == "absorbing":
-                        load = self._far_term(X[sel], const[sub], np.full(sel.size, f), parts)
-                    elif name != "exact":
-                        load = self._load_term(X[sel], const[sub], f, parts, name)
+                    load = self._boundary_data(X[sel], const[sub], f, boundary_kind(name), parts)
                     if load is not None:
                         if extra is None:
                             extra = np.zeros((ne, self.nd))
@@ -408,14 +415,6 @@ class CompiledTents:
         cell, k, X = T["cell"], T["k"], T["coords"]
         ne = cell.size
         extra, groups, itf = self._boundary_loads(T)
-        if "exact" in groups:  # both facets in one call (a corner tetrahedron has two)
-            fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in groups["exact"]])
-            sel = np.concatenate([sel for _, sel, _ in groups["exact"]])
-            const = np.zeros((sel.size, 8))
-            const[:, :3] = const[:, 3:6] = self.material[cell[sel]]
-            if extra is None:
-                extra = np.zeros((ne, self.nd))
-            np.subtract.at(extra, sel, self._data_term(X[sel], const, fs))
         src = self._source_load(X, cell, k)  # None unless the chunk reaches source cells
         if src is not None:
             if extra is None:
@@ -430,6 +429,8 @@ class CompiledTents:
         self.elements += ne
         self._source_work(src, sol)
         for name, g in groups.items():
+            if boundary_kind(name).energy == "none":
+                continue
             fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in g])
             sel = np.concatenate([sel for _, sel, _ in g])
             parts = np.concatenate([pa for _, _, pa in g])

@@ -1,14 +1,15 @@
-"""Energy through the boundary of the tents: load work and radiated energy.
+"""Energy through the boundary of the tents: load work, radiated and dissipated energy.
 
 On a vertical boundary facet the spacetime area element is ds dt, so the energy the boundary
 flux puts into the body is the facet integral of t* . v* (the flux's traction with the outward
-normal, times its velocity), evaluated with the same functions of
-:mod:`fenics_rockfrac.interface.riemann` as the flux itself, at Gauss points of the facet
-(degree 2p + 2). As in the other methods, loads (traction, pressure, velocity) count as work
-and absorbing and exterior-state ('exact') boundaries as radiated energy, except the static
-far traction's power t_far . v* of an absorbing part with a far stress, which is work (as in
-DG-RK); free and symmetry boundaries carry no power. What the front lost beyond that is the
-upwind dissipation.
+normal, times its velocity), evaluated with the boundary kind's own flux
+(:class:`~fenics_rockfrac.forms.boundary.BoundaryKind`), at Gauss points of the facet (degree
+2p + 2), and booked as the kind says (:meth:`BoundaryKind.powers`): loads (traction,
+pressure, velocity) as work, absorbing and exterior-state ('exact') boundaries as radiated
+energy, except the static far traction's power t_far . v* of an absorbing part with a far
+stress, which is work (as in DG-RK); free and symmetry boundaries carry no power; kinds that
+book it as dissipated add to :attr:`ASDGSolver.dissipated` per part. What the front lost
+beyond that is the upwind dissipation.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from fenics_rockfrac.asdg.geometry import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
-from fenics_rockfrac.interface import riemann
+from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_kind
 
 __all__ = ["BoundaryPower", "load_values"]
 
@@ -31,52 +32,53 @@ _REF = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1
 
 
 def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
-                kind: str) -> np.ndarray:
-    """Prescribed traction (traction, pressure) or velocity at points (ne, nq, 3) of facets.
+                kind: BoundaryKind) -> np.ndarray:
+    """A kind's load (traction or velocity) at points (ne, nq, 3) of facets with normals n.
+
+    The kind's ``load`` evaluated on the parts' time functions at the points' times, the same
+    function that builds DG's UFL data.
 
     Returns:
         (ne, nq, 2).
     """
+    assert kind.load is not None
     t = pts[:, :, 2]
     out = np.zeros((*t.shape, 2))
     for part in np.unique(parts):
         sel = parts == part
         P = domain.parts[int(part)]
-        b = P.spec
-        g = np.vectorize(P.g)(t[sel])[..., None]  # (ns, nq, 1)
-        if kind == "pressure":
-            val = -g * float(b.pressure) * n[sel][:, None, :]
-        else:
-            val = g * np.array(b.value)
-            if kind == "traction" and P.gp is not None:
-                gp = np.vectorize(P.gp)(t[sel])[..., None]
-                val = val - gp * float(b.pressure) * n[sel][:, None, :]
-        out[sel] = val
+        g = np.vectorize(P.g)(t[sel])  # (ns, nq)
+        gp = np.vectorize(P.gp)(t[sel]) if P.gp is not None else None
+        nv = np.moveaxis(np.broadcast_to(n[sel][:, None, :], (*g.shape, 2)), -1, 0)
+        val = kind.load(P.spec, g, gp, nv,
+                        lambda c: np.asarray(c, dtype=float).reshape(-1, 1, 1))
+        out[sel] = np.moveaxis(np.broadcast_to(val, (2, *g.shape)), 0, -1)
     return out
 
 
 class BoundaryPower:
-    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: work and radiated energy."""
+    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: boundary energy booking."""
 
     exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
 
     def _book_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
-                    f: int | np.ndarray, kind: str, parts: np.ndarray) -> None:
-        """Book the energy through boundary facets of ``kind``: work or radiated.
-
-        Loads are work; absorbing and exact boundaries radiate, except that the static far
-        traction of an absorbing part with a far stress does work (t_far . v*), as in DG-RK.
-        """
-        far = self.far[parts] if kind == "absorbing" and self.has_far[parts].any() else None
-        e = self._boundary_power(X, sol, cell, f, kind, parts, far=far)
-        if kind not in ("absorbing", "exact"):
-            self.work += e
+                    f: int | np.ndarray, name: str, parts: np.ndarray) -> None:
+        """Book the energy through boundary facets of kind ``name`` as the kind says."""
+        kind = boundary_kind(name)
+        if kind.energy != "dissipated":
+            for booked, e in self._boundary_energy(X, sol, cell, f, kind, parts).items():
+                setattr(self, booked, getattr(self, booked) + e)
             return
-        if far is not None:
-            w = self._boundary_power(X, sol, cell, f, kind, parts, far=far, static=True)
-            self.work += w
-            e -= w
-        self.radiated += e
+        for part in np.unique(parts):  # per part, as DG books it
+            sel = parts == part
+            fs = f if np.ndim(f) == 0 else np.asarray(f)[sel]
+            for booked, e in self._boundary_energy(X[sel], sol[sel], cell[sel], fs, kind,
+                                                   parts[sel]).items():
+                if booked == "dissipated":
+                    key = f"boundary:{self.domain.parts[int(part)].name}"
+                    self.dissipated[key] = self.dissipated.get(key, 0.0) - e
+                else:
+                    setattr(self, booked, getattr(self, booked) + e)
 
     def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gauss points (reference triangle), weights and the tet basis at them, facet f."""
@@ -91,19 +93,26 @@ class BoundaryPower:
     def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                         f: int | np.ndarray, kind: str, parts: np.ndarray | None,
                         data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                        weight: np.ndarray | None = None, far: np.ndarray | None = None,
-                        static: bool = False) -> float:
-        """Energy into the body through facets f (kind) of tetrahedra X with states sol.
+                        weight: np.ndarray | None = None) -> float:
+        """The whole power's energy through facets f of kind ``kind`` (every booking)."""
+        return float(sum(self._boundary_energy(X, sol, cell, f, boundary_kind(kind), parts,
+                                               data, weight).values()))
+
+    def _boundary_energy(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+                         f: int | np.ndarray, kind: BoundaryKind, parts: np.ndarray | None,
+                         data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                         weight: np.ndarray | None = None) -> dict[str, float]:
+        """Energy into the body through facets f (kind) of tetrahedra X, by booking.
 
         ``f``: the vertical facet (1 or 2) of all the tetrahedra, or one per tetrahedron.
         ``data(points (ne, nq, 3), normals (ne, 2)) -> (ne, nq, 2)`` replaces the boundary
         parts' loads (crack-face pressure); ``weight`` (ne,) scales each facet's power (the
-        separation weight a_S of an interface facet); ``far`` (ne, 5): the far state outside
-        absorbing facets (v = 0, sigma_far), and with ``static`` the power of the far traction
-        alone (its work) instead of the whole flux's.
+        separation weight a_S of an interface facet). A static exterior state of the parts
+        (the far state v = 0, sigma_far outside absorbing facets) is the data, and its
+        traction's power is booked as work.
         """
-        if kind in ("free", "symmetry") or X.shape[0] == 0:
-            return 0.0
+        if kind.energy == "none" or X.shape[0] == 0:
+            return {}
         xi, w, _ = self._facet_rule(1)  # one triangle rule; the facet maps it
         cs = sol.reshape(-1, self.nn, 5)
         if np.ndim(f) == 0:
@@ -130,33 +139,31 @@ class BoundaryPower:
                              V[..., 4] * nv[0] + V[..., 3] * nv[1]])
 
         s, v = traction(U), np.moveaxis(U[..., :2], -1, 0)
-        if kind == "absorbing" and far is not None:  # against the far state (v = 0, sigma_far)
-            sf = traction(np.broadcast_to(far[:, None, :], U.shape))
-            F = riemann.exterior_state(s, v, Z1, Z2, sf, 0.0 * v, nv)
-            if static:  # the far traction's share: its work
-                F = riemann.FacetFlux(sf, F.v_plus, F.v_minus)
-        elif kind == "absorbing":
-            F = riemann.absorbing(s, v, Z1, Z2, nv)
-        elif kind == "exact":
+        g: Any = None
+        static = None
+        if data is not None:
+            g = np.moveaxis(data(pts, n), -1, 0)
+        elif kind.plane_wave:
             if self.exterior is None:
                 from fenics_rockfrac.asdg.geometry import plane_wave_exterior
 
                 self.exterior = plane_wave_exterior(self.domain)
             q = pts.reshape(-1, 3)
             E = self.exterior(q[:, :2].T, q[:, 2]).T.reshape(*pts.shape[:2], 5)
-            F = riemann.exterior_state(s, v, Z1, Z2, traction(E), np.moveaxis(E[..., :2], -1, 0),
-                                       nv)
-        else:
-            if data is not None:
-                vals = data(pts, n)
-            else:
-                assert parts is not None
-                vals = load_values(self.domain, pts, n, parts, kind)
-            g = np.moveaxis(vals, -1, 0)
-            if kind == "velocity":
-                F = riemann.velocity(s, v, Z1, Z2, g, nv)
-            else:
-                F = riemann.traction(s, v, Z1, Z2, g, nv)
-        power = F.s[0] * F.v_plus[0] + F.s[1] * F.v_plus[1]  # (ne, nq)
+            g = (traction(E), np.moveaxis(E[..., :2], -1, 0))
+        elif kind.exterior is not None:
+            assert parts is not None
+            if self.has_far[parts].any():  # against the far state (v = 0, sigma_far)
+                static = traction(np.broadcast_to(self.far[parts][:, None, :], U.shape))
+                g = (static, 0.0 * v)
+        elif kind.load is not None:
+            assert parts is not None
+            g = np.moveaxis(load_values(self.domain, pts, n, parts, kind), -1, 0)
+        params: tuple[Any, ...] = ()
+        if kind.params:
+            assert parts is not None
+            params = tuple(self.params[parts, i][:, None] for i in range(len(kind.params)))
+        F = kind.flux(s, v, Z1, Z2, nv, g, params)
         scale = 2 * area if weight is None else 2 * area * weight
-        return float(np.sum(power * w[None, :] * scale[:, None]))
+        return {booked: float(np.sum(power * w[None, :] * scale[:, None]))
+                for booked, power in kind.powers(F, static).items()}

@@ -69,9 +69,6 @@ class ElementKernels:
     """
 
     def __init__(self, degree: int) -> None:
-        from dolfinx.jit import ffcx_jit
-        from mpi4py import MPI
-
         from fenics_rockfrac.forms.spacetime import spacetime_forms
 
         self.degree = degree
@@ -81,17 +78,23 @@ class ElementKernels:
             self._fns = {}
             self._keep = []
             for name, form in spacetime_forms(degree).items():
-                compiled, module, _ = ffcx_jit(MPI.COMM_SELF, form, form_compiler_options={
-                    "scalar_type": np.float64})
-                integral = compiled.form_integrals[0]
-                ptr = module.ffi.cast("uintptr_t", integral.tabulate_tensor_float64)
-                self._fns[name] = int(ptr)
-                self._keep.append((compiled, module))
+                self._compile(name, form)
             _compiled[degree] = (self._fns, self._keep)
         self.nn = (degree + 1) * (degree + 2) * (degree + 3) // 6
         self.nn_data = (degree + 2) * (degree + 3) * (degree + 4) // 6
         self.nd = 5 * self.nn
         self.loop = _loop_module()
+
+    def _compile(self, name: str, form: Any) -> None:
+        from dolfinx.jit import ffcx_jit
+        from mpi4py import MPI
+
+        compiled, module, _ = ffcx_jit(MPI.COMM_SELF, form, form_compiler_options={
+            "scalar_type": np.float64})
+        integral = compiled.form_integrals[0]
+        ptr = module.ffi.cast("uintptr_t", integral.tabulate_tensor_float64)
+        self._fns[name] = int(ptr)
+        self._keep.append((compiled, module))
 
     def tabulate(self, name: str, coords: np.ndarray, consts: np.ndarray,
                  facet: np.ndarray | None = None) -> np.ndarray:
@@ -106,6 +109,10 @@ class ElementKernels:
         Returns:
             (n, rows, cols) matrices (rows: test dofs, node-major, 5 components per node).
         """
+        if name not in self._fns:  # a boundary kind registered after this degree compiled
+            from fenics_rockfrac.forms.spacetime import spacetime_forms
+
+            self._compile(name, spacetime_forms(self.degree)[name])
         n = coords.shape[0]
         cols = 5 * self.nn_data if name.endswith("data") else self.nd
         out = np.empty((n, self.nd, cols))

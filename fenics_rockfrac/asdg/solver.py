@@ -34,26 +34,20 @@ from typing import Any
 
 import numpy as np
 
-from fenics_rockfrac.asdg import SUPPORTED_BOUNDARIES
 from fenics_rockfrac.asdg.contact import InterfaceTents
-from fenics_rockfrac.asdg.ctents import CompiledTents
+from fenics_rockfrac.asdg.ctents import CompiledTents, has_c_code
 from fenics_rockfrac.asdg.energy import BoundaryPower, load_values
 from fenics_rockfrac.asdg.geometry import Exterior, facet_normal, plane_wave_exterior
 from fenics_rockfrac.asdg.kernels import ElementKernels, reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 from fenics_rockfrac.asdg.sources import SourceTents
 from fenics_rockfrac.diagnostics import collapse_dg
-from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+from fenics_rockfrac.forms.boundary import MAX_PARAMS, boundary_kind
 from fenics_rockfrac.interfaces import GAP_TOL, law_of
 
-__all__ = ["ASDGSolver", "SUPPORTED_BOUNDARIES"]
+__all__ = ["ASDGSolver"]
 
 CHUNK = 256  # tents per stacked assembly and solve
-
-
-# the trace-only part of each boundary kind's flux (the rest is data: exterior state or load)
-SELF_FORM = {k: f"vertical:{v.trace_part}" for k, v in BOUNDARY_KINDS.items()
-             if v.trace_part != k}
 
 
 class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
@@ -66,7 +60,16 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         exterior: Exterior state for 'exact' boundaries (default: the scene's plane wave).
         kernel: "c" (tents compiled, :mod:`~fenics_rockfrac.asdg.ctents`) or "numpy" (the
             reference :meth:`solve`); default: the scene's numerics.kernel ("c" -> "c",
-            otherwise "numpy").
+            otherwise "numpy"). A boundary kind the C kernel has no code for (a registered
+            kind with its own self form or parameters, :func:`~fenics_rockfrac.asdg.ctents.
+            has_c_code`) runs the whole solver on the NumPy path.
+
+    Boundary facets have one dispatch, shared by both paths, read off each part's
+    :class:`~fenics_rockfrac.forms.boundary.BoundaryKind`: the self form of the kind's trace
+    part (with the kind's parameters in the constant's neighbour entries,
+    :meth:`_self_constants`), the data part of the flux (:meth:`_boundary_data`: the plane
+    wave, a static exterior state or a load) and the energy booking
+    (:meth:`~fenics_rockfrac.asdg.energy.BoundaryPower._book_power`).
         t0: The flat front's time at the start (a solver built on a modified mesh continues
             from the time of the flat front where the mesh changed).
     """
@@ -77,14 +80,19 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
         sc = domain.scene
-        for part in domain.active_parts():
-            if part.kind not in SUPPORTED_BOUNDARIES:
+        kinds = [boundary_kind(part.kind) for part in domain.parts]
+        for part, kd in zip(domain.parts, kinds, strict=True):
+            if part.count > 0 and not kd.runs_under("asdg"):
                 raise ValueError(f"numerics.method = 'asdg': boundary kind {part.kind!r} is not "
-                                 f"supported; use one of {', '.join(SUPPORTED_BOUNDARIES)}")
+                                 "supported")
         if kernel is None:
             kernel = "c" if domain.scene.numerics.kernel == "c" else "numpy"
         if kernel not in ("c", "numpy"):
             raise ValueError(f"aSDG kernel {kernel!r}: use 'c' or 'numpy'")
+        if kernel == "c" and not all(has_c_code(kd) for prt, kd in zip(domain.parts, kinds,
+                                                                       strict=True)
+                                     if prt.count):
+            kernel = "numpy"  # a kind without C code: the NumPy path runs it
         self.kernel = kernel
         self.space, self.domain = space, domain
         self.p = p = space.degree
@@ -101,11 +109,16 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.evolving = [s.D < 1.0 for s in sc.interface]
         geo = domain.interfaces
         self.gap_tol = GAP_TOL * geo.shortest if geo is not None else 0.0
-        # the in-situ state (v = 0, sigma_far) outside each boundary part (zero: at rest) and
-        # whether it has one (absorbing parts with a far stress)
-        self.far = np.array([[0.0, 0.0, *part.spec.far_stress] if part.kind == "absorbing"
-                             else [0.0] * 5 for part in domain.parts]).reshape(-1, 5)
+        # the static exterior state (the in-situ state v = 0, sigma_far outside an absorbing
+        # part; zero: at rest) of each boundary part, whether it has one, and its parameters
+        ext = [(kd.exterior(prt.spec) if kd.exterior is not None else None)
+               for prt, kd in zip(domain.parts, kinds, strict=True)]
+        self.far = np.array([e if e is not None else [0.0] * 5 for e in ext]).reshape(-1, 5)
         self.has_far = np.any(self.far != 0.0, axis=1)
+        self.params = np.zeros((len(kinds), MAX_PARAMS))
+        for i, (prt, kd) in enumerate(zip(domain.parts, kinds, strict=True)):
+            vals = kd.param_values(prt.spec)
+            self.params[i, : len(vals)] = vals
         self._reference(p)
         self._topology()
         self._interfaces()
@@ -115,6 +128,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         self.elements = 0
         self.work = 0.0  # energy put in by loads, and by exact/absorbing boundaries (radiated)
         self.radiated = 0.0
+        self.dissipated: dict[str, float] = {}  # taken out by dissipative boundary parts
         self.crack_work = 0.0  # the crack-face pressures' share of work
         self._cache: dict[Any, Any] = {}
 
@@ -179,6 +193,7 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         bnd = self.across < 0
         if np.any(self.kind[bnd] == ""):
             raise RuntimeError("aSDG: a boundary edge has no boundary kind")
+        self.boundary_names = tuple(sorted(set(self.kind[bnd].tolist())))
 
     def _interfaces(self) -> None:
         """Per (cell, local edge): the interface it lies on (-1: none) and its parameters."""
@@ -314,23 +329,21 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
             inn = np.flatnonzero(inner)
             cm[inn, 3:6] = self.material[nb_cell[inn]]
             fa = np.full(ne, f)
-            for name, sel in [("bonded", ii)] + [
-                    (kd, np.flatnonzero(~inner & (kind == kd))) for kd in SUPPORTED_BOUNDARIES]:
+            if ii.size:
+                A[ii] += kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
+            for name in self.boundary_names:
+                sel = np.flatnonzero(~inner & (kind == name))
                 if sel.size == 0:
                     continue
-                A[sel] += kern.tabulate(SELF_FORM.get(name, f"vertical:{name}"), X[sel], cm[sel],
-                                        fa[sel])
-                if name == "exact":
-                    rhs[sel] -= self._data_term(X[sel], cm[sel], fa[sel])
-                elif name == "absorbing":
-                    far = self._far_term(X[sel], cm[sel], fa[sel], self.part[cell[sel], lf[sel]])
-                    if far is not None:
-                        rhs[sel] -= far
-                elif name in ("traction", "pressure", "velocity"):
-                    rhs[sel] -= self._load_term(X[sel], cm[sel], f, self.part[cell[sel], lf[sel]],
-                                                name)
-                if name != "bonded":
-                    bnd.append((f, name, sel, self.part[cell[sel], lf[sel]]))
+                parts = self.part[cell[sel], lf[sel]]
+                kd = boundary_kind(name)
+                A[sel] += kern.tabulate(f"vertical:{kd.self_kind}", X[sel],
+                                        self._self_constants(cm[sel], kd, parts), fa[sel])
+                load = self._boundary_data(X[sel], cm[sel], f, kd, parts)
+                if load is not None:
+                    rhs[sel] -= load
+                if kd.energy != "none":
+                    bnd.append((f, name, sel, parts))
             if ii.size:
                 j, NE = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key, srt,
                                               X, cm, fa)
@@ -396,22 +409,33 @@ class ASDGSolver(InterfaceTents, BoundaryPower, SourceTents, CompiledTents):
         ext = ext.T.reshape(X.shape[0], -1)
         return (D @ ext[:, :, None])[:, :, 0]
 
-    def _far_term(self, X: np.ndarray, const: np.ndarray, facet: np.ndarray,
-                  parts: np.ndarray) -> np.ndarray | None:
-        """Data[absorbing] g: the far state's part of the flux at absorbing facets.
+    def _self_constants(self, const: np.ndarray, kind: Any, parts: np.ndarray) -> np.ndarray:
+        """The constants of a kind's self form: its parameters in the neighbour entries."""
+        n = len(boundary_kind(kind.self_kind).params)
+        if n == 0:
+            return const
+        out = const.copy()
+        out[:, 3: 3 + n] = self.params[parts, :n]
+        return out
 
-        The absorbing flux against the far field (v = 0, sigma = far_stress) is the
-        exterior-state flux with that constant exterior (as in DG-RK). None: no far stress.
+    def _boundary_data(self, X: np.ndarray, const: np.ndarray, f: int, kind: Any,
+                       parts: np.ndarray) -> np.ndarray | None:
+        """The data part of a boundary kind's flux on facets f of X (None: no data).
+
+        The scene's plane wave, a static exterior state (the far stress outside an absorbing
+        part; None where no part has one) or a load (a traction or velocity from the parts'
+        time functions, the kind's ``load``); both the NumPy and the compiled paths call it.
         """
-        if not self.has_far[parts].any():
+        if kind.data is None:
             return None
-        return self._data_term(X, const, facet, self.far[parts])
-
-    def _load_term(self, X: np.ndarray, const: np.ndarray, f: int, parts: np.ndarray,
-                   kind: str) -> np.ndarray:
-        """The prescribed traction's (pressure's, velocity's) part of the boundary flux."""
-        form = "vertical:velocity-data" if kind == "velocity" else "vertical:traction-data"
-        return self._data_load(X, const, f, form,
+        fa = np.full(X.shape[0], f)
+        if kind.plane_wave:
+            return self._data_term(X, const, fa)
+        if kind.exterior is not None:
+            if not self.has_far[parts].any():
+                return None
+            return self._data_term(X, const, fa, self.far[parts])
+        return self._data_load(X, const, f, kind.data_form,
                                lambda pts, n: load_values(self.domain, pts, n, parts, kind))
 
     def _data_load(self, X: np.ndarray, const: np.ndarray, f: int, form: str,

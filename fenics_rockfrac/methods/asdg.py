@@ -5,8 +5,9 @@ apart when given, else t_end / 20; with nucleation the crack-check interval spli
 no longer than that); there the per-triangle traces are a DG state of the domain's DG space,
 from which energies, probes, fields and errors come exactly as for the other methods.
 ``numerics.cfl`` is the pitcher's fraction (< 1) of the causal front slope. The energy that
-the boundary fluxes account for is the work and the radiated energy; what is left is the
-upwind dissipation.
+the boundary fluxes account for is the work, the radiated energy and what dissipative
+boundary kinds take out (``term:boundary:<part>``, part of ``dissipated``); what is left is
+the upwind dissipation.
 
 Interfaces and cracks. The solver keeps the interface point fields (D, eta, gap, s_bar) at the
 Gauss points of its interface edges; at every flat front they are also held by an
@@ -59,6 +60,7 @@ class ASDG(DGStateMethod):
         self.solve_s = 0.0
         self.rebuilds = 0
         self._done = dict.fromkeys(_COUNTS, 0.0)  # totals of the solvers before this one
+        self._done_terms: dict[str, float] = {}  # their dissipative boundary parts' energy
         self._build(0.0)
         self.y = self.solver.state()
 
@@ -155,6 +157,9 @@ class ASDG(DGStateMethod):
         self.y = self.solver.state()
         self.integrals["work"] = self._done["work"] + self.solver.work
         self.integrals["radiated"] = self._done["radiated"] + self.solver.radiated
+        for key in {*self._done_terms, *self.solver.dissipated}:
+            self.integrals[f"term:{key}"] = (self._done_terms.get(key, 0.0)
+                                             + self.solver.dissipated.get(key, 0.0))
         self.count_step()
 
     def _total(self, key: str) -> float:
@@ -178,6 +183,8 @@ class ASDG(DGStateMethod):
         t0 = self.solver.time
         for key in _COUNTS:
             self._done[key] = self._total(key)
+        for key, e in self.solver.dissipated.items():
+            self._done_terms[key] = self._done_terms.get(key, 0.0) + e
         self.domain = domain
         self._build(t0)
         self.rebuilds += 1

@@ -7,7 +7,7 @@ The displacement form is used, (M/(beta dt^2) + gamma/(beta dt) C + K) u_{n+1} =
 LU factorisation (MUMPS) computed once and reused every step, as the FEniCSx tutorials do.
 Mass: consistent, or lumped (row sums for P1, HRZ diagonal scaling for P2).
 
-Boundary kinds are imposed as :data:`~fenics_rockfrac.forms.boundary.BOUNDARY_KINDS` says
+Boundary kinds are imposed as their :class:`~fenics_rockfrac.forms.boundary.BoundaryKind` says
 (``cg``): natural traction loads, a dashpot (absorbing), Dirichlet conditions on the
 displacement (velocity: u = V int g; exact: the plane wave's displacement) or on its normal
 component (symmetry).
@@ -46,7 +46,7 @@ from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SceneError
 from fenics_rockfrac.exact import plane_wave_displacement
 from fenics_rockfrac.forms import cg_newmark as CG
-from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+from fenics_rockfrac.forms.boundary import boundary_kind
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.methods.base import Method
 from fenics_rockfrac.sources import source_force
@@ -150,32 +150,35 @@ class CGNewmark(Method):
                 loads: list[Any]) -> None:
         """One boundary part as the table says (natural load, dashpot or Dirichlet)."""
         b, V, n = part.spec, self.V, ufl.FacetNormal(self.msh)
-        how = BOUNDARY_KINDS[part.kind].cg
+        kind = boundary_kind(part.kind)
+        how = kind.cg
+
+        def vec(c: Any) -> Any:
+            return ufl.as_vector([float(a) for a in c])
+
         if how == "dashpot":
             damp.append(CG.dashpot_form(u, w, self.mat.Z1, self.mat.Z2, n, dsi))
-        elif how == "natural" and part.kind == "pressure":
-            loads.append(ufl.inner(-self._constant(part.g) * float(b.pressure) * n, w) * dsi)
-        elif how == "natural" and part.kind == "traction":
-            S = self._constant(part.g) * ufl.as_vector(list(b.value))
-            if part.gp is not None:
-                S = S - self._constant(part.gp) * float(b.pressure) * n
-            loads.append(ufl.inner(S, w) * dsi)
+        elif how == "natural" and kind.load is not None:
+            g = self._constant(part.g)
+            gp = self._constant(part.gp) if part.gp is not None else None
+            loads.append(ufl.inner(kind.load(b, g, gp, n, vec), w) * dsi)
         elif how == "normal-dirichlet":
             Vc = V.sub(0 if b.side in ("left", "right") else 1)
             dofs = fem.locate_dofs_topological(Vc, 1, part.facets)
             self.dirichlet.append((fem.dirichletbc(0.0, dofs, Vc), None, None, None))
         elif how == "dirichlet":
             ud = fem.Function(V)
-            if part.kind == "velocity":  # u = V * integral of g, updated every step
+            if kind.load is not None:  # a velocity g(t) V: u = V * integral of g, every step
                 Gc = fem.Constant(self.msh, 0.0)
                 self._integrals_G.append((_integral(part.g), Gc))
-                expr = Gc * ufl.as_vector(list(b.value))
-            else:
+                expr = kind.load(b, Gc, None, n, vec)
+            elif kind.plane_wave:
                 expr = self._exact_u(x, self.t)
+            else:
+                expr = ufl.as_vector([0.0, 0.0])
             e = fem.Expression(expr, V.element.interpolation_points)
             dofs = fem.locate_dofs_topological(V, 1, part.facets)
-            self.dirichlet.append((fem.dirichletbc(ud, dofs), ud, e,
-                                   BOUNDARY_KINDS[part.kind].energy))
+            self.dirichlet.append((fem.dirichletbc(ud, dofs), ud, e, kind.energy))
         self.terms.append(f"cg:boundary:{part.name}")
 
     def _constant(self, g: Any) -> Any:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.forms.boundary import boundary_kind
 
 __all__ = ["BALANCE_TOLERANCE", "MIN_PULSE_STEPS", "MIN_RISE_STEPS", "MIN_STEPS", "TimeScale",
            "balance_flag", "balance_fraction", "check_time_resolution", "time_scales"]
@@ -80,9 +81,11 @@ def time_scales(scene: Any) -> list[TimeScale]:
     """The time scale of every load of the scene that has one."""
     found: list[tuple[str, Any]] = []
     for i, b in enumerate(scene.boundary):
-        if b.kind in ("traction", "pressure", "velocity"):
+        kind = boundary_kind(b.kind)
+        if kind.time_functions:
             found.append((f"boundary[{i}].time", b.time))
-            if b.kind == "traction" and b.pressure != 0.0 and b.pressure_time.kind != "same":
+            if ("pressure_time" in kind.fields and b.pressure != 0.0
+                    and b.pressure_time.kind != "same"):
                 found.append((f"boundary[{i}].pressure_time", b.pressure_time))
     found += [(f"source[{i}].time", s.time) for i, s in enumerate(scene.source)]
     found += [(f"interface[{i}].time", itf.time) for i, itf in enumerate(scene.interface)

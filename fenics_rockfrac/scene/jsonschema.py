@@ -56,6 +56,8 @@ def _object(cls: type) -> dict[str, Any]:
             prop = _object(meta["cls"])
         elif kind == "tables":
             prop = {"type": "array", "items": _object(meta["cls"])}
+        elif kind == "params":
+            prop = {"type": "object", "additionalProperties": _NUMBER}
         else:
             prop = _scalar(meta)
             default = f.default

@@ -13,6 +13,7 @@ fixed-length number lists (``origin = [x0, y0]``) are tuples of floats.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -171,8 +172,47 @@ class MaterialSpec:
 
 
 BOUNDARY_SIDES = ("left", "right", "bottom", "top", "bore", "outer")
-BOUNDARY_KIND_NAMES = ("free", "traction", "pressure", "velocity", "absorbing", "symmetry",
-                       "exact")
+
+
+class _KindNames(Sequence[str]):
+    """The registered scene boundary kinds, read when asked (kinds may be registered later)."""
+
+    def _names(self) -> tuple[str, ...]:
+        from fenics_rockfrac.forms.boundary import scene_kind_names
+
+        return scene_kind_names()
+
+    def __getitem__(self, i: Any) -> Any:
+        return self._names()[i]
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+    def __contains__(self, x: object) -> bool:
+        return x in self._names()
+
+    def __repr__(self) -> str:
+        return repr(self._names())
+
+
+# the choices of [[boundary]] kind: fenics_rockfrac.forms.boundary's table
+BOUNDARY_KIND_NAMES: Sequence[str] = _KindNames()
+
+
+class Params(dict[str, float]):
+    """A ``params`` table (name -> number), hashable like the rest of a scene."""
+
+    def __hash__(self) -> int:  # type: ignore[override]
+        return hash(tuple(sorted(self.items())))
+
+
+def params(doc: str = "") -> Any:
+    """A table of named numbers whose names and bounds another key declares."""
+    return field(default_factory=Params, metadata={"kind": "params", "doc": doc})
+
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,13 +222,16 @@ class Boundary:
     side: str = choice(REQUIRED, *BOUNDARY_SIDES, doc="rectangle: left|right|bottom|top; "
                        "wellbore: bore|outer")
     interval: Vec2 | None = vec(None, 2, "[a, b]", doc="along the side (rectangles)")
-    kind: str = choice(REQUIRED, *BOUNDARY_KIND_NAMES)
+    kind: str = _meta("choice", REQUIRED, choices=BOUNDARY_KIND_NAMES, doc="a registered "
+                      "boundary kind (fenics_rockfrac.forms.boundary.register_boundary_kind)")
     value: Vec2 = vec((0.0, 0.0), 2, "[x, y]", doc="traction (Pa) or velocity (m/s)")
     far_stress: tuple[float, float, float] = vec((0.0, 0.0, 0.0), 3, "[sxx, syy, sxy] (Pa)",
                                                  doc="absorbing: the in-situ stress outside")
     pressure: float = num(0.0, doc="Pa, positive pushes inward")
     time: TimeFunction = table(TimeFunction)
     pressure_time: PressureTime = table(PressureTime)
+    params: Params = params(doc="the kind's own parameters ({name = number}), as the kind "
+                            "declares them")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -406,12 +449,13 @@ class Scene:
 
 
 def _plain(obj: Any) -> Any:
-    """Dataclasses and tuples as dicts and lists (None fields dropped)."""
+    """Dataclasses and tuples as dicts and lists (None fields and empty params dropped)."""
     import dataclasses
 
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if getattr(obj, f.name) is not None}
+                if getattr(obj, f.name) is not None
+                and not (isinstance(getattr(obj, f.name), Params) and not getattr(obj, f.name))}
     if isinstance(obj, tuple | list):
         return [_plain(x) for x in obj]
     if isinstance(obj, dict):

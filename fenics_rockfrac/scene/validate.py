@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from fenics_rockfrac.errors import SceneError
-from fenics_rockfrac.scene.schema import Scene
+from fenics_rockfrac.scene.schema import Params, Scene
 
 __all__ = ["printable", "read_table", "validate"]
 
@@ -86,6 +86,50 @@ def _read_list(key: str, value: Any, meta: Mapping[str, Any]) -> tuple[Any, ...]
     return tuple((float(p[0]), float(p[1])) for p in value)
 
 
+def _read_params(key: str, data: Any) -> Params:
+    """A ``params`` table: names to finite numbers (which names and bounds: checked later)."""
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{key} = {data!r}: expected a table of numbers ({{name = value}})")
+    for k, v in data.items():
+        if not _isnum(v):
+            raise SceneError(f"{key}.{printable(k)} = {v!r}: expected a number")
+    return Params((str(k), float(v)) for k, v in data.items())
+
+
+def _check_kind(key: str, b: Any, sc: Scene) -> None:
+    """What the boundary kind declares: its keys, its parameters, its initial state."""
+    from fenics_rockfrac.forms.boundary import boundary_kind
+
+    kind = boundary_kind(b.kind)
+    if any(b.far_stress) and "far_stress" not in kind.fields:
+        takes = [k.name for k in _scene_kinds() if "far_stress" in k.fields]
+        which = (f"an {takes[0]!r} part takes" if len(takes) == 1 else
+                 " or ".join(repr(t) for t in takes) + " parts take")
+        raise SceneError(f"{key}.far_stress = {list(b.far_stress)!r}: only {which} a far "
+                         f"stress (this one is {b.kind!r})")
+    if kind.plane_wave and sc.initial.kind != "plane-wave":
+        raise SceneError(f"{key}.kind = {b.kind!r} needs initial.kind = 'plane-wave'"
+                         f" (got {sc.initial.kind!r})")
+    declared = {p.name: p for p in kind.params}
+    for name, value in b.params.items():
+        if name not in declared:
+            raise SceneError(f"unknown key {key}.params.{printable(name)}; {b.kind!r} takes "
+                             + (", ".join(declared) if declared else "no params"))
+        if not declared[name].ok(value):
+            raise SceneError(f"{key}.params.{name} = {value!r}: allowed "
+                             f"{declared[name].allowed()}")
+    for p in kind.params:
+        if p.default is None and p.name not in b.params:
+            raise SceneError(f"missing key {key}.params.{p.name} (a number, {p.allowed()}) "
+                             f"of kind {b.kind!r}")
+
+
+def _scene_kinds() -> list[Any]:
+    from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+
+    return [k for k in BOUNDARY_KINDS.values() if k.scene]
+
+
 def read_table(prefix: str, data: Any, cls: type) -> Any:
     """One table (a Mapping) read into dataclass ``cls``; defaults filled in."""
     if not isinstance(data, Mapping):
@@ -109,6 +153,8 @@ def read_table(prefix: str, data: Any, cls: type) -> Any:
                 raise SceneError(f"{key}: expected a list of tables ([[{key}]])")
             out[f.name] = tuple(read_table(f"{key}[{i}]", it, meta["cls"])
                                 for i, it in enumerate(items))
+        elif kind == "params":
+            out[f.name] = _read_params(key, data.get(f.name, {}))
         elif data.get(f.name) is not None:  # None: absent (validation is idempotent)
             v = data[f.name]
             out[f.name] = (_read_list(key, v, meta) if kind in ("vec", "numbers", "points")
@@ -264,12 +310,7 @@ def _check_boundaries(sc: Scene, box: tuple[float, float, float, float]) -> None
                                  f"{lo} <= a < b <= {lo + L} along side {b.side}")
             if g.mesh == "structured":
                 _on_grid_lines(key, b.side, iv, lo, L, g.h)
-        if any(b.far_stress) and b.kind != "absorbing":
-            raise SceneError(f"{key}.far_stress = {list(b.far_stress)!r}: only an 'absorbing' "
-                             f"part takes a far stress (this one is {b.kind!r})")
-        if b.kind == "exact" and sc.initial.kind != "plane-wave":
-            raise SceneError(f"{key}.kind = 'exact' needs initial.kind = 'plane-wave'"
-                             f" (got {sc.initial.kind!r})")
+        _check_kind(key, b, sc)
 
 
 def _check_sources(sc: Scene, box: tuple[float, float, float, float]) -> None:
