@@ -50,7 +50,7 @@ DASHPOT = BoundaryKind(
     "dashpot", dashpot_flux, energy="dissipated",
     params=(KindParam("C_n", "Pa s/m", ge=0.0, doc="normal dashpot coefficient"),
             KindParam("C_t", "Pa s/m", ge=0.0, doc="tangential dashpot coefficient")),
-    methods=frozenset({"dg-rk", "dg-slab", "asdg"}))
+    methods=frozenset({"dg-rk", "asdg"}))  # (the two this module runs it under)
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,9 @@ reference, tent by tent:
 * the new traces on the top facets.
 
 What stays in Python, per chunk and vectorised: the tetrahedra of the chunk, boundary data
-terms (exterior state, prescribed loads: user functions), source loads (only for chunks that
+terms (exterior state, prescribed loads: user functions; the solver's one boundary dispatch,
+:meth:`ASDGSolver._boundary_data <fenics_rockfrac.asdg.solver.ASDGSolver._boundary_data>`,
+as on the NumPy path), source loads (only for chunks that
 reach source cells, :mod:`~fenics_rockfrac.asdg.sources`), the boundary energy, and the
 interface mode iteration (the C call takes the modes; tents whose modes changed are solved
 again).
