@@ -28,6 +28,7 @@ _TYPES = {
     "points": "list of [x, y]",
     "table": "table",
     "tables": "array of tables",
+    "params": "inline table",
 }
 
 
@@ -126,11 +127,28 @@ def _row(f: dataclasses.Field[Any], paths: dict[type, str]) -> str:
         if kind == "vec":
             typ = f"{meta['n']} numbers"
         d = f.default
+        if d is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+            d = f.default_factory()
         default = ("required" if d is REQUIRED or d is dataclasses.MISSING
-                   else "unset" if d is None else f"`{_value(d)}`")
+                   else "unset" if d is None else "none" if d == {} else f"`{_value(d)}`")
         allowed = _allowed(meta)
     doc = meta.get("doc", "")
     return f"| `{f.name}` | {typ} | {default} | {_cell(allowed)} | {_cell(doc)} |"
+
+
+def _kind_params() -> list[str]:
+    """The parameters each registered boundary kind declares (``params`` of ``[[boundary]]``)."""
+    from fenics_rockfrac.forms.boundary import BOUNDARY_KINDS
+
+    out = ["", "A kind registered from Python "
+           "(`fenics_rockfrac.forms.boundary.register_boundary_kind`) may declare parameters,"
+           " given as `params = {name = number}` and checked against its declaration."]
+    rows = [(k.name, p) for k in BOUNDARY_KINDS.values() if k.scene for p in k.params]
+    if not rows:
+        return [*out[:-1], out[-1] + " The built-in kinds take none."]
+    out += ["", "| kind | parameter | unit | meaning |", "|---|---|---|---|"]
+    out += [f"| `{kind}` | `{p.name}` | {_cell(p.unit)} | {_cell(p.doc)} |" for kind, p in rows]
+    return out
 
 
 def _section(path: str, cls: type, paths: dict[type, str]) -> list[str]:
@@ -150,6 +168,8 @@ def _section(path: str, cls: type, paths: dict[type, str]) -> list[str]:
     lines += ["| key | type | default | allowed | meaning |", "|---|---|---|---|---|"]
     fields = dataclasses.fields(cls)
     lines += [_row(f, paths) for f in fields if f.metadata.get("kind") != "extra"]
+    if any(f.metadata.get("kind") == "params" for f in fields):
+        lines += _kind_params()
     if any(f.metadata.get("kind") == "extra" for f in fields):
         # not a key of its own: where the options of methods registered from Python go
         lines += ["", "A method registered from Python (`fenics_rockfrac.methods.register_method`)"
