@@ -26,7 +26,7 @@ from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
 from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_flux, boundary_kind
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
-from fenics_rockfrac.interfaces import InterfaceSet
+from fenics_rockfrac.interface_set import InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.material import impedances
 from fenics_rockfrac.sources import source_force

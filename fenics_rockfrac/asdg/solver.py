@@ -43,7 +43,7 @@ from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 from fenics_rockfrac.asdg.sources import SourceTents
 from fenics_rockfrac.diagnostics import collapse_dg
 from fenics_rockfrac.forms.boundary import MAX_PARAMS, boundary_kind
-from fenics_rockfrac.interfaces import GAP_TOL, law_of
+from fenics_rockfrac.interface_set import GAP_TOL, law_of
 
 __all__ = ["ASDGSolver"]
 

@@ -17,7 +17,7 @@ from mpi4py import MPI
 
 if TYPE_CHECKING:
     from fenics_rockfrac.domain import Domain
-    from fenics_rockfrac.interfaces import InterfaceSet
+    from fenics_rockfrac.interface_set import InterfaceSet
 
 __all__ = ["build_mesh", "gather_cells", "gather_mesh", "gather_points", "gauss_points",
            "scatter_cells", "set_points"]

@@ -21,7 +21,7 @@ import numpy as np
 from mpi4py import MPI
 
 if TYPE_CHECKING:
-    from fenics_rockfrac.interfaces import InterfaceSet
+    from fenics_rockfrac.interface_set import InterfaceSet
 
 __all__ = ["crack_summary", "damage_profile", "draw_network", "mesh_triangulation",
            "plot_cracks", "segment_angles", "segment_table", "whole_crack_directions"]
@@ -34,7 +34,7 @@ def segment_table(itf: InterfaceSet, first: int = 0) -> dict[str, np.ndarray]:
     """Per-segment crack data of interfaces ``first, first + 1, ...`` (the same on all ranks).
 
     Args:
-        itf: The problem's :class:`~fenics_rockfrac.interfaces.InterfaceSet` (its traces are
+        itf: The problem's :class:`~fenics_rockfrac.interface_set.InterfaceSet` (its traces are
             those of the problem's current state ``space.q``).
         first: Index of the first interface counted as a crack (the scene's own interfaces
             come before the nucleated ones).

@@ -11,7 +11,7 @@ the upwind dissipation.
 
 Interfaces and cracks. The solver keeps the interface point fields (D, eta, gap, s_bar) at the
 Gauss points of its interface edges; at every flat front they are also held by an
-:class:`~fenics_rockfrac.interfaces.InterfaceSet` of the domain (the same points), the store
+:class:`~fenics_rockfrac.interface_set.InterfaceSet` of the domain (the same points), the store
 every other part of a run reads and writes: the crack driver gathers them for its check and
 sets them on the modified mesh, the interface statistics of the summary and the samples of
 interfaces.csv read them (its forms are compiled on a mesh's first read). Each step
@@ -34,7 +34,7 @@ from fenics_rockfrac.dgspace import DGSpace
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
-from fenics_rockfrac.interfaces import InterfaceSet
+from fenics_rockfrac.interface_set import InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
 
 __all__ = ["ASDG"]

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from fenics_rockfrac.diagnostics import StateViews
     from fenics_rockfrac.domain import Domain
     from fenics_rockfrac.forms.user import Extensions
-    from fenics_rockfrac.interfaces import InterfaceSet
+    from fenics_rockfrac.interface_set import InterfaceSet
     from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["DGStateMethod", "Method"]

@@ -26,7 +26,7 @@ from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
-from fenics_rockfrac.interfaces import InterfaceSet
+from fenics_rockfrac.interface_set import InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
 from fenics_rockfrac.timestepping import ExplicitRK
 from fenics_rockfrac.timestepping.clusters import cell_limits
