@@ -73,7 +73,7 @@ def test_tents_apply_the_exact_impulse_and_moment(kind):
            "time": {"kind": "table", "t": [0.0, 1.0], "value": [0.0, 1.0]}}
     s = ASDGSolver(dg_problem(validate(_box(0.5, 0.1, [src]))).space)
     seen = np.zeros(3)
-    inner = s._source_load
+    inner = s.sources.load
 
     def record(X, cell, k):
         out = inner(X, cell, k)
@@ -87,7 +87,7 @@ def test_tents_apply_the_exact_impulse_and_moment(kind):
             seen[2] += 0.5 * np.sum(b[:, :, :2] * d)
         return out
 
-    s._source_load = record
+    s.sources.load = record
     s.advance(T)
     assert s.source_tets > 0
     # the net force of f_h (F, or ~1e-9 M0/R for the explosive: the projection's), as DG-RK

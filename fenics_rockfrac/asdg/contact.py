@@ -30,21 +30,29 @@ as DG-RK books it.
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from typing import TYPE_CHECKING, Any, overload
 
 import basix
 import numpy as np
 
-from fenics_rockfrac.asdg.geometry import facet_normal
+from fenics_rockfrac.asdg.exterior import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
+from fenics_rockfrac.asdg.systems import Coupling, neighbour_block, solve_tents
 from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.interface.modes import interface_modes
 from fenics_rockfrac.interface.points import advance_points
 from fenics_rockfrac.interface.riemann import Side, bonded, separation, slip
+from fenics_rockfrac.interface_set import GAP_TOL, law_of
 from fenics_rockfrac.material import impedances
 from fenics_rockfrac.timefunctions import from_spec
 
-__all__ = ["MAX_MODE_ITERATIONS", "InterfaceTents"]
+if TYPE_CHECKING:
+    from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
+    from fenics_rockfrac.asdg.energy import BoundaryEnergy
+    from fenics_rockfrac.asdg.tentmesh import TentMesh
+
+__all__ = ["MAX_MODE_ITERATIONS", "InterfaceStore"]
 
 MAX_MODE_ITERATIONS = 8
 # three points on each vertical reference facet (1: vertices 0, 2, 3; 2: vertices 0, 1, 3)
@@ -53,45 +61,75 @@ _VERTS = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0,
 _FACET_POINTS = {f: _BARY @ _VERTS[list(vs)] for f, vs in ((1, (0, 2, 3)), (2, (0, 1, 3)))}
 
 
-class InterfaceTents:
-    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver` for interface facets."""
+class InterfaceStore:
+    """The interface facets of the tents: their point fields, modes and crack-face loads.
 
-    def _interface_edges(self: Any) -> None:
+    Args:
+        mesh: The solver's shared state (``iface``: the interface of each edge).
+        dispatch: The boundary dispatch (the crack-face traction's data form).
+        energy: The boundary energy (the crack-face pressure's work, booked in its ledger).
+
+    Attributes:
+        gap, D, eta, s_bar: (n_edges, p + 1) the point fields at the Gauss points of every
+            interface edge (empty without interfaces).
+        mode_iterations: Mode iterations so far (one per solve of a chunk's tents).
+        mode_unconverged: Chunks whose modes did not repeat in :data:`MAX_MODE_ITERATIONS`.
+    """
+
+    def __init__(self, mesh: TentMesh, dispatch: BoundaryDispatch,
+                 energy: BoundaryEnergy) -> None:
+        self.mesh, self.dispatch, self.energy = mesh, dispatch, energy
+        domain = mesh.domain
+        specs = domain.scene.interface
+        self.laws = [law_of(s) for s in specs]
+        self.evolving = [s.D < 1.0 for s in specs]
+        geo = domain.interfaces
+        self.gap_tol = GAP_TOL * geo.shortest if geo is not None else 0.0
+        self.iface_par = {key: np.array([getattr(sp, key) for sp in specs], dtype=float)
+                          for key in ("D", "eta", "k")}
+        self.mode_iterations = 0
+        self.mode_unconverged = 0
+        self._edges()
+
+    def _edges(self) -> None:
         """Interface edges, their Gauss points (from the lower vertex) and the gap there."""
-        rows = np.argwhere(self.iface >= 0)
-        c = self.cells
+        mesh = self.mesh
+        iface = mesh.iface
+        rows = np.argwhere(iface >= 0)
+        c = mesh.cells
         ends = np.sort(np.column_stack([c[rows[:, 0], (rows[:, 1] + 1) % 3],
                                         c[rows[:, 0], (rows[:, 1] + 2) % 3]]), axis=1)
-        verts, inv = np.unique(ends, axis=0, return_inverse=True)
-        self.iface_edge = np.full((self.nc, 3), -1, dtype=np.int64)
+        verts, inv = np.unique(ends.reshape(-1, 2), axis=0, return_inverse=True)
+        self.iface_edge = np.full((mesh.nc, 3), -1, dtype=np.int64)
         self.iface_edge[rows[:, 0], rows[:, 1]] = inv.ravel()
         self.edge_verts = verts
-        s, _ = quadrature(basix.CellType.interval, 2 * self.p + 1)
+        s, _ = quadrature(basix.CellType.interval, 2 * mesh.p + 1)
         self.edge_s = s[:, 0]
         ne, nq = verts.shape[0], self.edge_s.size
         self.gap = np.zeros((ne, nq))
         # the interface of each edge, and its point fields (damage, contact fraction, strength)
         self.edge_itf = np.zeros(ne, dtype=np.int64)
-        self.edge_itf[inv.ravel()] = self.iface[rows[:, 0], rows[:, 1]]
-        specs = self.domain.scene.interface
+        self.edge_itf[inv.ravel()] = iface[rows[:, 0], rows[:, 1]]
+        specs = mesh.domain.scene.interface
         par = {key: np.array([getattr(sp, key) for sp in specs], dtype=float)[self.edge_itf]
                for key in ("D", "eta", "strength", "c0", "tau", "a", "t_contact")}
         self.edge_par = par
         self.D = np.repeat(par["D"][:, None], nq, axis=1)
         self.eta = np.repeat(par["eta"][:, None], nq, axis=1)
         self.s_bar = np.repeat(par["strength"][:, None], nq, axis=1)  # per point, as in DG-RK
-        th, wt = quadrature(basix.CellType.interval, 2 * self.p + 1)
+        th, wt = quadrature(basix.CellType.interval, 2 * mesh.p + 1)
         self.time_rule = (th[:, 0], wt)
         self.iface_p0 = np.array([float(sp.pressure) for sp in specs])
         self.iface_pg = [np.vectorize(from_spec(sp.time), otypes=[float]) for sp in specs]
         self.has_pressure = bool(np.any(self.iface_p0 != 0.0))
 
-    def edge_points(self: Any) -> np.ndarray:
+    def edge_points(self) -> np.ndarray:
         """(n_edges, p + 1, 2) coordinates of the Gauss points of the point fields."""
-        xa, xb = self.x[self.edge_verts[:, 0]], self.x[self.edge_verts[:, 1]]
+        x = self.mesh.x
+        xa, xb = x[self.edge_verts[:, 0]], x[self.edge_verts[:, 1]]
         return xa[:, None, :] + self.edge_s[None, :, None] * (xb - xa)[:, None, :]
 
-    def _crack_traction(self: Any, itf: np.ndarray, pts: np.ndarray,
+    def _crack_traction(self, itf: np.ndarray, pts: np.ndarray,
                         n: np.ndarray) -> np.ndarray:
         """S = -p g(t) n at spacetime points (ne, nq, 3) of facets on interfaces itf (ne,).
 
@@ -107,7 +145,7 @@ class InterfaceTents:
             out[sel] = -p0 * g[..., None] * n[sel][:, None, :]
         return out
 
-    def _pressure_load(self: Any, X: np.ndarray, cell: np.ndarray, f: int,
+    def pressure_load(self, X: np.ndarray, cell: np.ndarray, f: int,
                        itf: np.ndarray) -> np.ndarray | None:
         """The crack-face traction's data part of the separation flux at facets f of X.
 
@@ -116,62 +154,71 @@ class InterfaceTents:
         if not self.has_pressure or X.shape[0] == 0:
             return None
         const = np.zeros((X.shape[0], 8))
-        const[:, :3] = const[:, 3:6] = self.material[cell]
-        out: np.ndarray = self._data_load(
+        const[:, :3] = const[:, 3:6] = self.mesh.material[cell]
+        out: np.ndarray = self.dispatch.data_load(
             X, const, f, "vertical:traction-data",
             lambda pts, n: self._crack_traction(itf, pts, n))
         return out
 
-    def _with_pressure(self: Any, rhs: np.ndarray | None, blocks: list[dict[str, Any]],
-                       modes: list[np.ndarray], ne: int) -> np.ndarray | None:
+    @overload
+    def with_pressure(self, rhs: np.ndarray, blocks: list[dict[str, Any]],
+                      modes: list[np.ndarray], ne: int) -> np.ndarray: ...
+
+    @overload
+    def with_pressure(self, rhs: np.ndarray | None, blocks: list[dict[str, Any]],
+                      modes: list[np.ndarray], ne: int) -> np.ndarray | None: ...
+
+    def with_pressure(self, rhs: np.ndarray | None, blocks: list[dict[str, Any]],
+                      modes: list[np.ndarray], ne: int) -> np.ndarray | None:
         """The right-hand side (or extra load) plus a_S times each facet's pressure load."""
         if not any(b.get("P") is not None for b in blocks):
             return rhs
-        out = np.zeros((ne, self.nd)) if rhs is None else rhs.copy()
+        out = np.zeros((ne, self.mesh.nd)) if rhs is None else rhs.copy()
         for b, m in zip(blocks, modes, strict=True):
             if b.get("P") is not None:
                 out[b["ii"]] -= m[:, 2, None] * b["P"]
         return out
 
-    def _pressure_work(self: Any, blocks: list[dict[str, Any]], modes: list[np.ndarray],
+    def _pressure_work(self, blocks: list[dict[str, Any]], modes: list[np.ndarray],
                        X: np.ndarray, sol: np.ndarray, cell: np.ndarray) -> None:
         """Book a_S int S . v* over every interface face (both sides) of the solved tents."""
         for b, m in zip(blocks, modes, strict=True):
             if b.get("P") is None or not np.any(m[:, 2] > 0):
                 continue
             ii, itf = b["ii"], b["itf"]
-            e = self._boundary_power(
+            e = self.energy.power(
                 X[ii], sol[ii], cell[ii], b["f"], "traction", None,
-                data=lambda pts, n, itf=itf: self._crack_traction(itf, pts, n),
-                weight=m[:, 2])
-            self.work += e
-            self.crack_work += e
+                data=functools.partial(self._crack_traction, itf), weight=m[:, 2])
+            ledger = self.energy.ledger
+            ledger.work += e
+            ledger.crack_work += e
 
-    def _interface_blocks(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
+    def blocks(self, isel: np.ndarray, f: int, on_itf: np.ndarray,
                           nb_cell: np.ndarray, tent: np.ndarray, key: np.ndarray,
                           srt: np.ndarray, X: np.ndarray, cm: np.ndarray,
                           fa: np.ndarray, cell: np.ndarray, lf: np.ndarray) -> dict[str, Any]:
         """Every mode's matrices and the geometry for mode evaluation at facets isel."""
-        kern = self.kern
+        mesh = self.mesh
+        kern = mesh.kern
         ii = isel
         out: dict[str, Any] = {"ii": ii, "itf": on_itf[ii], "f": f,
                                "edge": self.iface_edge[cell[ii], lf[ii]]}
         out["Bs"] = kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
-        out["j"], out["Bn"] = self._neighbour_block("vertical:neighbour", ii, nb_cell, tent, key,
-                                                    srt, X, cm, fa)
+        out["j"], out["Bn"] = neighbour_block(mesh, "vertical:neighbour", ii, nb_cell, tent, key,
+                                              srt, X, cm, fa)
         out["Fs"] = kern.tabulate("vertical:free", X[ii], cm[ii], fa[ii])
-        out["P"] = self._pressure_load(X[ii], cell[ii], f, on_itf[ii])
+        out["P"] = self.pressure_load(X[ii], cell[ii], f, on_itf[ii])
         for sign in (1.0, -1.0):
             cmk = cm.copy()
             cmk[ii, 6] = self.iface_par["k"][on_itf[ii]]
             cmk[ii, 7] = sign
             out[f"Ss{sign:+.0f}"] = kern.tabulate("interface:slip", X[ii], cmk[ii], fa[ii])
-            out[f"Sn{sign:+.0f}"] = self._neighbour_block("interface:slip-neighbour", ii, nb_cell,
-                                                          tent, key, srt, X, cmk, fa)[1]
-        self._interface_geometry(out, X)
+            out[f"Sn{sign:+.0f}"] = neighbour_block(mesh, "interface:slip-neighbour", ii, nb_cell,
+                                                    tent, key, srt, X, cmk, fa)[1]
+        self.geometry(out, X)
         return out
 
-    def _interface_geometry(self: Any, out: dict[str, Any], X: np.ndarray) -> None:
+    def geometry(self, out: dict[str, Any], X: np.ndarray) -> None:
         """Add to ``out`` (facets ii of side f, neighbours j) what mode evaluation needs.
 
         The outward spatial normal of each facet and both tetrahedra's bases at its points.
@@ -179,26 +226,27 @@ class InterfaceTents:
         ii, f = out["ii"], out["f"]
         out["n"] = facet_normal(X[ii], f)
         R = _FACET_POINTS[f]
-        out["tab_own"] = tabulate_reference("tetrahedron", self.p, R)  # (3, nn)
+        p, nn = self.mesh.p, self.mesh.nn
+        out["tab_own"] = tabulate_reference("tetrahedron", p, R)  # (3, nn)
         Xi, Xj = X[ii], X[out["j"]]
         Ji = np.transpose(Xi[:, 1:] - Xi[:, :1], (0, 2, 1))
         Jj = np.transpose(Xj[:, 1:] - Xj[:, :1], (0, 2, 1))
         phys = Xi[:, :1, :] + np.einsum("nij,aj->nai", Ji, R)
         ref = np.linalg.solve(Jj[:, None], (phys - Xj[:, :1, :])[..., None])[..., 0]
-        out["tab_nb"] = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
-            ii.size, R.shape[0], self.nn)
+        out["tab_nb"] = tabulate_reference("tetrahedron", p, ref.reshape(-1, 3)).reshape(
+            ii.size, R.shape[0], nn)
 
-    def _modes(self: Any, blocks: list[dict[str, Any]], state: np.ndarray,
+    def modes(self, blocks: list[dict[str, Any]], state: np.ndarray,
                cell: np.ndarray) -> list[np.ndarray]:
         """(a_B, a_SL, a_S, slip sign) per interface facet from the traces of ``state``."""
-        nn = self.nn
+        nn, material = self.mesh.nn, self.mesh.material
         cs = state.reshape(-1, nn, 5)
         res = []
         for b in blocks:
             ii, j, n = b["ii"], b["j"], b["n"]
             Up = np.einsum("qa,eac->eqc", b["tab_own"], cs[ii])
             Um = np.einsum("eqa,eac->eqc", b["tab_nb"], cs[j])
-            Z = [impedances(*self.material[c].T[:, :, None]) for c in (cell[ii], cell[j])]
+            Z = [impedances(*material[c].T[:, :, None]) for c in (cell[ii], cell[j])]
             nv = np.broadcast_to(n.T[:, :, None], (2, ii.size, Up.shape[1]))
 
             def traction(U: np.ndarray, nv: np.ndarray = nv) -> np.ndarray:
@@ -227,14 +275,18 @@ class InterfaceTents:
         m_all = m_all[use]
         return np.split(m_all, np.cumsum([b["ii"].size for b in blocks])[:-1])
 
-    def _solve_with_modes(self: Any, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
-                          couple: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
-                          blocks: list[dict[str, Any]], X: np.ndarray, cell: np.ndarray,
-                          cprev: np.ndarray) -> np.ndarray:
-        """Solve the tents for fixed modes, update the modes, repeat until they repeat."""
-        modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
-        self._last_X = X
+    def solve_with_modes(self, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
+                         couple: list[Coupling], blocks: list[dict[str, Any]],
+                         X: np.ndarray, cell: np.ndarray, cprev: np.ndarray
+                         ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Solve the tents for fixed modes, update the modes, repeat until they repeat.
+
+        Returns:
+            The solution and the modes it was solved with.
+        """
+        modes = self.modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
         sol = None
+        used = modes
         for _ in range(MAX_MODE_ITERATIONS):
             self.mode_iterations += 1
             A2 = A.copy()
@@ -246,29 +298,29 @@ class InterfaceTents:
                 a_B, a_SL, a_S = (m[:, q, None, None] for q in range(3))
                 A2[b["ii"]] += a_B * b["Bs"] + a_SL * Ss + a_S * b["Fs"]
                 couple2.append((b["ii"], b["j"], a_B * b["Bn"] + a_SL * Sn))
-            sol = self._solve_tents(tent, A2, self._with_pressure(rhs, blocks, modes, rhs.shape[0]),
-                                    couple2)
-            self._last_modes = modes  # the modes of this solution
-            new = self._modes(blocks, sol, cell)
+            sol = solve_tents(self.mesh.nd, tent, A2,
+                              self.with_pressure(rhs, blocks, modes, rhs.shape[0]), couple2)
+            used = modes  # the modes of this solution
+            new = self.modes(blocks, sol, cell)
             if all(np.array_equal(a, c) for a, c in zip(new, modes, strict=True)):
-                return sol
+                return sol, used
             modes = new
         self.mode_unconverged += 1
         assert sol is not None
-        return sol
+        return sol, used
 
-    def _advance_interfaces(self: Any, blocks: list[dict[str, Any]], sol: np.ndarray,
-                            cell: np.ndarray) -> None:
+    def advance(self, blocks: list[dict[str, Any]], modes: list[np.ndarray], X: np.ndarray,
+                sol: np.ndarray, cell: np.ndarray) -> None:
         """Advance gap, eta and D at the Gauss points of each tent's interface edges.
 
-        Each point advances over its own time span on the tent's vertical facet: the gap by
-        the time integral of (v*- - v*+) . n, then (explicitly staggered, as in the other
-        methods) eta and D from the bonded traction at the span's end.
+        ``modes``: those the solution ``sol`` of the tetrahedra X was solved with. Each point
+        advances over its own time span on the tent's vertical facet: the gap by the time
+        integral of (v*- - v*+) . n, then (explicitly staggered, as in the other methods) eta
+        and D from the bonded traction at the span's end.
         """
-        modes = self._last_modes
-        X = self._last_X
         self._pressure_work(blocks, modes, X, sol, cell)
-        cs = sol.reshape(-1, self.nn, 5)
+        mesh = self.mesh
+        cs = sol.reshape(-1, mesh.nn, 5)
         th, wt = self.time_rule
         for b, m in zip(blocks, modes, strict=True):
             ii, j, n, f = b["ii"], b["j"], b["n"], b["f"]
@@ -279,7 +331,7 @@ class InterfaceTents:
             Xi, Xj = X[ii], X[j]
             # the facet's edge: tet vertex 0 (the tent's vertex v) and w (2 for f = 1, else 1)
             wv = 2 if f == 1 else 1
-            xa, xb = self.x[self.edge_verts[edge, 0]], self.x[self.edge_verts[edge, 1]]
+            xa, xb = mesh.x[self.edge_verts[edge, 0]], mesh.x[self.edge_verts[edge, 1]]
             xv = Xi[:, 0, :2]
             v_is_a = np.linalg.norm(xv - xa, axis=1) < np.linalg.norm(xv - xb, axis=1)
             lam_v = np.where(v_is_a[:, None], 1 - self.edge_s[None, :], self.edge_s[None, :])
@@ -295,8 +347,8 @@ class InterfaceTents:
             for Y, c in ((Xi, cs[ii]), (Xj, cs[j])):
                 J = np.transpose(Y[:, 1:] - Y[:, :1], (0, 2, 1))
                 ref = np.einsum("nij,nqrj->nqri", np.linalg.inv(J), P - Y[:, None, None, 0, :])
-                tab = tabulate_reference("tetrahedron", self.p, ref.reshape(-1, 3)).reshape(
-                    *ref.shape[:3], self.nn)
+                tab = tabulate_reference("tetrahedron", mesh.p, ref.reshape(-1, 3)).reshape(
+                    *ref.shape[:3], mesh.nn)
                 vals.append(np.einsum("nqra,nac->nqrc", tab, c))
             S = None
             if b.get("P") is not None:  # the crack-face traction at the points and times
@@ -307,7 +359,7 @@ class InterfaceTents:
             self.gap[edge] += np.sum(rate[:, :, :-1] * wt[None, None, :], axis=2) * dt
             self._advance_damage(edge, sB_n[:, :, -1], tau_B[:, :, -1], dt)
 
-    def _advance_damage(self: Any, edge: np.ndarray, s1: np.ndarray, tb: np.ndarray,
+    def _advance_damage(self, edge: np.ndarray, s1: np.ndarray, tb: np.ndarray,
                         dt: np.ndarray) -> None:
         """Eta and D at edge points after spans dt, under bonded traction (s1, tau_B)."""
         par = self.edge_par
@@ -319,7 +371,7 @@ class InterfaceTents:
                                 c0=par["c0"][edge][:, None], laws=laws)
         self.D[edge], self.eta[edge] = D, eta
 
-    def _gap_rate(self: Any, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
+    def _gap_rate(self, Up: np.ndarray, Um: np.ndarray, n: np.ndarray, m: np.ndarray,
                   cp: np.ndarray, cm: np.ndarray, itf: np.ndarray,
                   S: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(v*- - v*+) . n of the modes m, and the bonded s_B,1 and tau_B, at states Up, Um.
@@ -334,9 +386,9 @@ class InterfaceTents:
 
         sp_ = traction(Up)
         P = Side(sp_, np.moveaxis(Up[..., :2], -1, 0),
-                 *impedances(*self.material[cp].T[..., None, None]))
+                 *impedances(*self.mesh.material[cp].T[..., None, None]))
         M = Side(traction(Um), np.moveaxis(Um[..., :2], -1, 0),
-                 *impedances(*self.material[cm].T[..., None, None]))
+                 *impedances(*self.mesh.material[cm].T[..., None, None]))
         B = bonded(P, M, nv)
         k = self.iface_par["k"][itf][:, None, None]
         SL = slip(P, M, k, nv)

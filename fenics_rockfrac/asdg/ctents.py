@@ -28,8 +28,8 @@ reference, tent by tent:
 
 What stays in Python, per chunk and vectorised: the tetrahedra of the chunk, boundary data
 terms (exterior state, prescribed loads: user functions; the solver's one boundary dispatch,
-:meth:`ASDGSolver._boundary_data <fenics_rockfrac.asdg.solver.ASDGSolver._boundary_data>`,
-as on the NumPy path), source loads (only for chunks that
+:meth:`BoundaryDispatch.data <fenics_rockfrac.asdg.dispatch.BoundaryDispatch.data>`, as on
+the NumPy path), source loads (only for chunks that
 reach source cells, :mod:`~fenics_rockfrac.asdg.sources`), the boundary energy, and the
 interface mode iteration (the C call takes the modes; tents whose modes changed are solved
 again).
@@ -42,16 +42,23 @@ import functools
 import hashlib
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import basix
 import numpy as np
 
 from fenics_rockfrac.asdg.kernels import reference_points, tabulate_reference
-from fenics_rockfrac.asdg.pitch import Batch
+from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 from fenics_rockfrac.compat import quadrature
-from fenics_rockfrac.forms.boundary import boundary_kind
+from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_kind
 from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
+
+if TYPE_CHECKING:
+    from fenics_rockfrac.asdg.contact import InterfaceStore
+    from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
+    from fenics_rockfrac.asdg.energy import BoundaryEnergy
+    from fenics_rockfrac.asdg.sources import Sources
+    from fenics_rockfrac.asdg.tentmesh import TentMesh
 
 __all__ = ["FORMS", "SOLVERS", "CompiledTents", "TentReference", "coefficient_forms",
            "coefficient_matrices", "lapack_pointers", "load_module"]
@@ -71,14 +78,12 @@ _modules: dict[int, Any] = {}
 _TENT_FLAGS = [*_FLAGS, "-ffp-contract=fast"]
 
 
-def has_c_code(kind: Any) -> bool:
+def has_c_code(kind: BoundaryKind) -> bool:
     """Whether the C kernel can run a boundary kind: its self form is one of :data:`FORMS`.
 
     The built-in kinds' self forms are (free, absorbing, symmetry, clamped); a registered kind
     with a self form of its own (or parameters) takes the NumPy path of the solver.
     """
-    from fenics_rockfrac.forms.boundary import boundary_kind
-
     self_kind = boundary_kind(kind.self_kind)
     return f"vertical:{self_kind.name}" in FORMS and not self_kind.params
 
@@ -233,49 +238,64 @@ class TentReference:
 
 
 class CompiledTents:
-    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: the compiled tent path.
+    """The compiled tent path: chunks of tents solved by the C kernel.
 
-    ``tent_solver`` ("structured", "lapack" or "dense"; see :data:`SOLVERS`) selects the tent
-    solve; ``kernel_seconds`` accumulates the C call's tabulation, assembly and solve times.
+    Args:
+        mesh: The solver's shared state.
+        dispatch: The boundary dispatch (data terms, as on the NumPy path).
+        pitcher: The tent pitcher (patches of the pitched vertices, the front's times).
+        interfaces: The interface store (mode iteration, point fields).
+        sources: The sources (loads of chunks over source cells).
+        energy: The boundary energy.
+
+    Attributes:
+        tent_solver: "structured", "lapack" or "dense" (see :data:`SOLVERS`): the tent solve.
     """
 
-    tent_solver = "structured"
+    def __init__(self, mesh: TentMesh, dispatch: BoundaryDispatch, pitcher: TentPitcher,
+                 interfaces: InterfaceStore, sources: Sources, energy: BoundaryEnergy) -> None:
+        self.mesh, self.dispatch, self.pitcher = mesh, dispatch, pitcher
+        self.interfaces, self.sources, self.energy = interfaces, sources, energy
+        self.tent_solver = "structured"
+        self._ctx: dict[str, Any] | None = None
 
-    def _compiled(self: Any) -> dict[str, Any]:
+    def _compiled(self) -> dict[str, Any]:
         """The C context (built on first use) and the arrays it points into."""
-        if "ctx" in self._cache:
-            c = self._cache["ctx"]
+        if self._ctx is not None:
+            c = self._ctx
             c["ctx"].solver = SOLVERS[self.tent_solver]
             return c
-        mod = load_module(self.p)
+        mesh = self.mesh
+        mod = load_module(mesh.p)
         ffi = mod.ffi
-        ref = TentReference(self.p)
-        fform = np.full((self.nc, 3), FORMS.index("vertical:bonded"), dtype=np.int32)
-        bnd = self.across < 0
+        ref = TentReference(mesh.p)
+        fform = np.full((mesh.nc, 3), FORMS.index("vertical:bonded"), dtype=np.int32)
+        bnd = mesh.across < 0
         # per boundary kind: its self form, and a code where Python has work per chunk (data
         # terms, boundary energy): the solver's one boundary dispatch
-        bcode = np.zeros((self.nc, 3), dtype=np.int8)
+        bcode = np.zeros((mesh.nc, 3), dtype=np.int8)
         names = []
-        for name in self.boundary_names:
+        for name in mesh.boundary_names:
             kind = boundary_kind(name)
-            on = bnd & (self.kind == name)
+            on = bnd & (mesh.kind == name)
             fform[on] = FORMS.index(f"vertical:{kind.self_kind}")
             if kind.data is not None or kind.energy != "none":
                 names.append(name)
                 bcode[on] = len(names)
-        fform[self.iface >= 0] = -1
-        kfric = np.zeros((self.nc, 3))
-        if self.iface_par["k"].size:
-            on = self.iface >= 0
-            kfric[on] = self.iface_par["k"][self.iface[on]]
+        fform[mesh.iface >= 0] = -1
+        kfric = np.zeros((mesh.nc, 3))
+        k_itf = self.interfaces.iface_par["k"]
+        if k_itf.size:
+            on = mesh.iface >= 0
+            kfric[on] = k_itf[mesh.iface[on]]
         keep = {
-            "x": np.ascontiguousarray(self.x, dtype=float),
-            "cells": np.ascontiguousarray(self.cells, dtype=np.int64),
-            "across": np.ascontiguousarray(self.across, dtype=np.int64),
-            "fform": fform, "material": np.ascontiguousarray(self.material, dtype=float),
+            "x": np.ascontiguousarray(mesh.x, dtype=float),
+            "cells": np.ascontiguousarray(mesh.cells, dtype=np.int64),
+            "across": np.ascontiguousarray(mesh.across, dtype=np.int64),
+            "fform": fform, "material": np.ascontiguousarray(mesh.material, dtype=float),
             "kfric": kfric, "S": np.ascontiguousarray(ref.S), "Mh": np.ascontiguousarray(ref.Mh),
-            "fnodes": np.ascontiguousarray(ref.fnodes), "P": np.ascontiguousarray(self.P),
-            "Q": np.ascontiguousarray(self.Q), "Xt": np.ascontiguousarray(ref.Xt),
+            "fnodes": np.ascontiguousarray(ref.fnodes), "P": np.ascontiguousarray(mesh.P),
+            "Q": np.ascontiguousarray(mesh.Q), "Xt": np.ascontiguousarray(ref.Xt),
             "coef": np.ascontiguousarray(ref.coef), "mexp": np.ascontiguousarray(ref.mexp)}
         ctx = ffi.new("tent_ctx *")
         for key, arr in keep.items():
@@ -290,17 +310,17 @@ class CompiledTents:
         ctx.solver = SOLVERS[self.tent_solver]
         c = {"mod": mod, "ctx": ctx, "keep": keep, "bcode": bcode, "bnames": tuple(names),
              "timers": np.zeros(3)}
-        self._cache["ctx"] = c
+        self._ctx = c
         return c
 
     @property
-    def kernel_seconds(self: Any) -> dict[str, float]:
+    def kernel_seconds(self) -> dict[str, float]:
         """Seconds spent in the C call: tabulation, assembly, solve (and trace update)."""
         t = self._compiled()["timers"]
         return {"tabulation": float(t[0]), "assembly": float(t[1]), "solve": float(t[2])}
 
-    def _tet_arrays(self: Any, batch: Batch) -> dict[str, np.ndarray]:
-        """The tetrahedra of a batch as :meth:`ASDGSolver._tets` returns them, vectorised."""
+    def tet_arrays(self, batch: Batch) -> dict[str, np.ndarray]:
+        """The tetrahedra of a batch as :meth:`ASDGSolver.tets` returns them, vectorised."""
         pt = self.pitcher
         v = batch.vertices
         start = pt.patch_ptr[v]
@@ -310,30 +330,33 @@ class CompiledTents:
         idx = np.arange(ptr[-1]) + np.repeat(start - ptr[:-1], cnt)
         cell, k = pt.patch_cell[idx], pt.patch_local[idx]
         tent = np.repeat(np.arange(v.size), cnt)
-        c = self.cells[cell]
+        c = self.mesh.cells[cell]
         r = np.arange(cell.size)
         vv, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
         t = pt.t
         coords = np.empty((cell.size, 4, 3))
         for j, (node, tt) in enumerate(((vv, t[vv]), (a, t[a]), (b, t[b]),
                                         (vv, batch.t_new[tent]))):
-            coords[:, j, :2] = self.x[node]
+            coords[:, j, :2] = self.mesh.x[node]
             coords[:, j, 2] = tt
         return {"cell": cell, "k": k, "tent": tent, "coords": coords, "ptr": ptr}
 
-    def _run_chunk(self: Any, T: dict[str, np.ndarray], extra: np.ndarray | None,
-                   modes: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """One C call over the tents of T: (solutions (ne, nd), new traces (ne, nb, 5))."""
+    def run_chunk(self, T: dict[str, np.ndarray], trace: np.ndarray, extra: np.ndarray | None,
+                  modes: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """One C call over the tents of T: (solutions (ne, nd), new traces (ne, nb, 5)).
+
+        ``trace``: the traces on the front, (nc, nb, 5).
+        """
         c = self._compiled()
         mod, ctx = c["mod"], c["ctx"]
         ffi = mod.ffi
         ne = T["cell"].size
-        sol = np.empty((ne, self.nd))
-        tr = np.empty((ne, self.nb, 5))
+        sol = np.empty((ne, self.mesh.nd))
+        tr = np.empty((ne, self.mesh.nb, 5))
         cell = np.ascontiguousarray(T["cell"], dtype=np.int64)
         kloc = np.ascontiguousarray(T["k"], dtype=np.int32)
         coords = np.ascontiguousarray(T["coords"], dtype=float)
-        trace = np.ascontiguousarray(self.trace, dtype=float)
+        trace = np.ascontiguousarray(trace, dtype=float)
 
         def buf(a: np.ndarray | None, ctype: str = "double *") -> Any:
             return ffi.NULL if a is None else ffi.from_buffer(ctype, a)
@@ -352,10 +375,11 @@ class CompiledTents:
             raise MemoryError("aSDG: compiled tents could not allocate their workspace")
         return sol, tr
 
-    def _boundary_loads(self: Any, T: dict[str, np.ndarray]
+    def boundary_loads(self, T: dict[str, np.ndarray]
                         ) -> tuple[np.ndarray | None, dict[str, Any], list[dict[str, Any]]]:
         """Boundary data loads (extra rhs), boundary facets per kind, interface facets."""
         extra = None
+        mesh = self.mesh
         cell, k, X = T["cell"], T["k"], T["coords"]
         ne = cell.size
         comp = self._compiled()
@@ -369,72 +393,79 @@ class CompiledTents:
             special = np.flatnonzero(code)
             if special.size:
                 const = np.zeros((special.size, 8))
-                const[:, :3] = const[:, 3:6] = self.material[cell[special]]
+                const[:, :3] = const[:, 3:6] = mesh.material[cell[special]]
                 for code_1, name in enumerate(comp["bnames"]):
                     sub = np.flatnonzero(code[special] == code_1 + 1)
                     if sub.size == 0:
                         continue
                     sel = special[sub]
-                    parts = self.part[cell[sel], lf[sel]]
-                    load = self._boundary_data(X[sel], const[sub], f, boundary_kind(name), parts)
+                    parts = mesh.part[cell[sel], lf[sel]]
+                    load = self.dispatch.data(X[sel], const[sub], f, boundary_kind(name), parts)
                     if load is not None:
                         if extra is None:
-                            extra = np.zeros((ne, self.nd))
+                            extra = np.zeros((ne, mesh.nd))
                         extra[sel] -= load
                     groups.setdefault(name, []).append((f, sel, parts))
-            on_itf = self.iface[cell, lf]
+            on_itf = mesh.iface[cell, lf]
             isel = np.flatnonzero(on_itf >= 0)
             if isel.size:
-                itf.append(self._interface_facets(isel, f, on_itf, T, lf))
+                itf.append(self.interface_facets(isel, f, on_itf, T, lf))
         return extra, groups, itf
 
-    def _solve_compiled(self: Any, batch: Batch) -> None:
-        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off)."""
-        T = self._tet_arrays(batch)
+    def solve(self, batch: Batch, trace: np.ndarray) -> int:
+        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off).
+
+        Updates ``trace`` (nc, nb, 5) in place; returns the number of tetrahedra solved.
+        """
+        T = self.tet_arrays(batch)
         cell, k, X = T["cell"], T["k"], T["coords"]
         ne = cell.size
-        extra, groups, itf = self._boundary_loads(T)
-        src = self._source_load(X, cell, k)  # None unless the chunk reaches source cells
+        extra, groups, itf = self.boundary_loads(T)
+        src = self.sources.load(X, cell, k)  # None unless the chunk reaches source cells
         if src is not None:
             if extra is None:
-                extra = np.zeros((ne, self.nd))
+                extra = np.zeros((ne, self.mesh.nd))
             extra[src[0]] += src[1]
         if not itf:
-            sol, tr = self._run_chunk(T, extra, None)
+            sol, tr = self.run_chunk(T, trace, extra, None)
         else:
-            sol, tr = self._solve_modes_compiled(T, extra, itf)
-            self._advance_interfaces(itf, sol, cell)
-        self.trace[cell] = tr
-        self.elements += ne
-        self._source_work(src, sol)
+            sol, tr, modes = self.solve_modes(T, trace, extra, itf)
+            self.interfaces.advance(itf, modes, X, sol, cell)
+        trace[cell] = tr
+        self.sources.book_work(src, sol)
         for name, g in groups.items():
             if boundary_kind(name).energy == "none":
                 continue
             fs = np.concatenate([np.full(sel.size, f) for f, sel, _ in g])
             sel = np.concatenate([sel for _, sel, _ in g])
             parts = np.concatenate([pa for _, _, pa in g])
-            self._book_power(X[sel], sol[sel], cell[sel], fs, name, parts)
+            self.energy.book(X[sel], sol[sel], cell[sel], fs, name, parts)
+        return int(ne)
 
-    def _interface_facets(self: Any, isel: np.ndarray, f: int, on_itf: np.ndarray,
+    def interface_facets(self, isel: np.ndarray, f: int, on_itf: np.ndarray,
                           T: dict[str, np.ndarray], lf: np.ndarray) -> dict[str, Any]:
         """Interface facets isel (side f) of a chunk: neighbours and mode-evaluation geometry."""
         cell, tent = T["cell"], T["tent"]
-        nb_cell = self.across[cell[isel], lf[isel]]
-        key = tent * self.nc + cell
+        mesh, store = self.mesh, self.interfaces
+        nb_cell = mesh.across[cell[isel], lf[isel]]
+        key = tent * mesh.nc + cell
         srt = np.argsort(key)
-        nbkey = tent[isel] * self.nc + nb_cell
+        nbkey = tent[isel] * mesh.nc + nb_cell
         j = srt[np.searchsorted(key[srt], nbkey)]
         if not np.array_equal(key[j], nbkey):
             raise RuntimeError("aSDG: a vertical facet's neighbour is not in its tent")
         out: dict[str, Any] = {"ii": isel, "itf": on_itf[isel], "f": f, "j": j,
-                               "edge": self.iface_edge[cell[isel], lf[isel]]}
-        out["P"] = self._pressure_load(T["coords"][isel], cell[isel], f, on_itf[isel])
-        self._interface_geometry(out, T["coords"])
+                               "edge": store.iface_edge[cell[isel], lf[isel]]}
+        out["P"] = store.pressure_load(T["coords"][isel], cell[isel], f, on_itf[isel])
+        store.geometry(out, T["coords"])
         return out
 
-    def _solve_modes_compiled(self: Any, T: dict[str, np.ndarray], extra: np.ndarray | None,
-                              blocks: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
-        """The mode iteration of :meth:`InterfaceTents._solve_with_modes`, tents in C.
+    def solve_modes(self, T: dict[str, np.ndarray], trace: np.ndarray, extra: np.ndarray | None,
+                    blocks: list[dict[str, Any]]
+                    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """The mode iteration of :meth:`InterfaceStore.solve_with_modes`, tents in C.
+
+        Returns the solutions, the new traces and the modes they were solved with.
 
         Each iteration solves again only the tents whose modes changed: the others would
         repeat their solution exactly.
@@ -442,38 +473,39 @@ class CompiledTents:
         from fenics_rockfrac.asdg.contact import MAX_MODE_ITERATIONS
 
         cell, k, tent = T["cell"], T["k"], T["tent"]
+        mesh, store = self.mesh, self.interfaces
         ne = cell.size
         need = np.unique(np.concatenate([np.concatenate([b["ii"], b["j"]]) for b in blocks]))
-        cprev = np.zeros((ne, self.nn, 5))
-        cprev[need] = self.P[k[need]] @ self.trace[cell[need]]
-        modes = self._modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
-        self._last_X = T["coords"]
+        cprev = np.zeros((ne, mesh.nn, 5))
+        cprev[need] = mesh.P[k[need]] @ trace[cell[need]]
+        modes = store.modes(blocks, cprev, cell)  # first guess: the inflow (earlier) state
         M = np.zeros((ne, 2, 4))
-        sol = np.empty((ne, self.nd))
-        tr = np.empty((ne, self.nb, 5))
+        sol = np.empty((ne, mesh.nd))
+        tr = np.empty((ne, mesh.nb, 5))
         todo = np.arange(T["ptr"].size - 1)  # tents to (re)solve
+        used = modes
         for _ in range(MAX_MODE_ITERATIONS):
-            self.mode_iterations += 1
+            store.mode_iterations += 1
             for b, m in zip(blocks, modes, strict=True):
                 M[b["ii"], b["f"] - 1] = m
-            ext = self._with_pressure(extra, blocks, modes, ne)
+            ext = store.with_pressure(extra, blocks, modes, ne)
             if todo.size == T["ptr"].size - 1:
-                sol, tr = self._run_chunk(T, ext, M)
+                sol, tr = self.run_chunk(T, trace, ext, M)
             else:
                 S = _sub_tents(T, todo)
                 rows = S["rows"]
-                s2, t2 = self._run_chunk(S, None if ext is None else ext[rows], M[rows])
+                s2, t2 = self.run_chunk(S, trace, None if ext is None else ext[rows], M[rows])
                 sol[rows], tr[rows] = s2, t2
-            self._last_modes = modes
-            new = self._modes(blocks, sol, cell)
+            used = modes
+            new = store.modes(blocks, sol, cell)
             changed = [np.any(a != c, axis=1) for a, c in zip(new, modes, strict=True)]
             if not any(ch.any() for ch in changed):
-                return sol, tr
+                return sol, tr, used
             todo = np.unique(np.concatenate([tent[b["ii"][ch]] for b, ch in
                                              zip(blocks, changed, strict=True)]))
             modes = new
-        self.mode_unconverged += 1
-        return sol, tr
+        store.mode_unconverged += 1
+        return sol, tr, used
 
 
 def _sub_tents(T: dict[str, np.ndarray], tents: np.ndarray) -> dict[str, np.ndarray]:

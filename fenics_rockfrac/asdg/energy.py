@@ -15,91 +15,133 @@ beyond that is the upwind dissipation.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import basix
 import numpy as np
 
-from fenics_rockfrac.asdg.geometry import facet_normal
+from fenics_rockfrac.asdg.exterior import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
-from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_kind
+from fenics_rockfrac.forms.boundary import BoundaryKind, Load, boundary_kind
 from fenics_rockfrac.material import impedances
 
-__all__ = ["BoundaryPower", "load_values"]
+if TYPE_CHECKING:
+    from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
+    from fenics_rockfrac.asdg.tentmesh import TentMesh
+    from fenics_rockfrac.domain import Domain
+
+__all__ = ["BoundaryEnergy", "Ledger", "load_values"]
 
 _FACET_VERTS = {1: (0, 2, 3), 2: (0, 1, 3)}
 _REF = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def load_values(domain: Any, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
-                kind: BoundaryKind) -> np.ndarray:
+def load_values(domain: Domain, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
+                load: Load) -> np.ndarray:
     """A kind's load (traction or velocity) at points (ne, nq, 3) of facets with normals n.
 
-    The kind's ``load`` evaluated on the parts' time functions at the points' times, the same
-    function that builds DG's UFL data.
+    The kind's ``load`` (:attr:`BoundaryKind.load`, of a kind that has one) evaluated on the
+    parts' time functions at the points' times, the same function that builds DG's UFL data.
 
     Returns:
         (ne, nq, 2).
     """
-    assert kind.load is not None
     t = pts[:, :, 2]
     out = np.zeros((*t.shape, 2))
     for part in np.unique(parts):
         sel = parts == part
         P = domain.parts[int(part)]
+        if P.g is None:  # a part of a kind with a load reads its time function
+            raise RuntimeError(f"aSDG: boundary part {P.name!r} has a load but no time function")
         g = np.vectorize(P.g)(t[sel])  # (ns, nq)
         gp = np.vectorize(P.gp)(t[sel]) if P.gp is not None else None
         nv = np.moveaxis(np.broadcast_to(n[sel][:, None, :], (*g.shape, 2)), -1, 0)
-        val = kind.load(P.spec, g, gp, nv,
+        val = load(P.spec, g, gp, nv,
                         lambda c: np.asarray(c, dtype=float).reshape(-1, 1, 1))
         out[sel] = np.moveaxis(np.broadcast_to(val, (2, *g.shape)), 0, -1)
     return out
 
 
-class BoundaryPower:
-    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: boundary energy booking."""
+@dataclass
+class Ledger:
+    """The energy the boundary, the sources and the crack faces put into the body.
 
-    exterior: Any  # the solver's exterior state for 'exact' boundaries (set on first use)
+    Attributes:
+        work: Energy put in by loads (and by a static far state's traction).
+        radiated: Energy through exact and absorbing boundaries.
+        dissipated: Energy taken out by dissipative boundary parts, per ``boundary:<part>``.
+        crack_work: The crack-face pressures' share of ``work``.
+    """
 
-    def _book_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+    work: float = 0.0
+    radiated: float = 0.0
+    dissipated: dict[str, float] = field(default_factory=dict)
+    crack_work: float = 0.0
+
+    def add(self, booked: str, e: float) -> None:
+        """Add ``e`` to the account ``booked`` ("work" or "radiated")."""
+        if booked == "work":
+            self.work += e
+        elif booked == "radiated":
+            self.radiated += e
+        else:
+            raise ValueError(f"aSDG energy: no account {booked!r} (work or radiated)")
+
+
+class BoundaryEnergy:
+    """The boundary energy of the tents: owns the :class:`Ledger` it books into.
+
+    Args:
+        mesh: The solver's shared state.
+        dispatch: The boundary dispatch (static exterior states, parameters, exterior).
+    """
+
+    def __init__(self, mesh: TentMesh, dispatch: BoundaryDispatch) -> None:
+        self.mesh, self.dispatch = mesh, dispatch
+        self.ledger = Ledger()
+        self._rules: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def book(self, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                     f: int | np.ndarray, name: str, parts: np.ndarray) -> None:
         """Book the energy through boundary facets of kind ``name`` as the kind says."""
         kind = boundary_kind(name)
         if kind.energy != "dissipated":
-            for booked, e in self._boundary_energy(X, sol, cell, f, kind, parts).items():
-                setattr(self, booked, getattr(self, booked) + e)
+            for booked, e in self.energy(X, sol, cell, f, kind, parts).items():
+                self.ledger.add(booked, e)
             return
         for part in np.unique(parts):  # per part, as DG books it
             sel = parts == part
             fs = f if np.ndim(f) == 0 else np.asarray(f)[sel]
-            for booked, e in self._boundary_energy(X[sel], sol[sel], cell[sel], fs, kind,
-                                                   parts[sel]).items():
+            for booked, e in self.energy(X[sel], sol[sel], cell[sel], fs, kind,
+                                         parts[sel]).items():
                 if booked == "dissipated":
-                    key = f"boundary:{self.domain.parts[int(part)].name}"
-                    self.dissipated[key] = self.dissipated.get(key, 0.0) - e
+                    key = f"boundary:{self.mesh.domain.parts[int(part)].name}"
+                    dis = self.ledger.dissipated
+                    dis[key] = dis.get(key, 0.0) - e
                 else:
-                    setattr(self, booked, getattr(self, booked) + e)
+                    self.ledger.add(booked, e)
 
-    def _facet_rule(self: Any, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _facet_rule(self, f: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gauss points (reference triangle), weights and the tet basis at them, facet f."""
-        key = ("rule", f)
-        if key not in self._cache:
-            xi, w = quadrature(basix.CellType.triangle, 2 * self.p + 2)
+        if f not in self._rules:
+            p = self.mesh.p
+            xi, w = quadrature(basix.CellType.triangle, 2 * p + 2)
             V = _REF[list(_FACET_VERTS[f])]
             X = V[0] + xi[:, :1] * (V[1] - V[0]) + xi[:, 1:] * (V[2] - V[0])
-            self._cache[key] = (xi, w, tabulate_reference("tetrahedron", self.p, X))
-        return self._cache[key]
+            self._rules[f] = (xi, w, tabulate_reference("tetrahedron", p, X))
+        return self._rules[f]
 
-    def _boundary_power(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+    def power(self, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                         f: int | np.ndarray, kind: str, parts: np.ndarray | None,
                         data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                         weight: np.ndarray | None = None) -> float:
         """The whole power's energy through facets f of kind ``kind`` (every booking)."""
-        return float(sum(self._boundary_energy(X, sol, cell, f, boundary_kind(kind), parts,
-                                               data, weight).values()))
+        return float(sum(self.energy(X, sol, cell, f, boundary_kind(kind), parts,
+                                     data, weight).values()))
 
-    def _boundary_energy(self: Any, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
+    def energy(self, X: np.ndarray, sol: np.ndarray, cell: np.ndarray,
                          f: int | np.ndarray, kind: BoundaryKind, parts: np.ndarray | None,
                          data: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                          weight: np.ndarray | None = None) -> dict[str, float]:
@@ -115,7 +157,8 @@ class BoundaryPower:
         if kind.energy == "none" or X.shape[0] == 0:
             return {}
         xi, w, _ = self._facet_rule(1)  # one triangle rule; the facet maps it
-        cs = sol.reshape(-1, self.nn, 5)
+        mesh, dispatch = self.mesh, self.dispatch
+        cs = sol.reshape(-1, mesh.nn, 5)
         if np.ndim(f) == 0:
             Y = X[:, list(_FACET_VERTS[int(f)]), :]  # (ne, 3, 3) facet vertices
             U = np.einsum("qa,eac->eqc", self._facet_rule(int(f))[2], cs)  # (ne, nq, 5)
@@ -131,7 +174,7 @@ class BoundaryPower:
         area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
         pts = Y[:, :1] + xi[None, :, :1] * e1[:, None] + xi[None, :, 1:] * e2[:, None]
         nv = np.broadcast_to(n.T[:, :, None], (2, n.shape[0], xi.shape[0]))
-        m = self.material[cell]
+        m = mesh.material[cell]
         Z1, Z2 = impedances(*m.T[:, :, None])
 
         def traction(V: np.ndarray) -> np.ndarray:
@@ -144,25 +187,21 @@ class BoundaryPower:
         if data is not None:
             g = np.moveaxis(data(pts, n), -1, 0)
         elif kind.plane_wave:
-            if self.exterior is None:
-                from fenics_rockfrac.asdg.geometry import plane_wave_exterior
-
-                self.exterior = plane_wave_exterior(self.domain)
             q = pts.reshape(-1, 3)
-            E = self.exterior(q[:, :2].T, q[:, 2]).T.reshape(*pts.shape[:2], 5)
+            E = dispatch.exterior()(q[:, :2].T, q[:, 2]).T.reshape(*pts.shape[:2], 5)
             g = (traction(E), np.moveaxis(E[..., :2], -1, 0))
         elif kind.exterior is not None:
             assert parts is not None
-            if self.has_far[parts].any():  # against the far state (v = 0, sigma_far)
-                static = traction(np.broadcast_to(self.far[parts][:, None, :], U.shape))
+            if dispatch.has_far[parts].any():  # against the far state (v = 0, sigma_far)
+                static = traction(np.broadcast_to(dispatch.far[parts][:, None, :], U.shape))
                 g = (static, 0.0 * v)
         elif kind.load is not None:
             assert parts is not None
-            g = np.moveaxis(load_values(self.domain, pts, n, parts, kind), -1, 0)
+            g = np.moveaxis(load_values(mesh.domain, pts, n, parts, kind.load), -1, 0)
         params: tuple[Any, ...] = ()
         if kind.params:
             assert parts is not None
-            params = tuple(self.params[parts, i][:, None] for i in range(len(kind.params)))
+            params = tuple(dispatch.params[parts, i][:, None] for i in range(len(kind.params)))
         F = kind.flux(s, v, Z1, Z2, nv, g, params)
         scale = 2 * area if weight is None else 2 * area * weight
         return {booked: float(np.sum(power * w[None, :] * scale[:, None]))

@@ -21,7 +21,8 @@ times the solution's coefficients: exactly the source's share of the discrete en
 from __future__ import annotations
 
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import basix
 import numpy as np
@@ -32,7 +33,11 @@ from fenics_rockfrac.sources import checked_density
 from fenics_rockfrac.symmetry import source_images
 from fenics_rockfrac.timefunctions import from_spec
 
-__all__ = ["SourceLoad", "SourceTents", "collapsed_rule"]
+if TYPE_CHECKING:
+    from fenics_rockfrac.asdg.energy import Ledger
+    from fenics_rockfrac.asdg.tentmesh import TentMesh
+
+__all__ = ["SourceLoad", "Sources", "collapsed_rule"]
 
 SourceLoad = tuple[np.ndarray, np.ndarray]  # tetrahedra of the chunk, their loads (n, nd)
 
@@ -53,44 +58,48 @@ def collapsed_rule(p: int) -> tuple[np.ndarray, np.ndarray]:
     return X.reshape(-1, 3), (w2[:, None] * ws[None, :] * lv[:, None]).reshape(-1)
 
 
-class SourceTents:
-    """Mixin of :class:`~fenics_rockfrac.asdg.solver.ASDGSolver`: scene sources in the tents.
+class Sources:
+    """The scene's sources in the tents: their projections, the collapsed rule, their work.
+
+    Args:
+        mesh: The solver's shared state.
+        ledger: Where the sources' work is booked (``work``).
 
     Attributes:
-        source_tets: Tetrahedra that carried a source term.
-        source_seconds: Time spent on source loads and their work.
-        source_work: The sources' share of ``work``.
+        tets: Tetrahedra that carried a source term.
+        seconds: Time spent on source loads and their work.
+        work: The sources' share of the ledger's ``work``.
     """
 
-    def _sources(self: Any) -> None:
-        """Project every source once (as DG-RK does) and tabulate the collapsed rule."""
-        self.source_tets = 0
-        self.source_seconds = 0.0
-        self.source_work = 0.0
-        self.src_cell = np.zeros(self.nc, dtype=bool)
-        self.src: list[tuple[Any, np.ndarray, np.ndarray]] = []  # g, f_h nodal, its cells
-        specs = self.domain.scene.source
+    def __init__(self, mesh: TentMesh, ledger: Ledger) -> None:
+        self.mesh, self.ledger = mesh, ledger
+        self.tets = 0
+        self.seconds = 0.0
+        self.work = 0.0
+        nc, p, domain = mesh.nc, mesh.p, mesh.domain
+        self.cell = np.zeros(nc, dtype=bool)
+        # per source: g, f_h nodal (nc, nb, 2), its cells
+        self.src: list[tuple[Callable[[np.ndarray], np.ndarray], np.ndarray, np.ndarray]] = []
+        specs = domain.scene.source
         if not specs:
             return
-        p = self.p
         for i, spec in enumerate(specs):
-            f = checked_density(spec, self.domain.msh, p, i,
-                                source_images(self.domain.scene, spec, i)).f
-            coef = f.x.array.reshape(-1, 2)[f.function_space.dofmap.list[: self.nc]]
+            f = checked_density(spec, domain.msh, p, i, source_images(domain.scene, spec, i)).f
+            coef = f.x.array.reshape(-1, 2)[f.function_space.dofmap.list[:nc]]
             on = np.any(coef != 0.0, axis=(1, 2))
             self.src.append((np.vectorize(from_spec(spec.time), otypes=[float]), coef, on))
-            self.src_cell |= on
+            self.cell |= on
         X, w = collapsed_rule(p)
-        self.src_rule = (X, w, tabulate_reference("tetrahedron", p, X))  # phi_a(X_q): (nq, nn)
+        self.rule = (X, w, tabulate_reference("tetrahedron", p, X))  # phi_a(X_q): (nq, nn)
         lam = np.column_stack([1.0 - X[:, 0] - X[:, 1], X[:, 0], X[:, 1]])
         tri = []
         for k in range(3):  # the cell's reference coordinates when v is its local vertex k
             bary = np.empty_like(lam)
             bary[:, k], bary[:, (k + 1) % 3], bary[:, (k + 2) % 3] = lam.T
             tri.append(tabulate_reference("triangle", p, bary[:, 1:]))
-        self.src_tri = np.array(tri)  # (3, nq, nb)
+        self.tri = np.array(tri)  # (3, nq, nb)
 
-    def _source_load(self: Any, X: np.ndarray, cell: np.ndarray,
+    def load(self, X: np.ndarray, cell: np.ndarray,
                      k: np.ndarray) -> SourceLoad | None:
         """The source loads of the tetrahedra of a chunk over source cells (None: there are none).
 
@@ -101,11 +110,11 @@ class SourceTents:
         """
         if not self.src:
             return None
-        sel = np.flatnonzero(self.src_cell[cell])
+        sel = np.flatnonzero(self.cell[cell])
         if sel.size == 0:
             return None
         t0 = time.perf_counter()
-        Xq, w, phi = self.src_rule
+        Xq, w, phi = self.rule
         Xs, cs, ks = X[sel], cell[sel], k[sel]
         J = Xs[:, 1:] - Xs[:, :1]  # (n, 3, 3): edges from v_old
         detJ = np.abs(np.linalg.det(J))
@@ -115,20 +124,21 @@ class SourceTents:
             mine = on[cs]
             if not mine.any():
                 continue
-            fx = np.einsum("nqb,nbc->nqc", self.src_tri[ks[mine]], coef[cs[mine]])
+            fx = np.einsum("nqb,nbc->nqc", self.tri[ks[mine]], coef[cs[mine]])
             fq[mine] += g(t[mine])[:, :, None] * fx
         load = np.einsum("q,qa,nqc->nac", w, phi, fq) * detJ[:, None, None]  # (n, nn, 2)
-        b = np.zeros((sel.size, self.nn, 5))
+        nn = self.mesh.nn
+        b = np.zeros((sel.size, nn, 5))
         b[:, :, :2] = load
-        self.source_tets += sel.size
-        self.source_seconds += time.perf_counter() - t0
-        return sel, b.reshape(sel.size, self.nd)
+        self.tets += sel.size
+        self.seconds += time.perf_counter() - t0
+        return sel, b.reshape(sel.size, 5 * nn)
 
-    def _source_work(self: Any, load: SourceLoad | None, sol: np.ndarray) -> None:
+    def book_work(self, load: SourceLoad | None, sol: np.ndarray) -> None:
         """Book b . c, the sources' work in the tetrahedra (the discrete energy identity's)."""
         if load is None:
             return
         sel, b = load
         e = float(np.sum(b * sol[sel]))
-        self.source_work += e
         self.work += e
+        self.ledger.work += e

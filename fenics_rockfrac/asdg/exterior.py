@@ -1,4 +1,4 @@
-"""Geometry and data shared by the tent solver's parts: facet normals, exterior states."""
+"""Facet normals of the tents' vertical facets and the plane-wave exterior state."""
 
 from __future__ import annotations
 
