@@ -1,8 +1,8 @@
 """Compiled tents: a chunk of independent tents tabulated, assembled and solved in one C call.
 
 The C kernel (``_tents.c``, compiled per degree through cffi and cached like the bulk kernel)
-reproduces :meth:`ASDGSolver.solve <fenics_rockfrac.asdg.solver.ASDGSolver.solve>`, the NumPy
-reference, tent by tent:
+reproduces :meth:`NumpyTents.solve <fenics_rockfrac.asdg.numpy_tents.NumpyTents.solve>`, the
+NumPy reference, tent by tent:
 
 * element matrices: on an affine spacetime tetrahedron with constant material every form of
   :mod:`fenics_rockfrac.forms.spacetime` has a constant coefficient, so a facet form is
@@ -320,7 +320,7 @@ class CompiledTents:
         return {"tabulation": float(t[0]), "assembly": float(t[1]), "solve": float(t[2])}
 
     def tet_arrays(self, batch: Batch) -> dict[str, np.ndarray]:
-        """The tetrahedra of a batch as :meth:`ASDGSolver.tets` returns them, vectorised."""
+        """The tetrahedra of a batch as the NumPy path's ``tets`` returns them, vectorised."""
         pt = self.pitcher
         v = batch.vertices
         start = pt.patch_ptr[v]
@@ -413,7 +413,7 @@ class CompiledTents:
         return extra, groups, itf
 
     def solve(self, batch: Batch, trace: np.ndarray) -> int:
-        """:meth:`ASDGSolver.solve` through the compiled kernel (same results to round-off).
+        """:meth:`NumpyTents.solve` through the compiled kernel (same results to round-off).
 
         Updates ``trace`` (nc, nb, 5) in place; returns the number of tetrahedra solved.
         """

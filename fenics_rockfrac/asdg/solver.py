@@ -22,8 +22,8 @@ new traces are read off them.
 All tents of a batch (independent by construction) are solved together, in chunks: with
 ``kernel="c"`` (the default) one C call per chunk tabulates, assembles and solves every tent
 (:mod:`~fenics_rockfrac.asdg.ctents`: structured block LU around each tent's ring or chain);
-with ``kernel="numpy"`` (the reference, :meth:`ASDGSolver.solve`) the element matrices are
-tabulated together and the tents solved as a stack of dense systems
+with ``kernel="numpy"`` (the reference, :class:`~fenics_rockfrac.asdg.numpy_tents.NumpyTents`)
+the element matrices are tabulated together and the tents solved as a stack of dense systems
 (:mod:`~fenics_rockfrac.asdg.systems`). Interface facets (:mod:`~fenics_rockfrac.asdg.contact`)
 iterate their modes per tent; boundary energy (:mod:`~fenics_rockfrac.asdg.energy`) is
 integrated per tent.
@@ -34,9 +34,10 @@ reference tabulation): the pitcher (:class:`~fenics_rockfrac.asdg.pitch.TentPitc
 boundary dispatch (:class:`~fenics_rockfrac.asdg.dispatch.BoundaryDispatch`, one for both
 paths), the boundary energy and its ledger (:class:`~fenics_rockfrac.asdg.energy.
 BoundaryEnergy`), the sources (:class:`~fenics_rockfrac.asdg.sources.Sources`), the interface
-store (:class:`~fenics_rockfrac.asdg.contact.InterfaceStore`: modes, damage, gap) and the
-compiled tents (:class:`~fenics_rockfrac.asdg.ctents.CompiledTents`). The solver itself owns
-the traces, the state layout and the NumPy path.
+store (:class:`~fenics_rockfrac.asdg.contact.InterfaceStore`: modes, damage, gap) and the two
+tent paths (:class:`~fenics_rockfrac.asdg.ctents.CompiledTents`,
+:class:`~fenics_rockfrac.asdg.numpy_tents.NumpyTents`). The solver itself owns the traces and
+the state layout.
 """
 
 from __future__ import annotations
@@ -50,9 +51,9 @@ from fenics_rockfrac.asdg.ctents import CompiledTents, has_c_code
 from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
 from fenics_rockfrac.asdg.energy import BoundaryEnergy
 from fenics_rockfrac.asdg.exterior import Exterior
+from fenics_rockfrac.asdg.numpy_tents import NumpyTents
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
 from fenics_rockfrac.asdg.sources import Sources
-from fenics_rockfrac.asdg.systems import Coupling, neighbour_block, solve_tents
 from fenics_rockfrac.asdg.tentmesh import TentMesh
 from fenics_rockfrac.diagnostics import collapse_dg
 from fenics_rockfrac.forms.boundary import boundary_kind
@@ -89,7 +90,8 @@ class ASDGSolver:
 
     Attributes:
         mesh: The shared state of the parts.
-        pitcher, dispatch, energy, sources, interfaces, compiled: The parts.
+        pitcher, dispatch, energy, sources, interfaces: The parts.
+        compiled, reference: The compiled and the NumPy tent paths.
         trace: (nc, nb, 5) the traces on the front.
         elements: Spacetime tetrahedra solved so far.
     """
@@ -121,8 +123,9 @@ class ASDGSolver:
         self.interfaces = InterfaceStore(mesh, self.dispatch, self.energy)
         self.index = self._layout()
         self.sources = Sources(mesh, self.energy.ledger)
-        self.compiled = CompiledTents(mesh, self.dispatch, self.pitcher, self.interfaces,
-                                      self.sources, self.energy)
+        parts = (mesh, self.dispatch, self.pitcher, self.interfaces, self.sources, self.energy)
+        self.compiled = CompiledTents(*parts)
+        self.reference = NumpyTents(*parts)
         self.trace = self.from_state(space.initial_state())
         self.elements = 0
 
@@ -309,94 +312,11 @@ class ASDGSolver:
             n += b.vertices.size
         return n
 
-    def tets(self, batch: Batch) -> dict[str, np.ndarray]:
-        """Tetrahedra of a batch of tents: cell, local vertex, tent, coordinates."""
-        pt = self.pitcher
-        cl, kl, tent = [], [], []
-        for i, v in enumerate(batch.vertices):
-            cs, ks = pt.patch(int(v))
-            cl.append(cs)
-            kl.append(ks)
-            tent.append(np.full(cs.size, i))
-        cell, k, tent_ = np.concatenate(cl), np.concatenate(kl), np.concatenate(tent)
-        c = self.mesh.cells[cell]
-        r = np.arange(cell.size)
-        v, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
-        t = pt.t
-        coords = np.zeros((cell.size, 4, 3))
-        for j, (node, tt) in enumerate(((v, t[v]), (a, t[a]), (b, t[b]),
-                                        (v, batch.t_new[tent_]))):
-            coords[:, j, :2] = self.mesh.x[node]
-            coords[:, j, 2] = tt
-        return {"cell": cell, "k": k, "tent": tent_, "coords": coords}
-
     def solve(self, batch: Batch) -> None:
-        """Assemble and solve every tent of an independent batch; update the traces."""
-        if self.kernel == "c":
-            self.elements += self.compiled.solve(batch, self.trace)
-            return
-        mesh, kern = self.mesh, self.mesh.kern
-        T = self.tets(batch)
-        cell, k, tent, X = T["cell"], T["k"], T["tent"], T["coords"]
-        ne, nd = cell.size, mesh.nd
-        mat = mesh.material[cell]
-        const = np.column_stack([mat, mat, np.zeros((ne, 2))])
-        A = kern.tabulate("volume", X, const)
-        B = kern.tabulate("front", X, const, np.full(ne, 3))
-        cprev = (mesh.P[k] @ self.trace[cell]).reshape(ne, nd)
-        rhs = -(B @ cprev[:, :, None])[:, :, 0]
-        A -= B
-        src = self.sources.load(X, cell, k)
-        if src is not None:
-            rhs[src[0]] += src[1]
-        # vertical facets: 1 = over edge (v, b) (opposite a), 2 = over edge (v, a)
-        key = tent * mesh.nc + cell
-        srt = np.argsort(key)
-        couple: list[Coupling] = []
-        itf: list[dict[str, np.ndarray]] = []
-        bnd: list[tuple[int, str, np.ndarray, np.ndarray]] = []
-        for f, lf in ((1, (k + 1) % 3), (2, (k + 2) % 3)):
-            nb_cell = mesh.across[cell, lf]
-            kind = mesh.kind[cell, lf]
-            on_itf = mesh.iface[cell, lf]
-            inner = nb_cell >= 0
-            ii = np.flatnonzero(inner & (on_itf < 0))
-            cm = const.copy()
-            inn = np.flatnonzero(inner)
-            cm[inn, 3:6] = mesh.material[nb_cell[inn]]
-            fa = np.full(ne, f)
-            if ii.size:
-                A[ii] += kern.tabulate("vertical:bonded", X[ii], cm[ii], fa[ii])
-            for name in mesh.boundary_names:
-                sel = np.flatnonzero(~inner & (kind == name))
-                if sel.size == 0:
-                    continue
-                parts = mesh.part[cell[sel], lf[sel]]
-                kd = boundary_kind(name)
-                A[sel] += kern.tabulate(f"vertical:{kd.self_kind}", X[sel],
-                                        self.dispatch.self_constants(cm[sel], kd, parts), fa[sel])
-                load = self.dispatch.data(X[sel], cm[sel], f, kd, parts)
-                if load is not None:
-                    rhs[sel] -= load
-                if kd.energy != "none":
-                    bnd.append((f, name, sel, parts))
-            if ii.size:
-                j, NE = neighbour_block(mesh, "vertical:neighbour", ii, nb_cell, tent, key, srt,
-                                        X, cm, fa)
-                couple.append((ii, j, NE))
-            isel = np.flatnonzero(inner & (on_itf >= 0))
-            if isel.size:
-                itf.append(self.interfaces.blocks(isel, f, on_itf, nb_cell, tent, key, srt, X,
-                                                  cm, fa, cell, lf))
-        if not itf:
-            sol = solve_tents(nd, tent, A, rhs, couple)
-        else:
-            sol, modes = self.interfaces.solve_with_modes(tent, A, rhs, couple, itf, X, cell,
-                                                          cprev)
-            self.interfaces.advance(itf, modes, X, sol, cell)
-        c = sol.reshape(ne, mesh.nn, 5)
-        self.trace[cell] = mesh.Q[k] @ c
-        self.elements += ne
-        self.sources.book_work(src, sol)
-        for f, name, sel, parts in bnd:
-            self.energy.book(X[sel], sol[sel], cell[sel], f, name, parts)
+        """Assemble and solve every tent of an independent batch; update the traces.
+
+        Through the compiled tents (``kernel="c"``) or the NumPy reference
+        (:class:`~fenics_rockfrac.asdg.numpy_tents.NumpyTents`).
+        """
+        path = self.compiled if self.kernel == "c" else self.reference
+        self.elements += path.solve(batch, self.trace)
