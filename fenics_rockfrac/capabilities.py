@@ -25,14 +25,19 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from fenics_rockfrac.errors import SceneError
-from fenics_rockfrac.scene.schema import NewmarkOptions, Numerics, RKOptions, SlabOptions
+from fenics_rockfrac.scene.schema import (
+    NewmarkOptions,
+    Numerics,
+    RKOptions,
+    SlabOptions,
+    set_method_names,
+)
 
 if TYPE_CHECKING:
-    from fenics_rockfrac.methods.base import Method
     from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["ENTRY_POINT_GROUP", "METHODS", "Capabilities", "MethodEntry", "boundary_kinds_of",
-           "method_class", "method_names", "method_options", "option_fields", "refuse_unsupported",
+           "method_names", "method_options", "option_fields", "refuse_unsupported",
            "register_method", "world_size"]
 
 ENTRY_POINT_GROUP = "fenics_rockfrac.methods"
@@ -96,17 +101,17 @@ class MethodEntry:
             registered method's keys are new ``[numerics]`` keys, read when it is chosen.
     """
 
-    path: str | type[Method]
+    path: str | type
     capabilities: Capabilities
     summary: str = ""
     options: type | None = None
 
-    def load(self) -> type[Method]:
-        """The method's class."""
+    def load(self) -> type:
+        """The method's class (checked by :func:`fenics_rockfrac.methods.method_class`)."""
         if isinstance(self.path, type):
             return self.path
         mod, _, cls = self.path.partition(":")
-        out: type[Method] = getattr(importlib.import_module(mod), cls)
+        out: type = getattr(importlib.import_module(mod), cls)
         return out
 
 
@@ -145,7 +150,7 @@ _NAME = re.compile(r"[a-z][a-z0-9_.\-]*\Z")
 _plugins_loaded = False
 
 
-def register_method(name: str, cls: str | type[Method], capabilities: Capabilities,
+def register_method(name: str, cls: str | type, capabilities: Capabilities,
                     summary: str = "", options: type | None = None,
                     replace: bool = False) -> MethodEntry:
     """Add a method to the registry; scenes can then name it in ``numerics.method``.
@@ -172,8 +177,9 @@ def register_method(name: str, cls: str | type[Method], capabilities: Capabiliti
                          "'.', starting with a letter")
     if name in METHODS and not replace:
         raise ValueError(f"method {name!r} is registered already (replace=True replaces it)")
-    if isinstance(cls, type) and getattr(cls, "name", name) != name:
-        raise ValueError(f"method {name!r}: its class's name is {cls.name!r}")
+    own = getattr(cls, "name", name) if isinstance(cls, type) else name
+    if own != name:
+        raise ValueError(f"method {name!r}: its class's name is {own!r}")
     if options is not None:
         _check_options(name, options)
     entry = MethodEntry(cls, capabilities, summary, options)
@@ -214,11 +220,6 @@ def method_names() -> list[str]:
     """The registered names, built-ins first."""
     _load_plugins()
     return list(METHODS)
-
-
-def method_class(name: str) -> type[Method]:
-    """The class of a registered method (imported on first use)."""
-    return METHODS[name].load()
 
 
 def option_fields(name: str) -> tuple[dataclasses.Field[Any], ...]:
@@ -291,3 +292,8 @@ def refuse_unsupported(sc: Scene, ranks: int | None = None) -> None:
         cfl = sc.numerics.cfl
         if cfl > bound or (not inclusive and cfl == bound):
             raise SceneError(message.format(cfl=cfl))
+
+
+# the scene layer reads the registered names through this provider (it never imports the
+# registry): numerics.method accepts every method registered here
+set_method_names(method_names)

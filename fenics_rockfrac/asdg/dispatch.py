@@ -15,12 +15,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fenics_rockfrac.asdg.exterior import Exterior, facet_normal, plane_wave_exterior
-from fenics_rockfrac.forms.boundary import MAX_PARAMS, BoundaryKind, boundary_kind
+from fenics_rockfrac.forms.boundary import MAX_PARAMS, BoundaryKind, Load, boundary_kind
 
 if TYPE_CHECKING:
     from fenics_rockfrac.asdg.tentmesh import TentMesh
+    from fenics_rockfrac.domain import Domain
 
-__all__ = ["BoundaryDispatch", "DataValues"]
+__all__ = ["BoundaryDispatch", "DataValues", "load_values"]
 
 # values(points (n, nq, 3), normals (n, 2)) -> (n, nq, 2): data at a data form's nodes
 DataValues = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -92,8 +93,6 @@ class BoundaryDispatch:
             return self.data_term(X, const, fa, self.far[parts])
         load = kind.load
         assert load is not None  # a kind with data is a plane wave, an exterior or a load
-        from fenics_rockfrac.asdg.energy import load_values
-
         return self.data_load(X, const, f, kind.data_form,
                               lambda pts, n: load_values(self.mesh.domain, pts, n, parts, load))
 
@@ -131,3 +130,29 @@ class BoundaryDispatch:
         data[:, :, :2] = values(phys, n)
         D = mesh.kern.tabulate(form, X, const, np.full(X.shape[0], f))
         return (D @ data.reshape(X.shape[0], -1)[:, :, None])[:, :, 0]
+
+
+def load_values(domain: Domain, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
+                load: Load) -> np.ndarray:
+    """A kind's load (traction or velocity) at points (ne, nq, 3) of facets with normals n.
+
+    The kind's ``load`` (:attr:`BoundaryKind.load`, of a kind that has one) evaluated on the
+    parts' time functions at the points' times, the same function that builds DG's UFL data.
+
+    Returns:
+        (ne, nq, 2).
+    """
+    t = pts[:, :, 2]
+    out = np.zeros((*t.shape, 2))
+    for part in np.unique(parts):
+        sel = parts == part
+        P = domain.parts[int(part)]
+        if P.g is None:  # a part of a kind with a load reads its time function
+            raise RuntimeError(f"aSDG: boundary part {P.name!r} has a load but no time function")
+        g = np.vectorize(P.g)(t[sel])  # (ns, nq)
+        gp = np.vectorize(P.gp)(t[sel]) if P.gp is not None else None
+        nv = np.moveaxis(np.broadcast_to(n[sel][:, None, :], (*g.shape, 2)), -1, 0)
+        val = load(P.spec, g, gp, nv,
+                        lambda c: np.asarray(c, dtype=float).reshape(-1, 1, 1))
+        out[sel] = np.moveaxis(np.broadcast_to(val, (2, *g.shape)), 0, -1)
+    return out

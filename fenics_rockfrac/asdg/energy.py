@@ -21,47 +21,20 @@ from typing import TYPE_CHECKING, Any
 import basix
 import numpy as np
 
+from fenics_rockfrac.asdg.dispatch import BoundaryDispatch, load_values
 from fenics_rockfrac.asdg.exterior import facet_normal
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 from fenics_rockfrac.compat import quadrature
-from fenics_rockfrac.forms.boundary import BoundaryKind, Load, boundary_kind
+from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_kind
 from fenics_rockfrac.material import impedances
 
 if TYPE_CHECKING:
-    from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
     from fenics_rockfrac.asdg.tentmesh import TentMesh
-    from fenics_rockfrac.domain import Domain
 
-__all__ = ["BoundaryEnergy", "Ledger", "load_values"]
+__all__ = ["BoundaryEnergy", "Ledger"]
 
 _FACET_VERTS = {1: (0, 2, 3), 2: (0, 1, 3)}
 _REF = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-
-
-def load_values(domain: Domain, pts: np.ndarray, n: np.ndarray, parts: np.ndarray,
-                load: Load) -> np.ndarray:
-    """A kind's load (traction or velocity) at points (ne, nq, 3) of facets with normals n.
-
-    The kind's ``load`` (:attr:`BoundaryKind.load`, of a kind that has one) evaluated on the
-    parts' time functions at the points' times, the same function that builds DG's UFL data.
-
-    Returns:
-        (ne, nq, 2).
-    """
-    t = pts[:, :, 2]
-    out = np.zeros((*t.shape, 2))
-    for part in np.unique(parts):
-        sel = parts == part
-        P = domain.parts[int(part)]
-        if P.g is None:  # a part of a kind with a load reads its time function
-            raise RuntimeError(f"aSDG: boundary part {P.name!r} has a load but no time function")
-        g = np.vectorize(P.g)(t[sel])  # (ns, nq)
-        gp = np.vectorize(P.gp)(t[sel]) if P.gp is not None else None
-        nv = np.moveaxis(np.broadcast_to(n[sel][:, None, :], (*g.shape, 2)), -1, 0)
-        val = load(P.spec, g, gp, nv,
-                        lambda c: np.asarray(c, dtype=float).reshape(-1, 1, 1))
-        out[sel] = np.moveaxis(np.broadcast_to(val, (2, *g.shape)), 0, -1)
-    return out
 
 
 @dataclass

@@ -112,6 +112,8 @@ def _object(cls: type) -> dict[str, Any]:
 
 def json_schema() -> dict[str, Any]:
     """The scene format as a JSON Schema (draft 2020-12)."""
+    import fenics_rockfrac.capabilities  # noqa: F401  (numerics.method's choices: the registry)
+
     out = _object(Scene)
     out["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     out["$id"] = "https://fenics-rockfrac/scene.schema.json"

@@ -201,6 +201,8 @@ def scene_reference() -> str:
         :func:`sections` its description (the dataclass's docstring) and a table of its keys
         with type, default, allowed values (bounds, choices and units) and meaning.
     """
+    import fenics_rockfrac.capabilities  # noqa: F401  (numerics.method's choices: the registry)
+
     secs = sections()
     paths = {cls: path for path, cls in secs}
     lines = [

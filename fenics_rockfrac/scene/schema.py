@@ -13,7 +13,7 @@ fixed-length number lists (``origin = [x0, y0]``) are tuples of floats.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -309,17 +309,32 @@ class Initial:
     regions: tuple[InitialRegion, ...] = tables(InitialRegion)
 
 
+_method_names: Callable[[], Sequence[str]] | None = None
+
+
+def set_method_names(provider: Callable[[], Sequence[str]]) -> None:
+    """Install the method registry's list of names.
+
+    :mod:`fenics_rockfrac.capabilities` does, when it is imported: the scene layer reads the
+    registry without importing it.
+    """
+    global _method_names
+    _method_names = provider
+
+
 class RegisteredMethods(Sequence[str]):
     """The names of the registered methods, read from the registry when asked.
 
     The choices of ``numerics.method``: a method registered after this module is imported
-    (:func:`fenics_rockfrac.methods.register_method`) is accepted like the built-ins.
+    (:func:`fenics_rockfrac.methods.register_method`) is accepted like the built-ins. The
+    registry provides the names (:func:`set_method_names`); the validator loads it first.
     """
 
     def _names(self) -> list[str]:
-        from fenics_rockfrac.capabilities import method_names
-
-        return method_names()
+        if _method_names is None:
+            raise RuntimeError("numerics.method: the method registry "
+                               "(fenics_rockfrac.capabilities) is not loaded")
+        return list(_method_names())
 
     @overload
     def __getitem__(self, i: int) -> str: ...

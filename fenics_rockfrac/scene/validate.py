@@ -175,6 +175,9 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     Raises:
         SceneError: naming the first offending key.
     """
+    # the method registry (above the scene layer) provides numerics.method's choices
+    from fenics_rockfrac.capabilities import refuse_unsupported
+
     if isinstance(data, Scene):
         data = data.to_dict()
     sc: Scene = read_table("", data, Scene)
@@ -186,8 +189,6 @@ def validate(data: Mapping[str, Any] | Scene) -> Scene:
     _check_sources(sc, box)
     _check_interfaces(sc, box)
     # what the method cannot do at all is named before the details of what it was asked
-    from fenics_rockfrac.capabilities import refuse_unsupported
-
     refuse_unsupported(sc)
     _check_nucleation(sc)
     _check_initial(sc)
