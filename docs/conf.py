@@ -32,6 +32,7 @@ exclude_patterns = ["_build", "README.md"]
 myst_heading_anchors = 3
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
+napoleon_use_ivar = True  # an "Attributes:" section as fields: autodoc lists the members once
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_default_options = {"members": True, "show-inheritance": False}
