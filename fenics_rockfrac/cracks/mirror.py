@@ -16,6 +16,7 @@ import numpy as np
 from mpi4py import MPI
 
 if TYPE_CHECKING:
+    from fenics_rockfrac.dgspace import DGSpace
     from fenics_rockfrac.domain import Domain
     from fenics_rockfrac.interface_set import InterfaceSet
 
@@ -59,13 +60,13 @@ def gather_mesh(domain: Domain) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return x, cells, region, np.concatenate([p[5] for p in parts])
 
 
-def gather_cells(space: Any, y: np.ndarray) -> np.ndarray | None:
+def gather_cells(space: DGSpace, y: np.ndarray) -> np.ndarray | None:
     """Rank 0: the DG coefficients of every cell (rows: original cell index)."""
     d = space.domain
     nc = d.num_cells_owned
     orig = np.asarray(space.msh.topology.original_cell_index[:nc], dtype=np.int64)
     parts = d.comm.gather((orig, y[space.W.dofmap.list[:nc]]), root=0)
-    if d.comm.rank != 0:
+    if d.comm.rank != 0 or parts is None:
         return None
     o = np.concatenate([p[0] for p in parts])
     out = np.zeros((o.size, parts[0][1].shape[1]))
@@ -73,7 +74,7 @@ def gather_cells(space: Any, y: np.ndarray) -> np.ndarray | None:
     return out
 
 
-def scatter_cells(space: Any, coeffs: np.ndarray) -> np.ndarray:
+def scatter_cells(space: DGSpace, coeffs: np.ndarray) -> np.ndarray:
     """The DG state vector of every local cell (owned and ghost) from rows by original index."""
     d = space.domain
     orig = np.asarray(space.msh.topology.original_cell_index[: d.num_cells_local],

@@ -21,6 +21,7 @@ import numpy as np
 from mpi4py import MPI
 
 if TYPE_CHECKING:
+    from fenics_rockfrac.dgspace import DGSpace
     from fenics_rockfrac.interface_set import InterfaceSet
 
 __all__ = ["crack_summary", "damage_profile", "draw_network", "mesh_triangulation",
@@ -223,7 +224,7 @@ def write_table(path: Path, table: dict[str, np.ndarray], reference: str,
     write_csv(path, list(COLUMNS), data, MPI.COMM_SELF)
 
 
-def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: str,
+def plot_cracks(outdir: Path, space: DGSpace, table: dict[str, np.ndarray], title: str,
                 reference: str, center: tuple[float, float],
                 predicted_deg: float | None) -> list[Path]:
     """The crack figures; collective (gathers the mesh), written on rank 0.
@@ -287,7 +288,7 @@ def plot_cracks(outdir: Path, space: Any, table: dict[str, np.ndarray], title: s
     return out
 
 
-def mesh_triangulation(space: Any) -> Any:
+def mesh_triangulation(space: DGSpace) -> Any:
     """A matplotlib Triangulation of a serial DG space's mesh (its current vertices)."""
     import matplotlib.tri as mtri
 
@@ -340,7 +341,7 @@ def _log_range(values: np.ndarray) -> tuple[float, float]:
     return float(lo), float(max(hi, lo * 10))
 
 
-def _strain_energy_nodes(space: Any) -> tuple[np.ndarray, np.ndarray]:
+def _strain_energy_nodes(space: DGSpace) -> tuple[np.ndarray, np.ndarray]:
     """Triangle-corner points and the strain energy density there (gathered on rank 0).
 
     The density is :func:`fenics_rockfrac.forms.energy_density` of the state, interpolated
