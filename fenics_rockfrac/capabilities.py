@@ -61,6 +61,10 @@ class Capabilities:
             (:mod:`fenics_rockfrac.forms.user`).
         far_stress: an absorbing boundary's ``far_stress`` (the in-situ state outside).
         lts: ``numerics.lts``: clustered local time stepping.
+        friction_laws: friction laws other than a constant k (slip- or time-weakening) on
+            interfaces and nucleated cracks.
+        prestress: an interface's initial traction (``prestress``, ``patches``) and its
+            rupture outputs.
         boundaries: the boundary kinds it implements (None: every registered kind that
             declares it runs under the method, :func:`boundary_kinds_of`).
         degrees: the polynomial degrees it implements.
@@ -77,6 +81,8 @@ class Capabilities:
     user_terms: bool
     far_stress: bool = True
     lts: bool = False
+    friction_laws: bool = False
+    prestress: bool = False
     boundaries: frozenset[str] | None = None
     degrees: tuple[int, ...] = (1, 2, 3, 4)
     cfl_max: tuple[float, bool, str] | None = None  # (bound, inclusive, meaning)
@@ -114,7 +120,8 @@ METHODS: dict[str, MethodEntry] = {
     "dg-rk": MethodEntry(
         "fenics_rockfrac.methods.dg_rk:DGRK",
         Capabilities(sources=True, interfaces=True, nucleation=True, checkpoints=True, mpi=True,
-                     crack_pressure=True, user_terms=True, lts=True,
+                     crack_pressure=True, user_terms=True, lts=True, friction_laws=True,
+                     prestress=True,
                      cfl_max=(1.0, True, "numerics.cfl = {cfl:g} exceeds the explicit stability "
                               "limit (cfl <= 1 is the fraction of it); use an implicit method "
                               "(numerics.method = 'dg-slab' or 'cg-newmark') for larger steps")),
@@ -273,7 +280,13 @@ def refuse_unsupported(sc: Scene, ranks: int | None = None) -> None:
             ("mpi", (world_size() if ranks is None else ranks) > 1, "several MPI ranks"),
             ("far_stress", any(any(b.far_stress) for b in sc.boundary),  # (validated kinds)
              "an absorbing boundary's far_stress (the in-situ state outside)"),
-            ("lts", sc.numerics.lts, "local time stepping (numerics.lts)")]
+            ("lts", sc.numerics.lts, "local time stepping (numerics.lts)"),
+            ("friction_laws", any(i.friction.kind != "constant" for i in sc.interface)
+             or (sc.nucleation.enabled and sc.nucleation.friction.kind != "constant"),
+             "a friction law other than 'constant' (interface / nucleation friction.kind)"),
+            ("prestress", any(i.prestress.normal or i.prestress.shear or i.patches
+                              or i.rupture for i in sc.interface),
+             "fault prestress or rupture outputs (interface prestress, patches, rupture)")]
     for what, asked, label in asks:
         if asked and not getattr(cap, what):
             raise SceneError(f"{head} does not support {label}; methods that do: "

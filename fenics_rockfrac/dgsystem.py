@@ -302,10 +302,17 @@ class DGSystem:
             out[f"term:{name}"] = -float(red[2 + k])  # energy taken out (>= 0 when damping)
         if self.interfaces is not None:
             ir = (self.interfaces.rates() if interfaces else
-                  {"crack_work": 0.0, "friction": 0.0, "interface_dissipated": 0.0})
-            out["work"] += ir["crack_work"]
+                  {"crack_work": 0.0, "friction": 0.0, "interface_dissipated": 0.0,
+                   "fracture": 0.0, "prestress_work": 0.0})
+            # the prestress releases energy into the bulk as a load would
+            out["work"] += ir["crack_work"] + ir["prestress_work"]
             out["friction"] = ir["friction"]
-            out["interface_dissipated"] = ir["interface_dissipated"] + ir["crack_work"]
+            out["interface_dissipated"] = (ir["interface_dissipated"] + ir["crack_work"]
+                                           + ir["prestress_work"])
+            if self.interfaces.weakening:
+                out["fracture"] = ir["fracture"]
+            if self.interfaces.prestressed:
+                out["prestress_work"] = ir["prestress_work"]
         return out
 
     def aux_rate(self) -> np.ndarray:

@@ -11,9 +11,17 @@ Values of any UFL expression at the points are read by assembling ``g q('+') dS`
 Q test function and dividing by the weights ``q('+') dS`` (quadrature functions have a
 diagonal mass). Between steps (explicitly staggered, as the damage ODE is stiff only in D):
 
-- the gap advances with the RK stages (``aux_rate``: d gap/dt = (v*- - v*+) . n);
+- the gap and the slip advance with the RK stages (``aux_rate``: d gap/dt = (v*- - v*+) . n,
+  d slip/dt = a_SL |v_SL+ - v_SL-|, the tangential velocity jump while sliding);
 - eta drops to 0 on separation and relaxes toward 1 in contact (t_contact);
-- D follows (11)-(13) under the bonded traction of the new state, integrated exactly.
+- D follows (11)-(13) under the bonded traction of the new state, integrated exactly;
+- k follows the point's friction law (:mod:`fenics_rockfrac.interface.friction`) from its slip,
+  its along-fault coordinate and the time (a constant law never touches it).
+
+A fault prestress T0 (normal and shear traction, MODEL.md section 9) is added to both sides'
+perturbation tractions before the modes and targets are formed; the bulk receives the target
+traction minus T0. Mode decisions, damage, friction and the sampled tractions all see the
+total traction.
 
 Everything here is invariant under swapping the '+' and '-' sides of a facet (n, the gap and
 the slip direction all flip consistently), so no result depends on DOLFINx's choice of '+'.
@@ -35,9 +43,10 @@ from mpi4py import MPI
 from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain
+from fenics_rockfrac.interface.friction import FrictionLaw, friction_law
 from fenics_rockfrac.interface.modes import bonded_parts, interface_modes, target_values
 from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
-from fenics_rockfrac.interface.riemann import bonded, separation, slip
+from fenics_rockfrac.interface.riemann import Side, bonded, separation, slip
 from fenics_rockfrac.interface.strength import effective_stress, model_parameters
 from fenics_rockfrac.timefunctions import from_spec
 
@@ -49,9 +58,35 @@ def law_of(spec: Any) -> DamageLaw:
                               spec.t_cut)
     return DamageLaw(f, params, float(spec.tau), float(spec.a))
 
-__all__ = ["GAP_TOL", "InterfaceSet"]
+__all__ = ["GAP_TOL", "RUPTURE_RATE", "InterfaceSet", "along_fault"]
 
 GAP_TOL = 1e-10  # relative to the shortest interface facet
+RUPTURE_RATE = 1e-3  # m/s: the slip rate whose first crossing is the rupture time (SCEC)
+
+
+def along_fault(xy: np.ndarray, pieces: list[tuple[float, float, float, float]],
+                origin: tuple[float, float] | None) -> np.ndarray:
+    """The along-fault coordinate s (m) of points on a polyline: arc length from ``origin``.
+
+    Each point is placed on its nearest piece; s counts from the first point, shifted so that
+    the projection of ``origin`` (default: the first point) has s = 0.
+    """
+    a = np.array([p[:2] for p in pieces], dtype=float).reshape(-1, 2)
+    b = np.array([p[2:] for p in pieces], dtype=float).reshape(-1, 2)
+    d = b - a
+    L = np.hypot(d[:, 0], d[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(L)[:-1]])
+
+    def arc(p: np.ndarray) -> np.ndarray:
+        t = np.clip(np.einsum("kij,ij->ki", p[:, None, :] - a[None], d) / (L * L), 0.0, 1.0)
+        foot = a[None] + t[..., None] * d[None]
+        j = np.argmin(np.sum((p[:, None, :] - foot) ** 2, axis=2), axis=1)
+        i = np.arange(len(p))
+        return np.asarray(cum[j] + t[i, j] * L[j])
+
+    p = np.asarray(xy, dtype=float).reshape(-1, 2)
+    s0 = 0.0 if origin is None else float(arc(np.array([origin], dtype=float))[0])
+    return arc(p) - s0 if len(p) else np.zeros(0)
 
 
 class InterfaceSet:
@@ -108,6 +143,8 @@ class InterfaceSet:
         self.k = fem.Function(Q, name="k")
         self.k.x.array[:] = self.par["k"]
         self.pressure = fem.Function(Q, name="pressure")
+        self._t = 0.0
+        self._init_friction()
         # A closed interface has gap 0 exactly, numerically a round-off ~1e-16 |v| dt. Opening
         # counts from GAP_TOL x the shortest interface facet (round-off is 10^8 below that, any
         # physical opening far above), so noise never decides contact against separation.
@@ -126,6 +163,72 @@ class InterfaceSet:
         self.dS = ufl.Measure("dS", msh, subdomain_data=domain.dS_data,
                               metadata={"quadrature_degree": self.qdeg})
 
+    def _init_friction(self) -> None:
+        """Slip, friction laws, the along-fault coordinate, prestress and rupture records."""
+        Q, specs = self.Q, self.specs
+        self.slip = fem.Function(Q, name="slip")
+        self.k_d = fem.Function(Q, name="k_d")  # residual friction: work above it is fracture
+        self.t0n = fem.Function(Q, name="prestress_normal")
+        self.t0t = fem.Function(Q, name="prestress_shear")
+        xy = self.point_coordinates()
+        self.s_along = np.zeros(len(self.iface))
+        for i, sp in enumerate(specs):
+            m = self.iface == i
+            self.s_along[m] = along_fault(xy[m], self.geometry.pieces[i], sp.origin)
+            self.t0n.x.array[m] = sp.prestress.normal
+            self.t0t.x.array[m] = sp.prestress.shear
+            for p in sp.patches:  # later patches win where they overlap
+                inside = m & (self.s_along >= p.interval[0]) & (self.s_along <= p.interval[1])
+                if p.normal is not None:
+                    self.t0n.x.array[inside] = p.normal
+                if p.shear is not None:
+                    self.t0t.x.array[inside] = p.shear
+        self.prestressed = bool(self.comm.allreduce(
+            bool(np.any(self.t0n.x.array) or np.any(self.t0t.x.array)), op=MPI.LOR))
+        self.friction: list[FrictionLaw] = [friction_law(sp.friction, float(sp.k))
+                                            for sp in specs]
+        self.k_d.x.array[:] = np.array([f.residual() for f in self.friction]
+                                       + [0.0])[self.iface]
+        groups: dict[FrictionLaw, list[int]] = {}
+        for i, law in enumerate(self.friction):
+            if law.weakening:
+                groups.setdefault(law, []).append(i)
+        self._fgroups = [(np.isin(self.iface, idx), law) for law, idx in groups.items()]
+        self.weakening = bool(self.comm.allreduce(bool(self._fgroups), op=MPI.LOR))
+        npts = len(self.iface)
+        self.rupture_time = np.full(npts, np.nan)
+        self.peak_rate = np.zeros(npts)
+        self._rate = np.zeros(npts)
+        self.update_friction()
+        self._init_stations()
+
+    def _init_stations(self) -> None:
+        """The rupture interface and, per on-fault station, its nearest point on this rank.
+
+        A station is kept by the rank owning the nearest point (lowest rank on a tie).
+        """
+        self.rupture_index = next((i for i, sp in enumerate(self.specs) if sp.rupture), None)
+        self.stations: list[tuple[float, int | None]] = []  # (s, local point or None)
+        self.station_times: list[float] = []
+        self.station_rows: list[np.ndarray] = []
+        if self.rupture_index is None:
+            return
+        n = self.n_owned
+        mine = np.flatnonzero(self.iface[:n] == self.rupture_index)
+        for st in self.specs[self.rupture_index].stations:
+            d = np.abs(self.s_along[mine] - st)
+            j = int(np.argmin(d)) if len(d) else -1
+            best = float(d[j]) if len(d) else math.inf
+            dists = self.comm.allgather(best)
+            owner = int(np.argmin(dists))
+            self.stations.append((float(st), int(mine[j]) if owner == self.comm.rank else None))
+
+    def update_friction(self, t: float | None = None) -> None:
+        """K of every weakening law's points from their slip, coordinate and the time."""
+        t = self._t if t is None else t
+        for m, law in self._fgroups:
+            self.k.x.array[m] = law.k(self.slip.x.array[m], self.s_along[m], t)
+
     # --- forms ------------------------------------------------------------------------------
     @property
     def dS_all(self) -> Any:
@@ -138,7 +241,14 @@ class InterfaceSet:
         S = -self.pressure("+") * n("+")
         return {"interface:targets": F.interface_flux_term(
             v, sigma, w, tau, mat, n, self.dS_all, self.D("+"), self.eta("+"), self.opening(),
-            self.k("+"), S)}
+            self.k("+"), S, T0=self.prestress_traction(n("+")))}
+
+    def prestress_traction(self, nn: Any) -> Any:
+        """The prestress T0 (UFL vector with n('+') = ``nn``), None on a fault without it."""
+        if not self.prestressed:
+            return None
+        e = ufl.as_vector([nn[1], -nn[0]])
+        return self.t0n("+") * nn + self.t0t("+") * e
 
     def opening(self) -> Any:
         """The gap the contact test sees: gap minus the round-off tolerance (UFL)."""
@@ -149,6 +259,9 @@ class InterfaceSet:
         q = ufl.TestFunction(self.Q)
         nn = n("+")
         P, M = F.interior_sides(v, sigma, mat, nn)
+        T0 = self.prestress_traction(nn)
+        if T0 is not None:  # the total traction of the fault: prestress + perturbation
+            P, M = (Side(X.s + T0, X.v, X.Z1, X.Z2) for X in (P, M))
         s_p, s_m = P.s, M.s
         sB_n, tau_B = bonded_parts(bonded(P, M, nn).s, nn)
         em = [self.emap]
@@ -171,12 +284,27 @@ class InterfaceSet:
         SL = slip(P, M, k, nn)
         SE = separation(P, M, S, nn)
         a_SL, a_S = modes.a_SL, modes.a_S
-        fric = -a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus) * dS
+        fric_density = -a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus)
+        fric = fric_density * dS
         press = a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dS
-        # all energy lost on the interface facet: interface work minus its power change
-        lost = (-ufl.dot(T.s, T.v_plus - T.v_minus)
+        # all energy lost on the interface facet: interface work minus its power change (the
+        # bulk sees the target traction less the prestress)
+        s_bulk = T.s if T0 is None else T.s - T0
+        lost = (-ufl.dot(s_bulk, T.v_plus - T.v_minus)
                 + ufl.dot(T.s - s_p, T.v_plus - v("+"))
                 - ufl.dot(T.s - s_m, T.v_minus - v("-")))
+        jump = SL.v_plus - SL.v_minus  # tangential only: the normal velocity is continuous
+        self._slip_rate_form = fem.form(a_SL * ufl.sqrt(ufl.dot(jump, jump)) * q("+") * dS,
+                                        entity_maps=em)
+        # the friction work above the residual k_d is fracture energy, the rest heat
+        self._fracture_form = None
+        if self.weakening:
+            kd = self.k_d("+")
+            ratio = ufl.conditional(ufl.gt(k, 0.0), (k - kd) / ufl.max_value(k, 1e-300), 0.0)
+            self._fracture_form = fem.form(ratio * fric_density * dS, entity_maps=em)
+        # the prestress's work on the bulk: -T0 . (v*+ - v*-)
+        self._prestress_form = (None if T0 is None else fem.form(
+            -ufl.dot(T0, T.v_plus - T.v_minus) * dS, entity_maps=em))
         self._friction_form = fem.form(fric, entity_maps=em)
         self._pressure_form = fem.form(press, entity_maps=em)
         self._idis_form = fem.form(lost * dS, entity_maps=em)
@@ -201,25 +329,30 @@ class InterfaceSet:
         return b.array / np.where(self._weights > 0, self._weights, 1.0)
 
     def set_time(self, t: float) -> None:
-        """Update the crack-face pressures."""
+        """Update the crack-face pressures and time-dependent friction."""
+        self._t = t
+        if any(law.time_dependent for _, law in self._fgroups):
+            self.update_friction(t)
         if not self._p0.any():  # none: the point field stays zero (this runs every stage)
             return
         g = np.array([gi(t) for gi in self.pressure_g])
         self.pressure.x.array[:] = self._p0 * g[self.iface]
 
     def aux_rate(self) -> np.ndarray:
-        """Gap rate at the points for the current stage state."""
-        return self._point_values(self._gap_rate_form)
+        """Gap rates, then slip rates, at the points for the current stage state."""
+        return np.concatenate([self._point_values(self._gap_rate_form),
+                               self._point_values(self._slip_rate_form)])
 
     def rates(self) -> dict[str, float]:
-        """Friction dissipation, crack-pressure work and total interface dissipation rates."""
-        vals = np.array([fem.assemble_scalar(self._friction_form),
-                         fem.assemble_scalar(self._pressure_form),
-                         fem.assemble_scalar(self._idis_form)])
+        """Rates: friction (and its fracture part), crack and prestress work, all dissipation."""
+        forms = [self._friction_form, self._pressure_form, self._idis_form,
+                 self._fracture_form, self._prestress_form]
+        vals = np.array([fem.assemble_scalar(f) if f is not None else 0.0 for f in forms])
         if self.comm.size > 1:
             self.comm.Allreduce(MPI.IN_PLACE, vals, op=MPI.SUM)
-        f, p, d = vals
-        return {"friction": float(f), "crack_work": float(p), "interface_dissipated": float(d)}
+        f, p, d, g, w = vals
+        return {"friction": float(f), "crack_work": float(p), "interface_dissipated": float(d),
+                "fracture": float(g), "prestress_work": float(w)}
 
     def bonded_tractions(self) -> tuple[np.ndarray, np.ndarray]:
         """Bonded normal traction and tangential magnitude at the points (current state)."""
@@ -230,15 +363,47 @@ class InterfaceSet:
         law = self.laws[i]
         return np.asarray(law.f(s1, tb, **law.params))
 
-    def after_step(self, dt: float, gap_increment: np.ndarray) -> None:
-        """Advance gap, eta and D over a completed step (the state is the step's end)."""
-        self.gap.x.array[:] += gap_increment
+    def after_step(self, dt: float, increment: np.ndarray) -> None:
+        """Advance gap, slip, eta, D and k over a completed step (the state is the step's end).
+
+        ``increment``: the integral of :meth:`aux_rate` over the step (gaps, then slips).
+        """
+        n = len(self.iface)
+        self.gap.x.array[:] += increment[:n]
+        dslip = np.maximum(increment[n:], 0.0)  # a path length: it never decreases
+        self.slip.x.array[:] += dslip
+        self._record_rupture(dslip / dt if dt > 0 else np.zeros(n), dt)
+        self.update_friction()
+        if self.stations:
+            self._record_stations()
         s1, tb = self.bonded_tractions()
         D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb, self.gap.x.array, dt,
                                 gap_tol=self.gap_tol, t_contact=self.par["t_contact"],
                                 s_bar=self.s_bar.x.array, c0=self.par["c0"], laws=self._groups)
         self.D.x.array[:] = D
         self.eta.x.array[:] = eta
+
+    def _record_rupture(self, rate: np.ndarray, dt: float) -> None:
+        """Rupture time (first crossing of RUPTURE_RATE, interpolated in the step), peak rate."""
+        t = self._t
+        new = np.isnan(self.rupture_time) & (rate > RUPTURE_RATE)
+        if np.any(new):
+            r0 = self._rate[new]
+            frac = np.clip((RUPTURE_RATE - r0) / np.maximum(rate[new] - r0, 1e-300), 0.0, 1.0)
+            self.rupture_time[new] = t - dt + frac * dt
+        self.peak_rate = np.maximum(self.peak_rate, rate)
+        self._rate = rate
+
+    def _record_stations(self) -> None:
+        """One row of the on-fault stations: slip, slip rate, shear and normal traction."""
+        tst = self._point_values(self._tst_form)
+        tsn = self._point_values(self._tsn_form)
+        row = np.full((len(self.stations), 4), np.nan)
+        for i, (_, j) in enumerate(self.stations):
+            if j is not None:
+                row[i] = (self.slip.x.array[j], self._rate[j], tst[j], tsn[j])
+        self.station_times.append(self._t)
+        self.station_rows.append(row)
 
     def damage_means(self) -> tuple[float, float, float]:
         """(length, mean D, mean target D_t) over every interface point (reduced).
@@ -306,7 +471,7 @@ class InterfaceSet:
         assert self._weights is not None
         s1, tb = self.bonded_tractions()
         m = interface_modes(s1, tb, self.gap.x.array - self.gap_tol, self.D.x.array,
-                            self.eta.x.array, self.par["k"])
+                            self.eta.x.array, self.k.x.array)
         return {"D": self.D.x.array.copy(), "eta": m.eta, "gamma": m.gamma, "a_B": m.a_B,
                 "a_SL": m.a_SL, "a_S": m.a_S, "w": self._weights.copy(), "iface": self.iface}
 

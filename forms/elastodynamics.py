@@ -138,21 +138,28 @@ def source_term(f: Any, w: Any, dx: Any) -> Any:
 
 
 def interface_flux_term(v: Any, sigma: Any, w: Any, tau: Any, mat: MaterialFields, n: Any,
-                        dS: Any, D: Any, eta: Any, gap: Any, k: Any, S: Any) -> Any:
+                        dS: Any, D: Any, eta: Any, gap: Any, k: Any, S: Any,
+                        T0: Any = None) -> Any:
     """Interface facets: the target values (MODEL.md (9)-(10)) replace the bonded flux.
 
     D, eta and gap are facet fields (restrict them, e.g. ``D("+")``); S is the crack-face
     traction of the separated part (with n = n('+')). Contact or separation and stick or slip
     are decided at every evaluation from the bonded traction of the current traces: separation
-    where s_B,1 > 0 or gap > 0 (eta acts only in contact), slip where (6) holds.
+    where s_B,1 > 0 or gap > 0 (eta acts only in contact), slip where (6) holds. ``T0``: a
+    fault prestress (traction with n('+')), added to both sides' tractions, the bulk's state
+    being the perturbation of it: the modes and targets see the total traction, the bulk the
+    target less T0 (None: no prestress).
     """
     from ..interface.modes import bonded_parts, interface_modes, target_values
 
     n = n("+")
     p, m = interior_sides(v, sigma, mat, n)
-    sB_n, tau_B = bonded_parts(bonded(p, m, n).s, n)
+    pt, mt = (p, m) if T0 is None else (Side(p.s + T0, p.v, p.Z1, p.Z2),
+                                        Side(m.s + T0, m.v, m.Z1, m.Z2))
+    sB_n, tau_B = bonded_parts(bonded(pt, mt, n).s, n)
     M = interface_modes(sB_n, tau_B, gap, D, eta, k)
-    F = target_values(p, m, n, D, M.eta, M.gamma, k, S)
-    plus = facet_side(F.s, p.s, F.v_plus, p.v, w("+"), ufl.dot(tau("+"), n))
-    minus = facet_side(-F.s, -m.s, F.v_minus, m.v, w("-"), -ufl.dot(tau("-"), n))
+    F = target_values(pt, mt, n, D, M.eta, M.gamma, k, S)
+    s = F.s if T0 is None else F.s - T0
+    plus = facet_side(s, p.s, F.v_plus, p.v, w("+"), ufl.dot(tau("+"), n))
+    minus = facet_side(-s, -m.s, F.v_minus, m.v, w("-"), -ufl.dot(tau("-"), n))
     return (plus + minus) * dS

@@ -21,6 +21,10 @@ ASKS = {
     "nucleation": {"nucleation": {"enabled": True, "zone": 0.1}},
     "checkpoints": {"output": {"checkpoint_every": 10}},
     "crack_pressure": {"interface": [{"segment": [0.5, 0.0, 0.5, 1.0], "pressure": 1e5}]},
+    "friction_laws": {"interface": [{"segment": [0.5, 0.0, 0.5, 1.0], "friction": {
+        "kind": "slip-weakening", "k_s": 0.6, "k_d": 0.4, "d_c": 0.01}}]},
+    "prestress": {"interface": [{"segment": [0.5, 0.0, 0.5, 1.0],
+                                 "prestress": {"normal": -1e6, "shear": 1e5}}]},
 }
 PAIRS = [(m, c) for m in METHODS for c in ASKS]
 
@@ -34,7 +38,7 @@ def _scene(method, capability):
 def test_registry_refuses_what_a_method_does_not_support(method, capability):
     cap = METHODS[method].capabilities
     supported = getattr(cap, capability)
-    if capability == "crack_pressure" and not cap.interfaces:
+    if capability in ("crack_pressure", "friction_laws", "prestress") and not cap.interfaces:
         supported = False  # needs an interface first
     if supported:
         validate(_scene(method, capability))

@@ -84,10 +84,10 @@ def scatter_cells(space: Any, coeffs: np.ndarray) -> np.ndarray:
 
 
 def gather_points(itf: InterfaceSet) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
-    """Rank 0: coordinates and facet-field values (D, eta, gap, s_bar) of every point."""
+    """Rank 0: coordinates and facet-field values (D, eta, gap, s_bar, slip) of every point."""
     n = itf.n_owned
     xy = itf.point_coordinates()[:n]
-    vals = {k: getattr(itf, k).x.array[:n].copy() for k in ("D", "eta", "gap", "s_bar")}
+    vals = {k: getattr(itf, k).x.array[:n].copy() for k in ("D", "eta", "gap", "s_bar", "slip")}
     parts = itf.comm.gather((xy, vals), root=0)
     if itf.comm.rank != 0:
         return None
@@ -125,6 +125,7 @@ def set_points(itf: InterfaceSet, coords: np.ndarray, values: dict[str, np.ndarr
     j = match(coords, itf.point_coordinates(), scale)
     for k, v in values.items():
         getattr(itf, k).x.array[:] = v[j]
+    itf.update_friction()  # k of the moved slip
 
 
 def build_mesh(comm: MPI.Comm, x: np.ndarray | None, cells: np.ndarray | None) -> Any:

@@ -90,7 +90,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Crack", "CrackNetwork", "Tip", "check_interval", "insert_options"]
 
-FIELDS = ("D", "eta", "gap", "s_bar")
+FIELDS = ("D", "eta", "gap", "s_bar", "slip")
 # a crack or fixed boundary vertex this close (seen from the segment's start) to where a new
 # segment would cross an edge is joined as it is, rather than leaving a sliver beside it
 JOIN_DEG = 2.0
@@ -234,7 +234,7 @@ class CrackNetwork:
         Args:
             t: The time.
             y: DG coefficients per cell of the mesh (mesh.nc, 5 nb).
-            fields: Facet fields (D, eta, gap, s_bar) at the Gauss points of every crack edge
+            fields: Facet fields (D, eta, gap, s_bar, slip) at the Gauss points of every crack edge
                 of the mesh (``mesh.crack_edges()`` order).
             carry: A vector field per cell (mesh.nc, 2 nb), e.g. the displacement, moved by
                 the same transfer; the result is left in ``self.carried`` (None without).
@@ -261,7 +261,7 @@ class CrackNetwork:
         labels = self.crack_strengths()
         new_fields, fresh = transfer_facet_fields(
             old, mesh, fields, self.degree, bounds={"D": (0.0, 1.0), "eta": (0.0, 1.0)},
-            fill={"D": 0.0, "eta": 1.0, "gap": 0.0, "s_bar": 0.0})
+            fill={"D": 0.0, "eta": 1.0, "gap": 0.0, "s_bar": 0.0, "slip": 0.0})
         _, lab = mesh.crack_edges()
         if np.any(fresh):
             new_fields["s_bar"][fresh] = np.array([labels.get(int(k), 0.0)
@@ -665,7 +665,8 @@ class CrackNetwork:
             out.append({"name": f"crack{c.label - self.first}",
                         "polyline": [[float(x[v, 0]), float(x[v, 1])] for v in chain],
                         "D": 0.0, "eta": 1.0, "k": sp.k, "model": sp.model,
-                        "strength": c.strength, "c0": sp.c0, "tau": sp.tau, "a": sp.a})
+                        "strength": c.strength, "c0": sp.c0, "tau": sp.tau, "a": sp.a,
+                        "friction": asdict(sp.friction)})
         return out
 
     def _count(self, what: str) -> None:

@@ -36,9 +36,10 @@ __all__ = ["DGRK", "transfer_interface_fields"]
 
 
 def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None) -> None:
-    """Copy D, eta, gap and s_bar from old points to the same points of ``new``.
+    """Copy D, eta, gap, s_bar and slip from old points to the same points of ``new``.
 
-    Points are matched by position.
+    Points are matched by position; the rupture records move with them and k follows the
+    copied slip.
     """
     if new is None or old is None:
         return
@@ -47,8 +48,11 @@ def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None
     for j, (a, b) in enumerate(new.point_coordinates()):
         i = index.get((round(a, 12), round(b, 12)))
         if i is not None:
-            for name in ("D", "eta", "gap", "s_bar"):
+            for name in ("D", "eta", "gap", "s_bar", "slip"):
                 getattr(new, name).x.array[j] = getattr(old, name).x.array[i]
+            new.rupture_time[j] = old.rupture_time[i]
+            new.peak_rate[j] = old.peak_rate[i]
+    new.update_friction(old._t)
 
 
 class DGRK(DGStateMethod):

@@ -31,6 +31,11 @@ __all__ = ["load_checkpoint", "restore", "save_checkpoint"]
 NAME = "checkpoint.npz"
 
 
+# the interface point state a checkpoint keeps: facet fields, then the rupture records
+_POINT_FIELDS = ("D", "eta", "gap", "s_bar", "slip", "rupture_time", "peak_rate")
+_RECORDS = ("rupture_time", "peak_rate")
+
+
 def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
     return [(round(float(a), 12), round(float(b), 12)) for a, b in xy]
 
@@ -63,11 +68,12 @@ def save_checkpoint(outdir: Path, method: DGStateMethod, step: int, t: float, dt
     if itf is not None:
         n = itf.n_owned
         xy = itf.point_coordinates()[:n]
-        fparts = comm.gather((xy, itf.D.x.array[:n], itf.eta.x.array[:n], itf.gap.x.array[:n],
-                              itf.s_bar.x.array[:n]), root=0)
+        fparts = comm.gather((xy, *(getattr(itf, name)[:n] if name in _RECORDS else
+                                    getattr(itf, name).x.array[:n] for name in _POINT_FIELDS)),
+                             root=0)
         if comm.rank == 0:
             assert fparts is not None
-            for k, name in enumerate(("xy", "D", "eta", "gap", "s_bar")):
+            for k, name in enumerate(("xy", *_POINT_FIELDS)):
                 fields[f"itf_{name}"] = np.concatenate([p[k] for p in fparts])
     if comm.rank != 0:
         return
@@ -154,7 +160,8 @@ def _check_layout(data: dict[str, Any], where: str) -> None:
                   f"{width if width is not None else 'columns'})")
     if "itf_xy" in data:
         n = data["itf_xy"].shape[0] if data["itf_xy"].ndim == 2 else -1
-        for key in ("itf_D", "itf_eta", "itf_gap", "itf_s_bar"):
+        for key in ("itf_D", "itf_eta", "itf_gap", "itf_s_bar", *(
+                f"itf_{k}" for k in _POINT_FIELDS[4:] if f"itf_{k}" in data)):
             if key not in data or data[key].shape != (n,):
                 shape = data[key].shape if key in data else "none"
                 raise bad(f"holds {key!r} of shape {shape}: expected ({n},), one value per "
@@ -190,5 +197,9 @@ def restore(data: dict[str, Any], method: DGStateMethod) -> None:
             j = np.array([index[k] for k in mine], dtype=np.int64)
         except KeyError:
             raise SetupError("checkpoint: interface points do not match this mesh") from None
-        for name, f in (("D", itf.D), ("eta", itf.eta), ("gap", itf.gap), ("s_bar", itf.s_bar)):
-            f.x.array[:] = data[f"itf_{name}"][j]
+        for name in _POINT_FIELDS:
+            if f"itf_{name}" not in data:  # written before the field was kept
+                continue
+            target = getattr(itf, name) if name in _RECORDS else getattr(itf, name).x.array
+            target[:] = data[f"itf_{name}"][j]
+        itf.update_friction(float(data["meta"]["t"]))  # k of the restored slip

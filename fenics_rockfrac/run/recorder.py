@@ -141,9 +141,12 @@ class Recorder:
             "work": work, "radiated": radiated, "dissipated": dissipated, "remesh": remesh,
             "balance_residual": (kin + strain) - self.energy0 - work - radiated + dissipated
             - remesh}
-        for key in ("friction", "interface_dissipated"):  # where the method integrates them
+        for key in ("friction", "interface_dissipated", "fracture",
+                    "prestress_work"):  # where the method integrates them
             if method.interfaces is not None and key in method.integrals:
                 out[key] = method.integrals[key]
+        if "fracture" in out and "friction" in out:  # friction = fracture energy + heat
+            out["frictional_heat"] = out["friction"] - out["fracture"]
         terms = {k[5:]: v for k, v in method.integrals.items() if k.startswith("term:")}
         if terms:
             out["terms"] = terms
@@ -190,6 +193,9 @@ class Recorder:
             if table is not None:
                 write_csv(outdir / "interfaces.csv", table[0], table[1], self.comm)
 
+        def rupture() -> None:
+            _write_rupture(method, outdir, self.cfg.png, summary)
+
         def png() -> None:
             if self.cfg.png:
                 plot_state(outdir / "final.png", views.v, views.sigma,
@@ -199,7 +205,7 @@ class Recorder:
         _attempt("fields", fields, errors, self.comm)
         self.writer = None
         for name, fn in (("probes.csv, energy.csv", tables), ("interfaces.csv", interfaces),
-                         ("final.png", png)):
+                         ("rupture.csv", rupture), ("final.png", png)):
             _attempt(name, fn, errors, self.comm)
         if errors:
             summary["output_errors"] = [f"{name}: {e}" for name, e in errors]
@@ -213,6 +219,20 @@ class Recorder:
         if not self.interface_log.blocks:
             return None
         return list(self.interface_log.header), self.interface_log.array()
+
+
+def _write_rupture(method: Method, outdir: Path, png: bool, summary: dict[str, Any]) -> None:
+    """rupture.csv and the fault stations of a fault with ``rupture = true`` (collective)."""
+    itf = method.interfaces
+    if itf is None or getattr(itf, "rupture_index", None) is None:
+        return
+    from fenics_rockfrac.rupture import summary as rupture_summary
+    from fenics_rockfrac.rupture import write_rupture
+
+    write_rupture(outdir, itf, png)
+    info = rupture_summary(itf)
+    if info is not None:
+        summary["rupture"] = info
 
 
 def _attempt(name: str, fn: Any, errors: list[tuple[str, OSError]], comm: MPI.Comm) -> None:

@@ -18,9 +18,10 @@ from dataclasses import dataclass, field
 from typing import Any, overload
 
 __all__ = [
-    "REQUIRED", "Adapt", "Boundary", "Geometry", "Initial", "InitialRegion", "Interface",
-    "MaterialRegion", "MaterialSpec", "NewmarkOptions", "Nucleation", "Numerics",
-    "NumericsBase", "Output", "PressureTime", "RKOptions", "RegisteredMethods", "SlabOptions",
+    "REQUIRED", "Adapt", "Boundary", "Friction", "Geometry", "Initial", "InitialRegion",
+    "Interface", "MaterialRegion", "MaterialSpec", "NewmarkOptions", "Nucleation", "Numerics",
+    "NumericsBase", "Output", "Patch", "Prestress", "PressureTime", "RKOptions",
+    "RegisteredMethods", "SlabOptions",
     "Probe", "SceneInfo", "Scene", "Source", "TimeFunction",
 ]
 
@@ -417,6 +418,55 @@ class Numerics(NewmarkOptions, SlabOptions, RKOptions, NumericsBase):
     extra: tuple[tuple[str, Any], ...] = extra(doc="registered methods' own keys")
 
 
+FRICTION_KINDS = ("constant", "slip-weakening", "time-weakening")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Friction:
+    """A friction law (``friction = {kind = ..., ...}``, fenics_rockfrac.interface.friction).
+
+    constant: the table's own ``k`` (the Coulomb coefficient, MODEL.md (6)); slip-weakening:
+    k falls linearly from k_s to k_d over the accumulated slip d_c; time-weakening (forced
+    nucleation): k falls to k_d behind a front s = s0 +- v t within |s - s0| < radius (s: the
+    along-fault coordinate), over t_c after it passes, and with slip too where d_c > 0.
+    """
+
+    kind: str = text("constant", doc="constant | slip-weakening | time-weakening | a "
+                     "registered law")
+    k_s: float = num(0.0, ge=0, le=10, allowed="0 <= k_s <= 10", doc="static coefficient")
+    k_d: float = num(0.0, ge=0, le=10, allowed="0 <= k_d <= k_s", doc="dynamic coefficient")
+    d_c: float = num(0.0, ge=0, allowed=">= 0 (m)", doc="slip-weakening distance (m)")
+    s0: float = num(0.0, doc="time-weakening: centre of the front (m along the fault)")
+    v: float = num(0.0, ge=0, allowed="> 0 (m/s)", doc="time-weakening: front speed (m/s)")
+    radius: float = num(0.0, ge=0, allowed=">= 0 (m; 0: the whole fault)",
+                        doc="time-weakening: half-length of the forced patch (m)")
+    t_c: float = num(0.0, ge=0, allowed=">= 0 (s; 0: a step)",
+                     doc="time-weakening: weakening time after the front passes (s)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Prestress:
+    """An interface's initial traction (``prestress = {normal = ..., shear = ...}``).
+
+    The traction of the fault's initial stress on the side whose outward normal is the piece's
+    normal e_n = (-dy, dx)/L: normal (tension positive, Pa) and shear along the piece's
+    direction (Pa). It is added to the traction of the bulk's perturbation in the interface
+    flux, so the bulk starts at rest, unstressed.
+    """
+
+    normal: float = num(0.0, doc="initial normal traction (Pa, tension positive)")
+    shear: float = num(0.0, doc="initial shear traction along the piece (Pa)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Patch:
+    """``[[interface.patches]]``: an interval along the fault with its own prestress."""
+
+    interval: Vec2 = vec(REQUIRED, 2, "[s0, s1] (m along the fault, s0 < s1)")
+    normal: float | None = num(None, doc="normal prestress there (Pa; absent: the fault's)")
+    shear: float | None = num(None, doc="shear prestress there (Pa; absent: the fault's)")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Interface:
     """``[[interface]]``: a pre-existing interface with its contact/damage model.
@@ -442,6 +492,15 @@ class Interface:
     t_contact: float = num(0.0, ge=0, allowed=">= 0 (s)", doc="contact relaxation time")
     pressure: float = num(0.0, doc="crack-face pressure on the separated part (Pa)")
     time: TimeFunction = table(TimeFunction)
+    friction: Friction = table(Friction)
+    prestress: Prestress = table(Prestress)
+    patches: tuple[Patch, ...] = tables(Patch, doc="intervals with their own prestress")
+    origin: Vec2 | None = vec(None, 2, "[x, y]", doc="where the along-fault coordinate s is "
+                              "0 (the arc length along the interface; default: its first "
+                              "point)")
+    rupture: bool = flag(False, doc="write rupture.csv (x = s, rupture time, slip, peak slip "
+                         "rate) and, with stations, fault_stations.csv")
+    stations: tuple[float, ...] = numbers((), doc="on-fault stations (m along the fault)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -468,6 +527,7 @@ class Nucleation:
     c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1")
     tau: float = num(1.0e-6, gt=0, allowed="> 0 (s)")
     a: float = num(10.0, gt=0, allowed="> 0")
+    friction: Friction = table(Friction)
     min_angle: float = num(20.0, gt=0, lt=60, allowed="0 < min_angle < 60 (deg)",
                            doc="mesh-quality floor the repairs aim for")
     max_per_check: int = integer(0, ge=0, allowed=">= 0 (0: no cap)",

@@ -459,6 +459,46 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
             placed.append((i, k, q))
         _check_model(key, itf.model, itf.k, itf.beta)
         _check_time(key + ".time", itf.time)
+        _check_fault(key, itf)
+    ruptures = [i for i, itf in enumerate(sc.interface) if itf.rupture]
+    if len(ruptures) > 1:
+        raise SceneError(f"interface[{ruptures[1]}].rupture = true: only one interface writes "
+                         f"rupture.csv (interface[{ruptures[0]}] does already)")
+
+
+def _check_fault(key: str, itf: Any) -> None:
+    """An interface's friction law, prestress patches and rupture stations."""
+    _check_friction(key + ".friction", itf.friction)
+    for j, patch in enumerate(itf.patches):
+        if not patch.interval[0] < patch.interval[1]:
+            raise SceneError(f"{key}.patches[{j}].interval = {list(patch.interval)!r}: "
+                             "expected [s0, s1] with s0 < s1 (m along the fault)")
+    if itf.stations and not itf.rupture:
+        raise SceneError(f"{key}.stations = {list(itf.stations)!r}: stations are written "
+                         f"with the rupture outputs; set {key}.rupture = true")
+
+
+def _check_friction(key: str, fr: Any) -> None:
+    """A friction table: a known kind, and the keys its law needs, in range."""
+    from fenics_rockfrac.interface.friction import FRICTION_LAWS, friction_law_names
+
+    if fr.kind not in FRICTION_LAWS:
+        raise SceneError(f"{key}.kind = {fr.kind!r}: allowed one of "
+                         + ", ".join(repr(n) for n in friction_law_names()))
+    needs = FRICTION_LAWS[fr.kind][1]
+    if fr.kind == "constant":
+        return
+    if "k_s" in needs and not fr.k_s > 0:
+        raise SceneError(f"{key}.k_s = {fr.k_s!r}: a {fr.kind!r} law needs the static "
+                         "coefficient k_s > 0")
+    if "k_d" in needs and fr.k_d > fr.k_s:
+        raise SceneError(f"{key}.k_d = {fr.k_d!r}: allowed 0 <= k_d <= k_s = {fr.k_s!r} "
+                         "(friction weakens)")
+    for name, what in (("d_c", "slip-weakening distance (m)"), ("v", "front speed (m/s)"),
+                       ("radius", "patch half-length (m)")):
+        if name in needs and not getattr(fr, name) > 0:
+            raise SceneError(f"{key}.{name} = {getattr(fr, name)!r}: a {fr.kind!r} law needs "
+                             f"the {what} > 0")
 
 
 def _overlap(a: tuple[float, float, float, float],
@@ -536,6 +576,7 @@ def _check_nucleation(sc: Scene) -> None:
     if not n.enabled:
         return
     _check_model("nucleation", n.model, n.k)
+    _check_friction("nucleation.friction", n.friction)
     from fenics_rockfrac.cracks.zone import MAX_FLAWS, zone_length
     from fenics_rockfrac.material import material_from_spec
 
