@@ -1,0 +1,71 @@
+"""The built-in TPV3-like scene at a coarse resolution: outputs, bilateral rupture, energy.
+
+h = 1 km does not resolve the ~300 m cohesive zone (the benchmark, benchmarks/tpv3.py, runs
+the converged resolutions); it checks what holds at any resolution: the rupture nucleates in
+the overstressed patch, runs both ways at a sub-Rayleigh speed to the fault's ends at |x| =
+15 km, where intact rock stops it, and the energy released by the prestress is the waves,
+the radiation and the friction (its fracture part booked).
+"""
+
+import numpy as np
+import pytest
+
+from fenics_rockfrac.interface.friction import fracture_energy
+from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.rupture import RUPTURE_COLUMNS, read_rupture
+from fenics_rockfrac.scene import load_scene
+
+VS = 3464.0
+C_R = 0.9194 * VS  # Rayleigh speed at nu = 0.25 (Vp / Vs = sqrt 3)
+
+
+@pytest.fixture(scope="module")
+def coarse(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tpv3")
+    sc = load_scene("tpv3-2d", ["geometry.h=1000", "scene.t_end=6.5", "output.png=true"])
+    return run_scene(sc, out, progress=False), out
+
+
+def test_rupture_csv_columns_and_stations(coarse):
+    res, out = coarse
+    header = (out / "rupture.csv").read_text().splitlines()[0].split(",")
+    assert tuple(header) == RUPTURE_COLUMNS
+    st = (out / "fault_stations.csv").read_text().splitlines()[0].split(",")
+    assert st[:5] == ["t", "st0.slip", "st0.slip_rate", "st0.shear", "st0.normal"]
+    assert (out / "rupture.png").stat().st_size > 0
+    assert res["rupture"]["max_slip"] > 0
+
+
+def test_rupture_spreads_bilaterally_from_the_patch_and_stops_at_the_fault_ends(coarse):
+    _, out = coarse
+    r = read_rupture(out / "rupture.csv")
+    x, rt = r["x"], r["rupture_time"]
+    assert x.min() > -15000.0 and x.max() < 15000.0  # points of the fault only
+    assert np.all(np.isfinite(rt))  # every point ruptured, up to the barrier
+    patch = np.abs(x) < 1500.0
+    assert np.all(rt[patch] < 0.05)  # the overstressed patch slides at once
+    right, left = x > 2000.0, x < -2000.0
+    assert np.all(np.diff(rt[right]) > 0) and np.all(np.diff(rt[left]) < 0)
+    # symmetric in x (the structured mesh is not: within two cell transits at c_s)
+    assert np.allclose(np.interp(-x[right], x, rt), rt[right], atol=2 * 1000.0 / VS)
+    # sub-Rayleigh between the stations at 4.5 and 12 km (strength excess S = 1.6)
+    v = (12000.0 - 4500.0) / (np.interp(12000.0, x, rt) - np.interp(4500.0, x, rt))
+    assert 0.5 * VS < v < C_R
+    assert np.all(r["slip"] > 0) and np.all(r["peak_slip_rate"] > 1e-3)
+
+
+def test_energy_balance_closes_with_friction_booked(coarse):
+    res, _ = coarse
+    e = res["energies"]
+    assert e["work"] == e["prestress_work"] > 0
+    assert abs(e["balance_residual"]) < 1e-4 * e["prestress_work"]
+    # what the prestress released: waves in the bulk, radiation, friction (+ the numerical
+    # jump dissipation of the flux, a few percent at this resolution)
+    lost = e["prestress_work"] + e["radiated"] - e["total"]
+    assert e["dissipated"] == pytest.approx(lost, rel=1e-4)
+    assert 0.9 * e["dissipated"] < e["friction"] < e["dissipated"]
+    # the fracture part: G per unit area over the fault, the time lag of k books it high at
+    # this step (first order in dt, see test_friction)
+    G = fracture_energy(0.677, 0.525, 120e6, 0.4)
+    assert 0.8 * G * 30000.0 < e["fracture"] < 1.3 * G * 30000.0
+    assert e["frictional_heat"] == pytest.approx(e["friction"] - e["fracture"])
