@@ -198,7 +198,7 @@ class InterfaceSet:
         npts = len(self.iface)
         self.rupture_time = np.full(npts, np.nan)
         self.peak_rate = np.zeros(npts)
-        self._rate = np.zeros(npts)
+        self.slip_rate = np.zeros(npts)  # over the last step
         self.update_friction()
         self._init_stations()
 
@@ -388,11 +388,11 @@ class InterfaceSet:
         t = self._t
         new = np.isnan(self.rupture_time) & (rate > RUPTURE_RATE)
         if np.any(new):
-            r0 = self._rate[new]
+            r0 = self.slip_rate[new]
             frac = np.clip((RUPTURE_RATE - r0) / np.maximum(rate[new] - r0, 1e-300), 0.0, 1.0)
             self.rupture_time[new] = t - dt + frac * dt
         self.peak_rate = np.maximum(self.peak_rate, rate)
-        self._rate = rate
+        self.slip_rate = rate
 
     def _record_stations(self) -> None:
         """One row of the on-fault stations: slip, slip rate, shear and normal traction."""
@@ -401,7 +401,7 @@ class InterfaceSet:
         row = np.full((len(self.stations), 4), np.nan)
         for i, (_, j) in enumerate(self.stations):
             if j is not None:
-                row[i] = (self.slip.x.array[j], self._rate[j], tst[j], tsn[j])
+                row[i] = (self.slip.x.array[j], self.slip_rate[j], tst[j], tsn[j])
         self.station_times.append(self._t)
         self.station_rows.append(row)
 

@@ -196,3 +196,21 @@ def test_checkpoints_of_a_method_without_them_are_refused_before_the_run():
     with pytest.raises(SceneError, match=r"'cg-newmark' does not support checkpoints "
                                          r"\(output.checkpoint_every"):
         load_scene("plane-wave", ["numerics.method=cg-newmark", "output.checkpoint_every=10"])
+
+
+def test_killed_and_resumed_rupture_equals_uninterrupted_run(tmp_path):
+    """Slip, k, the rupture records and the station series are kept: rupture.csv and
+    fault_stations.csv of the resumed run are those of the uninterrupted one, bitwise."""
+    extra = ["--set", "geometry.h=1000", "--set", "scene.t_end=2"]
+    ref = tmp_path / "ref"
+    r = rockfrac("run", "tpv3-2d", "--out", str(ref), *ARGS[2:], *extra)
+    assert r.returncode == 0, r.stderr
+    every = int(np.random.default_rng().integers(10, 40))
+    out = tmp_path / "killed"
+    step = _killed_run(out, every, scene="tpv3-2d", extra=extra)
+    assert step % every == 0
+    r = rockfrac("run", "--resume", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert _summary(out) == _summary(ref)
+    for name in ("rupture.csv", "fault_stations.csv", "energy.csv"):
+        assert (out / name).read_text() == (ref / name).read_text(), name

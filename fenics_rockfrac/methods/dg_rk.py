@@ -52,7 +52,10 @@ def transfer_interface_fields(old: InterfaceSet | None, new: InterfaceSet | None
                 getattr(new, name).x.array[j] = getattr(old, name).x.array[i]
             new.rupture_time[j] = old.rupture_time[i]
             new.peak_rate[j] = old.peak_rate[i]
+            new.slip_rate[j] = old.slip_rate[i]
     new.update_friction(old._t)
+    if [s for s, _ in new.stations] == [s for s, _ in old.stations]:  # the series go on
+        new.station_times, new.station_rows = old.station_times, old.station_rows
 
 
 class DGRK(DGStateMethod):

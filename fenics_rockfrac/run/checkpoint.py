@@ -32,8 +32,8 @@ NAME = "checkpoint.npz"
 
 
 # the interface point state a checkpoint keeps: facet fields, then the rupture records
-_POINT_FIELDS = ("D", "eta", "gap", "s_bar", "slip", "rupture_time", "peak_rate")
-_RECORDS = ("rupture_time", "peak_rate")
+_POINT_FIELDS = ("D", "eta", "gap", "s_bar", "slip", "rupture_time", "peak_rate", "slip_rate")
+_RECORDS = ("rupture_time", "peak_rate", "slip_rate")
 
 
 def _keys(xy: np.ndarray) -> list[tuple[float, float]]:
@@ -75,6 +75,12 @@ def save_checkpoint(outdir: Path, method: DGStateMethod, step: int, t: float, dt
             assert fparts is not None
             for k, name in enumerate(("xy", *_POINT_FIELDS)):
                 fields[f"itf_{name}"] = np.concatenate([p[k] for p in fparts])
+    if itf is not None and itf.stations:  # the on-fault station series so far
+        from fenics_rockfrac.rupture import station_table
+
+        st = station_table(itf)
+        if st is not None:
+            fields["itf_stations"] = st[1]
     if comm.rank != 0:
         return
     assert parts is not None
@@ -203,3 +209,8 @@ def restore(data: dict[str, Any], method: DGStateMethod) -> None:
             target = getattr(itf, name) if name in _RECORDS else getattr(itf, name).x.array
             target[:] = data[f"itf_{name}"][j]
         itf.update_friction(float(data["meta"]["t"]))  # k of the restored slip
+        if "itf_stations" in data and itf.stations:
+            st = np.asarray(data["itf_stations"], dtype=float).reshape(-1, 1 + 4 * len(
+                itf.stations))
+            itf.station_times = [float(t) for t in st[:, 0]]
+            itf.station_rows = list(st[:, 1:].reshape(len(st), len(itf.stations), 4))
