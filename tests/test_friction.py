@@ -245,3 +245,15 @@ def test_slip_weakening_fault_follows_the_point_law_and_books_fracture_energy(tm
     assert errs[1] < 0.6 * errs[0] and errs[1] < 0.02
     # the fracture energy books k lagging one step behind the slip: first order too
     assert gerrs[1] < 0.6 * gerrs[0] and gerrs[1] < 0.02
+
+
+def test_nucleated_cracks_take_the_nucleation_friction_table():
+    from fenics_rockfrac.scene import load_scene
+
+    sc = load_scene("compression-rectangle")
+    d = sc.to_dict()
+    d["nucleation"]["friction"] = {"kind": "slip-weakening", "k_s": 0.6, "k_d": 0.3}
+    with pytest.raises(SceneError, match=r"nucleation\.friction\.d_c = 0.0: .* > 0"):
+        validate(d)
+    d["nucleation"]["friction"]["d_c"] = 1e-4
+    assert validate(d).nucleation.friction.kind == "slip-weakening"

@@ -53,3 +53,22 @@ def test_two_ranks_reproduce_serial(case, tmp_path):
     scale = np.abs(p1[:, 1:]).max(axis=0) + 1e-300
     np.testing.assert_allclose(p2[:, 1:] / scale, p1[:, 1:] / scale, atol=1e-10)
     np.testing.assert_array_equal(p1[:, 0], p2[:, 0])
+
+
+@pytest.mark.mpi
+def test_two_ranks_reproduce_the_serial_rupture(tmp_path):
+    """rupture.csv and the fault stations (each kept by the rank owning its point)."""
+    from fenics_rockfrac.plots import read_table
+    from fenics_rockfrac.rupture import read_rupture
+
+    args = ["--set", "geometry.h=1000", "--set", "scene.t_end=3", "--set", "output.png=false"]
+    for n in (1, 2):
+        r = rockfrac("run", "tpv3-2d", "--out", str(tmp_path / f"n{n}"), "--no-progress",
+                     *args, nproc=n)
+        assert r.returncode == 0, r.stderr
+    a, b = (read_rupture(tmp_path / f"n{n}" / "rupture.csv") for n in (1, 2))
+    for key in a:
+        assert np.array_equal(np.isnan(a[key]), np.isnan(b[key]))
+        assert np.allclose(a[key], b[key], rtol=1e-10, atol=1e-12, equal_nan=True), key
+    (ha, da), (hb, db) = (read_table(tmp_path / f"n{n}" / "fault_stations.csv") for n in (1, 2))
+    assert ha == hb and np.allclose(da, db, rtol=1e-10, atol=1e-6)
