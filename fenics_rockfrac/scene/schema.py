@@ -481,7 +481,8 @@ class Interface:
     polyline: tuple[Vec2, ...] | None = points(None)
     D: float = num(0.0, ge=0, le=1, allowed="0 <= D <= 1", doc="initial damage")
     eta: float = num(1.0, ge=0, le=1, allowed="0 <= eta <= 1", doc="initial contact fraction")
-    k: float = num(0.3, ge=0, le=10, allowed="0 <= k <= 10", doc="friction coefficient")
+    k: float = num(0.3, ge=0, le=10, allowed="0 <= k <= 10",
+                   doc="friction coefficient (of the constant law, friction.kind = 'constant')")
     model: str = text("mc", doc="effective stress: l2 | mc | mc-cutoff | a registered name")
     strength: float = num(1.0e6, gt=0, allowed="> 0 (Pa)", doc="s_bar")
     c0: float = num(0.5, ge=0, lt=1, allowed="0 <= c0 < 1", doc="s_lo / s_bar")
@@ -508,7 +509,8 @@ class Nucleation:
     """``[nucleation]``: Weibull strengths, the nucleation test and crack growth.
 
     m, s0, s_min, A0 and seed define the Weibull strengths (paper eq. 22); model, k, c0, tau
-    and a the effective stress and damage law of the nucleated cracks.
+    and a the effective stress and damage law of the nucleated cracks, friction their friction
+    law (default: constant k).
     """
 
     enabled: bool = flag(False)
