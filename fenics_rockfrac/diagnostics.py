@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from fenics_rockfrac.scene.schema import Scene
 
 __all__ = ["INTERFACE_QUANTITIES", "EnergyHistory", "InterfaceLog", "Probes", "StateViews",
-           "collapse_dg"]
+           "collapse_dg", "locate_probes"]
 
 PROBE_FIELDS = ("vx", "vy", "sxx", "syy", "sxy")
 # what interfaces.csv holds per interface and sampled time (InterfaceSet.sample computes them)
@@ -87,6 +87,51 @@ class StateViews:
             self.u.x.array[:] = u
 
 
+def locate_probes(msh: Any, names: list[str], points: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cell each probe is read in (see the module: one owned cell on one rank).
+
+    Args:
+        msh: The mesh.
+        names: Probe names (for the error).
+        points: (n, 2) coordinates.
+
+    Returns:
+        (n, 3) points, the probes this rank reads and their local cells.
+
+    Raises:
+        SetupError: naming the probes outside the mesh.
+    """
+    comm = msh.comm
+    n = len(names)
+    pts = np.zeros((n, 3))
+    if n:
+        pts[:, :2] = np.asarray(points, dtype=float).reshape(n, 2)
+    nc = msh.topology.index_map(msh.topology.dim).size_local
+    tree = geometry.bb_tree(msh, msh.topology.dim, entities=np.arange(nc, dtype=np.int32))
+    cand = geometry.compute_collisions_points(tree, pts)
+    coll = geometry.compute_colliding_cells(msh, cand, pts)
+    orig = np.asarray(msh.topology.original_cell_index)
+    big = np.iinfo(np.int64).max
+    best = np.full(n, big, dtype=np.int64)
+    local_cell = np.full(n, -1, dtype=np.int32)
+    for i in range(n):
+        cells = coll.links(i)
+        cells = cells[cells < nc]
+        if cells.size:
+            j = int(np.argmin(orig[cells]))
+            best[i], local_cell[i] = orig[cells[j]], cells[j]
+    gbest = np.zeros_like(best)
+    comm.Allreduce(best, gbest, op=MPI.MIN)
+    missing = [names[i] for i in range(n) if gbest[i] == big]
+    if missing:
+        from fenics_rockfrac.errors import SetupError
+
+        raise SetupError(f"probe(s) {', '.join(missing)} lie outside the mesh")
+    mine = np.flatnonzero(best == gbest)
+    return pts, mine, local_cell[mine]
+
+
 class Probes:
     """Receivers recording velocity and stress at fixed points over time.
 
@@ -100,36 +145,8 @@ class Probes:
         self.views = views
         self.names = list(names)
         msh = views.v.function_space.mesh
-        comm = msh.comm
-        self.comm = comm
-        n = len(names)
-        pts = np.zeros((n, 3))
-        if n:
-            pts[:, :2] = np.asarray(points, dtype=float).reshape(n, 2)
-        self.points = pts
-        nc = msh.topology.index_map(msh.topology.dim).size_local
-        tree = geometry.bb_tree(msh, msh.topology.dim, entities=np.arange(nc, dtype=np.int32))
-        cand = geometry.compute_collisions_points(tree, pts)
-        coll = geometry.compute_colliding_cells(msh, cand, pts)
-        orig = np.asarray(msh.topology.original_cell_index)
-        big = np.iinfo(np.int64).max
-        best = np.full(n, big, dtype=np.int64)
-        local_cell = np.full(n, -1, dtype=np.int32)
-        for i in range(n):
-            cells = coll.links(i)
-            cells = cells[cells < nc]
-            if cells.size:
-                j = int(np.argmin(orig[cells]))
-                best[i], local_cell[i] = orig[cells[j]], cells[j]
-        gbest = np.zeros_like(best)
-        comm.Allreduce(best, gbest, op=MPI.MIN)
-        missing = [names[i] for i in range(n) if gbest[i] == big]
-        if missing:
-            from fenics_rockfrac.errors import SetupError
-
-            raise SetupError(f"probe(s) {', '.join(missing)} lie outside the mesh")
-        self.mine = np.flatnonzero(best == gbest)
-        self.cells = local_cell[self.mine]
+        self.comm = msh.comm
+        self.points, self.mine, self.cells = locate_probes(msh, self.names, points)
         self.times: list[float] = []
         self.rows: list[np.ndarray] = []
 
@@ -145,6 +162,17 @@ class Probes:
         self.comm.Allreduce(vals, total, op=MPI.SUM)
         self.times.append(t)
         self.rows.append(total.ravel())
+
+    def extend(self, times: np.ndarray, values: np.ndarray) -> None:
+        """Append samples a method read itself.
+
+        Args:
+            times: (m,) their times.
+            values: (m, n, 5) in :data:`PROBE_FIELDS` order (the same on every rank).
+        """
+        for t, row in zip(np.asarray(times), np.asarray(values), strict=True):
+            self.times.append(float(t))
+            self.rows.append(np.asarray(row, dtype=float).ravel())
 
     def table(self) -> tuple[list[str], np.ndarray]:
         """Header and data (one row per recorded time) of the seismogram."""

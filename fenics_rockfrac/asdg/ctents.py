@@ -57,6 +57,7 @@ if TYPE_CHECKING:
     from fenics_rockfrac.asdg.contact import InterfaceStore
     from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
     from fenics_rockfrac.asdg.energy import BoundaryEnergy
+    from fenics_rockfrac.asdg.probes import TentProbes
     from fenics_rockfrac.asdg.sources import Sources
     from fenics_rockfrac.asdg.tentmesh import TentMesh
 
@@ -250,6 +251,7 @@ class CompiledTents:
 
     Attributes:
         tent_solver: "structured", "lapack" or "dense" (see :data:`SOLVERS`): the tent solve.
+        probes: Where the solved tetrahedra's probe samples go (None: no probes).
     """
 
     def __init__(self, mesh: TentMesh, dispatch: BoundaryDispatch, pitcher: TentPitcher,
@@ -257,6 +259,7 @@ class CompiledTents:
         self.mesh, self.dispatch, self.pitcher = mesh, dispatch, pitcher
         self.interfaces, self.sources, self.energy = interfaces, sources, energy
         self.tent_solver = "structured"
+        self.probes: TentProbes | None = None  # the solver's probe samples (read only)
         self._ctx: dict[str, Any] | None = None
 
     def _compiled(self) -> dict[str, Any]:
@@ -432,6 +435,8 @@ class CompiledTents:
             sol, tr, modes = self.solve_modes(T, trace, extra, itf)
             self.interfaces.advance(itf, modes, X, sol, cell)
         trace[cell] = tr
+        if self.probes is not None:
+            self.probes.sample(cell, k, X, sol)
         self.sources.book_work(src, sol)
         for name, g in groups.items():
             if boundary_kind(name).energy == "none":

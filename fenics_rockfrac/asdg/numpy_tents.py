@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from fenics_rockfrac.asdg.dispatch import BoundaryDispatch
     from fenics_rockfrac.asdg.energy import BoundaryEnergy
     from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+    from fenics_rockfrac.asdg.probes import TentProbes
     from fenics_rockfrac.asdg.sources import Sources
     from fenics_rockfrac.asdg.tentmesh import TentMesh
 
@@ -38,12 +39,16 @@ class NumpyTents:
         interfaces: The interface store (mode iteration, point fields).
         sources: The sources (loads of chunks over source cells).
         energy: The boundary energy.
+
+    Attributes:
+        probes: Where the solved tetrahedra's probe samples go (None: no probes).
     """
 
     def __init__(self, mesh: TentMesh, dispatch: BoundaryDispatch, pitcher: TentPitcher,
                  interfaces: InterfaceStore, sources: Sources, energy: BoundaryEnergy) -> None:
         self.mesh, self.dispatch, self.pitcher = mesh, dispatch, pitcher
         self.interfaces, self.sources, self.energy = interfaces, sources, energy
+        self.probes: TentProbes | None = None  # the solver's probe samples (read only)
 
     def tets(self, batch: Batch) -> dict[str, np.ndarray]:
         """Tetrahedra of a batch of tents: cell, local vertex, tent, coordinates."""
@@ -97,6 +102,8 @@ class NumpyTents:
             self.interfaces.advance(itf, modes, X, sol, cell)
         c = sol.reshape(ne, mesh.nn, 5)
         trace[cell] = mesh.Q[k] @ c
+        if self.probes is not None:
+            self.probes.sample(cell, k, X, sol)
         self.sources.book_work(src, sol)
         for f, name, sel, parts in bnd:
             self.energy.book(X[sel], sol[sel], cell[sel], f, name, parts)

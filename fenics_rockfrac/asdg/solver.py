@@ -53,6 +53,7 @@ from fenics_rockfrac.asdg.energy import BoundaryEnergy
 from fenics_rockfrac.asdg.exterior import Exterior
 from fenics_rockfrac.asdg.numpy_tents import NumpyTents
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+from fenics_rockfrac.asdg.probes import TentProbes
 from fenics_rockfrac.asdg.sources import Sources
 from fenics_rockfrac.asdg.tentmesh import TentMesh
 from fenics_rockfrac.diagnostics import collapse_dg
@@ -94,6 +95,7 @@ class ASDGSolver:
         compiled, reference: The compiled and the NumPy tent paths.
         trace: (nc, nb, 5) the traces on the front.
         elements: Spacetime tetrahedra solved so far.
+        probes: The probe samples read inside the tents (:meth:`sample_probes`; None: none).
     """
 
     def __init__(self, space: DGSpace, safety: float = 0.9, exterior: Exterior | None = None,
@@ -128,6 +130,7 @@ class ASDGSolver:
         self.reference = NumpyTents(*parts)
         self.trace = self.from_state(space.initial_state())
         self.elements = 0
+        self.probes: TentProbes | None = None
 
     # --- what the method, the tests and the benchmarks read ------------------------------
     @property
@@ -283,6 +286,21 @@ class ASDGSolver:
     def time(self) -> float:
         """The front's time where it is flat (else its lowest time)."""
         return float(self.pitcher.t.min())
+
+    def sample_probes(self, points: np.ndarray, cells: np.ndarray,
+                      times: np.ndarray) -> TentProbes:
+        """From now on read probes at ``points`` (in ``cells``) at ``times`` inside the tents.
+
+        Both tent paths hand their solved tetrahedra to the returned
+        :class:`~fenics_rockfrac.asdg.probes.TentProbes`; the times must lie ahead of the front.
+        """
+        times = np.asarray(times, dtype=float)
+        if times.size and times[0] <= self.pitcher.t.max():
+            raise ValueError(f"probe sample time {times[0]:g} is not ahead of the front "
+                             f"({self.pitcher.t.max():g})")
+        self.probes = TentProbes(self.x, self.cells, self.p, points, cells, times)
+        self.compiled.probes = self.reference.probes = self.probes
+        return self.probes
 
     # --- tents ----------------------------------------------------------------------------
     def advance(self, target: float, mode: str = "batched",

@@ -3,7 +3,12 @@
 A step of the run pipeline advances the front from one flat time to the next (numerics.dt
 apart when given, else t_end / 20; with nucleation the crack-check interval split into parts
 no longer than that); there the per-triangle traces are a DG state of the domain's DG space,
-from which energies, probes, fields and errors come exactly as for the other methods.
+from which energies, fields, interface samples and errors come exactly as for the other
+methods. Probes are read from the spacetime solution instead (:mod:`fenics_rockfrac.asdg.
+probes`): each sample is the P_p polynomial of the spacetime tetrahedron covering (x_probe, t),
+at times of their own, :meth:`ASDG.probe_times` (t_end in equal parts of at most
+``output.probe_every`` times the tallest tent, and of at most 1/20 of the loads' shortest time
+scale, e.g. a source's period), so that seismograms do not depend on the flat-front interval.
 ``numerics.cfl`` is the pitcher's fraction (< 1) of the causal front slope. The energy that
 the boundary fluxes account for is the work, the radiated energy and what dissipative
 boundary kinds take out (``term:boundary:<part>``, part of ``dissipated``); what is left is
@@ -31,6 +36,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from fenics_rockfrac.dgspace import DGSpace
+from fenics_rockfrac.diagnostics import locate_probes
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
@@ -40,6 +46,7 @@ from fenics_rockfrac.methods.base import DGStateMethod
 __all__ = ["ASDG"]
 
 POINT_FIELDS = ("D", "eta", "gap", "s_bar")
+PROBE_SAMPLES_PER_SCALE = 20  # probe samples per load time scale (a source's period), at least
 # what each retired solver adds to the run's totals (ASDG.rebuild)
 _COUNTS = ("work", "radiated", "crack_work", "elements", "mode_iterations", "mode_unconverged",
            "tents")
@@ -62,7 +69,11 @@ class ASDG(DGStateMethod):
         self.rebuilds = 0
         self._done = dict.fromkeys(_COUNTS, 0.0)  # totals of the solvers before this one
         self._done_terms: dict[str, float] = {}  # their dissipative boundary parts' energy
+        self._probe_times = np.zeros(0)  # the probes' sample times (probe_times), when built
+        self._probes_taken = 0  # of them, handed to the recorder
         self._build(0.0)
+        self._probe_times = self.probe_times()
+        self._attach_probes()
         self.y = self.solver.state()
 
     def _build(self, t0: float) -> None:
@@ -75,6 +86,7 @@ class ASDG(DGStateMethod):
             self.solver = ASDGSolver(self.space, safety=float(num.cfl), t0=t0)
         except ValueError as e:
             raise SetupError(str(e)) from None
+        self._attach_probes()
         self.itf: InterfaceSet | None = None
         self._points: np.ndarray = np.zeros(0, dtype=np.int64)
         self._itf_forms = False
@@ -91,6 +103,57 @@ class ASDG(DGStateMethod):
                              self.scene.geometry.h).reshape(self.solver.D.shape)
         self.itf = itf
         self._push()
+
+    # --- probes -----------------------------------------------------------------------------
+    def probe_interval(self) -> float:
+        """The time between probe samples: ``output.probe_every`` probe steps.
+
+        A probe step is aSDG's step-equivalent, the tallest tent (:meth:`load_dt`, at most the
+        flat-front interval), and at most 1/:data:`PROBE_SAMPLES_PER_SCALE` of the shortest
+        time scale of the scene's loads (a source's period 1/f0, a ramp's t_ramp:
+        :func:`~fenics_rockfrac.run.resolution.time_scales`), so that a seismogram resolves
+        what drives it whatever the flat-front interval.
+        """
+        from fenics_rockfrac.run.resolution import time_scales
+
+        step = self.load_dt(self.target_dt())
+        scales = [s.T for s in time_scales(self.scene)]
+        if scales:
+            step = min(step, min(scales) / PROBE_SAMPLES_PER_SCALE)
+        return float(self.scene.output.probe_every * step)
+
+    def probe_times(self) -> np.ndarray:
+        """The probes' sample times after t = 0, fixed for the run (a modified mesh keeps them).
+
+        t_end divided into equal parts no longer than :meth:`probe_interval`, t_end the last.
+        """
+        t_end = self.scene.scene.t_end
+        n = max(1, math.ceil(t_end / self.probe_interval() - 1e-9))
+        times = t_end * np.arange(1, n + 1) / n
+        times[-1] = t_end
+        return times
+
+    def _attach_probes(self) -> None:
+        """The solver reads the probe samples still to come inside its tents.
+
+        In the cells the recorder's :class:`~fenics_rockfrac.diagnostics.Probes` picks.
+        """
+        pr = self.scene.probes
+        names = [p.name for p in pr]
+        pts = np.array([p.x for p in pr], dtype=float).reshape(-1, 2)
+        _, mine, cells = locate_probes(self.domain.msh, names, pts)  # serial: every probe
+        self._tent_probes = self.solver.sample_probes(pts[mine], cells,
+                                                      self._probe_times[self._probes_taken:])
+
+    def probe_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The probe samples read inside the tents up to the current flat front.
+
+        Each is the spacetime polynomial of the tetrahedron that covers (x_probe, t) (see
+        :mod:`~fenics_rockfrac.asdg.probes`) at the times of :meth:`probe_times`.
+        """
+        times, values = self._tent_probes.take(self.solver.time)
+        self._probes_taken += times.size
+        return times, values
 
     # --- the interface store ----------------------------------------------------------------
     def _push(self) -> None:
@@ -152,6 +215,8 @@ class ASDG(DGStateMethod):
         t_end = self.scene.scene.t_end
         target = t_end if abs(t + dt - t_end) <= 1e-12 * t_end else t + dt
         self._pull()
+        # a sample meant at this flat front is read there, not in the next tents
+        self._tent_probes.snap(target, 1e-9 * t_end)
         self.solver.advance(target)
         self._push()
         self.solve_s += time.perf_counter() - s0

@@ -118,6 +118,16 @@ class Method(ABC):
     def energies(self) -> tuple[float, float]:
         """Kinetic and strain energy of the current state (reduced over ranks)."""
 
+    def probe_samples(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Probe samples the method read itself since the last call, or None.
+
+        None (the default): the recorder evaluates the probes in the state every
+        ``output.probe_every`` steps. A method that reads them between its steps (aSDG, inside
+        its tents) returns the times (m,) and values (m, n_probes, 5) in the order of
+        :data:`~fenics_rockfrac.diagnostics.PROBE_FIELDS`, the same on every rank.
+        """
+        return None
+
     @property
     def work(self) -> float:
         """Integrated load work."""

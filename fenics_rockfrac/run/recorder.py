@@ -1,6 +1,8 @@
 """The one writer of a run's outputs, whatever the method.
 
-Probes (seismograms) at every ``output.probe_every`` steps, the energy budget at every step,
+Probes (seismograms) at every ``output.probe_every`` steps (or where the method reads them
+itself, :meth:`~fenics_rockfrac.methods.base.Method.probe_samples`: aSDG inside its tents), the
+energy budget at every step,
 fields for ParaView (fields.pvd, fields/*.vtu) at every ``output.every`` steps (and at the
 end), interface samples (:class:`~fenics_rockfrac.diagnostics.InterfaceLog`, long format: a row
 per time and interface) at t = 0, every ``output.interface_interval`` of simulated time (else
@@ -81,7 +83,10 @@ class Recorder:
         kin, strain = energy
         t_prev = self.hist.rows[-1][0] if self.hist.rows else 0.0
         self.hist.record(t, kin, strain, *self.budget(method, kin, strain))
-        if step % self.cfg.probe_every == 0 or step == nsteps:
+        own = method.probe_samples()
+        if own is not None:  # read by the method between its steps (aSDG's tents)
+            self.probes.extend(*own)
+        elif step % self.cfg.probe_every == 0 or step == nsteps:
             method.views()
             self.probes.record(t)
         if self.interfaces_due(step, t, t_prev, nsteps):
