@@ -138,9 +138,12 @@ def test_cli_run_writes_outputs(tmp_out):
     summary = json.loads((tmp_out / "summary.json").read_text())
     assert summary["method"] == "asdg" and summary["status"] == "completed"
     assert summary["t"] == summary["t_end"] and summary["tents"] > 0
-    for f in ("energy.csv", "probes.csv"):
-        rows = (tmp_out / f).read_text().splitlines()
-        assert len(rows) == summary["steps"] + 2  # header, t = 0, every output time
+    rows = (tmp_out / "energy.csv").read_text().splitlines()
+    assert len(rows) == summary["steps"] + 2  # header, t = 0, every flat front
+    # probes: read inside the tents at times of their own, at least every flat front
+    t = np.loadtxt(tmp_out / "probes.csv", delimiter=",", skiprows=1, ndmin=2)[:, 0]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(summary["t_end"])
+    assert t.size >= summary["steps"] + 1 and np.allclose(np.diff(t), t[1])
     bad = rockfrac("run", "plane-wave", "--out", str(tmp_out / "bad"), "--set",
                    "numerics.method=asdg", "--set", "numerics.cfl=1.5", "--no-progress")
     assert bad.returncode == 2

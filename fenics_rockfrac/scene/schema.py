@@ -543,7 +543,9 @@ class Output:
     png: bool = flag(True)
     probe_every: int = integer(1, ge=1, allowed=">= 1 steps",
                                doc="steps between probe rows (probes.csv) and, unless "
-                               "interface_interval is set, interface samples (interfaces.csv)")
+                               "interface_interval is set, interface samples (interfaces.csv); "
+                               "aSDG reads probes inside its tents, every probe_every tallest "
+                               "tents (at most 1/20 of the loads' shortest time scale)")
     interface_interval: float = num(
         0.0, ge=0, allowed=">= 0 s of simulated time (0: every probe_every steps)",
         doc="simulated time between the interface samples of interfaces.csv (one row per "
