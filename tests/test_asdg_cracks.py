@@ -119,4 +119,7 @@ def test_the_wellbore_runs_under_asdg_from_the_command_line(tmp_path):
     assert 0.0 < e["dissipated"] < 0.2 * e["work"]
     for f in ("cracks.csv", "nucleations.csv", "fields.pvd", "energy.csv"):
         assert (out / f).is_file()
+    # probes read inside the tents of every solver, across the rebuilds: one row per time
+    t = np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1, ndmin=2)[:, 0]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0) and t[-1] == pytest.approx(s["t_end"])
     assert len(s["damage_vs_radius"]["r"]) > 0

@@ -70,7 +70,8 @@ class ASDG(DGStateMethod):
         self._done = dict.fromkeys(_COUNTS, 0.0)  # totals of the solvers before this one
         self._done_terms: dict[str, float] = {}  # their dissipative boundary parts' energy
         self._probe_times = np.zeros(0)  # the probes' sample times (probe_times), when built
-        self._probes_taken = 0  # of them, handed to the recorder
+        self._probes_taken = 0  # of them, taken from the solvers
+        self._probes_held: tuple[np.ndarray, np.ndarray] | None = None  # not yet handed out
         self._build(0.0)
         self._probe_times = self.probe_times()
         self._attach_probes()
@@ -153,6 +154,10 @@ class ASDG(DGStateMethod):
         """
         times, values = self._tent_probes.take(self.solver.time)
         self._probes_taken += times.size
+        if self._probes_held is not None:  # read by the solver a rebuild retired
+            times = np.concatenate([self._probes_held[0], times])
+            values = np.concatenate([self._probes_held[1], values])
+            self._probes_held = None
         return times, values
 
     # --- the interface store ----------------------------------------------------------------
@@ -251,6 +256,8 @@ class ASDG(DGStateMethod):
             self._done[key] = self._total(key)
         for key, e in self.solver.dissipated.items():
             self._done_terms[key] = self._done_terms.get(key, 0.0) + e
+        # the samples the retired solver read (the recorder takes them after the check)
+        self._probes_held = self.probe_samples()
         self.domain = domain
         self._build(t0)
         self.rebuilds += 1
