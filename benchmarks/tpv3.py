@@ -13,7 +13,8 @@ log2(|f_1 - f_2| / |f_2 - f_3|) (Richardson, from three levels).
 
 writes member_h<h>.json per level (run folders under runs/), tpv3.json and tpv3.png (rupture
 time and slip along the fault at every level). Costs grow as h^-3: on one core h = 1000, 500,
-250 m take about 10 s, 1.5 min and 12 min to t_end = 12 s; h = 125 m about 1.5 h.
+250 m take about 26 s, 44 s and 3.5 min to t_end = 12 s; h = 125 m 42 min (measured, one
+core shared with other work).
 """
 
 from __future__ import annotations
