@@ -69,3 +69,29 @@ def test_energy_balance_closes_with_friction_booked(coarse):
     G = fracture_energy(0.677, 0.525, 120e6, 0.4)
     assert 0.8 * G * 30000.0 < e["fracture"] < 1.3 * G * 30000.0
     assert e["frictional_heat"] == pytest.approx(e["friction"] - e["fracture"])
+
+
+def test_coarse_rupture_times_within_the_self_convergence_error_of_the_finest_run(coarse):
+    """The coarse run's rupture times against the benchmark's finest level (h = 125 m).
+
+    benchmarks/results/tpv3/tpv3.json holds the self-convergence study (h = 1000 ... 125 m).
+    The error of the coarse level is estimated from the study's first two levels as Richardson
+    does, |t_1000 - t_500| 2^r / (2^r - 1) with the observed rate r, here bounded by r >= 1
+    (the estimate is then at most 2 |t_1000 - t_500|). The suite's run must lie that close to
+    the finest level at every station: the code the suite runs is the code of the study.
+    """
+    import json
+    from pathlib import Path
+
+    _, out = coarse
+    study = json.loads((Path(__file__).parents[1] / "benchmarks/results/tpv3/tpv3.json")
+                       .read_text())
+    levels = {L["h"]: L for L in study["levels"]}
+    r = read_rupture(out / "rupture.csv")
+    for station in ("4500", "7500", "12000"):
+        t = float(np.interp(float(station), r["x"], r["rupture_time"]))
+        t1000, t500 = (levels[h]["stations"][station]["rupture_time"] for h in (1000.0, 500.0))
+        t_fine = levels[125.0]["stations"][station]["rupture_time"]
+        error = 2.0 * abs(t1000 - t500)
+        assert abs(t - t_fine) <= error, (station, t, t_fine, error)
+        assert abs(t - t_fine) > 0.1 * error  # (a coarse run is not the fine one)
