@@ -49,6 +49,7 @@ import numpy as np
 
 from fenics_rockfrac.asdg.kernels import reference_points, tabulate_reference
 from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
+from fenics_rockfrac.asdg.systems import batch_tets
 from fenics_rockfrac.compat import quadrature
 from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_kind
 from fenics_rockfrac.kernels._cbulk import _FLAGS, _cpu_id, compile_cached
@@ -323,26 +324,8 @@ class CompiledTents:
         return {"tabulation": float(t[0]), "assembly": float(t[1]), "solve": float(t[2])}
 
     def tet_arrays(self, batch: Batch) -> dict[str, np.ndarray]:
-        """The tetrahedra of a batch as the NumPy path's ``tets`` returns them, vectorised."""
-        pt = self.pitcher
-        v = batch.vertices
-        start = pt.patch_ptr[v]
-        cnt = pt.patch_ptr[v + 1] - start
-        ptr = np.zeros(v.size + 1, dtype=np.int64)
-        np.cumsum(cnt, out=ptr[1:])
-        idx = np.arange(ptr[-1]) + np.repeat(start - ptr[:-1], cnt)
-        cell, k = pt.patch_cell[idx], pt.patch_local[idx]
-        tent = np.repeat(np.arange(v.size), cnt)
-        c = self.mesh.cells[cell]
-        r = np.arange(cell.size)
-        vv, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
-        t = pt.t
-        coords = np.empty((cell.size, 4, 3))
-        for j, (node, tt) in enumerate(((vv, t[vv]), (a, t[a]), (b, t[b]),
-                                        (vv, batch.t_new[tent]))):
-            coords[:, j, :2] = self.mesh.x[node]
-            coords[:, j, 2] = tt
-        return {"cell": cell, "k": k, "tent": tent, "coords": coords, "ptr": ptr}
+        """The tetrahedra of a batch (:func:`~fenics_rockfrac.asdg.systems.batch_tets`)."""
+        return batch_tets(self.mesh.x, self.mesh.cells, self.pitcher, batch)
 
     def run_chunk(self, T: dict[str, np.ndarray], trace: np.ndarray, extra: np.ndarray | None,
                   modes: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:

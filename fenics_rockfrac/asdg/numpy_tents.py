@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fenics_rockfrac.asdg.systems import Coupling, neighbour_block, solve_tents
+from fenics_rockfrac.asdg.systems import Coupling, batch_tets, neighbour_block, solve_tents
 from fenics_rockfrac.forms.boundary import boundary_kind
 
 if TYPE_CHECKING:
@@ -52,24 +52,7 @@ class NumpyTents:
 
     def tets(self, batch: Batch) -> dict[str, np.ndarray]:
         """Tetrahedra of a batch of tents: cell, local vertex, tent, coordinates."""
-        pt = self.pitcher
-        cl, kl, tent = [], [], []
-        for i, v in enumerate(batch.vertices):
-            cs, ks = pt.patch(int(v))
-            cl.append(cs)
-            kl.append(ks)
-            tent.append(np.full(cs.size, i))
-        cell, k, tent_ = np.concatenate(cl), np.concatenate(kl), np.concatenate(tent)
-        c = self.mesh.cells[cell]
-        r = np.arange(cell.size)
-        v, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
-        t = pt.t
-        coords = np.zeros((cell.size, 4, 3))
-        for j, (node, tt) in enumerate(((v, t[v]), (a, t[a]), (b, t[b]),
-                                        (v, batch.t_new[tent_]))):
-            coords[:, j, :2] = self.mesh.x[node]
-            coords[:, j, 2] = tt
-        return {"cell": cell, "k": k, "tent": tent_, "coords": coords}
+        return batch_tets(self.mesh.x, self.mesh.cells, self.pitcher, batch)
 
     def solve(self, batch: Batch, trace: np.ndarray) -> int:
         """Assemble and solve every tent of an independent batch.

@@ -15,9 +15,10 @@ import numpy as np
 from fenics_rockfrac.asdg.kernels import tabulate_reference
 
 if TYPE_CHECKING:
+    from fenics_rockfrac.asdg.pitch import Batch, TentPitcher
     from fenics_rockfrac.asdg.tentmesh import TentMesh
 
-__all__ = ["Coupling", "extension", "neighbour_block", "solve_tents"]
+__all__ = ["Coupling", "batch_tets", "extension", "neighbour_block", "solve_tents"]
 
 Coupling = tuple[np.ndarray, np.ndarray, np.ndarray]  # rows i, their neighbours j, blocks
 
@@ -84,3 +85,32 @@ def solve_tents(nd: int, tent: np.ndarray, A: np.ndarray, rhs: np.ndarray,
         x = np.linalg.solve(S.reshape(nt, m * nd, m * nd), b[..., None])[..., 0]
         sol[rows.ravel()] = x.reshape(nt * m, nd)
     return sol
+
+
+def batch_tets(x: np.ndarray, cells: np.ndarray, pt: TentPitcher,
+               batch: Batch) -> dict[str, np.ndarray]:
+    """The spacetime tetrahedra of a batch of tents, for both tent paths.
+
+    One tetrahedron per cell of each tent's patch (tents in batch order, each patch in the
+    pitcher's order): its cell, the tent vertex's local index k in it, the tent's index in the
+    batch, the coordinates (v_old, a, b, v_new) in (x, y, t) and ``ptr`` (tent i's rows are
+    ``ptr[i]:ptr[i + 1]``).
+    """
+    v = batch.vertices
+    start = pt.patch_ptr[v]
+    cnt = pt.patch_ptr[v + 1] - start
+    ptr = np.zeros(v.size + 1, dtype=np.int64)
+    np.cumsum(cnt, out=ptr[1:])
+    idx = np.arange(ptr[-1]) + np.repeat(start - ptr[:-1], cnt)
+    cell, k = pt.patch_cell[idx], pt.patch_local[idx]
+    tent = np.repeat(np.arange(v.size), cnt)
+    c = cells[cell]
+    r = np.arange(cell.size)
+    vv, a, b = c[r, k], c[r, (k + 1) % 3], c[r, (k + 2) % 3]
+    t = pt.t
+    coords = np.empty((cell.size, 4, 3))
+    for j, (node, tt) in enumerate(((vv, t[vv]), (a, t[a]), (b, t[b]),
+                                    (vv, batch.t_new[tent]))):
+        coords[:, j, :2] = x[node]
+        coords[:, j, 2] = tt
+    return {"cell": cell, "k": k, "tent": tent, "coords": coords, "ptr": ptr}
