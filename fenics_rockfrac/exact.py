@@ -18,7 +18,7 @@ import numpy as np
 
 from fenics_rockfrac.ops import ops_for
 
-__all__ = ["interface_coefficients", "plane_wave", "profile"]
+__all__ = ["interface_coefficients", "plane_wave", "profile", "self_similar_slip_factor"]
 
 
 def _frame(x: Any, t: Any, wave: str, angle_deg: float, x0: tuple[float, float], rho: Any,
@@ -121,3 +121,59 @@ def plane_wave_displacement(x: Any, t: Any, *, wave: str, angle_deg: float, ampl
 
         return ufl.as_vector([s * d[0], s * d[1]])
     return np.array([s * d[0], s * d[1]])
+
+
+def self_similar_slip_factor(v: float, c_p: float, c_s: float, mode: str = "II") -> float:
+    """Amplitude of the self-similar crack: slip = C(v) (dtau / mu) sqrt(v^2 t^2 - x^2).
+
+    A crack that opens at x = 0, t = 0 and expands both ways at constant speed v under a
+    uniform stress drop dtau slips in an ellipse (Kostrov 1964 antiplane, mode III; Broberg
+    1960 in plane, mode II). C follows from the traction at the crack's centre, which for the
+    ellipse is constant in time: with the slip's Fourier-Laplace transform
+    D(k, p) = pi A v^2 / (p^2 + k^2 v^2)^(3/2) (A = C dtau / mu) and the whole space's
+    traction-slip relation on the plane,
+
+        mode III:  tau(k, p) = -(mu / 2) beta D,
+        mode II:   tau(k, p) = -(mu / 2) c_s^2 [(beta^2 + k^2)^2 - 4 k^2 alpha beta] D / (beta p^2),
+
+    alpha, beta = sqrt(k^2 + p^2 / c^2) (c_p, c_s; for mode II the half space y > 0 with
+    u_x = D / 2 and sigma_yy = 0 there), the traction at x = 0 is -dtau when, with k = p s,
+
+        4 / C = v^2 int  tau-kernel(s) / (1 + v^2 s^2)^(3/2) ds   over the real line,
+
+    the kernel being sqrt(s^2 + 1/c_s^2) (III) or c_s^2 [(b^2 + s^2)^2 - 4 s^2 a b] / b (II),
+    a, b = sqrt(s^2 + 1/c_p^2), sqrt(s^2 + 1/c_s^2). Mode III gives Kostrov's 2 / E(1 - v^2/c_s^2)
+    (E the complete elliptic integral of the second kind, parameter m); both tend to the static
+    values, 2 (III) and 2 (1 - nu) (II), as v -> 0. The bracket of mode II is evaluated without
+    cancellation as a polynomial in s^2 over its conjugate.
+
+    Args:
+        v: rupture speed (m/s), 0 < v < c_s (III) or v < c_R (II: the sub-Rayleigh solution).
+        c_p: P-wave speed (m/s).
+        c_s: S-wave speed (m/s).
+        mode: "II" (in-plane slip) or "III" (antiplane slip).
+
+    Returns:
+        C(v), dimensionless.
+    """
+    from scipy.integrate import quad
+
+    if mode not in ("II", "III"):
+        raise ValueError(f"mode must be 'II' or 'III', not {mode!r}")
+    if not 0 < v < c_s < c_p:
+        raise ValueError(f"need 0 < v < c_s < c_p, got v={v}, c_s={c_s}, c_p={c_p}")
+    q, r = 1.0 / c_s**2, 1.0 / c_p**2
+
+    def kernel(u: float) -> float:  # u = v s: the integrand times v (scaled for quad)
+        S = (u / v) ** 2
+        b = math.sqrt(S + q)
+        if mode == "III":
+            k = b
+        else:
+            a = math.sqrt(S + r)
+            num = 16 * S**3 * (q - r) + S**2 * (24 * q**2 - 16 * q * r) + 8 * S * q**3 + q**4
+            k = c_s**2 * num / ((b * b + S) ** 2 + 4 * S * a * b) / b
+        return k / (1 + u * u) ** 1.5
+
+    integral = 2 * quad(kernel, 0, math.inf, limit=400, epsabs=0, epsrel=1e-12)[0] / v
+    return 4.0 / (v * v * integral)
