@@ -4,17 +4,32 @@ Each level runs the scene with h halved (structured mesh, p = 1, RK4, cfl 0.8) t
 keeps its run folder (rupture.csv, fault_stations.csv, rupture.png) and a member JSON as soon
 as it finishes, so a restarted study skips finished levels. Reported per level: the rupture
 time and final slip at the on-fault stations (4.5, 7.5, 12 km), the rupture speed between 4.5
-and 12 km, the fracture energy and the energy residual, the wall time. Between levels: the
-differences to the next finer level, their ratio and the observed rate
+and 12 km, the largest slip rate over the last step anywhere on the fault (below 1 mm/s:
+slip has stopped), the fracture energy and the energy residual, the wall time. Between
+levels: the differences to the next finer level, their ratio and the observed rate
 log2(|f_1 - f_2| / |f_2 - f_3|) (Richardson, from three levels).
 
-    python benchmarks/tpv3.py [--h 800 400 200] [--t-end 12] [--set KEY=VALUE ...]
-        [--out benchmarks/results/tpv3]
+    python benchmarks/tpv3.py [--h 1000 500 250] [--t-end 18] [--set KEY=VALUE ...]
+        [--out benchmarks/results/tpv3_final]
 
 writes member_h<h>.json per level (run folders under runs/), tpv3.json and tpv3.png (rupture
-time and slip along the fault at every level). Costs grow as h^-3: on one core h = 1000, 500,
-250 m take about 26 s, 44 s and 3.5 min to t_end = 12 s; h = 125 m 42 min (measured, one
-core shared with other work).
+time and slip along the fault at every level). The studies in benchmarks/results:
+
+- ``tpv3``: rupture times, h = 1000 ... 125 m, in a 40 x 20 km domain to 12 s (rupture times
+  do not depend on the domain: equal to 1e-4 s in 100 x 60 km; the slip there has not
+  stopped, so its slips are not final)::
+
+      python benchmarks/tpv3.py --h 1000 500 250 125 --t-end 12 --set geometry.width=40000 \
+          --set geometry.height=20000 --set "geometry.origin=[-20000,-10000]" \
+          --out benchmarks/results/tpv3
+
+  Costs on one core: 26 s, 44 s, 3.5 min, 42 min.
+- ``tpv3_final``: the final slip, h = 1000, 500, 250 m, in the scene's 100 x 60 km domain
+  to its t_end = 18 s (slip stopped everywhere): the defaults above. Costs on one core: about
+  1 min, 6 min and 45 min.
+- ``tpv3_domain``: h = 1000 m in 160 x 100 km to 18 s, the check that the scene's domain
+  does not change the final slip (``--h 1000 --set geometry.width=160000 --set
+  geometry.height=100000 --set "geometry.origin=[-80000,-50000]" --out ...``).
 """
 
 from __future__ import annotations
@@ -53,10 +68,14 @@ def member(h: float, t_end: float, sets: list[str], out: Path) -> dict[str, Any]
     speed = (STATIONS[-1] - STATIONS[0]) / (at[f"{STATIONS[-1]:g}"]["rupture_time"]
                                            - at[f"{STATIONS[0]:g}"]["rupture_time"])
     e = res["energies"]
-    rec = {"h": h, "t_end": t_end, "wall_s": wall, "steps": res["steps"], "cells": res["cells"],
+    g = sc.geometry
+    rec = {"h": h, "t_end": t_end, "domain": [g.width, g.height], "wall_s": wall,
+           "steps": res["steps"], "cells": res["cells"],
            "stations": at, "rupture_speed_4.5_12km": speed,
            "ruptured": [float(np.nanmin(np.where(np.isfinite(rt), x, np.nan))),
                         float(np.nanmax(np.where(np.isfinite(rt), x, np.nan)))],
+           "max_final_slip_rate": float(np.max(r["final_slip_rate"])),
+           "x_max_final_slip_rate": float(x[np.argmax(r["final_slip_rate"])]),
            "fracture": e.get("fracture"), "friction": e.get("friction"),
            "prestress_work": e.get("prestress_work"),
            "balance_residual_rel": e["balance_residual"] / e["prestress_work"],
@@ -121,10 +140,10 @@ def plot(levels: list[dict[str, Any]], path: Path) -> None:
 def main() -> None:
     """Run the levels (each written when done), then tpv3.json and tpv3.png."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--h", type=float, nargs="+", default=[800.0, 400.0, 200.0])
-    ap.add_argument("--t-end", type=float, default=12.0)
+    ap.add_argument("--h", type=float, nargs="+", default=[1000.0, 500.0, 250.0])
+    ap.add_argument("--t-end", type=float, default=18.0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/tpv3"))
+    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/tpv3_final"))
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     levels = []

@@ -26,7 +26,7 @@ from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
 from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_flux, boundary_kind
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
-from fenics_rockfrac.interface_set import InterfaceSet
+from fenics_rockfrac.interface_set import InterfaceForms, InterfaceSet
 from fenics_rockfrac.kernels import BulkOperator
 from fenics_rockfrac.material import impedances
 from fenics_rockfrac.sources import source_force
@@ -279,7 +279,8 @@ class DGSystem:
         du = ufl.TrialFunction(self.space.W)
         return ufl.derivative(sum(self.term_forms.values()), self.q, du)
 
-    def rates(self, forms: RateForms | None = None, interfaces: bool = True) -> dict[str, float]:
+    def rates(self, forms: RateForms | None = None,
+              interfaces: bool | InterfaceForms = True) -> dict[str, float]:
         """Energy rates at the current state, reduced over ranks.
 
         Load work (including crack-face pressure and user work terms), radiated power, the
@@ -289,7 +290,8 @@ class DGSystem:
         Args:
             forms: The power forms (default: the whole domain's; local time stepping passes
                 a cluster's).
-            interfaces: Include the interface rates (False: zero; a cluster without them).
+            interfaces: Include the interface rates: True for every interface facet, the
+                forms of some of them (a cluster's), False for none.
         """
         f = forms if forms is not None else self.rate_forms
         vals = [fem.assemble_scalar(g) if g is not None else 0.0
@@ -301,7 +303,8 @@ class DGSystem:
         for k, (name, _) in enumerate(f.dissipation):
             out[f"term:{name}"] = -float(red[2 + k])  # energy taken out (>= 0 when damping)
         if self.interfaces is not None:
-            ir = (self.interfaces.rates() if interfaces else
+            part = interfaces if isinstance(interfaces, InterfaceForms) else None
+            ir = (self.interfaces.rates(part) if interfaces is not False else
                   {"crack_work": 0.0, "friction": 0.0, "interface_dissipated": 0.0,
                    "fracture": 0.0, "prestress_work": 0.0})
             # the prestress releases energy into the bulk as a load would
@@ -315,10 +318,13 @@ class DGSystem:
                 out["prestress_work"] = ir["prestress_work"]
         return out
 
-    def aux_rate(self) -> np.ndarray:
-        """Rate of the auxiliary state (the interface gap) at the current stage."""
+    def aux_rate(self, forms: InterfaceForms | None = None) -> np.ndarray:
+        """Rate of the auxiliary state (interface gap and slip) at the current stage.
+
+        At every interface point, or at those of ``forms`` (zero elsewhere).
+        """
         assert self.interfaces is not None
-        return self.interfaces.aux_rate()
+        return self.interfaces.aux_rate(forms)
 
     def refresh_geometry(self) -> None:
         """After vertices moved (same topology and dofs): kernels and mass re-read the cells."""

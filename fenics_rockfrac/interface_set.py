@@ -30,6 +30,7 @@ the slip direction all flip consistently), so no result depends on DOLFINx's cho
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import basix
@@ -41,7 +42,7 @@ from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
-from fenics_rockfrac.compat import assemble_into, quadrature
+from fenics_rockfrac.compat import assemble_into, form_on_entities, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain
 from fenics_rockfrac.interface.friction import FrictionLaw, friction_law
 from fenics_rockfrac.interface.modes import bonded_parts, interface_modes, target_values
@@ -51,6 +52,26 @@ from fenics_rockfrac.interface.strength import effective_stress, model_parameter
 from fenics_rockfrac.timefunctions import from_spec
 
 
+@dataclass
+class InterfaceForms:
+    """The compiled point-value and energy forms of a set of interface facets.
+
+    Attributes:
+        point: Forms ``g q('+') dS`` of the point values (weights ``w``, bonded normal and
+            tangential tractions ``sn``, ``tb``, ``gap_rate``, target tractions ``tsn``,
+            ``tst``, ``slip_rate``).
+        rates: Energy rates (``friction``, ``crack_work``, ``interface_dissipated``,
+            ``fracture``, ``prestress_work``; None where the set has no such term).
+        points: Boolean mask of the set's points (None: every point).
+        weights: Quadrature weights of the set's points (zero elsewhere).
+    """
+
+    point: dict[str, fem.Form]
+    rates: dict[str, fem.Form | None]
+    points: np.ndarray | None
+    weights: np.ndarray
+
+
 def law_of(spec: Any) -> DamageLaw:
     """The damage law of an interface table: its effective stress with matched parameters."""
     f = effective_stress(spec.model)
@@ -58,7 +79,7 @@ def law_of(spec: Any) -> DamageLaw:
                               spec.t_cut)
     return DamageLaw(f, params, float(spec.tau), float(spec.a))
 
-__all__ = ["GAP_TOL", "RUPTURE_RATE", "InterfaceSet", "along_fault"]
+__all__ = ["GAP_TOL", "RUPTURE_RATE", "InterfaceForms", "InterfaceSet", "along_fault"]
 
 GAP_TOL = 1e-10  # relative to the shortest interface facet
 RUPTURE_RATE = 1e-3  # m/s: the slip rate whose first crossing is the rupture time (SCEC)
@@ -223,10 +244,11 @@ class InterfaceSet:
             owner = int(np.argmin(dists))
             self.stations.append((float(st), int(mine[j]) if owner == self.comm.rank else None))
 
-    def update_friction(self, t: float | None = None) -> None:
-        """K of every weakening law's points from their slip, coordinate and the time."""
+    def update_friction(self, t: float | None = None, points: np.ndarray | None = None) -> None:
+        """K of every weakening law's points (those in ``points``) from slip, s and time."""
         t = self._t if t is None else t
-        for m, law in self._fgroups:
+        for g, law in self._fgroups:
+            m = g if points is None else g & points
             self.k.x.array[m] = law.k(self.slip.x.array[m], self.s_along[m], t)
 
     # --- forms ------------------------------------------------------------------------------
@@ -255,7 +277,7 @@ class InterfaceSet:
         return self.gap("+") - self._gap_tol
 
     def build(self, v: Any, sigma: Any, mat: F.MaterialFields, n: Any) -> None:
-        """Compile the point-value and energy forms (after :meth:`measure`)."""
+        """Compile the point-value and energy forms of every interface facet."""
         q = ufl.TestFunction(self.Q)
         nn = n("+")
         P, M = F.interior_sides(v, sigma, mat, nn)
@@ -264,29 +286,14 @@ class InterfaceSet:
             P, M = (Side(X.s + T0, X.v, X.Z1, X.Z2) for X in (P, M))
         s_p, s_m = P.s, M.s
         sB_n, tau_B = bonded_parts(bonded(P, M, nn).s, nn)
-        em = [self.emap]
-        dS = self.dS_all
-        self._w_form = fem.form(q("+") * dS, entity_maps=em)
-        self._sn_form = fem.form(sB_n * q("+") * dS, entity_maps=em)
-        self._tb_form = fem.form(tau_B * q("+") * dS, entity_maps=em)
         k = self.k("+")
         S = -self.pressure("+") * nn
         modes = interface_modes(sB_n, tau_B, self.opening(), self.D("+"), self.eta("+"), k)
         T = target_values(P, M, nn, self.D("+"), modes.eta, modes.gamma, k, S)
-        # the gap rate, as the right-hand side sees it; target tractions on the side whose
-        # outward normal is the piece's fixed normal e_n = n('+') (integration_data), with
-        # e = (e_n,y, -e_n,x) along the piece: signed normal and shear tractions
-        self._gap_rate_form = fem.form(ufl.dot(T.v_minus - T.v_plus, nn) * q("+") * dS,
-                                       entity_maps=em)
-        e = ufl.as_vector([nn[1], -nn[0]])
-        self._tsn_form = fem.form(ufl.dot(T.s, nn) * q("+") * dS, entity_maps=em)
-        self._tst_form = fem.form(ufl.dot(T.s, e) * q("+") * dS, entity_maps=em)
         SL = slip(P, M, k, nn)
         SE = separation(P, M, S, nn)
         a_SL, a_S = modes.a_SL, modes.a_S
         fric_density = -a_SL * ufl.dot(SL.s, SL.v_plus - SL.v_minus)
-        fric = fric_density * dS
-        press = a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus) * dS
         # all energy lost on the interface facet: interface work minus its power change (the
         # bulk sees the target traction less the prestress)
         s_bulk = T.s if T0 is None else T.s - T0
@@ -294,22 +301,62 @@ class InterfaceSet:
                 + ufl.dot(T.s - s_p, T.v_plus - v("+"))
                 - ufl.dot(T.s - s_m, T.v_minus - v("-")))
         jump = SL.v_plus - SL.v_minus  # tangential only: the normal velocity is continuous
-        self._slip_rate_form = fem.form(a_SL * ufl.sqrt(ufl.dot(jump, jump)) * q("+") * dS,
-                                        entity_maps=em)
-        # the friction work above the residual k_d is fracture energy, the rest heat
-        self._fracture_form = None
-        if self.weakening:
+        e = ufl.as_vector([nn[1], -nn[0]])
+        # point values (times q('+')): the gap rate as the right-hand side sees it; target
+        # tractions on the side whose outward normal is the piece's fixed normal e_n = n('+')
+        # (integration_data), with e = (e_n,y, -e_n,x) along the piece: signed normal and
+        # shear tractions
+        self._point_integrands = {
+            "w": q("+"), "sn": sB_n * q("+"), "tb": tau_B * q("+"),
+            "gap_rate": ufl.dot(T.v_minus - T.v_plus, nn) * q("+"),
+            "tsn": ufl.dot(T.s, nn) * q("+"), "tst": ufl.dot(T.s, e) * q("+"),
+            "slip_rate": a_SL * ufl.sqrt(ufl.dot(jump, jump)) * q("+")}
+        fracture = None
+        if self.weakening:  # the friction work above the residual k_d is fracture energy
             kd = self.k_d("+")
             ratio = ufl.conditional(ufl.gt(k, 0.0), (k - kd) / ufl.max_value(k, 1e-300), 0.0)
-            self._fracture_form = fem.form(ratio * fric_density * dS, entity_maps=em)
-        # the prestress's work on the bulk: -T0 . (v*+ - v*-)
-        self._prestress_form = (None if T0 is None else fem.form(
-            -ufl.dot(T0, T.v_plus - T.v_minus) * dS, entity_maps=em))
-        self._friction_form = fem.form(fric, entity_maps=em)
-        self._pressure_form = fem.form(press, entity_maps=em)
-        self._idis_form = fem.form(lost * dS, entity_maps=em)
+            fracture = ratio * fric_density
+        self._rate_integrands = {
+            "friction": fric_density,
+            "crack_work": a_S * ufl.dot(SE.s, SE.v_plus - SE.v_minus),
+            "interface_dissipated": lost, "fracture": fracture,
+            # the prestress's work on the bulk: -T0 . (v*+ - v*-)
+            "prestress_work": None if T0 is None else -ufl.dot(T0, T.v_plus - T.v_minus)}
         self._vec = la.vector(self.Q.dofmap.index_map, 1)
-        self._weights = self._point_values(self._w_form, divide=False)
+        self.forms = self._compile(self.dS_all, None)
+        self._weights = self.forms.weights
+
+    def _compile(self, dS: Any, points: np.ndarray | None) -> InterfaceForms:
+        em = [self.emap]
+        self._ufl = {k: f * dS for k, f in {**self._point_integrands,
+                                            **self._rate_integrands}.items() if f is not None}
+        point = {k: fem.form(self._ufl[k], entity_maps=em) for k in self._point_integrands}
+        rates = {k: fem.form(self._ufl[k], entity_maps=em) if k in self._ufl else None
+                 for k in self._rate_integrands}
+        out = InterfaceForms(point, rates, points, np.zeros(0))
+        out.weights = self._point_values(point["w"], divide=False)
+        return out
+
+    def part(self, rows: np.ndarray) -> InterfaceForms:
+        """The forms of the interface facets ``rows`` (integration entities, (n, 4)).
+
+        For local time stepping: the facets of one cluster. The compiled forms of every
+        interface facet on other integration entities (no new compilation). Its ``points``
+        are the points of those facets (on every rank that holds them); its point values
+        and weights are zero elsewhere.
+        """
+        sd = {fem.IntegralType.interior_facet: [(IFACE_TAG, np.asarray(rows).ravel())]}
+        em = [self.emap]
+
+        def on(k: str, f: fem.Form | None) -> fem.Form | None:
+            return None if f is None else form_on_entities(f, self._ufl[k], sd, em)
+
+        point = {k: on(k, f) for k, f in self.forms.point.items()}
+        rates = {k: on(k, f) for k, f in self.forms.rates.items()}
+        out = InterfaceForms(point, rates, None, np.zeros(0))  # type: ignore[arg-type]
+        out.weights = self._point_values(out.point["w"], divide=False)
+        out.points = out.weights > 0
+        return out
 
     @property
     def forms_entity_maps(self) -> list[Any]:
@@ -338,25 +385,29 @@ class InterfaceSet:
         g = np.array([gi(t) for gi in self.pressure_g])
         self.pressure.x.array[:] = self._p0 * g[self.iface]
 
-    def aux_rate(self) -> np.ndarray:
-        """Gap rates, then slip rates, at the points for the current stage state."""
-        return np.concatenate([self._point_values(self._gap_rate_form),
-                               self._point_values(self._slip_rate_form)])
+    def aux_rate(self, forms: InterfaceForms | None = None) -> np.ndarray:
+        """Gap rates, then slip rates, at the points (of ``forms``) for the current state."""
+        f = (forms or self.forms).point
+        return np.concatenate([self._point_values(f["gap_rate"]),
+                               self._point_values(f["slip_rate"])])
 
-    def rates(self) -> dict[str, float]:
-        """Rates: friction (and its fracture part), crack and prestress work, all dissipation."""
-        forms = [self._friction_form, self._pressure_form, self._idis_form,
-                 self._fracture_form, self._prestress_form]
-        vals = np.array([fem.assemble_scalar(f) if f is not None else 0.0 for f in forms])
+    def rates(self, forms: InterfaceForms | None = None) -> dict[str, float]:
+        """Rates: friction (and its fracture part), crack and prestress work, all dissipation.
+
+        Over every interface facet, or over those of ``forms`` (an LTS cluster's).
+        """
+        r = (forms or self.forms).rates
+        keys = ("friction", "crack_work", "interface_dissipated", "fracture", "prestress_work")
+        vals = np.array([0.0 if (f := r[k]) is None else fem.assemble_scalar(f) for k in keys])
         if self.comm.size > 1:
             self.comm.Allreduce(MPI.IN_PLACE, vals, op=MPI.SUM)
-        f, p, d, g, w = vals
-        return {"friction": float(f), "crack_work": float(p), "interface_dissipated": float(d),
-                "fracture": float(g), "prestress_work": float(w)}
+        return {k: float(v) for k, v in zip(keys, vals, strict=True)}
 
-    def bonded_tractions(self) -> tuple[np.ndarray, np.ndarray]:
+    def bonded_tractions(self, forms: InterfaceForms | None = None) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
         """Bonded normal traction and tangential magnitude at the points (current state)."""
-        return self._point_values(self._sn_form), np.abs(self._point_values(self._tb_form))
+        f = (forms or self.forms).point
+        return self._point_values(f["sn"]), np.abs(self._point_values(f["tb"]))
 
     def effective_stress(self, i: int, s1: np.ndarray, tb: np.ndarray) -> np.ndarray:
         """s_eff of interface i's model for bonded tractions (s1, tau_B)."""
@@ -367,37 +418,78 @@ class InterfaceSet:
         """Advance gap, slip, eta, D and k over a completed step (the state is the step's end).
 
         ``increment``: the integral of :meth:`aux_rate` over the step (gaps, then slips).
+        The stations record the step (before D and eta move, as the step's tractions saw them).
         """
-        n = len(self.iface)
-        self.gap.x.array[:] += increment[:n]
-        dslip = np.maximum(increment[n:], 0.0)  # a path length: it never decreases
-        self.slip.x.array[:] += dslip
-        self._record_rupture(dslip / dt if dt > 0 else np.zeros(n), dt)
-        self.update_friction()
+        self._advance_slip(dt, increment, None)
         if self.stations:
             self._record_stations()
-        s1, tb = self.bonded_tractions()
-        D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb, self.gap.x.array, dt,
-                                gap_tol=self.gap_tol, t_contact=self.par["t_contact"],
-                                s_bar=self.s_bar.x.array, c0=self.par["c0"], laws=self._groups)
-        self.D.x.array[:] = D
-        self.eta.x.array[:] = eta
+        self._advance_damage(dt, None)
 
-    def _record_rupture(self, rate: np.ndarray, dt: float) -> None:
-        """Rupture time (first crossing of RUPTURE_RATE, interpolated in the step), peak rate."""
+    def advance_part(self, dt: float, increment: np.ndarray, forms: InterfaceForms) -> None:
+        """:meth:`after_step` on the points of ``forms`` only (an LTS cluster's step dt).
+
+        ``increment`` is the integral of ``aux_rate(forms)`` over that step (zero at other
+        points); the time (:meth:`set_time`) is the step's end. The stations are recorded
+        separately (:meth:`record_stations`, once per coarse step).
+        """
+        self._advance_slip(dt, increment, forms.points)
+        self._advance_damage(dt, forms)
+
+    def record_stations(self) -> None:
+        """One row of the on-fault stations at the current time (if there are stations)."""
+        if self.stations:
+            self._record_stations()
+
+    def _advance_slip(self, dt: float, increment: np.ndarray, m: np.ndarray | None) -> None:
+        n = len(self.iface)
+        sel = slice(None) if m is None else m
+        self.gap.x.array[sel] += increment[:n][sel]
+        dslip = np.maximum(increment[n:][sel], 0.0)  # a path length: it never decreases
+        self.slip.x.array[sel] += dslip
+        self._record_rupture(dslip / dt if dt > 0 else np.zeros_like(dslip), dt, m)
+        self.update_friction(points=m)
+
+    def _advance_damage(self, dt: float, forms: InterfaceForms | None) -> None:
+        s1, tb = self.bonded_tractions(forms)
+        if forms is None:
+            D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb,
+                                    self.gap.x.array, dt, gap_tol=self.gap_tol,
+                                    t_contact=self.par["t_contact"], s_bar=self.s_bar.x.array,
+                                    c0=self.par["c0"], laws=self._groups)
+            self.D.x.array[:] = D
+            self.eta.x.array[:] = eta
+            return
+        m = forms.points
+        assert m is not None
+        D, eta = advance_points(self.D.x.array[m], self.eta.x.array[m], s1[m], tb[m],
+                                self.gap.x.array[m], dt, gap_tol=self.gap_tol,
+                                t_contact=self.par["t_contact"][m], s_bar=self.s_bar.x.array[m],
+                                c0=self.par["c0"][m], laws=[(g[m], law) for g, law in
+                                                            self._groups])
+        self.D.x.array[m] = D
+        self.eta.x.array[m] = eta
+
+    def _record_rupture(self, rate: np.ndarray, dt: float, m: np.ndarray | None) -> None:
+        """Rupture time (first crossing of RUPTURE_RATE, interpolated in the step), peak rate.
+
+        ``rate``: the step's slip rate at the points ``m`` (None: every point).
+        """
         t = self._t
-        new = np.isnan(self.rupture_time) & (rate > RUPTURE_RATE)
+        sel = slice(None) if m is None else m
+        rt, r0 = self.rupture_time[sel], self.slip_rate[sel]
+        new = np.isnan(rt) & (rate > RUPTURE_RATE)
         if np.any(new):
-            r0 = self.slip_rate[new]
-            frac = np.clip((RUPTURE_RATE - r0) / np.maximum(rate[new] - r0, 1e-300), 0.0, 1.0)
-            self.rupture_time[new] = t - dt + frac * dt
-        self.peak_rate = np.maximum(self.peak_rate, rate)
-        self.slip_rate = rate
+            frac = np.clip((RUPTURE_RATE - r0[new]) / np.maximum(rate[new] - r0[new], 1e-300),
+                           0.0, 1.0)
+            rt[new] = t - dt + frac * dt
+            self.rupture_time[sel] = rt
+        self.peak_rate[sel] = np.maximum(self.peak_rate[sel], rate)
+        self.slip_rate[sel] = rate
 
     def _record_stations(self) -> None:
         """One row of the on-fault stations: slip, slip rate, shear and normal traction."""
-        tst = self._point_values(self._tst_form)
-        tsn = self._point_values(self._tsn_form)
+        tst = self._point_values(self.forms.point["tst"])
+        tsn = self._point_values(self.forms.point["tsn"])
         row = np.full((len(self.stations), 4), np.nan)
         for i, (_, j) in enumerate(self.stations):
             if j is not None:
@@ -432,9 +524,10 @@ class InterfaceSet:
         assert self._weights is not None
         n = self.n_owned
         ni = len(self.specs)
-        s1 = self._point_values(self._sn_form)[:n]
-        tsn = self._point_values(self._tsn_form, divide=False)[:n]  # weight x value
-        tst = self._point_values(self._tst_form, divide=False)[:n]
+        f = self.forms.point
+        s1 = self._point_values(f["sn"])[:n]
+        tsn = self._point_values(f["tsn"], divide=False)[:n]  # weight x value
+        tst = self._point_values(f["tst"], divide=False)[:n]
         idx, w, g = self.iface[:n], self._weights[:n], self.gap.x.array[:n]
         sums = np.stack([np.bincount(idx, weights=v, minlength=ni)
                          for v in (w, w * self.D.x.array[:n], w * g, w * s1, tsn, tst)])

@@ -3,7 +3,9 @@
 ``rupture.csv``: one row per interface point of the fault, sorted along it, with columns
 ``x`` (m along the fault: the along-fault coordinate s of the interface, see its ``origin``),
 ``rupture_time`` (s: the first time the slip rate exceeds 1 mm/s, empty where it never does),
-``slip`` (m, accumulated path length at the end) and ``peak_slip_rate`` (m/s).
+``slip`` (m, accumulated path length at the end), ``peak_slip_rate`` (m/s) and
+``final_slip_rate`` (m/s, over the last step: below ``RUPTURE_RATE`` everywhere once slip has
+stopped, the benchmark's condition for a long enough t_end).
 ``fault_stations.csv``: the time series of the on-fault stations (``stations``), a column per
 station and quantity ``st<s>.slip``, ``.slip_rate``, ``.shear`` (total shear traction along
 the piece, Pa), ``.normal`` (total normal traction, tension positive, Pa).
@@ -26,7 +28,7 @@ if TYPE_CHECKING:
 __all__ = ["RUPTURE_COLUMNS", "plot_rupture", "read_rupture", "rupture_table", "station_table",
            "write_rupture"]
 
-RUPTURE_COLUMNS = ("x", "rupture_time", "slip", "peak_slip_rate")
+RUPTURE_COLUMNS = ("x", "rupture_time", "slip", "peak_slip_rate", "final_slip_rate")
 STATION_QUANTITIES = ("slip", "slip_rate", "shear", "normal")
 
 
@@ -38,11 +40,11 @@ def rupture_table(itf: InterfaceSet) -> np.ndarray | None:
     n = itf.n_owned
     m = np.flatnonzero(itf.iface[:n] == i)
     rows = np.column_stack([itf.s_along[m], itf.rupture_time[m], itf.slip.x.array[m],
-                            itf.peak_rate[m]])
+                            itf.peak_rate[m], itf.slip_rate[m]])
     parts = itf.comm.gather(rows, root=0)
     if parts is None:
         return None
-    out = np.concatenate(parts).reshape(-1, 4)
+    out = np.concatenate(parts).reshape(-1, len(RUPTURE_COLUMNS))
     return out[np.argsort(out[:, 0], kind="stable")]
 
 
@@ -124,4 +126,5 @@ def summary(itf: InterfaceSet) -> dict[str, Any] | None:
     broke = np.isfinite(rt)
     return {"ruptured_from": float(x[broke].min()) if broke.any() else None,
             "ruptured_to": float(x[broke].max()) if broke.any() else None,
-            "max_slip": float(slip.max()) if len(slip) else 0.0}
+            "max_slip": float(slip.max()) if len(slip) else 0.0,
+            "max_final_slip_rate": float(table[:, 4].max()) if len(slip) else 0.0}

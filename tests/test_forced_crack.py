@@ -16,7 +16,6 @@ import pytest
 from scipy.special import ellipe
 
 from fenics_rockfrac.exact import self_similar_slip_factor
-
 from fenics_rockfrac.plots import read_table
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.rupture import read_rupture

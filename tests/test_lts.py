@@ -419,3 +419,39 @@ def test_numpy_reference_equals_the_fused_c_stages():
     assert np.abs(a.state - b.state).max() < 1e-11 * np.abs(a.state).max()
     for key in ("total", "work", "dissipated"):
         assert b["energies"][key] == pytest.approx(a["energies"][key], rel=1e-10)
+
+
+def test_crack_points_advance_with_their_own_clusters(monkeypatch, tmp_path):
+    """An interface facet is in the cluster of its finer cell, not all of them in the finest:
+    the crack run's interface facets lie in several clusters, and each cluster's points
+    advance (gap, slip, contact, damage) at the end of each of its own steps, with its step.
+    D stays in [0, 1] and never decreases at any of those updates, and the first crack is the
+    global step's (time, vertex and plane)."""
+    from fenics_rockfrac.interface_set import InterfaceSet
+
+    seen: dict = {"dts": set(), "bad": 0, "calls": 0}
+    advance = InterfaceSet.advance_part
+
+    def spy(self, dt, increment, forms):
+        m = forms.points
+        before = self.D.x.array[m].copy()
+        advance(self, dt, increment, forms)
+        after = self.D.x.array[m]
+        seen["calls"] += 1
+        seen["dts"].add(float(f"{dt:.12e}"))
+        seen["bad"] += int(np.any(after < before) or after.min() < 0.0 or after.max() > 1.0)
+
+    monkeypatch.setattr(InterfaceSet, "advance_part", spy)
+    sc = deep_update(CRACKING, {"nucleation": {"every": 0, "interval": 3.75e-7}})  # the
+    # checks at the same times under both steps (every 2 steps would not be)
+    res = _run(sc, tmp_path / "lts")
+    glob = _run(deep_update(sc, {"numerics": {"lts": False}}), tmp_path / "global")
+    print(res["lts"], seen, res["nucleations"], glob["nucleations"])
+    assert res["nucleations"] >= 1 and seen["bad"] == 0
+    assert len(seen["dts"]) >= 2  # the points of two clusters, each with its own step
+    first = [np.genfromtxt(r / "nucleations.csv", delimiter=",", names=True)[:1]
+             for r in (tmp_path / "lts", tmp_path / "global")]
+    a, b = first
+    assert a["t"] == pytest.approx(b["t"], rel=1e-12)
+    assert a["vertex"] == b["vertex"] and a["x"] == b["x"] and a["y"] == b["y"]
+    assert abs(a["theta_deg"] - b["theta_deg"]) < 0.5

@@ -22,7 +22,11 @@ C_R = 0.9194 * VS  # Rayleigh speed at nu = 0.25 (Vp / Vs = sqrt 3)
 @pytest.fixture(scope="module")
 def coarse(tmp_path_factory):
     out = tmp_path_factory.mktemp("tpv3")
-    sc = load_scene("tpv3-2d", ["geometry.h=1000", "scene.t_end=6.5", "output.png=true"])
+    # the rupture-time study's 40 x 20 km domain (rupture times do not depend on it; the
+    # scene's 100 x 60 km is for the final slip, which needs the slip to stop)
+    sc = load_scene("tpv3-2d", ["geometry.h=1000", "scene.t_end=6.5", "output.png=true",
+                                "geometry.width=40000", "geometry.height=20000",
+                                "geometry.origin=[-20000,-10000]"])
     return run_scene(sc, out, progress=False), out
 
 

@@ -26,7 +26,7 @@ from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
 from fenics_rockfrac.forms.user import Extensions
-from fenics_rockfrac.interface_set import InterfaceSet
+from fenics_rockfrac.interface_set import InterfaceForms, InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
 from fenics_rockfrac.timestepping import ExplicitRK
 from fenics_rockfrac.timestepping.clusters import cell_limits
@@ -113,8 +113,20 @@ class DGRK(DGStateMethod):
                 and bool(self.domain.comm.allreduce(np.array_equal(old.level, level),
                                                     op=MPI.LAND)))
         return LTSRK(self.system, level, nk, self.lts_dt, num.lts_rate, self.rk_order,
-                     aux=self.system.interfaces is not None,
+                     aux=self._cluster_points if self.system.interfaces is not None else None,
                      clusters=old.clusters if same and old is not None else None)
+
+    def _cluster_points(self, forms: InterfaceForms, t: float, dt: float,
+                        increment: np.ndarray) -> None:
+        """LTS: a cluster's interface points over its step ending at t (its cells are at t)."""
+        itf = self.system.interfaces
+        assert itf is not None
+        q = self.space.q.x
+        q.array[:] = self.y  # the forms read the state Function (the stage state until now)
+        if self.domain.comm.size > 1:
+            q.scatter_forward()
+        self.system.set_time(t)
+        itf.advance_part(dt, increment, forms)
 
     @property
     def dt_limit(self) -> float:
@@ -146,8 +158,11 @@ class DGRK(DGStateMethod):
         if itf is not None:
             self.space.q.x.array[:] = self.y
             self.system.set_time(t + dt)
-            assert self.rk.aux_increment is not None
-            itf.after_step(dt, self.rk.aux_increment)
+            if isinstance(self.rk, LTSRK):  # the points advanced with their clusters' steps
+                itf.record_stations()
+            else:
+                assert self.rk.aux_increment is not None
+                itf.after_step(dt, self.rk.aux_increment)
         self.count_step()
 
     @property

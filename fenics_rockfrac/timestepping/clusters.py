@@ -4,9 +4,10 @@ Cluster k (0: finest) steps with dt_k = rate^k dt_0. A cell's cluster is the lar
 step its own stability limit allows (:func:`~fenics_rockfrac.dgsystem.stability_limit` with
 the cell's inscribed diameter and its own c_d), then lowered until facet neighbours differ by
 at most one cluster (so that a cluster only meets the next finer and the next coarser one)
-and until all cells on an interface share one cluster. Everything is decided per cell from
-global data (geometry, material) and the min-plus smoothing has a unique fixed point, so the
-clusters do not depend on the partition.
+and until the two cells of every interface facet share one cluster (the finer of the two:
+the facet's interface term is one DOLFINx integral over both its cells). Everything is
+decided per cell from global data (geometry, material) and the min-plus smoothing has a
+unique fixed point, so the clusters do not depend on the partition.
 
 A :class:`Cluster` holds its cells, the interior facets that touch them with their facet
 modes (:meth:`~fenics_rockfrac.kernels.BulkOperator.apply_subset`), its halos and the
@@ -34,9 +35,10 @@ from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
 
 if TYPE_CHECKING:
     from fenics_rockfrac.dgsystem import DGSystem, RateForms
+    from fenics_rockfrac.interface_set import InterfaceForms
 
 __all__ = ["Cluster", "ClusterForms", "assign_clusters", "build_clusters", "cell_limits",
-           "interface_cells"]
+           "interface_rows"]
 
 EVERY_TAG = 999  # the cluster's whole boundary: ds integrals without a subdomain id
 
@@ -74,13 +76,21 @@ def _smooth(domain: Domain, level: np.ndarray, fc: np.ndarray) -> np.ndarray:
             return level
 
 
-def interface_cells(domain: Domain) -> np.ndarray:
-    """Local cells with a facet on an interface."""
+def interface_rows(domain: Domain) -> np.ndarray:
+    """The interface facets' integration entities (cell+, lf+, cell-, lf-), (n, 4)."""
+    if domain.dS_data is None:
+        return np.zeros((0, 4), dtype=np.int32)
+    return dict(domain.dS_data)[IFACE_TAG].reshape(-1, 4)
+
+
+def _interface_pairs(domain: Domain) -> np.ndarray:
+    """The two local cells of every local interface facet that has both (n, 2)."""
     if domain.interfaces is None:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 2), dtype=np.int64)
     f2c = domain.msh.topology.connectivity(1, 2)
-    cells = [f2c.links(int(f)) for f in domain.interfaces.all_facets]
-    return np.unique(np.concatenate(cells)).astype(np.int64) if cells else np.zeros(0, np.int64)
+    pairs = [f2c.links(int(f)) for f in domain.interfaces.all_facets]
+    pairs = [p for p in pairs if len(p) == 2]
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
 
 
 def assign_clusters(domain: Domain, fc: np.ndarray, allowed: np.ndarray, dt: float,
@@ -90,9 +100,9 @@ def assign_clusters(domain: Domain, fc: np.ndarray, allowed: np.ndarray, dt: flo
     A cell whose own stable step is ``allowed`` goes ``ceil(log_rate(dt / allowed))`` clusters
     below the coarsest (0 when allowed >= dt), so that its step dt / rate^depth never exceeds
     its limit; then facet neighbours (``fc``: the bulk kernel's interior facets) are made to
-    differ by at most one cluster and the interface cells are put into the finest cluster
-    among them (both only refine). Cluster k steps with dt / rate^(top - k), top the largest
-    depth.
+    differ by at most one cluster and the two cells of every interface facet are put into
+    the finer one's cluster (both only refine: a min-plus fixed point, reached by
+    alternating the two). Cluster k steps with dt / rate^(top - k), top the largest depth.
 
     Returns:
         The level per local cell and the number of clusters top + 1.
@@ -102,14 +112,15 @@ def assign_clusters(domain: Domain, fc: np.ndarray, allowed: np.ndarray, dt: flo
     depth = np.maximum(depth, 0).astype(np.int64)
     top = comm.allreduce(int(depth[: domain.num_cells_owned].max(initial=0)), op=MPI.MAX)
     level = _smooth(domain, top - depth, fc)
-    itf = interface_cells(domain)
-    big = 1 << 30
-    while True:  # the interface cells in one cluster (their facets' terms are one form)
-        lo = comm.allreduce(int(level[itf].min()) if itf.size else big, op=MPI.MIN)
-        if lo == big or comm.allreduce(bool(np.all(level[itf] == lo)), op=MPI.LAND):
+    pairs = _interface_pairs(domain)
+    while True:  # an interface facet's cells in one cluster (its term is one integral)
+        lo = np.minimum(level[pairs[:, 0]], level[pairs[:, 1]])
+        changed = bool(np.any(level[pairs[:, 0]] != lo) or np.any(level[pairs[:, 1]] != lo))
+        if not comm.allreduce(changed, op=MPI.LOR):
             break
-        level[itf] = lo
-        level = _smooth(domain, level, fc)
+        np.minimum.at(level, pairs[:, 0], lo)
+        np.minimum.at(level, pairs[:, 1], lo)
+        level = _smooth(domain, _scatter_cells(domain, level), fc)
     return level, top + 1
 
 
@@ -119,20 +130,24 @@ class ClusterForms:
     """The DOLFINx forms of one cluster (None: nothing to assemble there on any rank).
 
     Attributes:
-        L: Boundary, source, user and (interface cluster) interface terms of the residual.
+        L: Boundary, source, user and interface terms of the residual on the cluster.
         rates: Work, radiated and user-dissipation power forms on the cluster.
+        interface: The point-value and rate forms of the cluster's interface facets (None:
+            it has none on any rank).
     """
 
     L: fem.Form | None
     rates: RateForms
+    interface: InterfaceForms | None = None
 
 
 def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any], counts: dict[Any, int],
-              keep_dS: bool) -> Any:
+              iface_data: list[Any] | None) -> Any:
     """The UFL form on a cluster (None when nothing is left).
 
-    Its dx on cell_data, ds on facet_data, the interface dS kept or dropped, and every integral
-    whose domain is empty on all ranks (``counts`` per cell or facet tag) left out.
+    Its dx on cell_data, ds on facet_data, the interface dS on iface_data (None: dropped, the
+    cluster has no interface facet), and every integral whose domain is empty on all ranks
+    (``counts`` per cell or facet tag) left out.
     """
     out = []
     for itg in form.integrals():
@@ -148,8 +163,8 @@ def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any], counts: di
             if counts.get(sid, 0) > 0:
                 out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
         elif typ == "interior_facet" and sid == IFACE_TAG:
-            if keep_dS:
-                out.append(itg)
+            if iface_data is not None:
+                out.append(itg.reconstruct(subdomain_data=iface_data))
         else:
             raise SetupError("numerics.lts: user terms on interior facets (dS) are not "
                              "supported with local time stepping (their facets would belong "
@@ -177,14 +192,15 @@ def _boundary_data(domain: Domain, owned: np.ndarray) -> list[tuple[int, np.ndar
     return data
 
 
-def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) -> ClusterForms:
+def cluster_forms(system: DGSystem, cells: np.ndarray, rows: np.ndarray | None) -> ClusterForms:
     """The system's DOLFINx-assembled terms and power forms on a cell cluster.
 
-    Integration domains: the cluster's owned cells (dx) and the boundary facets of those cells
-    (ds, per boundary tag, and all of them for ds without a tag); the interface (dS) terms
-    only in the cluster that holds them. Integrals over a part of the boundary that the
-    cluster does not touch are dropped, and a form left empty on every rank is None, so a
-    cluster away from loads, sources and interfaces assembles nothing.
+    Integration domains: the cluster's owned cells (dx), the boundary facets of those cells
+    (ds, per boundary tag, and all of them for ds without a tag) and its interface facets
+    ``rows`` (dS: integration entities; None when the cluster has none on any rank).
+    Integrals over a part of the boundary that the cluster does not touch are dropped, and a
+    form left empty on every rank is None, so a cluster away from loads, sources and
+    interfaces assembles nothing.
     """
     from fenics_rockfrac.dgsystem import RateForms
 
@@ -197,16 +213,20 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, with_interfaces: bool) ->
     counts: dict[Any, int] = {"cells": int(glob[0])}
     counts.update({tag: int(n) for (tag, _), n in zip(facet_data, glob[1:], strict=True)})
     cell_data = [(1, np.sort(cells).astype(np.int32))]
+    iface_data = (None if rows is None else
+                  [(IFACE_TAG, np.ascontiguousarray(rows, dtype=np.int32).ravel())])
 
     def restricted(f: Any, maps: Any = None) -> fem.Form | None:
-        r = _restrict(f, cell_data, facet_data, counts, with_interfaces) if f is not None else None
+        r = _restrict(f, cell_data, facet_data, counts, iface_data) if f is not None else None
         return fem.form(r, entity_maps=maps) if r is not None else None
 
     u = system.ufl_forms
-    maps = system.entity_maps if with_interfaces else None
+    maps = system.entity_maps if rows is not None else None
     rates = RateForms(work=restricted(u.work), radiated=restricted(u.radiated),
                       dissipation=[(name, restricted(f)) for name, f in u.dissipation])
-    return ClusterForms(L=restricted(u.L, maps), rates=rates)
+    itf = system.interfaces
+    part = itf.part(rows) if rows is not None and itf is not None else None
+    return ClusterForms(L=restricted(u.L, maps), rates=rates, interface=part)
 
 
 # --- one cluster ----------------------------------------------------------------------------
@@ -225,7 +245,7 @@ class Cluster:
         halo_coarse: Owned cells of cluster k + 1 next to a cell of k.
         reflux: Owned cells of k next to a cell of k - 1 (the register's rows).
         forms: The cluster's DOLFINx forms.
-        interfaces: True for the cluster that holds every interface facet.
+        interfaces: Whether the cluster holds interface facets (on any rank).
     """
 
     k: int
@@ -264,8 +284,9 @@ def build_clusters(system: DGSystem, level: np.ndarray, nk: int) -> list[Cluster
     domain = system.domain
     fc = system.bulk.geo.fc
     no = domain.num_cells_owned
-    itf = interface_cells(domain)
-    k_itf = domain.comm.allreduce(int(level[itf].min()) if itf.size else -1, op=MPI.MAX)
+    rows = interface_rows(domain)
+    row_level = level[rows[:, 0]]  # = level[rows[:, 2]] (assign_clusters)
+    counts = domain.comm.allreduce(np.bincount(row_level, minlength=nk)[:nk], op=MPI.SUM)
     out = []
     for k in range(nk):
         cells = np.flatnonzero(level[:no] == k).astype(np.int64)
@@ -281,10 +302,13 @@ def build_clusters(system: DGSystem, level: np.ndarray, nk: int) -> list[Cluster
 
         cl = Cluster(k, cells, facets, modes, near(k - 1), near(k + 1),
                      near(k, k - 1) if k > 0 else np.zeros(0, np.int64),
-                     interfaces=(k == k_itf))
+                     interfaces=bool(counts[k] > 0))
         if nk == 1:  # one cluster: the system's own forms, so that it is plain DG-RK
-            cl.forms = ClusterForms(L=system.L, rates=system.rate_forms)
+            itf = system.interfaces
+            cl.forms = ClusterForms(L=system.L, rates=system.rate_forms,
+                                    interface=itf.forms if itf is not None else None)
         else:
-            cl.forms = cluster_forms(system, cells, cl.interfaces)
+            cl.forms = cluster_forms(system, cells, rows[row_level == k] if cl.interfaces
+                                     else None)
         out.append(cl)
     return out

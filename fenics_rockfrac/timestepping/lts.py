@@ -72,20 +72,21 @@ material regions and user terms on cells and boundary facets (the forms of
 the C and NumPy kernels (not ``kernel = "ufl"`` nor a user interior flux: the clusters run the
 bulk kernel; user terms on interior facets are refused), MPI (clusters decided per cell from
 global data; the evaluation state's ghosts are updated at every cluster stage; two ranks
-reproduce one to 1e-10). Interfaces: all cells on interface facets share one cluster (the
-finest among them), whose stages carry the interface forms and rates and integrate the gap
-rate; damage, contact and the gap advance after every coarse step (``aux_increment`` is the
-gap's integral over it). Nucleation: on every crack insertion or vertex move the clusters are
-re-assigned for the same coarse step (cells that became smaller go to finer, possibly new,
-clusters). Checkpoints: the coarse step is the run's dt and the integrator keeps nothing
-between coarse steps but the state, so a resumed run is bitwise the uninterrupted one in
-serial (tests/test_lts.py).
+reproduce one to 1e-10). Interfaces: the two cells of an interface facet share a cluster
+(the finer one's), and each cluster's stages carry the interface forms and rates of its own
+interface facets and integrate their gap and slip rates; at the end of each of its steps
+the cluster's points advance (gap, slip, contact, damage, friction) over that step, so an
+interface point steps with its cells, as under the global step, whatever the clusters of
+the other points (a crack's tip cells fine, the rest of it coarse). Nucleation: on every
+crack insertion or vertex move the clusters are re-assigned for the same coarse step (cells
+that became smaller go to finer, possibly new, clusters). Checkpoints: the coarse step is
+the run's dt and the integrator keeps nothing between coarse steps but the state, so a
+resumed run is bitwise the uninterrupted one in serial (tests/test_lts.py).
 
 Not supported: ``kernel = "ufl"`` and user interior fluxes (no bulk kernel to run on a cell
 subset), user terms on interior facets (a facet between clusters would be integrated by two
-of them; refused with a message), damage/contact advancing inside the sub-steps of a fine
-interface cluster (they advance with the coarse step, like the global method's step), and
-checkpoints resumed on another rank count are equal only to round-off (as for global RK).
+of them; refused with a message), and checkpoints resumed on another rank count are equal
+only to round-off (as for global RK).
 
 Cost
 ----
@@ -122,7 +123,10 @@ from fenics_rockfrac.timestepping.lts_stage import ClusterStages
 from fenics_rockfrac.timestepping.rk import TABLEAUX, EnergyIntegrals
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from fenics_rockfrac.dgsystem import DGSystem
+    from fenics_rockfrac.interface_set import InterfaceForms
 
 __all__ = ["DENSE_OUTPUT", "LTSRK", "cluster_levels", "coarse_step"]
 
@@ -186,12 +190,17 @@ class LTSRK(EnergyIntegrals):
         dt: The coarsest cluster's step (the run's step).
         rate: Ratio of neighbouring clusters' steps.
         rk_order: 3 (SSP-RK3) or 4 (RK4).
-        aux: Integrate the interface gap rate (``aux_increment``, over the coarse step).
+        aux: With interfaces: called as ``aux(forms, t, dt_k, increment)`` at the end of
+            every step of a cluster with interface facets (after its finer sub-steps and its
+            reflux, so its cells hold their state at t), with that cluster's interface forms
+            and the integral of their gap and slip rates over its step; it advances those
+            points (:meth:`~fenics_rockfrac.interface_set.InterfaceSet.advance_part`).
         clusters: The clusters of this level assignment, if built already (reused).
     """
 
     def __init__(self, system: DGSystem, level: np.ndarray, nk: int, dt: float,
-                 rate: int = 2, rk_order: int = 4, aux: bool = False,
+                 rate: int = 2, rk_order: int = 4,
+                 aux: Callable[[InterfaceForms, float, float, np.ndarray], None] | None = None,
                  clusters: list[Cluster] | None = None) -> None:
         if rk_order not in TABLEAUX:
             raise ValueError(f"numerics.rk_order = {rk_order}")
@@ -209,11 +218,9 @@ class LTSRK(EnergyIntegrals):
         self.t0 = [0.0] * nk
         self.integrals: dict[str, float] = {"power": 0.0, "work": 0.0, "radiated": 0.0}
         self.aux = aux
-        self.aux_increment: np.ndarray | None = None
-        self._aux_acc: np.ndarray | None = None
         self._pending: dict[int, Any] = {}
         self._has_rates = [cl.has_rates for cl in self.clusters]
-        self._aux_k = [aux and cl.interfaces for cl in self.clusters]
+        self._aux_k = [aux is not None and cl.interfaces for cl in self.clusters]
         self._plain = [not (r or a) for r, a in zip(self._has_rates, self._aux_k, strict=True)]
         self._b = tuple(float(x) for x in self.tab.b)
         self._c = tuple(float(x) for x in self.tab.c)
@@ -236,14 +243,12 @@ class LTSRK(EnergyIntegrals):
         if dt != self.dt:
             self._set_dt(dt)
         self.st.set_state(y)
-        self._aux_acc = None
         self._advance(self.nk - 1, t, 0, False)
         st = self.st
         if not st.serial:  # ghosts of the new state (every cluster's rows are owned)
             st.z[:] = y
             st.zvec.scatter_forward()
             y[:] = st.z
-        self.aux_increment = self._aux_acc
 
     def _advance(self, k: int, t: float, s: int, have_first: bool) -> None:
         """One step of cluster k from t (sub-step s of cluster k + 1), then its finer ones."""
@@ -256,6 +261,7 @@ class LTSRK(EnergyIntegrals):
             st.begin(k - 1)
             self._pending[k - 1] = self._stage(k - 1, 0, 0, t)
         first = self._pending.pop(k) if have_first else self._stage(k, 0, s, t)
+        inc = None
         if self._plain[k]:  # powers only (most clusters): no lists, no rates
             p = b[0] * first
             for i in range(1, len(c)):
@@ -265,11 +271,15 @@ class LTSRK(EnergyIntegrals):
         else:
             stages = [first] + [self._stage(k, i, s, t + c[i] * dt) for i in range(1, len(c))]
             st.finish(k)
-            self._account(dt, stages)
+            inc = self._account(dt, stages)
         if k > 0:
             for j in range(self.rate):
                 self._advance(k - 1, t + j * self.dts[k - 1], j, j == 0)
             self.integrals["power"] += st.reflux(k)
+        if inc is not None:  # the cluster's interface points, over its step
+            forms = self.clusters[k].forms
+            assert self.aux is not None and forms is not None and forms.interface is not None
+            self.aux(forms.interface, t + dt, dt, inc)
 
     def _stage(self, k: int, i: int, s: int, tau: float) -> Any:
         """Stage i of cluster k: its power, or (power, rates, gap rate) where it has those."""
@@ -277,20 +287,25 @@ class LTSRK(EnergyIntegrals):
         if self._plain[k]:
             return power
         rates = self.st.rates(k) if self._has_rates[k] else None
-        aux = self.system.aux_rate() if self._aux_k[k] else None
+        aux = None
+        forms = self.clusters[k].forms
+        if self._aux_k[k] and forms is not None:
+            aux = self.system.aux_rate(forms.interface)
         return power, rates, aux
 
-    def _account(self, dt: float, stages: list[tuple[float, Any, Any]]) -> None:
+    def _account(self, dt: float, stages: list[tuple[float, Any, Any]]) -> np.ndarray | None:
+        """Book a step's powers and rates; return the integral of its gap rate (or None)."""
         b = self._b
         self.integrals["power"] += dt * sum(bi * st[0] for bi, st in zip(b, stages, strict=True))
         if stages[0][1] is not None:
             for key in stages[0][1]:
                 self.integrals[key] = self.integrals.get(key, 0.0) + dt * sum(
                     bi * st[1][key] for bi, st in zip(b, stages, strict=True))
-        if stages[0][2] is not None:
-            inc: np.ndarray = dt * np.sum([bi * st[2] for bi, st in zip(b, stages, strict=True)],
-                                          axis=0)
-            self._aux_acc = inc if self._aux_acc is None else self._aux_acc + inc
+        if stages[0][2] is None:
+            return None
+        inc: np.ndarray = dt * np.sum([bi * st[2] for bi, st in zip(b, stages, strict=True)],
+                                      axis=0)
+        return inc
 
     # --- what summary.json reports ------------------------------------------------------------
     def info(self) -> dict[str, Any]:

@@ -251,4 +251,5 @@ class ClusterStages:
         """Energy rates of cluster k at its last evaluation."""
         cl = self.clusters[k]
         assert cl.forms is not None
-        return self.system.rates(cl.forms.rates, interfaces=cl.interfaces)
+        part = cl.forms.interface
+        return self.system.rates(cl.forms.rates, interfaces=part if part is not None else False)
