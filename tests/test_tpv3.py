@@ -99,3 +99,32 @@ def test_coarse_rupture_times_within_the_self_convergence_error_of_the_finest_ru
         error = 2.0 * abs(t1000 - t500)
         assert abs(t - t_fine) <= error, (station, t, t_fine, error)
         assert abs(t - t_fine) > 0.1 * error  # (a coarse run is not the fine one)
+
+
+def test_final_slip_study_ran_the_scene_to_a_stop_and_converges():
+    """benchmarks/results/tpv3_final: the scene's own domain and t_end (the study is of the
+    scene as shipped), slip stopped everywhere at t_end (final slip rate below the 1 mm/s of
+    the rupture time at every level), the final slip at the stations moving less between
+    the two finest levels than between the two coarsest and by under 1 %; and the 160 x 100 km
+    domain (tpv3_domain, h = 1 km) gives the same final slip to 0.1 %."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).parents[1] / "benchmarks/results"
+    study = json.loads((root / "tpv3_final/tpv3.json").read_text())
+    sc = load_scene("tpv3-2d")
+    levels = study["levels"]
+    assert [lv["h"] for lv in levels] == [1000.0, 500.0, 250.0]
+    for lv in levels:
+        assert lv["domain"] == [sc.geometry.width, sc.geometry.height]
+        assert lv["t_end"] == sc.scene.t_end
+        assert lv["max_final_slip_rate"] < 1e-3
+    for station in ("4500", "7500", "12000"):
+        s = [lv["stations"][station]["slip"] for lv in levels]
+        assert abs(s[2] - s[1]) < abs(s[1] - s[0])
+        assert abs(s[2] - s[1]) < 0.01 * s[2]
+    big = json.loads((root / "tpv3_domain/member_h1000.json").read_text())
+    assert big["domain"][0] > sc.geometry.width and big["domain"][1] > sc.geometry.height
+    assert big["t_end"] == sc.scene.t_end and big["max_final_slip_rate"] < 1e-3
+    for station, v in big["stations"].items():
+        assert v["slip"] == pytest.approx(levels[0]["stations"][station]["slip"], rel=1e-3)

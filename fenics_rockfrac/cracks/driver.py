@@ -16,6 +16,7 @@ made once, on rank 0, from the same gathered state). The energy the transfers ch
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -109,6 +110,10 @@ class CrackDriver:
             self._flipped = mesh.input_flipped.copy()
         self.interval = float(self.comm.bcast(self.net.interval if self.net else None, 0))
         self.t_next = self.interval
+        # wall time (s, this rank) of the checks: the mirror's gather, the network's test on
+        # rank 0 (with the others waiting), the rebuild of the mesh, the method and its state
+        self.timings = {"checks": 0, "rebuilds": 0, "gather_s": 0.0, "network_s": 0.0,
+                        "rebuild_s": 0.0}
         self._sync()
 
     # --- shared view of rank 0's network --------------------------------------------------
@@ -135,12 +140,15 @@ class CrackDriver:
     def check(self, method: DGStateMethod, t: float) -> bool:
         """Run the network's test at time t; True if the mesh (and the method) changed."""
         self.t_next = t + self.interval
+        tm = self.timings
+        t0 = time.perf_counter()
         y = mirror.gather_cells(method.space, method.y)
         u = mirror.gather_cells(method.space, method.displacement_state())
         itf = method.interfaces
         pts = mirror.gather_points(itf) if itf is not None else None
         means = itf.damage_means() if itf is not None else (0.0, 0.0, 0.0)
         out: Any = None
+        t1 = time.perf_counter()
         if self.comm.rank == 0:
             assert u is not None
             try:
@@ -156,9 +164,15 @@ class CrackDriver:
         if isinstance(out, Exception):
             raise out
         self._sync()
+        t2 = time.perf_counter()
+        tm["checks"] += 1
+        tm["gather_s"] += t1 - t0
+        tm["network_s"] += t2 - t1
         if out is None:
             return False
         self._rebuild(method, *out)
+        tm["rebuilds"] += 1
+        tm["rebuild_s"] += time.perf_counter() - t2
         return True
 
     @property
@@ -269,6 +283,7 @@ class CrackDriver:
                         "min_angle_deg": (self.min_angle if math.isfinite(self.min_angle)
                                           else None),
                         "min_angle_floor_deg": spec.min_angle,
+                        "crack_timings": dict(self.timings),
                         # the smallest cell of the run, which the time step followed
                         "min_inscribed_diameter": (self.min_inscribed
                                                    if math.isfinite(self.min_inscribed)
