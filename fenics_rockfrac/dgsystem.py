@@ -24,6 +24,7 @@ from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, set_constant
 from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
+from fenics_rockfrac.formcache import FormCache
 from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_flux, boundary_kind
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interface_set import InterfaceForms, InterfaceSet
@@ -88,10 +89,14 @@ class DGSystem:
     Args:
         space: The DG space (its domain gives boundary parts, sources, interfaces).
         extensions: User terms and an optional interior flux.
+        cache: Compiled forms of earlier systems of the same run (a method's rebuilds on
+            new meshes, :mod:`~fenics_rockfrac.formcache`); None compiles every form.
     """
 
-    def __init__(self, space: DGSpace, extensions: Extensions | None = None) -> None:
+    def __init__(self, space: DGSpace, extensions: Extensions | None = None,
+                 cache: FormCache | None = None) -> None:
         self.space, self.domain = space, space.domain
+        self.cache = cache or FormCache()
         self.extensions = extensions or Extensions()
         self.degree = p = space.degree
         self.comm = space.comm
@@ -102,8 +107,8 @@ class DGSystem:
         self.dx = ufl.Measure("dx", msh, metadata={"quadrature_degree": 2 * p})
         self.ds = ufl.Measure("ds", msh, subdomain_data=self.domain.facet_tags,
                               metadata={"quadrature_degree": 2 * p})
-        self.interfaces = (InterfaceSet(self.domain, p) if self.domain.interfaces is not None
-                           else None)
+        self.interfaces = (InterfaceSet(self.domain, p, self.cache)
+                           if self.domain.interfaces is not None else None)
         self._loads: list[tuple[Callable[[float], float], Any]] = []  # (g, its Constant)
         kernel = space.kernel
         if self.extensions.interior_flux is not None:
@@ -226,11 +231,17 @@ class DGSystem:
                                       work=sum(work) if work else None,
                                       radiated=sum(radiated) if radiated else None,
                                       dissipation=dissipation)
-        self.L: fem.Form | None = fem.form(u.L, entity_maps=em) if rest else None
+        # the structure of these forms: their terms, the interface flags, the degree
+        key = (self.degree, self.kernel, tuple(self.terms), None if itf is None else
+               (itf.prestressed, itf.weakening))
+        self.form_key = key
+        form = self.cache.form
+        self.L: fem.Form | None = form(("L", key), u.L, em) if rest else None
         self.rate_forms = RateForms(
-            work=fem.form(u.work) if work else None,
-            radiated=fem.form(u.radiated) if radiated else None,
-            dissipation=[(name, fem.form(f)) for name, f in dissipation])
+            work=form(("work", key), u.work) if work else None,
+            radiated=form(("radiated", key), u.radiated) if radiated else None,
+            dissipation=[(name, form(("dissipation", name, key), f))
+                         for name, f in dissipation])
 
     # --- evaluation -------------------------------------------------------------------------
     def set_time(self, t: float) -> None:

@@ -42,8 +42,9 @@ from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from fenics_rockfrac import forms as F
-from fenics_rockfrac.compat import assemble_into, form_on_entities, quadrature
+from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain
+from fenics_rockfrac.formcache import FormCache, on_entities
 from fenics_rockfrac.interface.friction import FrictionLaw, friction_law
 from fenics_rockfrac.interface.modes import bonded_parts, interface_modes, target_values
 from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
@@ -117,9 +118,11 @@ class InterfaceSet:
         domain: The domain (its :class:`~fenics_rockfrac.domain.InterfaceGeometry` says where
             the interfaces lie).
         degree: Polynomial degree p of the DG space (Gauss points: p + 1 per facet).
+        cache: Compiled forms of earlier interface sets of the run (None: compile them).
     """
 
-    def __init__(self, domain: Domain, degree: int) -> None:
+    def __init__(self, domain: Domain, degree: int, cache: FormCache | None = None) -> None:
+        self.cache = cache or FormCache()
         geo = domain.interfaces
         assert geo is not None
         msh = domain.msh
@@ -226,7 +229,8 @@ class InterfaceSet:
     def _init_stations(self) -> None:
         """The rupture interface and, per on-fault station, its nearest point on this rank.
 
-        A station is kept by the rank owning the nearest point (lowest rank on a tie).
+        A station is kept by the rank owning the nearest point (on a tie in distance, the
+        point of smaller s), so serial and parallel runs record the same point.
         """
         self.rupture_index = next((i for i, sp in enumerate(self.specs) if sp.rupture), None)
         self.stations: list[tuple[float, int | None]] = []  # (s, local point or None)
@@ -236,12 +240,14 @@ class InterfaceSet:
             return
         n = self.n_owned
         mine = np.flatnonzero(self.iface[:n] == self.rupture_index)
+        s_mine = self.s_along[mine]
         for st in self.specs[self.rupture_index].stations:
-            d = np.abs(self.s_along[mine] - st)
-            j = int(np.argmin(d)) if len(d) else -1
-            best = float(d[j]) if len(d) else math.inf
-            dists = self.comm.allgather(best)
-            owner = int(np.argmin(dists))
+            # the nearest point, ties (a station midway between two points) to the smaller s:
+            # the same point whatever the partition and the local numbering
+            d = np.round(np.abs(s_mine - st), 6)
+            j = int(np.lexsort((s_mine, d))[0]) if len(d) else -1
+            best = (float(d[j]), float(s_mine[j])) if len(d) else (math.inf, math.inf)
+            owner = min(range(self.comm.size), key=self.comm.allgather(best).__getitem__)
             self.stations.append((float(st), int(mine[j]) if owner == self.comm.rank else None))
 
     def update_friction(self, t: float | None = None, points: np.ndarray | None = None) -> None:
@@ -330,9 +336,13 @@ class InterfaceSet:
         em = [self.emap]
         self._ufl = {k: f * dS for k, f in {**self._point_integrands,
                                             **self._rate_integrands}.items() if f is not None}
-        point = {k: fem.form(self._ufl[k], entity_maps=em) for k in self._point_integrands}
-        rates = {k: fem.form(self._ufl[k], entity_maps=em) if k in self._ufl else None
-                 for k in self._rate_integrands}
+        key = (self.qdeg, self.prestressed, self.weakening)
+
+        def compiled(k: str) -> fem.Form:
+            return self.cache.form(("interface", k, key), self._ufl[k], em)
+
+        point = {k: compiled(k) for k in self._point_integrands}
+        rates = {k: compiled(k) if k in self._ufl else None for k in self._rate_integrands}
         out = InterfaceForms(point, rates, points, np.zeros(0))
         out.weights = self._point_values(point["w"], divide=False)
         return out
@@ -349,7 +359,7 @@ class InterfaceSet:
         em = [self.emap]
 
         def on(k: str, f: fem.Form | None) -> fem.Form | None:
-            return None if f is None else form_on_entities(f, self._ufl[k], sd, em)
+            return None if f is None else on_entities(f, self._ufl[k], sd, em)
 
         point = {k: on(k, f) for k, f in self.forms.point.items()}
         rates = {k: on(k, f) for k, f in self.forms.rates.items()}

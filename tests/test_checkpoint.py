@@ -17,6 +17,7 @@ ARGS = ["--set", "scene.t_end=4e-5", "--set", "output.fields=false",
 def _summary(d):
     s = json.loads((d / "summary.json").read_text())
     s.pop("wall_s")
+    s.pop("crack_timings", None)  # wall times of this process's checks, like wall_s
     return s
 
 

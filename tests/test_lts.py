@@ -384,8 +384,9 @@ def test_checkpoint_resume_is_bitwise_the_uninterrupted_run(tmp_path, case):
     res = _run(deep_update(sc, {"output": {"checkpoint_every": every}}), tmp_path / "res",
                resume=data)
     a, b = dict(ref.summary), dict(res.summary)
-    a.pop("wall_s")
-    b.pop("wall_s")
+    for s in (a, b):  # wall times (of this process's checks)
+        s.pop("wall_s")
+        s.pop("crack_timings", None)
     assert a == b
     assert np.array_equal(ref.state, res.state)
     for name in ("probes.csv", "energy.csv", "interfaces.csv"):

@@ -25,6 +25,7 @@ from fenics_rockfrac.dgspace import DGSpace
 from fenics_rockfrac.dgsystem import DGSystem, stability_limit
 from fenics_rockfrac.domain import Domain
 from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.formcache import FormCache
 from fenics_rockfrac.forms.user import Extensions
 from fenics_rockfrac.interface_set import InterfaceForms, InterfaceSet
 from fenics_rockfrac.methods.base import DGStateMethod
@@ -81,12 +82,13 @@ class DGRK(DGStateMethod):
                 f"{domain.h_min:.3g} m, c_d = {domain.c_max:.4g} m/s); use numerics.dt <= "
                 f"{limit:.4g} or numerics.dt = 0 with numerics.cfl")
         self.lts_dt: float | None = None  # the coarsest cluster's step (numerics.lts)
+        self.form_cache = FormCache()  # the forms' kernels, compiled once for every rebuild
         self._build()
         self.y = self.space.initial_state()
         self.integrals = {"power": 0.0, "work": 0.0, "radiated": 0.0}
 
     def _build(self) -> None:
-        self.system = DGSystem(self.space, self.extensions)
+        self.system = DGSystem(self.space, self.extensions, self.form_cache)
         itf = self.system.interfaces
         self.rk: ExplicitRK | LTSRK
         if self.scene.numerics.lts:

@@ -216,17 +216,22 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, rows: np.ndarray | None) 
     iface_data = (None if rows is None else
                   [(IFACE_TAG, np.ascontiguousarray(rows, dtype=np.int32).ravel())])
 
-    def restricted(f: Any, maps: Any = None) -> fem.Form | None:
+    def restricted(name: str, f: Any, maps: Any = None) -> fem.Form | None:
         r = _restrict(f, cell_data, facet_data, counts, iface_data) if f is not None else None
-        return fem.form(r, entity_maps=maps) if r is not None else None
+        if r is None:
+            return None
+        kept = tuple((i.integral_type(), i.subdomain_id()) for i in r.integrals())
+        return system.cache.form(("cluster", name, kept, system.form_key), r, maps)
 
     u = system.ufl_forms
     maps = system.entity_maps if rows is not None else None
-    rates = RateForms(work=restricted(u.work), radiated=restricted(u.radiated),
-                      dissipation=[(name, restricted(f)) for name, f in u.dissipation])
+    rates = RateForms(work=restricted("work", u.work),
+                      radiated=restricted("radiated", u.radiated),
+                      dissipation=[(name, restricted(f"dissipation:{name}", f))
+                                   for name, f in u.dissipation])
     itf = system.interfaces
     part = itf.part(rows) if rows is not None and itf is not None else None
-    return ClusterForms(L=restricted(u.L, maps), rates=rates, interface=part)
+    return ClusterForms(L=restricted("L", u.L, maps), rates=rates, interface=part)
 
 
 # --- one cluster ----------------------------------------------------------------------------

@@ -1,0 +1,38 @@
+"""Compiled forms reused across a crack run's rebuilds (fenics_rockfrac.formcache).
+
+The cache builds each rebuilt system's forms from the kernels of the first mesh's; a run with
+it must be the run without it bit for bit (state, energies, crack events), with the global
+step and with local time stepping (whose clusters restrict the same forms).
+"""
+
+import numpy as np
+import pytest
+
+import fenics_rockfrac.formcache as fc
+from fenics_rockfrac.run import run_scene
+from fenics_rockfrac.scene import load_scene
+
+
+def _run(lts: bool, enabled: bool, monkeypatch):
+    monkeypatch.setattr(fc, "ENABLED", enabled)
+    sc = load_scene("compression-rectangle", [
+        "scene.t_end=2e-5", "geometry.h=0.01", "nucleation.model=l2", "nucleation.A0=0.01",
+        f"numerics.lts={str(lts).lower()}", "output.png=false", "output.fields=false"])
+    return run_scene(sc, None, progress=False)
+
+
+@pytest.mark.parametrize("lts", [False, True])
+def test_crack_run_with_cached_forms_is_bitwise_the_compiled_one(lts, monkeypatch):
+    with_cache = _run(lts, True, monkeypatch)
+    without = _run(lts, False, monkeypatch)
+    cache = with_cache.method.form_cache
+    print(with_cache["crack_timings"], cache.hits, cache.misses)
+    assert with_cache["crack_timings"]["rebuilds"] >= 2 and with_cache["nucleations"] >= 1
+    assert cache.hits > cache.misses > 0  # the rebuilds took their forms from the cache
+    assert without.method.form_cache.hits == 0
+    assert np.array_equal(with_cache.method.y, without.method.y)
+    assert with_cache["energies"] == without["energies"]
+    assert with_cache["nucleations"] == without["nucleations"]
+    a, b = with_cache.method.interfaces, without.method.interfaces
+    for name in ("D", "eta", "gap", "slip"):
+        assert np.array_equal(getattr(a, name).x.array, getattr(b, name).x.array), name
