@@ -9,8 +9,9 @@ at the crack study's finest levels (h = 5 mm and 10 mm), each seed with
 - ``lts-2ranks``: DG-RK LTS on 2 MPI ranks (``mpiexec -n 2``).
 
 Each member is one ``rockfrac run`` (a subprocess, so every method is timed the same way),
-written to ``member_<scene>_<method>_s<seed>.json`` as soon as it finishes (a restarted
-study skips it). From the run's summary.json: wall time, steps, the crack checks' time
+written to ``member_<scene>_<method>_s<seed>.json`` as soon as it completes (a restarted
+study skips it; a failed or interrupted run is not kept, so a rerun tries it again). From
+the run's summary.json: wall time, steps, the crack checks' time
 (``crack_timings``: the mirror's gather, the network's test, the rebuild of mesh, method and
 state; the rest is stepping), the LTS clusters, and the crack statistics (nucleations, crack
 length, fully damaged and sliding fractions) whose means with 95 % intervals are compared
@@ -89,16 +90,19 @@ def member(scene: str, method: str, seed: int, t_end: float, out: Path) -> dict[
     rec: dict[str, Any] = {"scene": scene, "method": method, "seed": seed, "t_end": t_end,
                            "sets": sets, "ranks": m["ranks"], "process_wall_s": wall,
                            "returncode": r.returncode}
-    if r.returncode != 0:
-        rec["error"] = (r.stderr.strip().splitlines() or ["?"])[-1]
-    else:
-        s = json.loads((run_dir / "summary.json").read_text())
-        ct = s.get("crack_timings", {})
-        checks = sum(ct.get(k, 0.0) for k in ("gather_s", "network_s", "rebuild_s"))
-        rec.update({"wall_s": s["wall_s"], "steps": s["steps"], "cells": s.get("cells"),
-                    "crack_timings": ct, "stepping_s": s["wall_s"] - checks,
-                    "lts": s.get("lts"), **{k: s.get(k) for k in STATS},
-                    "min_inscribed_over_h_tip": s.get("min_inscribed_over_h_tip")})
+    status = None
+    if (run_dir / "summary.json").is_file():
+        status = json.loads((run_dir / "summary.json").read_text()).get("status")
+    if r.returncode != 0 or status != "completed":  # not kept: a rerun tries it again
+        rec["error"] = (r.stderr.strip().splitlines() or [f"status {status}"])[-1]
+        return rec
+    s = json.loads((run_dir / "summary.json").read_text())
+    ct = s.get("crack_timings", {})
+    checks = sum(ct.get(k, 0.0) for k in ("gather_s", "network_s", "rebuild_s"))
+    rec.update({"wall_s": s["wall_s"], "steps": s["steps"], "cells": s.get("cells"),
+                "crack_timings": ct, "stepping_s": s["wall_s"] - checks,
+                "lts": s.get("lts"), **{k: s.get(k) for k in STATS},
+                "min_inscribed_over_h_tip": s.get("min_inscribed_over_h_tip")})
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(rec, indent=1))
     return rec
@@ -122,7 +126,7 @@ def summarise(members: list[dict[str, Any]]) -> dict[str, Any]:
         rows: dict[str, Any] = {}
         for method in METHODS:
             ok = [m for m in members if m["scene"] == scene and m["method"] == method
-                  and m["returncode"] == 0]
+                  and "wall_s" in m]
             if not ok:
                 continue
             walls = [m["wall_s"] for m in ok]
