@@ -48,6 +48,13 @@ CFL_LIMIT = {
 BULK_TERMS = ("volume", "interior-flux:bonded")
 
 
+def _form_sum(forms: list[Any]) -> Any:
+    """The sum of UFL forms as one Form (``sum`` builds, and analyses, every partial sum)."""
+    if not forms:
+        return None
+    return ufl.Form([itg for f in forms for itg in f.integrals()])
+
+
 def stability_limit(h_min: Any, c_max: Any, degree: int, rk_order: int) -> Any:
     """Largest explicit step the solver accepts, from ``CFL_LIMIT`` and the smallest cell.
 
@@ -227,9 +234,8 @@ class DGSystem:
         em = itf.forms_entity_maps if itf is not None else None
         self.entity_maps = em
         rest = [f for k, f in terms.items() if self.kernel == "ufl" or k not in BULK_TERMS]
-        self.ufl_forms = u = UFLForms(L=sum(rest) if rest else None,
-                                      work=sum(work) if work else None,
-                                      radiated=sum(radiated) if radiated else None,
+        self.ufl_forms = u = UFLForms(L=_form_sum(rest), work=_form_sum(work),
+                                      radiated=_form_sum(radiated),
                                       dissipation=dissipation)
         # the structure of these forms: their terms, the interface flags, the degree
         key = (self.degree, self.kernel, tuple(self.terms), None if itf is None else
