@@ -11,10 +11,12 @@ without the signature and the JIT.
 The key is the caller's statement that two forms are the same up to their data (the builder's
 name and everything that changes its expression: the terms, the interface flags, the
 degree); the cache checks it as far as it can cheaply (the integrals' types, subdomain ids and
-metadata, the coefficients' and arguments' elements, the constants' shapes, in their order)
-and compiles afresh when any differs. Coefficients are matched by their order in the form
-(creation order), which the builders keep fixed. tests/test_formcache.py checks that a crack
-run with the cache is bitwise the run without it.
+metadata, the meshes' coordinate elements, the coefficients' and arguments' elements, the
+constants' shapes, in their order) and compiles afresh when any differs. Coefficients are
+matched by their order in the form (creation order), which the builders keep fixed.
+tests/test_formcache.py checks that crack runs with the cache are bitwise the runs without
+it, from a gmsh mesh with an interface (whose first rebuild must recompile: the mirror's
+meshes have another coordinate element variant) and from one without.
 """
 
 from __future__ import annotations
@@ -35,7 +37,12 @@ def _layout(form: ufl.Form) -> tuple[Any, ...]:
     """What the compiled kernels depend on besides the expression: a cheap check of a key."""
     integrals = tuple((i.integral_type(), i.subdomain_id(), repr(sorted(i.metadata().items())))
                       for i in form.integrals())
-    return (integrals,
+    # the kernels check the coordinate element (degree, variant) of the integration mesh: a
+    # gmsh mesh and the crack mirror's rebuilt one differ in it
+    meshes = [form.ufl_domain(), *(c.ufl_function_space().ufl_domain()
+                                   for c in form.coefficients())]
+    coords = tuple(sorted({repr(m.ufl_coordinate_element()) for m in meshes if m is not None}))
+    return (integrals, coords,
             tuple(repr(c.ufl_element()) for c in form.coefficients()),
             tuple(repr(a.ufl_element()) for a in form.arguments()),
             tuple(c.ufl_shape for c in form.constants()))

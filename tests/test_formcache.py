@@ -13,18 +13,25 @@ from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
 
-def _run(lts: bool, enabled: bool, monkeypatch):
+ARGS = ["scene.t_end=2e-5", "geometry.h=0.01", "nucleation.model=l2", "nucleation.A0=0.01",
+        "output.png=false", "output.fields=false"]
+# a pre-cut interface from the start: its forms are first compiled on the gmsh mesh, whose
+# coordinate element differs from the crack mirror's meshes (the cache must recompile)
+PRECUT = ["interface.0.segment=[0.0, 0.08, 0.08, 0.08]", "interface.0.model=l2",
+          "interface.0.strength=1e9"]
+
+
+def _run(lts: bool, precut: bool, enabled: bool, monkeypatch):
     monkeypatch.setattr(fc, "ENABLED", enabled)
-    sc = load_scene("compression-rectangle", [
-        "scene.t_end=2e-5", "geometry.h=0.01", "nucleation.model=l2", "nucleation.A0=0.01",
-        f"numerics.lts={str(lts).lower()}", "output.png=false", "output.fields=false"])
+    sc = load_scene("compression-rectangle", [*ARGS, f"numerics.lts={str(lts).lower()}",
+                                              *(PRECUT if precut else [])])
     return run_scene(sc, None, progress=False)
 
 
-@pytest.mark.parametrize("lts", [False, True])
-def test_crack_run_with_cached_forms_is_bitwise_the_compiled_one(lts, monkeypatch):
-    with_cache = _run(lts, True, monkeypatch)
-    without = _run(lts, False, monkeypatch)
+@pytest.mark.parametrize(("lts", "precut"), [(False, False), (True, False), (False, True)])
+def test_crack_run_with_cached_forms_is_bitwise_the_compiled_one(lts, precut, monkeypatch):
+    with_cache = _run(lts, precut, True, monkeypatch)
+    without = _run(lts, precut, False, monkeypatch)
     cache = with_cache.method.form_cache
     print(with_cache["crack_timings"], cache.hits, cache.misses)
     assert with_cache["crack_timings"]["rebuilds"] >= 2 and with_cache["nucleations"] >= 1

@@ -190,6 +190,7 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         if resume is not None:
             run.kept = (step, t)
     status = "running"
+    failure: Exception | None = None
     t_step = time.perf_counter()
     timings["setup_s"] = t_step - wall0
     try:
@@ -200,15 +201,30 @@ def run_scene(scene: Scene, out: Path | str | None = None, comm: MPI.Comm = MPI.
         raise
     except Exception as e:  # keep what was computed, then re-raise
         status = f"failed: {e}"
+        failure = e
         raise
     finally:
         step, t = run.step, run.t
         timings["stepping_s"] = time.perf_counter() - t_step
-        with interrupt.shielded():  # a signal now would lose the summary: held back
-            result = _finish(scene, method, cracks, rec, plan, status, step, t, wall0, outdir,
-                             notes)
+        result = _finish_reporting(failure, scene, method, cracks, rec, plan, status, step, t,
+                                   wall0, outdir, notes)
         result.extra["timings"] = timings
     return result
+
+
+def _finish_reporting(failure: Exception | None, *args: Any) -> RunResult:
+    """:func:`_finish` with signals held back.
+
+    If the run failed and finishing fails too (its state half rebuilt), the run's own error
+    is the one raised.
+    """
+    with interrupt.shielded():  # a signal now would lose the summary: held back
+        try:
+            return _finish(*args)
+        except Exception:
+            if failure is not None:
+                raise failure from None
+            raise
 
 
 class _Stepper:
