@@ -12,7 +12,6 @@ import fenics_rockfrac.formcache as fc
 from fenics_rockfrac.run import run_scene
 from fenics_rockfrac.scene import load_scene
 
-
 ARGS = ["scene.t_end=2e-5", "geometry.h=0.01", "nucleation.model=l2", "nucleation.A0=0.01",
         "output.png=false", "output.fields=false"]
 # a pre-cut interface from the start: its forms are first compiled on the gmsh mesh, whose
