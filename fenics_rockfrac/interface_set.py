@@ -329,10 +329,11 @@ class InterfaceSet:
             # the prestress's work on the bulk: -T0 . (v*+ - v*-)
             "prestress_work": None if T0 is None else -ufl.dot(T0, T.v_plus - T.v_minus)}
         self._vec = la.vector(self.Q.dofmap.index_map, 1)
-        self.forms = self._compile(self.dS_all, None)
+        self.forms = self._compile(self.dS_all)
         self._weights = self.forms.weights
 
-    def _compile(self, dS: Any, points: np.ndarray | None) -> InterfaceForms:
+    def _compile(self, dS: Any) -> InterfaceForms:
+        """The forms of every interface facet (from the run's cache of compiled kernels)."""
         em = [self.emap]
         self._ufl = {k: f * dS for k, f in {**self._point_integrands,
                                             **self._rate_integrands}.items() if f is not None}
@@ -343,9 +344,7 @@ class InterfaceSet:
 
         point = {k: compiled(k) for k in self._point_integrands}
         rates = {k: compiled(k) if k in self._ufl else None for k in self._rate_integrands}
-        out = InterfaceForms(point, rates, points, np.zeros(0))
-        out.weights = self._point_values(point["w"], divide=False)
-        return out
+        return InterfaceForms(point, rates, None, self._point_values(point["w"], divide=False))
 
     def part(self, rows: np.ndarray) -> InterfaceForms:
         """The forms of the interface facets ``rows`` (integration entities, (n, 4)).
@@ -357,16 +356,11 @@ class InterfaceSet:
         """
         sd = {fem.IntegralType.interior_facet: [(IFACE_TAG, np.asarray(rows).ravel())]}
         em = [self.emap]
-
-        def on(k: str, f: fem.Form | None) -> fem.Form | None:
-            return None if f is None else on_entities(f, self._ufl[k], sd, em)
-
-        point = {k: on(k, f) for k, f in self.forms.point.items()}
-        rates = {k: on(k, f) for k, f in self.forms.rates.items()}
-        out = InterfaceForms(point, rates, None, np.zeros(0))  # type: ignore[arg-type]
-        out.weights = self._point_values(out.point["w"], divide=False)
-        out.points = out.weights > 0
-        return out
+        point = {k: on_entities(f, self._ufl[k], sd, em) for k, f in self.forms.point.items()}
+        rates = {k: None if f is None else on_entities(f, self._ufl[k], sd, em)
+                 for k, f in self.forms.rates.items()}
+        weights = self._point_values(point["w"], divide=False)
+        return InterfaceForms(point, rates, weights > 0, weights)
 
     @property
     def forms_entity_maps(self) -> list[Any]:
@@ -461,16 +455,7 @@ class InterfaceSet:
 
     def _advance_damage(self, dt: float, forms: InterfaceForms | None) -> None:
         s1, tb = self.bonded_tractions(forms)
-        if forms is None:
-            D, eta = advance_points(self.D.x.array, self.eta.x.array, s1, tb,
-                                    self.gap.x.array, dt, gap_tol=self.gap_tol,
-                                    t_contact=self.par["t_contact"], s_bar=self.s_bar.x.array,
-                                    c0=self.par["c0"], laws=self._groups)
-            self.D.x.array[:] = D
-            self.eta.x.array[:] = eta
-            return
-        m = forms.points
-        assert m is not None
+        m = slice(None) if forms is None or forms.points is None else forms.points
         D, eta = advance_points(self.D.x.array[m], self.eta.x.array[m], s1[m], tb[m],
                                 self.gap.x.array[m], dt, gap_tol=self.gap_tol,
                                 t_contact=self.par["t_contact"][m], s_bar=self.s_bar.x.array[m],

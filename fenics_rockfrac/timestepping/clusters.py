@@ -88,9 +88,10 @@ def _interface_pairs(domain: Domain) -> np.ndarray:
     if domain.interfaces is None:
         return np.zeros((0, 2), dtype=np.int64)
     f2c = domain.msh.topology.connectivity(1, 2)
-    pairs = [f2c.links(int(f)) for f in domain.interfaces.all_facets]
-    pairs = [p for p in pairs if len(p) == 2]
-    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    f = np.asarray(domain.interfaces.all_facets, dtype=np.int64)
+    off, links = f2c.offsets, f2c.array
+    f = f[off[f + 1] - off[f] == 2]
+    return np.column_stack([links[off[f]], links[off[f] + 1]]).astype(np.int64)
 
 
 def assign_clusters(domain: Domain, fc: np.ndarray, allowed: np.ndarray, dt: float,
