@@ -24,7 +24,7 @@ from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, set_constant
 from fenics_rockfrac.dgspace import DGSpace, plane_wave_state
 from fenics_rockfrac.domain import BONDED_TAG, FREE_TAG, BoundaryPart
-from fenics_rockfrac.formcache import FormCache
+from fenics_rockfrac.formcache import FormCache, Recipe, data_roles, record, replay
 from fenics_rockfrac.forms.boundary import BoundaryKind, boundary_flux, boundary_kind
 from fenics_rockfrac.forms.user import Extensions, FormContext, term_power
 from fenics_rockfrac.interface_set import InterfaceForms, InterfaceSet
@@ -121,6 +121,7 @@ class DGSystem:
         if self.extensions.interior_flux is not None:
             kernel = "ufl"  # the compiled bulk kernel implements the bonded flux only
         self.kernel = kernel
+        self._part_loads = self._make_part_loads()
         self._build_forms()
         self._b = space.new_vector()
         self.bulk: BulkOperator | None = None
@@ -138,6 +139,18 @@ class DGSystem:
         self._loads.append((g, c))
         return c
 
+    def _make_part_loads(self) -> dict[str, tuple[Any, Any]]:
+        """Each load part's time-function Constants (g, g' or None), made before any UFL.
+
+        The forms' data exist without their UFL, so a rebuild can replay its forms.
+        """
+        out: dict[str, tuple[Any, Any]] = {}
+        for part in self.domain.active_parts():
+            if boundary_kind(part.kind).load is not None:
+                g = self._constant(part.g)
+                out[part.name] = (g, self._constant(part.gp) if part.gp is not None else None)
+        return out
+
     def _boundary_data(self, part: BoundaryPart, kind: BoundaryKind, x: Any,
                        n: Any) -> tuple[Any, Any]:
         """The kind's data for a part (None: none) and a static exterior traction (or None).
@@ -146,8 +159,7 @@ class DGSystem:
         """
         b = part.spec
         if kind.load is not None:
-            g = self._constant(part.g)
-            gp = self._constant(part.gp) if part.gp is not None else None
+            g, gp = self._part_loads[part.name]
             return kind.load(b, g, gp, n, lambda c: ufl.as_vector([float(a) for a in c])), None
         if kind.plane_wave:
             v_ex, sig_ex = plane_wave_state(self.domain.scene, x, self.t, self.domain.mat)
@@ -198,6 +210,32 @@ class DGSystem:
                                                              dsi)
 
     def _build_forms(self) -> None:
+        """The compiled forms: replayed from the run's recipes, else built from UFL."""
+        self._ufl_forms: UFLForms | None = None
+        self._term_forms: dict[str, Any] = {}
+        key = self._replay_key()
+        if key is not None and self._replay(key):
+            return
+        self._build_ufl()
+        u, itf = self.ufl_forms, self.interfaces
+        em = self.entity_maps
+        # the structure of these forms: their terms, the interface flags, the degree
+        self.form_key = fkey = (self.degree, self.kernel, tuple(self.terms), None if itf is None
+                                else (itf.prestressed, itf.weakening))
+        form = self.cache.form
+        self.L: fem.Form | None = form(("L", fkey), u.L, em) if u.L is not None else None
+        self.rate_forms = RateForms(
+            work=form(("work", fkey), u.work) if u.work is not None else None,
+            radiated=form(("radiated", fkey), u.radiated) if u.radiated is not None else None,
+            dissipation=[(name, form(("dissipation", name, fkey), f))
+                         for name, f in u.dissipation])
+        if itf is not None:
+            itf.compile()
+        if key is not None:
+            self._keep_recipes(key)
+
+    def _build_ufl(self) -> None:
+        """The UFL terms and power forms (compiled by :meth:`_build_forms`, or on demand)."""
         c = self.context()
         mat, msh = self.domain.mat, self.space.msh
         terms: dict[str, Any] = {"volume": F.volume_term(c.v, c.sigma, c.w, c.tau, self.dx)}
@@ -229,25 +267,108 @@ class DGSystem:
             power = term_power(form, c)
             (work.append(power) if term.energy == "work" else dissipation.append(
                 (term.name, power)))
-        self.term_forms = terms
+        self._term_forms = terms
         self.terms = list(terms)
-        em = itf.forms_entity_maps if itf is not None else None
-        self.entity_maps = em
+        self.entity_maps = itf.forms_entity_maps if itf is not None else None
         rest = [f for k, f in terms.items() if self.kernel == "ufl" or k not in BULK_TERMS]
-        self.ufl_forms = u = UFLForms(L=_form_sum(rest), work=_form_sum(work),
-                                      radiated=_form_sum(radiated),
-                                      dissipation=dissipation)
-        # the structure of these forms: their terms, the interface flags, the degree
-        key = (self.degree, self.kernel, tuple(self.terms), None if itf is None else
-               (itf.prestressed, itf.weakening))
-        self.form_key = key
-        form = self.cache.form
-        self.L: fem.Form | None = form(("L", key), u.L, em) if rest else None
+        self._ufl_forms = UFLForms(L=_form_sum(rest), work=_form_sum(work),
+                                   radiated=_form_sum(radiated), dissipation=dissipation)
+
+    @property
+    def ufl_forms(self) -> UFLForms:
+        """The UFL sums behind the compiled forms (built on first use after a replay)."""
+        if self._ufl_forms is None:
+            self._build_ufl()
+        assert self._ufl_forms is not None
+        return self._ufl_forms
+
+    @property
+    def term_forms(self) -> dict[str, Any]:
+        """The named UFL terms of R (built on first use after a replay)."""
+        self.ufl_forms  # noqa: B018 (builds them when a replay did not)
+        return self._term_forms
+
+    # --- recipes: a rebuild without UFL (formcache module docstring) ------------------------
+    def _replay_key(self) -> Any:
+        """The structure of this system's forms without building them (None: no replay).
+
+        Sources and user terms make data objects of their own while their UFL is built, so a
+        system with any of them always builds its UFL.
+        """
+        ext = self.extensions
+        if self.domain.scene.source or ext.terms or ext.interior_flux is not None:
+            return None
+        itf = self.interfaces
+        parts = tuple((p.name, p.kind, p.gp is not None) for p in self.domain.active_parts())
+        return ("system", self.degree, self.kernel, self.domain.free_count > 0, parts,
+                None if itf is None else (itf.qdeg, itf.prestressed, itf.weakening))
+
+    def _roles(self) -> dict[str, Any]:
+        """The data objects this system's forms refer to, by name."""
+        sp, itf = self.space, self.interfaces
+        owners: dict[str, Any] = {"system": self, "space": sp, "domain": self.domain,
+                                  "mat": self.domain.mat,
+                                  "spaces": {"W": sp.W, "q": sp.q, "msh": sp.msh},
+                                  "loads": {str(i): c for i, (_, c) in enumerate(self._loads)}}
+        if itf is not None:
+            owners["itf"] = itf
+        return data_roles(**owners)
+
+    def _named_forms(self) -> dict[str, tuple[fem.Form | None, Any, bool]]:
+        """Every compiled form with its UFL form and whether it takes the entity maps."""
+        u, r = self.ufl_forms, self.rate_forms
+        out: dict[str, tuple[fem.Form | None, Any, bool]] = {
+            "L": (self.L, u.L, True), "work": (r.work, u.work, False),
+            "radiated": (r.radiated, u.radiated, False)}
+        for k, ((name, f), (_, g)) in enumerate(zip(r.dissipation, u.dissipation, strict=True)):
+            out[f"dissipation[{k}]:{name}"] = (f, g, False)
+        if self.interfaces is not None:
+            out.update(self.interfaces.named_forms())
+        return out
+
+    def _keep_recipes(self, key: Any) -> None:
+        """Record every form's recipe (all of them, or none) for the next system of ``key``."""
+        roles = self._roles()
+        recipes: dict[str, Recipe | None] = {}
+        maps: set[str] = set()
+        for name, (compiled, form, takes_maps) in self._named_forms().items():
+            if compiled is None:
+                recipes[name] = None
+                continue
+            got = record(compiled, form, roles)
+            if got is None:
+                return  # an object that is no role: this structure always builds its UFL
+            recipes[name] = got
+            if takes_maps:
+                maps.add(name)
+        dissipation = [name for name, _ in self.rate_forms.dissipation]
+        self.cache.keep(key, (recipes, maps, self.terms, self.form_key, dissipation))
+
+    def _replay(self, key: Any) -> bool:
+        """Build every form from the recipes of ``key``; False where one does not apply."""
+        kept = self.cache.recipes(key)
+        if kept is None:
+            return False
+        recipes, maps, terms, form_key, dissipation = kept
+        roles = self._roles()
+        itf = self.interfaces
+        em = itf.forms_entity_maps if itf is not None else None
+        built: dict[str, fem.Form | None] = {}
+        for name, rec in recipes.items():
+            f = None if rec is None else replay(rec, roles, em if name in maps else None)
+            if rec is not None and f is None:
+                return False
+            built[name] = f
+        self.terms, self.form_key, self.entity_maps = list(terms), form_key, em
+        self.L = built["L"]
         self.rate_forms = RateForms(
-            work=form(("work", key), u.work) if work else None,
-            radiated=form(("radiated", key), u.radiated) if radiated else None,
-            dissipation=[(name, form(("dissipation", name, key), f))
-                         for name, f in dissipation])
+            work=built["work"], radiated=built["radiated"],
+            dissipation=[(name, built[f"dissipation[{k}]:{name}"])
+                         for k, name in enumerate(dissipation)])
+        if itf is not None:
+            itf.set_forms(built, self._build_ufl)
+        self.cache.replays += sum(f is not None for f in built.values())
+        return True
 
     # --- evaluation -------------------------------------------------------------------------
     def set_time(self, t: float) -> None:

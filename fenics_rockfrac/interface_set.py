@@ -30,6 +30,7 @@ the slip direction all flip consistently), so no result depends on DOLFINx's cho
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -186,6 +187,8 @@ class InterfaceSet:
         self._groups = [(np.isin(self.iface, idx), law) for law, idx in groups.values()]
         self.dS = ufl.Measure("dS", msh, subdomain_data=domain.dS_data,
                               metadata={"quadrature_degree": self.qdeg})
+        self._ufl: dict[str, Any] | None = None  # the UFL forms (:meth:`build`)
+        self._ufl_source: Callable[[], None] | None = None
 
     def _init_friction(self) -> None:
         """Slip, friction laws, the along-fault coordinate, prestress and rupture records."""
@@ -283,7 +286,7 @@ class InterfaceSet:
         return self.gap("+") - self._gap_tol
 
     def build(self, v: Any, sigma: Any, mat: F.MaterialFields, n: Any) -> None:
-        """Compile the point-value and energy forms of every interface facet."""
+        """The UFL point-value and energy forms of every interface facet (:meth:`compile`)."""
         q = ufl.TestFunction(self.Q)
         nn = n("+")
         P, M = F.interior_sides(v, sigma, mat, nn)
@@ -328,23 +331,51 @@ class InterfaceSet:
             "interface_dissipated": lost, "fracture": fracture,
             # the prestress's work on the bulk: -T0 . (v*+ - v*-)
             "prestress_work": None if T0 is None else -ufl.dot(T0, T.v_plus - T.v_minus)}
-        self._vec = la.vector(self.Q.dofmap.index_map, 1)
-        self.forms = self._compile(self.dS_all)
-        self._weights = self.forms.weights
-
-    def _compile(self, dS: Any) -> InterfaceForms:
-        """The forms of every interface facet (from the run's cache of compiled kernels)."""
-        em = [self.emap]
+        dS = self.dS_all
         self._ufl = {k: f * dS for k, f in {**self._point_integrands,
                                             **self._rate_integrands}.items() if f is not None}
+
+    def compile(self) -> None:
+        """The forms of every interface facet (from the run's cache of compiled kernels)."""
+        em = [self.emap]
         key = (self.qdeg, self.prestressed, self.weakening)
+        u = self._ufl
+        assert u is not None, "build() first"
 
         def compiled(k: str) -> fem.Form:
-            return self.cache.form(("interface", k, key), self._ufl[k], em)
+            return self.cache.form(("interface", k, key), u[k], em)
 
         point = {k: compiled(k) for k in self._point_integrands}
-        rates = {k: compiled(k) if k in self._ufl else None for k in self._rate_integrands}
-        return InterfaceForms(point, rates, None, self._point_values(point["w"], divide=False))
+        rates = {k: compiled(k) if k in u else None for k in self._rate_integrands}
+        self._set(point, rates)
+
+    def _set(self, point: dict[str, fem.Form], rates: dict[str, fem.Form | None]) -> None:
+        self._vec = la.vector(self.Q.dofmap.index_map, 1)
+        self.forms = InterfaceForms(point, rates, None,
+                                    self._point_values(point["w"], divide=False))
+        self._weights = self.forms.weights
+
+    def named_forms(self) -> dict[str, tuple[fem.Form | None, Any, bool]]:
+        """Every compiled form with its UFL form (all take the entity maps), by name."""
+        out: dict[str, tuple[fem.Form | None, Any, bool]] = {}
+        assert self._ufl is not None
+        for group, forms in (("point", self.forms.point), ("rate", self.forms.rates)):
+            for k, f in forms.items():
+                out[f"itf.{group}.{k}"] = (f, self._ufl.get(k), True)
+        return out
+
+    def set_forms(self, built: dict[str, fem.Form | None],
+                  ufl_source: Callable[[], None]) -> None:
+        """The forms a system replayed (:meth:`named_forms`' names); UFL from ``ufl_source``.
+
+        ``ufl_source`` builds the UFL forms (calling :meth:`build`) when they are needed
+        (:meth:`part`).
+        """
+        point = {k[len("itf.point."):]: f for k, f in built.items() if k.startswith("itf.point.")}
+        rates = {k[len("itf.rate."):]: f for k, f in built.items() if k.startswith("itf.rate.")}
+        assert all(f is not None for f in point.values())
+        self._ufl_source = ufl_source
+        self._set(point, rates)  # type: ignore[arg-type]
 
     def part(self, rows: np.ndarray) -> InterfaceForms:
         """The forms of the interface facets ``rows`` (integration entities, (n, 4)).
@@ -354,6 +385,10 @@ class InterfaceSet:
         are the points of those facets (on every rank that holds them); its point values
         and weights are zero elsewhere.
         """
+        if self._ufl is None:
+            assert self._ufl_source is not None
+            self._ufl_source()
+        assert self._ufl is not None
         sd = {fem.IntegralType.interior_facet: [(IFACE_TAG, np.asarray(rows).ravel())]}
         em = [self.emap]
         point = {k: on_entities(f, self._ufl[k], sd, em) for k, f in self.forms.point.items()}

@@ -2,7 +2,9 @@
 
 The cache builds each rebuilt system's forms from the kernels of the first mesh's; a run with
 it must be the run without it bit for bit (state, energies, crack events), with the global
-step and with local time stepping (whose clusters restrict the same forms).
+step and with local time stepping (whose clusters restrict the same forms). With the global
+step a rebuild replays its forms from recipes (no UFL at all); its first rebuild after a gmsh
+mesh cannot (another coordinate element) and builds its UFL.
 """
 
 import numpy as np
@@ -32,10 +34,13 @@ def test_crack_run_with_cached_forms_is_bitwise_the_compiled_one(lts, precut, mo
     with_cache = _run(lts, precut, True, monkeypatch)
     without = _run(lts, precut, False, monkeypatch)
     cache = with_cache.method.form_cache
-    print(with_cache["crack_timings"], cache.hits, cache.misses)
+    print(with_cache["crack_timings"], cache.hits, cache.replays, cache.misses)
     assert with_cache["crack_timings"]["rebuilds"] >= 2 and with_cache["nucleations"] >= 1
-    assert cache.hits > cache.misses > 0  # the rebuilds took their forms from the cache
-    assert without.method.form_cache.hits == 0
+    # the rebuilds took their forms from the cache
+    assert cache.hits + cache.replays > cache.misses > 0
+    if not lts:  # every rebuild from the mirror's meshes replays: (rebuilds - 1) x its forms
+        assert cache.replays >= (with_cache["crack_timings"]["rebuilds"] - 1) * 2
+    assert without.method.form_cache.hits == without.method.form_cache.replays == 0
     assert np.array_equal(with_cache.method.y, without.method.y)
     assert with_cache["energies"] == without["energies"]
     assert with_cache["nucleations"] == without["nucleations"]
