@@ -213,6 +213,11 @@ class DGSystem:
         """The compiled forms: replayed from the run's recipes, else built from UFL."""
         self._ufl_forms: UFLForms | None = None
         self._term_forms: dict[str, Any] = {}
+        # (type, subdomain id) of each integral of L, work, radiated and each dissipation
+        # form, by name (how LTS restricts them to clusters); the forms' recipes (None: the
+        # forms are not replayable)
+        self.integrals: dict[str, list[tuple[str, Any]]] = {}
+        self.recipes: dict[str, Recipe | None] | None = None
         key = self._replay_key()
         if key is not None and self._replay(key):
             return
@@ -271,8 +276,12 @@ class DGSystem:
         self.terms = list(terms)
         self.entity_maps = itf.forms_entity_maps if itf is not None else None
         rest = [f for k, f in terms.items() if self.kernel == "ufl" or k not in BULK_TERMS]
-        self._ufl_forms = UFLForms(L=_form_sum(rest), work=_form_sum(work),
-                                   radiated=_form_sum(radiated), dissipation=dissipation)
+        self._ufl_forms = u = UFLForms(L=_form_sum(rest), work=_form_sum(work),
+                                       radiated=_form_sum(radiated), dissipation=dissipation)
+        forms = {"L": u.L, "work": u.work, "radiated": u.radiated,
+                 **{f"dissipation:{name}": f for name, f in u.dissipation}}
+        self.integrals = {k: [(i.integral_type(), i.subdomain_id()) for i in f.integrals()]
+                          for k, f in forms.items() if f is not None}
 
     @property
     def ufl_forms(self) -> UFLForms:
@@ -303,7 +312,7 @@ class DGSystem:
         return ("system", self.degree, self.kernel, self.domain.free_count > 0, parts,
                 None if itf is None else (itf.qdeg, itf.prestressed, itf.weakening))
 
-    def _roles(self) -> dict[str, Any]:
+    def roles(self) -> dict[str, Any]:
         """The data objects this system's forms refer to, by name."""
         sp, itf = self.space, self.interfaces
         owners: dict[str, Any] = {"system": self, "space": sp, "domain": self.domain,
@@ -328,7 +337,7 @@ class DGSystem:
 
     def _keep_recipes(self, key: Any) -> None:
         """Record every form's recipe (all of them, or none) for the next system of ``key``."""
-        roles = self._roles()
+        roles = self.roles()
         recipes: dict[str, Recipe | None] = {}
         maps: set[str] = set()
         for name, (compiled, form, takes_maps) in self._named_forms().items():
@@ -342,15 +351,19 @@ class DGSystem:
             if takes_maps:
                 maps.add(name)
         dissipation = [name for name, _ in self.rate_forms.dissipation]
-        self.cache.keep(key, (recipes, maps, self.terms, self.form_key, dissipation))
+        self.cache.keep(key, (recipes, maps, self.terms, self.form_key, dissipation,
+                              self.integrals))
+        self.recipes = recipes
+        if self.interfaces is not None:
+            self.interfaces.recipes = (recipes, self.roles)
 
     def _replay(self, key: Any) -> bool:
         """Build every form from the recipes of ``key``; False where one does not apply."""
         kept = self.cache.recipes(key)
         if kept is None:
             return False
-        recipes, maps, terms, form_key, dissipation = kept
-        roles = self._roles()
+        recipes, maps, terms, form_key, dissipation, integrals = kept
+        roles = self.roles()
         itf = self.interfaces
         em = itf.forms_entity_maps if itf is not None else None
         built: dict[str, fem.Form | None] = {}
@@ -360,6 +373,9 @@ class DGSystem:
                 return False
             built[name] = f
         self.terms, self.form_key, self.entity_maps = list(terms), form_key, em
+        self.integrals, self.recipes = integrals, recipes
+        if itf is not None:
+            itf.recipes = (recipes, self.roles)
         self.L = built["L"]
         self.rate_forms = RateForms(
             work=built["work"], radiated=built["radiated"],

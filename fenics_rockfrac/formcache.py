@@ -207,20 +207,28 @@ def record(compiled: fem.Form, form: ufl.Form, roles: dict[str, Any]) -> Recipe 
     return Recipe(compiled, mesh, spaces, coefficients, constants, subdomains, layout)
 
 
-def replay(recipe: Recipe, roles: dict[str, Any],
-           entity_maps: list[Any] | None = None) -> fem.Form | None:
-    """The recipe's form with the objects of ``roles``; None if a role is missing or differs."""
+def replay(recipe: Recipe, roles: dict[str, Any], entity_maps: list[Any] | None = None,
+           subdomains: dict[Any, list[tuple[int, Any]]] | None = None) -> fem.Form | None:
+    """The recipe's form with the objects of ``roles``; None if a role is missing or differs.
+
+    ``subdomains`` (integral type -> (id, integration entities) pairs) replaces the
+    integration entities the tags would give, as in :func:`on_entities` (a cluster's facets).
+    """
     try:
         if any(_role_layout(roles[r]) != lay for r, lay in recipe.layout):
             return None
     except KeyError:
         return None
-    subdomains = {t: get_integration_domains(t, None if r is None else roles[r], list(ids))
-                  for t, r, ids in recipe.subdomains}
+    if subdomains is not None:
+        sd = {t: sorted(((int(i), np.ascontiguousarray(e, dtype=np.int32)) for i, e in v),
+                        key=lambda x: x[0]) for t, v in subdomains.items()}
+    else:
+        sd = {t: get_integration_domains(t, None if r is None else roles[r], list(ids))
+              for t, r, ids in recipe.subdomains}
     return _from_objects(recipe.compiled, roles[recipe.mesh]._cpp_object,
                          [roles[r] for r in recipe.spaces],
                          [roles[r] for r in recipe.coefficients],
-                         [roles[r] for r in recipe.constants], subdomains, entity_maps)
+                         [roles[r] for r in recipe.constants], sd, entity_maps)
 
 
 def on_entities(compiled: fem.Form, form: ufl.Form, subdomains: dict[Any, list[tuple[int, Any]]],

@@ -45,7 +45,7 @@ from mpi4py import MPI
 from fenics_rockfrac import forms as F
 from fenics_rockfrac.compat import assemble_into, quadrature
 from fenics_rockfrac.domain import IFACE_TAG, Domain
-from fenics_rockfrac.formcache import FormCache, on_entities
+from fenics_rockfrac.formcache import FormCache, on_entities, replay
 from fenics_rockfrac.interface.friction import FrictionLaw, friction_law
 from fenics_rockfrac.interface.modes import bonded_parts, interface_modes, target_values
 from fenics_rockfrac.interface.points import DamageLaw, advance_points, damage_targets
@@ -189,6 +189,8 @@ class InterfaceSet:
                               metadata={"quadrature_degree": self.qdeg})
         self._ufl: dict[str, Any] | None = None  # the UFL forms (:meth:`build`)
         self._ufl_source: Callable[[], None] | None = None
+        # the system's recipes of these forms (by :meth:`named_forms`' names) and its roles
+        self.recipes: tuple[dict[str, Any], Callable[[], dict[str, Any]]] | None = None
 
     def _init_friction(self) -> None:
         """Slip, friction laws, the along-fault coordinate, prestress and rupture records."""
@@ -385,17 +387,44 @@ class InterfaceSet:
         are the points of those facets (on every rank that holds them); its point values
         and weights are zero elsewhere.
         """
-        if self._ufl is None:
-            assert self._ufl_source is not None
-            self._ufl_source()
-        assert self._ufl is not None
         sd = {fem.IntegralType.interior_facet: [(IFACE_TAG, np.asarray(rows).ravel())]}
         em = [self.emap]
-        point = {k: on_entities(f, self._ufl[k], sd, em) for k, f in self.forms.point.items()}
-        rates = {k: None if f is None else on_entities(f, self._ufl[k], sd, em)
-                 for k, f in self.forms.rates.items()}
+        got = self._part_from_recipes(sd, em)
+        if got is not None:
+            point, rates = got
+        else:
+            if self._ufl is None:
+                assert self._ufl_source is not None
+                self._ufl_source()
+            u = self._ufl
+            assert u is not None
+            point = {k: on_entities(f, u[k], sd, em) for k, f in self.forms.point.items()}
+            rates = {k: None if f is None else on_entities(f, u[k], sd, em)
+                     for k, f in self.forms.rates.items()}
         weights = self._point_values(point["w"], divide=False)
         return InterfaceForms(point, rates, weights > 0, weights)
+
+    def _part_from_recipes(self, sd: dict[Any, Any], em: list[Any]) -> tuple[
+            dict[str, fem.Form], dict[str, fem.Form | None]] | None:
+        """The forms of :meth:`part` from the system's recipes (None: none apply)."""
+        if self.recipes is None:
+            return None
+        recipes, roles_of = self.recipes
+        roles = roles_of()
+        out: list[dict[str, Any]] = [{}, {}]
+        groups: tuple[tuple[str, dict[str, Any]], ...] = (("point", self.forms.point),
+                                                          ("rate", self.forms.rates))
+        for j, (group, forms) in enumerate(groups):
+            for k, f in forms.items():
+                rec = recipes.get(f"itf.{group}.{k}")
+                if f is None:
+                    out[j][k] = None
+                    continue
+                g = None if rec is None else replay(rec, roles, em, sd)
+                if g is None:
+                    return None
+                out[j][k] = g
+        return out[0], out[1]
 
     @property
     def forms_entity_maps(self) -> list[Any]:

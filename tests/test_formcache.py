@@ -2,9 +2,9 @@
 
 The cache builds each rebuilt system's forms from the kernels of the first mesh's; a run with
 it must be the run without it bit for bit (state, energies, crack events), with the global
-step and with local time stepping (whose clusters restrict the same forms). With the global
-step a rebuild replays its forms from recipes (no UFL at all); its first rebuild after a gmsh
-mesh cannot (another coordinate element) and builds its UFL.
+step and with local time stepping (whose clusters restrict the same forms). A rebuild replays
+its forms, and its clusters' restrictions of them, from recipes (no UFL at all); its first
+rebuild after a gmsh mesh cannot (another coordinate element) and builds its UFL.
 """
 
 import numpy as np
@@ -38,8 +38,11 @@ def test_crack_run_with_cached_forms_is_bitwise_the_compiled_one(lts, precut, mo
     assert with_cache["crack_timings"]["rebuilds"] >= 2 and with_cache["nucleations"] >= 1
     # the rebuilds took their forms from the cache
     assert cache.hits + cache.replays > cache.misses > 0
-    if not lts:  # every rebuild from the mirror's meshes replays: (rebuilds - 1) x its forms
-        assert cache.replays >= (with_cache["crack_timings"]["rebuilds"] - 1) * 2
+    # every rebuild from the mirror's meshes replays its forms, with LTS its clusters' too:
+    # (rebuilds - 1) x 2 forms at least, and no UFL cluster form after the first rebuild
+    assert cache.replays >= (with_cache["crack_timings"]["rebuilds"] - 1) * 2
+    if lts:
+        assert cache.hits == 0
     assert without.method.form_cache.hits == without.method.form_cache.replays == 0
     assert np.array_equal(with_cache.method.y, without.method.y)
     assert with_cache["energies"] == without["energies"]

@@ -31,6 +31,7 @@ from mpi4py import MPI
 
 from fenics_rockfrac.domain import FREE_TAG, IFACE_TAG, Domain
 from fenics_rockfrac.errors import SetupError
+from fenics_rockfrac.formcache import record, replay
 from fenics_rockfrac.kernels.bulk import FLUX0, FLUX1, FLUX_NEG, FULL0, FULL1
 
 if TYPE_CHECKING:
@@ -142,35 +143,52 @@ class ClusterForms:
     interface: InterfaceForms | None = None
 
 
-def _restrict(form: Any, cell_data: list[Any], facet_data: list[Any], counts: dict[Any, int],
-              iface_data: list[Any] | None) -> Any:
-    """The UFL form on a cluster (None when nothing is left).
+def _kept(integrals: list[tuple[str, Any]], counts: dict[Any, int],
+          has_interface: bool) -> tuple[bool, ...]:
+    """Which integrals (type, subdomain id) of a form a cluster keeps.
 
-    Its dx on cell_data, ds on facet_data, the interface dS on iface_data (None: dropped, the
-    cluster has no interface facet), and every integral whose domain is empty on all ranks
-    (``counts`` per cell or facet tag) left out.
+    Its dx (on the cluster's cells), ds per tag and the interface dS, each where its domain
+    is not empty on all ranks (``counts`` per cell or facet tag; ``has_interface``: the
+    cluster has interface facets).
     """
     out = []
-    for itg in form.integrals():
-        typ, sid = itg.integral_type(), itg.subdomain_id()
+    for typ, sid in integrals:
         if typ == "cell":
             if sid not in ("everywhere", "otherwise"):
                 raise SetupError(f"numerics.lts: a cell integral on subdomain {sid!r} cannot be "
                                  "restricted to the clusters")
-            if counts["cells"] > 0:
-                out.append(itg.reconstruct(subdomain_id=1, subdomain_data=cell_data))
+            out.append(counts["cells"] > 0)
         elif typ == "exterior_facet":
-            sid = EVERY_TAG if sid in ("everywhere", "otherwise") else sid
-            if counts.get(sid, 0) > 0:
-                out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
+            out.append(counts.get(EVERY_TAG if sid in ("everywhere", "otherwise") else sid,
+                                  0) > 0)
         elif typ == "interior_facet" and sid == IFACE_TAG:
-            if iface_data is not None:
-                out.append(itg.reconstruct(subdomain_data=iface_data))
+            out.append(has_interface)
         else:
             raise SetupError("numerics.lts: user terms on interior facets (dS) are not "
                              "supported with local time stepping (their facets would belong "
                              "to two clusters); use numerics.lts = false")
-    return ufl.Form(out) if out else None
+    return tuple(out)
+
+
+def _restrict(form: Any, kept: tuple[bool, ...], cell_data: list[Any], facet_data: list[Any],
+              iface_data: list[Any] | None) -> Any:
+    """The UFL form on a cluster: its ``kept`` integrals (:func:`_kept`) on its entities.
+
+    Its dx on cell_data, ds on facet_data, the interface dS on iface_data.
+    """
+    out = []
+    for itg, keep in zip(form.integrals(), kept, strict=True):
+        if not keep:
+            continue
+        typ, sid = itg.integral_type(), itg.subdomain_id()
+        if typ == "cell":
+            out.append(itg.reconstruct(subdomain_id=1, subdomain_data=cell_data))
+        elif typ == "exterior_facet":
+            sid = EVERY_TAG if sid in ("everywhere", "otherwise") else sid
+            out.append(itg.reconstruct(subdomain_id=sid, subdomain_data=facet_data))
+        else:
+            out.append(itg.reconstruct(subdomain_data=iface_data))
+    return ufl.Form(out)
 
 
 def _boundary_data(domain: Domain, owned: np.ndarray) -> list[tuple[int, np.ndarray]]:
@@ -217,22 +235,38 @@ def cluster_forms(system: DGSystem, cells: np.ndarray, rows: np.ndarray | None) 
     iface_data = (None if rows is None else
                   [(IFACE_TAG, np.ascontiguousarray(rows, dtype=np.int32).ravel())])
 
-    def restricted(name: str, f: Any, maps: Any = None) -> fem.Form | None:
-        r = _restrict(f, cell_data, facet_data, counts, iface_data) if f is not None else None
-        if r is None:
-            return None
-        kept = tuple((i.integral_type(), i.subdomain_id()) for i in r.integrals())
-        return system.cache.form(("cluster", name, kept, system.form_key), r, maps)
+    # a system that replayed its forms restricts them from recipes too (no UFL); the first
+    # cluster form of each structure is built from UFL and recorded
+    roles = {**system.roles(), "cluster.cells": cell_data, "cluster.facets": facet_data}
+    if iface_data is not None:
+        roles["cluster.iface"] = iface_data
 
-    u = system.ufl_forms
+    def restricted(name: str, which: Any, maps: Any = None) -> fem.Form | None:
+        if name not in system.integrals:
+            return None
+        kept = _kept(system.integrals[name], counts, iface_data is not None)
+        if not any(kept):
+            return None
+        key = ("cluster", name, kept, system.form_key)
+        rec = system.cache.recipes(key)
+        if rec is not None and (f := replay(rec, roles, maps)) is not None:
+            system.cache.replays += 1
+            return f
+        r = _restrict(which(system.ufl_forms), kept, cell_data, facet_data, iface_data)
+        f = system.cache.form(key, r, maps)
+        if (rec := record(f, r, roles)) is not None:
+            system.cache.keep(key, rec)
+        return f
+
     maps = system.entity_maps if rows is not None else None
-    rates = RateForms(work=restricted("work", u.work),
-                      radiated=restricted("radiated", u.radiated),
-                      dissipation=[(name, restricted(f"dissipation:{name}", f))
-                                   for name, f in u.dissipation])
+    rates = RateForms(work=restricted("work", lambda u: u.work),
+                      radiated=restricted("radiated", lambda u: u.radiated),
+                      dissipation=[(name, restricted(f"dissipation:{name}",
+                                                     lambda u, k=k: u.dissipation[k][1]))
+                                   for k, (name, _) in enumerate(system.rate_forms.dissipation)])
     itf = system.interfaces
     part = itf.part(rows) if rows is not None and itf is not None else None
-    return ClusterForms(L=restricted("L", u.L, maps), rates=rates, interface=part)
+    return ClusterForms(L=restricted("L", lambda u: u.L, maps), rates=rates, interface=part)
 
 
 # --- one cluster ----------------------------------------------------------------------------
