@@ -195,7 +195,7 @@ def test_damage_profile_against_the_radius_of_a_synthetic_network():
     assert fr["mean_D"] == pytest.approx(0.2, abs=1e-12)
 
 
-def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05):
+def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05, memo=None):
     """n segments at random angles and lengths, from random free vertices or from earlier
     tips, on a unit square of cells h = h_tip, inserted with the network's options (its
     joins and, with ``slivers``, its acute rules), each followed by the repair and (with
@@ -225,11 +225,29 @@ def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05):
         repair(m, 20.0, region=np.array(res.vertices))
         if slivers:
             before = m.copy()
-            remove_slivers(m, h_tip, min_angle_floor=20.0, keep=tips)
+            remove_slivers(m, h_tip, min_angle_floor=20.0, keep=tips, memo=memo)
             assert_valid(before, m)  # every crack (and the square) the same point set
         smallest.append(float(m.inscribed_diameters().min()) / h_tip)
     m.check()
     return m, smallest
+
+
+def test_the_sliver_memo_skips_failed_tries_and_changes_no_edit():
+    """The memo's skipped tries are tries that would fail again: each dense network built
+    with it is the network built without it, vertex for vertex, cell for cell, tag for tag,
+    and it skipped tries (the slivers no edit can fix, met again at every later step)."""
+    from fenics_rockfrac.remesh import SliverMemo
+
+    skipped = 0
+    for seed in range(4):
+        memo = SliverMemo()
+        a, da = _random_network(seed, True, memo=memo)
+        b, db = _random_network(seed, True)
+        skipped += memo.skipped
+        assert da == db
+        for name in ("x", "cells", "vid", "cid", "edge_kind", "edge_label", "locked"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert skipped > 0
 
 
 def test_dense_random_crack_networks_leave_no_cell_below_a_twentieth_of_h_tip():

@@ -72,6 +72,7 @@ from fenics_rockfrac.interface.strength import (
 from fenics_rockfrac.remesh import (
     FREE,
     SLIVER_AIM,
+    SliverMemo,
     TriMesh,
     coarsen,
     insert_segment,
@@ -218,6 +219,8 @@ class CrackNetwork:
         self.remesh_energy = 0.0
         self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
         self.min_inscribed = float(mesh.inscribed_diameters().min()) if mesh.nc else math.inf
+        # the sliver tries that found no edit, skipped while their cells stay as they were
+        self._sliver_memo = SliverMemo()
         be, _ = mesh.boundary_edges()
         self.flaws = Flaws.in_body(Locator(mesh.x, mesh.cells),
                                    (mesh.x[be[:, 0]], mesh.x[be[:, 1]]), self.zone, self.spec)
@@ -621,7 +624,8 @@ class CrackNetwork:
         near = grow_region(mesh, chains, 2)
         region = np.unique(np.concatenate([ce.ravel(), near]))
         keep = [tp.vid for c in self.cracks for tp in c.tips]
-        remove_slivers(mesh, self.h_tip, SLIVER_AIM, floor, region=region, keep=keep)
+        remove_slivers(mesh, self.h_tip, SLIVER_AIM, floor, region=region, keep=keep,
+                       memo=self._sliver_memo)
 
     def _low_quality_vertices(self, floor: float) -> np.ndarray:
         bad = np.flatnonzero(self.mesh.min_angles() < floor)

@@ -52,7 +52,7 @@ from fenics_rockfrac.remesh.refine import (
     tip_size,
 )
 from fenics_rockfrac.remesh.segment import SegmentResult, insert_segment
-from fenics_rockfrac.remesh.slivers import SLIVER_AIM, remove_slivers, run_neighbours
+from fenics_rockfrac.remesh.slivers import SLIVER_AIM, SliverMemo, remove_slivers, run_neighbours
 from fenics_rockfrac.remesh.transfer import (
     ancestor_pairs,
     clip_triangles,
@@ -64,7 +64,8 @@ from fenics_rockfrac.remesh.transfer import (
     transfer_facet_fields,
 )
 
-__all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "SegmentResult", "TriMesh",
+__all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "SegmentResult", "SliverMemo",
+           "TriMesh",
            "ancestor_pairs", "clip_triangles", "coarsen", "dg_element", "flip_edges",
            "insert_segment", "rectangle_sides", "refine_near", "refine_to",
            "remove_slivers", "reorient", "repair", "reversed_nodes", "run_neighbours",
