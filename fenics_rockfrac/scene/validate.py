@@ -16,6 +16,8 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from fenics_rockfrac.errors import SceneError
 from fenics_rockfrac.scene.schema import Params, Scene
 
@@ -412,6 +414,9 @@ def _check_model(key: str, model: str, k: float, beta: float = 0.0) -> None:
 def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None:
     x0, y0, W, H = box
     placed: list[tuple[int, int, tuple[float, float, float, float]]] = []
+    # of the placed pieces: bounding box and length (rows as placed)
+    boxes = np.zeros((sum(1 if itf.segment is not None else max(len(itf.polyline or ()) - 1, 0)
+                          for itf in sc.interface), 5))
     for i, itf in enumerate(sc.interface):
         key = f"interface[{i}]"
         if (itf.segment is None) == (itf.polyline is None):
@@ -446,7 +451,7 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
         else:
             _in_annulus(sc, what, pieces)
         for k, q in enumerate(pieces):
-            for j, m, r in placed:
+            for j, m, r in _near(placed, boxes, q):
                 shared = _overlap(q, r)
                 if shared is not None and shared[4] > 0:
                     other, fix = (f"interface[{j}]", "interfaces may cross or meet but not "
@@ -457,6 +462,8 @@ def _check_interfaces(sc: Scene, box: tuple[float, float, float, float]) -> None
                     raise SceneError(f"{what}: {piece}overlaps {other} along [{shared[0]:g}, "
                                      f"{shared[1]:g}]-[{shared[2]:g}, {shared[3]:g}] "
                                      f"({shared[4]:.3g} m); {fix}")
+            boxes[len(placed)] = (min(q[0], q[2]), min(q[1], q[3]), max(q[0], q[2]),
+                                  max(q[1], q[3]), math.hypot(q[2] - q[0], q[3] - q[1]))
             placed.append((i, k, q))
         _check_model(key, itf.model, itf.k, itf.beta)
         _check_time(key + ".time", itf.time)
@@ -500,6 +507,24 @@ def _check_friction(key: str, fr: Any) -> None:
         if name in needs and not getattr(fr, name) > 0:
             raise SceneError(f"{key}.{name} = {getattr(fr, name)!r}: a {fr.kind!r} law needs "
                              f"the {what} > 0")
+
+
+def _near(placed: list[Any], boxes: np.ndarray,
+          q: tuple[float, float, float, float]) -> list[Any]:
+    """The placed pieces whose bounding boxes come within the overlap tolerance of q's.
+
+    Only those can share a stretch with q (:func:`_overlap`'s tolerance is 1e-8 of the longer
+    piece; the boxes are widened by 1e-6 of the longest), in the order they were placed: a
+    crack run's hundreds of pieces are checked in linear, not quadratic, Python time.
+    """
+    if not placed:
+        return []
+    B = boxes[: len(placed)]
+    lo_x, lo_y, hi_x, hi_y = min(q[0], q[2]), min(q[1], q[3]), max(q[0], q[2]), max(q[1], q[3])
+    tol = 1e-6 * max(float(B[:, 4].max()), math.hypot(q[2] - q[0], q[3] - q[1]))
+    hit = ((B[:, 0] <= hi_x + tol) & (B[:, 2] >= lo_x - tol)
+           & (B[:, 1] <= hi_y + tol) & (B[:, 3] >= lo_y - tol))
+    return [placed[j] for j in np.flatnonzero(hit)]
 
 
 def _overlap(a: tuple[float, float, float, float],
