@@ -195,16 +195,18 @@ def test_damage_profile_against_the_radius_of_a_synthetic_network():
     assert fr["mean_D"] == pytest.approx(0.2, abs=1e-12)
 
 
-def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05, memo=None):
+def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05, memo=None,
+                    coarse: bool = False, coarse_memo=None):
     """n segments at random angles and lengths, from random free vertices or from earlier
     tips, on a unit square of cells h = h_tip, inserted with the network's options (its
     joins and, with ``slivers``, its acute rules), each followed by the repair and (with
-    ``slivers``) the sliver removal of the network's _adapt. Returns the mesh and the smallest
-    inscribed diameter over h_tip after each step."""
+    ``slivers``) the sliver removal of the network's _adapt (with ``coarse``, the coarsening
+    toward h before it). Returns the mesh and the smallest inscribed diameter over h_tip
+    after each step."""
     from test_remesh import assert_valid, gmsh_square
 
     from fenics_rockfrac.cracks.network import insert_options
-    from fenics_rockfrac.remesh import insert_segment, remove_slivers, repair
+    from fenics_rockfrac.remesh import coarsen, insert_segment, remove_slivers, repair
 
     rng = np.random.default_rng(seed)
     m, h_tip = gmsh_square(h), h
@@ -223,6 +225,8 @@ def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05, memo
         if len(res.vertices) > 1 and res.stop == "length":
             tips.append(int(m.vid[res.vertices[-1]]))
         repair(m, 20.0, region=np.array(res.vertices))
+        if coarse:
+            coarsen(m, lambda T: np.full(len(T), h), 20.0, memo=coarse_memo)
         if slivers:
             before = m.copy()
             remove_slivers(m, h_tip, min_angle_floor=20.0, keep=tips, memo=memo)
@@ -232,22 +236,26 @@ def _random_network(seed: int, slivers: bool, n: int = 30, h: float = 0.05, memo
     return m, smallest
 
 
-def test_the_sliver_memo_skips_failed_tries_and_changes_no_edit():
-    """The memo's skipped tries are tries that would fail again: each dense network built
-    with it is the network built without it, vertex for vertex, cell for cell, tag for tag,
-    and it skipped tries (the slivers no edit can fix, met again at every later step)."""
-    from fenics_rockfrac.remesh import SliverMemo
+def test_the_edit_memos_skip_failed_tries_and_change_no_edit():
+    """The memos' skipped tries are tries that would fail again: each dense network built
+    with them (sliver removal; on two of the four also coarsening) is the network built
+    without them, vertex for vertex, cell for cell, tag for tag, and both skipped tries (the
+    slivers no edit can fix, the vertices no collapse may remove, met again at every step)."""
+    from fenics_rockfrac.remesh import EditMemo
 
-    skipped = 0
+    skipped = {"cell": 0, "vertex": 0}
     for seed in range(4):
-        memo = SliverMemo()
-        a, da = _random_network(seed, True, memo=memo)
-        b, db = _random_network(seed, True)
-        skipped += memo.skipped
+        memo, coarse_memo = EditMemo("cell"), EditMemo("vertex")
+        coarse = seed % 2 == 1  # with the coarsening (and its memo of vertices) too
+        a, da = _random_network(seed, True, memo=memo, coarse=coarse, coarse_memo=coarse_memo)
+        b, db = _random_network(seed, True, coarse=coarse)
+        skipped["cell"] += memo.skipped
+        skipped["vertex"] += coarse_memo.skipped
         assert da == db
         for name in ("x", "cells", "vid", "cid", "edge_kind", "edge_label", "locked"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert skipped > 0
+    print(skipped)
+    assert min(skipped.values()) > 0
 
 
 def test_dense_random_crack_networks_leave_no_cell_below_a_twentieth_of_h_tip():

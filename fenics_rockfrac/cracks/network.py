@@ -72,7 +72,7 @@ from fenics_rockfrac.interface.strength import (
 from fenics_rockfrac.remesh import (
     FREE,
     SLIVER_AIM,
-    SliverMemo,
+    EditMemo,
     TriMesh,
     coarsen,
     insert_segment,
@@ -219,8 +219,9 @@ class CrackNetwork:
         self.remesh_energy = 0.0
         self.min_angle = float(mesh.min_angles().min()) if mesh.nc else math.inf
         self.min_inscribed = float(mesh.inscribed_diameters().min()) if mesh.nc else math.inf
-        # the sliver tries that found no edit, skipped while their cells stay as they were
-        self._sliver_memo = SliverMemo()
+        # the sliver and coarsening tries that found no edit, skipped while their cells stay
+        # as they were (the same edits: remesh.quality.EditMemo)
+        self._sliver_memo, self._coarsen_memo = EditMemo("cell"), EditMemo("vertex")
         be, _ = mesh.boundary_edges()
         self.flaws = Flaws.in_body(Locator(mesh.x, mesh.cells),
                                    (mesh.x[be[:, 0]], mesh.x[be[:, 1]]), self.zone, self.spec)
@@ -600,7 +601,7 @@ class CrackNetwork:
         region = np.unique(np.concatenate([chains, self._low_quality_vertices(floor)]))
         repair(mesh, floor, region=region)
         # slivers left by crossings near vertices, and refinement a tip has left behind
-        coarsen(mesh, size, min_angle_floor=floor)
+        coarsen(mesh, size, min_angle_floor=floor, memo=self._coarsen_memo)
         self._remove_slivers(chain_vids, floor)
         q = float(mesh.min_angles().min())
         self.min_angle = min(self.min_angle, q)

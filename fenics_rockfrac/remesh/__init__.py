@@ -44,7 +44,7 @@ from fenics_rockfrac.remesh.mesh import (
     triangle_inscribed_diameters,
     triangle_min_angles,
 )
-from fenics_rockfrac.remesh.quality import coarsen, flip_edges, repair, smooth
+from fenics_rockfrac.remesh.quality import EditMemo, coarsen, flip_edges, repair, smooth
 from fenics_rockfrac.remesh.refine import (
     refine_near,
     refine_to,
@@ -52,7 +52,7 @@ from fenics_rockfrac.remesh.refine import (
     tip_size,
 )
 from fenics_rockfrac.remesh.segment import SegmentResult, insert_segment
-from fenics_rockfrac.remesh.slivers import SLIVER_AIM, SliverMemo, remove_slivers, run_neighbours
+from fenics_rockfrac.remesh.slivers import SLIVER_AIM, remove_slivers, run_neighbours
 from fenics_rockfrac.remesh.transfer import (
     ancestor_pairs,
     clip_triangles,
@@ -64,9 +64,8 @@ from fenics_rockfrac.remesh.transfer import (
     transfer_facet_fields,
 )
 
-__all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "SegmentResult", "SliverMemo",
-           "TriMesh",
-           "ancestor_pairs", "clip_triangles", "coarsen", "dg_element", "flip_edges",
+__all__ = ["BOUNDARY", "CRACK", "FREE", "SLIVER_AIM", "Change", "EditMemo", "SegmentResult",
+           "TriMesh", "ancestor_pairs", "clip_triangles", "coarsen", "dg_element", "flip_edges",
            "insert_segment", "rectangle_sides", "refine_near", "refine_to",
            "remove_slivers", "reorient", "repair", "reversed_nodes", "run_neighbours",
            "segment_size", "smooth", "state_energy", "tip_size", "transfer",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,7 @@ from fenics_rockfrac.remesh.mesh import (
     triangle_min_angles,
 )
 
-__all__ = ["coarsen", "flip_edges", "grow_region", "repair", "smooth"]
+__all__ = ["EditMemo", "coarsen", "flip_edges", "grow_region", "repair", "smooth"]
 
 _NXT = (1, 2, 0)
 _PRV = (2, 0, 1)
@@ -306,9 +307,98 @@ def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
     return ch
 
 
+@dataclass
+class EditMemo:
+    """Tries that found no edit, valid while nothing within two rings of them has changed.
+
+    An edit try of a cell (:func:`~fenics_rockfrac.remesh.remove_slivers`) or of a vertex
+    (:func:`coarsen`) reads the cells around its vertices and their neighbours' stars: the
+    cells, coordinates, locks, edge tags, materials and kept flags within two rings. While
+    none of those changed, the try would fail again and is skipped. Every edit, and at the
+    next call every difference from the mesh the memo last saw (new cells, changed tags or
+    materials, moved, new, lock- or kept-changed vertices), forgets the failures within two
+    rings of what changed. A run with a memo makes exactly the edits of one without.
+
+    Args:
+        kind: ``"cell"`` (failures by cid) or ``"vertex"`` (failures by vid).
+
+    Attributes:
+        failed: Ids of the tries that found no edit, nothing near them changed since.
+        params: The call parameters the failures hold for (others forget them all).
+        seen: The mesh at the end of the last call (vids, coordinates, locks and kept flags
+            of the vertices; cids, materials and edge tags of the cells).
+        skipped: Tries skipped over the memo's life.
+    """
+
+    kind: str = "cell"
+    failed: set[int] = field(default_factory=set)
+    params: tuple[float, ...] | None = None
+    seen: dict[str, np.ndarray] | None = None
+    skipped: int = 0
+
+    def skip(self, key: int) -> bool:
+        """Whether the try of ``key`` (a cid or vid) would fail again (counted)."""
+        if key in self.failed:
+            self.skipped += 1
+            return True
+        return False
+
+    def _forget_near(self, mesh: TriMesh, vertices: np.ndarray) -> None:
+        """Forget the failures within two rings of ``vertices`` (indices)."""
+        if not self.failed or not len(vertices):
+            return
+        near = np.zeros(mesh.nv, dtype=bool)
+        near[grow_region(mesh, vertices, 2)] = True
+        ids = (mesh.cid[near[mesh.cells].any(axis=1)] if self.kind == "cell"
+               else mesh.vid[near])
+        self.failed.difference_update(ids.tolist())
+
+    def start(self, mesh: TriMesh, params: tuple[float, ...], kept: set[int]) -> None:
+        """Forget what changed since the last call (everything, for other parameters)."""
+        if params != self.params or self.seen is None:
+            self.failed.clear()
+            self.params = params
+            return
+        old = self.seen
+        vid, cid = mesh.vid, mesh.cid
+        dirty = np.zeros(mesh.nv, dtype=bool)
+        # vertices: new, moved, lock or kept flag changed
+        o = np.argsort(old["vid"])
+        j = o[np.clip(np.searchsorted(old["vid"][o], vid), 0, max(len(o) - 1, 0))]
+        known = old["vid"][j] == vid
+        jk = j[known]
+        dirty |= ~known
+        dirty[known] |= (np.any(old["x"][jk] != mesh.x[known], axis=1)
+                         | (old["locked"][jk] != mesh.locked[known])
+                         | (old["kept"][jk] != np.isin(vid[known], list(kept))))
+        # cells: new, or their tags or material changed
+        o = np.argsort(old["cid"])
+        j = o[np.clip(np.searchsorted(old["cid"][o], cid), 0, max(len(o) - 1, 0))]
+        same = old["cid"][j] == cid
+        js = j[same]
+        changed = ~same
+        changed[same] |= (np.any(old["ek"][js] != mesh.edge_kind[same], axis=1)
+                          | np.any(old["el"][js] != mesh.edge_label[same], axis=1)
+                          | (old["mat"][js] != mesh.mat[same]))
+        dirty[mesh.cells[changed].ravel()] = True
+        self._forget_near(mesh, np.flatnonzero(dirty))
+
+    def edited(self, mesh: TriMesh, ch: Change) -> None:
+        """Forget the failures near an edit's new cells."""
+        slots = mesh.slot_of_cid(ch.added)
+        self._forget_near(mesh, np.unique(mesh.cells[slots[slots >= 0]].ravel()))
+
+    def finish(self, mesh: TriMesh, kept: set[int]) -> None:
+        """Remember the mesh the failures hold for."""
+        self.seen = {"vid": mesh.vid.copy(), "x": mesh.x.copy(), "locked": mesh.locked.copy(),
+                     "kept": np.isin(mesh.vid, list(kept)), "cid": mesh.cid.copy(),
+                     "ek": mesh.edge_kind.copy(), "el": mesh.edge_label.copy(),
+                     "mat": mesh.mat.copy()}
+
+
 def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
             min_angle_floor: float = 20.0, max_passes: int = 5,
-            tries: int = 3) -> tuple[Change, np.ndarray]:
+            tries: int = 3, memo: EditMemo | None = None) -> tuple[Change, np.ndarray]:
     """Collapse short edges of free vertices toward the target size (edge collapse).
 
     A vertex v of a cell smaller than ``size`` / 2 (the triangles given to ``size``, as in
@@ -317,8 +407,12 @@ def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
     with its smallest angle >= ``min_angle_floor``. Crack, boundary and locked vertices stay,
     so cracks keep their geometry (lock the vertices around an active tip to keep its
     refinement). Returns the change and, since vertices are removed, the new index of every
-    old vertex (-1 for removed ones).
+    old vertex (-1 for removed ones). ``memo`` (an :class:`EditMemo` of vertices) skips the
+    vertices whose collapse was refused before while nothing near them changed (the same
+    collapses with it and without it).
     """
+    if memo is not None:
+        memo.start(mesh, (float(min_angle_floor), float(tries)), set())
     vmap = np.arange(mesh.nv)  # old index -> current index
     orig = np.arange(mesh.nv)  # current index -> old index
     changes = []
@@ -327,7 +421,9 @@ def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
         cand = np.unique(mesh.cells[triangle_diameters(T) < 0.5 * size(T)])
         done = 0
         for v in (int(u) for u in cand[::-1]):  # descending: a removal renames the last
-            star = _free_star(mesh, v) if v < mesh.nv else None
+            if v >= mesh.nv or (memo is not None and memo.skip(int(mesh.vid[v]))):
+                continue
+            star = _free_star(mesh, v)
             if star is None:
                 continue
             ring, cells = star
@@ -335,13 +431,21 @@ def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
             for w in (ring[k] for k in np.argsort(d2)[:tries]):
                 if _collapse_ok(mesh, v, w, ring, cells, min_angle_floor):
                     last = mesh.nv - 1
-                    changes.append(_collapse(mesh, v, w, cells))
+                    ch = _collapse(mesh, v, w, cells)
+                    changes.append(ch)
                     vmap[orig[v]] = -1
                     if v != last:  # the last vertex took v's index
                         vmap[orig[last]] = v
                         orig[v] = orig[last]
                     done += 1
+                    if memo is not None:
+                        memo.edited(mesh, ch)
                     break
+            else:
+                if memo is not None:
+                    memo.failed.add(int(mesh.vid[v]))
         if not done:
             break
+    if memo is not None:
+        memo.finish(mesh, set())
     return Change.combine(changes), vmap

@@ -39,20 +39,20 @@ another crack's straight run: every cell between them has an inscribed diameter 
 delta) the sliver stays; the crack network counts it (``limits_hit["sliver"]``).
 
 Such a sliver is tried again at every later call, and most of a crack run's tries are these
-(88 % on the rectangle at h = 5 mm). A :class:`SliverMemo` remembers the cells whose try
-found no edit and skips them while nothing their try reads has changed: a try of cell c reads
-the cells around c's vertices and around their neighbours, so it depends only on the cells,
+(88 % on the rectangle at h = 5 mm at 60 us). An
+:class:`~fenics_rockfrac.remesh.quality.EditMemo` of cells remembers the cells whose try found
+no edit and skips them while nothing their try reads has changed: a try of cell c reads the
+cells around c's vertices and around their neighbours, so it depends only on the cells,
 coordinates, locks, edge tags and kept flags within two rings of c's vertices. Every edit,
-and at the next call every difference from the mesh the memo last saw (new cells, changed
-tags, moved, new or unlocked vertices, changed kept vertices), forgets the failures within two
-rings of what it changed. A skipped try is one that would have failed again, so a run with
-the memo makes exactly the edits of a run without it.
+and at the next call every difference from the mesh the memo last saw, forgets the failures
+within two rings of what changed. A skipped try is one that would have failed again, so a
+run with the memo makes exactly the edits of a run without it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -65,9 +65,9 @@ from fenics_rockfrac.remesh.mesh import (
     triangle_inscribed_diameters,
     triangle_min_angles,
 )
-from fenics_rockfrac.remesh.quality import _free_star, grow_region
+from fenics_rockfrac.remesh.quality import EditMemo, _free_star
 
-__all__ = ["SLIVER_AIM", "SliverMemo", "remove_slivers", "run_neighbours"]
+__all__ = ["SLIVER_AIM", "remove_slivers", "run_neighbours"]
 
 # cells with an inscribed diameter below SLIVER_AIM h_tip are worked on: four times the
 # study's bound of 0.05 h_tip, so that cells are lifted well clear of it, yet below the 0.29
@@ -231,80 +231,9 @@ def _fix_cell(mesh: TriMesh, c: int, keep: set[int], floor: float) -> Change | N
     return _apply(mesh, max(cands, key=lambda e: e.score))
 
 
-@dataclass
-class SliverMemo:
-    """Cells no edit could fix, valid while their two rings are as the memo last saw them.
-
-    Attributes:
-        failed: cids of the cells whose last try found no edit, with nothing within two
-            rings of their vertices changed since.
-        params: (h_tip, aim, floor) of the calls the failures hold for.
-        seen: The mesh at the end of the last call: vids, coordinates and locks of the
-            vertices, cids, materials and edge tags of the cells, the kept vids.
-        skipped: Tries skipped over the memo's life (for the record).
-    """
-
-    failed: set[int] = field(default_factory=set)
-    params: tuple[float, float, float] | None = None
-    seen: dict[str, np.ndarray] | None = None
-    skipped: int = 0
-
-    def _forget_near(self, mesh: TriMesh, vertices: np.ndarray) -> None:
-        """Forget the failures of the cells within two rings of ``vertices`` (indices)."""
-        if not self.failed or not len(vertices):
-            return
-        near = np.zeros(mesh.nv, dtype=bool)
-        near[grow_region(mesh, vertices, 2)] = True
-        cids = mesh.cid[near[mesh.cells].any(axis=1)]
-        self.failed.difference_update(cids.tolist())
-
-    def start(self, mesh: TriMesh, params: tuple[float, float, float], kept: set[int]) -> None:
-        """Forget what changed since the last call (or everything, for other parameters)."""
-        if params != self.params or self.seen is None:
-            self.failed.clear()
-            self.params = params
-            return
-        old = self.seen
-        vid, cid = mesh.vid, mesh.cid
-        dirty = np.zeros(mesh.nv, dtype=bool)
-        # vertices: new, moved, lock changed, kept flag changed
-        o = np.argsort(old["vid"])
-        pos = np.clip(np.searchsorted(old["vid"][o], vid), 0, max(len(o) - 1, 0))
-        j = o[pos]
-        known = old["vid"][j] == vid
-        kept_now = np.isin(vid, list(kept))
-        dirty |= ~known
-        dirty[known] |= np.any(old["x"][j[known]] != mesh.x[known], axis=1)
-        dirty[known] |= old["locked"][j[known]] != mesh.locked[known]
-        dirty[known] |= old["kept"][j[known]] != kept_now[known]
-        # cells: new, or tags or material changed
-        o = np.argsort(old["cid"])
-        pos = np.clip(np.searchsorted(old["cid"][o], cid), 0, max(len(o) - 1, 0))
-        j = o[pos]
-        same = old["cid"][j] == cid
-        changed = ~same
-        changed[same] |= (np.any(old["ek"][j[same]] != mesh.edge_kind[same], axis=1)
-                          | np.any(old["el"][j[same]] != mesh.edge_label[same], axis=1)
-                          | (old["mat"][j[same]] != mesh.mat[same]))
-        dirty[mesh.cells[changed].ravel()] = True
-        self._forget_near(mesh, np.flatnonzero(dirty))
-
-    def edited(self, mesh: TriMesh, ch: Change) -> None:
-        """Forget the failures near an edit's new cells."""
-        slots = mesh.slot_of_cid(ch.added)
-        self._forget_near(mesh, np.unique(mesh.cells[slots[slots >= 0]].ravel()))
-
-    def finish(self, mesh: TriMesh, kept: set[int]) -> None:
-        """Remember the mesh the failures hold for."""
-        self.seen = {"vid": mesh.vid.copy(), "x": mesh.x.copy(), "locked": mesh.locked.copy(),
-                     "kept": np.isin(mesh.vid, list(kept)), "cid": mesh.cid.copy(),
-                     "ek": mesh.edge_kind.copy(), "el": mesh.edge_label.copy(),
-                     "mat": mesh.mat.copy()}
-
-
 def remove_slivers(mesh: TriMesh, h_tip: float, aim: float = SLIVER_AIM,
                    min_angle_floor: float = 20.0, region: np.ndarray | None = None,
-                   keep: Iterable[int] = (), memo: SliverMemo | None = None) -> Change:
+                   keep: Iterable[int] = (), memo: EditMemo | None = None) -> Change:
     """Flip and collapse (module docstring) the cells with inscribed diameter < aim h_tip.
 
     Args:
@@ -316,8 +245,8 @@ def remove_slivers(mesh: TriMesh, h_tip: float, aim: float = SLIVER_AIM,
             while that stays >= this (degrees).
         region: Vertex indices; with it, only the cells touching them (default: all).
         keep: vids of vertices that must stay (e.g. the active crack tips).
-        memo: The failures of earlier calls on this mesh (module docstring), updated; the
-            edits are the same with it and without it.
+        memo: An ``EditMemo("cell")``: the failures of earlier calls on this mesh (module
+            docstring), updated; the edits are the same with it and without it.
 
     Returns:
         The net change.
@@ -337,12 +266,11 @@ def remove_slivers(mesh: TriMesh, h_tip: float, aim: float = SLIVER_AIM,
             bad = bad[np.isin(vids, list(inreg)).any(axis=1)]
         done = 0
         for cid in mesh.cid[bad[np.argsort(d[bad])]].copy():
+            if memo is not None and memo.skip(int(cid)):
+                continue  # it failed, and nothing it reads has changed since
             c = int(mesh.slot_of_cid(np.array([cid]))[0])
             if c < 0:
                 continue  # an earlier edit of this pass removed it
-            if memo is not None and int(cid) in memo.failed:
-                memo.skipped += 1
-                continue  # it failed, and nothing it reads has changed since
             ch = _fix_cell(mesh, c, kept, min_angle_floor)
             if ch is not None:
                 changes.append(ch)
