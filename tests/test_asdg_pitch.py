@@ -54,3 +54,23 @@ def test_pitcher_rejects_bad_input():
         TentPitcher(x, cells, 1.0, safety=1.2)
     with pytest.raises(ValueError, match="c_max"):
         TentPitcher(x, cells, 0.0)
+    with pytest.raises(ValueError, match="max_height"):
+        TentPitcher(x, cells, 1.0, max_height=0.0)
+
+
+def test_max_height_caps_every_tent_and_keeps_the_cone_condition():
+    """With max_height (a pulse's period over 20, set by the aSDG method) no tent rises by
+    more than it, the front stays causal and still reaches the target flat; the same mesh
+    without the cap takes fewer, taller tents."""
+    x, cells = _mesh("graded")
+    c_max, safety, cap = 2.0, 0.9, 0.004
+    free = TentPitcher(x, cells, c_max, safety)
+    assert (free.slope * free.H).max() > 5 * cap  # the cap binds on the large cells
+    tp = TentPitcher(x, cells, c_max, safety, max_height=cap)
+    for t in (tp, free):
+        while (b := t.pitch(0.05)) is not None:
+            assert np.all(b.t_new - b.t_old <= (cap if t is tp else np.inf) * (1 + 1e-12))
+            t.commit(b)
+            assert front_gradient(x, cells, t.t[cells]).max() <= safety / c_max * (1 + 1e-12)
+        assert np.all(t.t == 0.05)
+    assert tp.tents > free.tents

@@ -83,17 +83,13 @@ def _misfit(run, kind):
     return max(out)
 
 
-@pytest.mark.parametrize("kind", [
-    "point-force",
-    pytest.param("explosive", marks=pytest.mark.xfail(
-        strict=True, reason="at the default flat-front interval the tents are 0.07 s tall "
-        "(6 per period): the aSDG solution itself is 3.5x further from the closed form than "
-        "DG-RK's; numerics.dt = 0.01 gives 1.2x"))])
+@pytest.mark.parametrize("kind", ["point-force", "explosive"])
 def test_default_interval_probes_sample_the_period_and_meet_dg_rk(kind):
-    """Measured (max over the seismogram, relative to its peak; probe a / b): point force
-    aSDG 1.5 / 8.0 %, DG-RK 0.96 / 6.8 % (the run's misfit, the worse probe: 1.17x); explosive
-    aSDG 2.9 / 5.7 %, DG-RK 1.6 / 1.2 % (3.5x). Before (probes at the 21 flat fronts) the
-    seismograms had 7 samples per period."""
+    """Measured (the run's misfit: max over probes and time, relative to the peak): point
+    force aSDG 7.3 %, DG-RK 6.8 % (1.06x); explosive aSDG 2.2 %, DG-RK 1.6 % (1.37x). The
+    tents are capped at 1/20 of the Ricker's period (ASDG.max_tent_height); at 1/10 the
+    explosive's ratio is 2.6x, uncapped (0.07 s tents, 6 per period) 3.5x. Before (probes at
+    the 21 flat fronts) the seismograms had 7 samples per period."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SourceWarning)
         asdg, rk = _run(kind, "asdg"), _run(kind, "dg-rk")

@@ -15,6 +15,9 @@ not. A local minimum always rises, t_new >= t_v + min(target - t_v, R H_K), so t
 progresses; every vertex reaches the target (an output time or t_end) in finitely many steps,
 and none ever passes it.
 
+A ``max_height`` (a load's period over the steps it needs, set by the method) caps the rise
+as well: t_new <= t_v + max_height only lowers t_new, so the cone condition still holds.
+
 A batch is a maximal independent set (taken in time order) of the vertices that can rise by at
 least half of their full causal step R min_K H_K (or reach the target); it contains the lowest
 vertex, so every batch progresses. The tent at v is one spacetime tetrahedron per triangle
@@ -46,6 +49,7 @@ t_end c_max / (safety min_K H_K) over its patch.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,12 +99,17 @@ class TentPitcher:
         c_max: Fastest wave speed.
         safety: Fraction of the causal slope 1/c_max the front may take (0 < safety < 1).
         t0: Initial (flat) time.
+        max_height: No tent taller than this (s; e.g. to resolve a load's period): a
+            pitched vertex rises by at most this, on top of the causal rule.
     """
 
     def __init__(self, x: np.ndarray, cells: np.ndarray, c_max: float, safety: float = 0.9,
-                 t0: float = 0.0) -> None:
+                 t0: float = 0.0, max_height: float = math.inf) -> None:
         if not 0.0 < safety < 1.0:
             raise ValueError(f"tent pitching safety = {safety:g}: use 0 < safety < 1")
+        if not max_height > 0:
+            raise ValueError(f"tent pitching: max_height = {max_height:g} s must be positive")
+        self.max_height = float(max_height)
         if not (np.isfinite(c_max) and c_max > 0):
             raise ValueError(f"c_max = {c_max:g}: the fastest wave speed must be positive")
         self.x = np.asarray(x, dtype=float)[:, :2]
@@ -121,6 +130,7 @@ class TentPitcher:
         self._cH = np.tile(self.H, len(pairs))
         self.full_step = np.full(self.nv, np.inf)  # R min over the patch of H_K
         np.minimum.at(self.full_step, self._cv, self.slope * self._cH)
+        self.full_step = np.minimum(self.full_step, self.max_height)
         # vertex -> (cell, local index) of its patch
         order = np.argsort(c.ravel(), kind="stable")
         self.patch_ptr = np.searchsorted(c.ravel()[order], np.arange(self.nv + 1))
@@ -140,7 +150,7 @@ class TentPitcher:
         below = t < target
         if not below.any():
             return None
-        tn = np.full(self.nv, float(target))
+        tn = np.minimum(float(target), t + self.max_height)
         np.minimum.at(tn, self._cv, t[self._cw] + self.slope * self._cH)
         gain = tn - t
         cand = below & ((gain >= 0.5 * self.full_step) | (tn == target))

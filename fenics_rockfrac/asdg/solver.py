@@ -42,6 +42,7 @@ the state layout.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -83,6 +84,8 @@ class ASDGSolver:
             has_c_code`) runs the whole solver on the NumPy path.
         t0: The flat front's time at the start (a solver built on a modified mesh continues
             from the time of the flat front where the mesh changed).
+        max_height: The tallest tent allowed (s; the pitcher's cap, e.g. a load's period over
+            the steps that resolve it).
 
     Boundary facets have one dispatch, shared by both paths (:attr:`dispatch`), read off each
     part's :class:`~fenics_rockfrac.forms.boundary.BoundaryKind`: the self form of the kind's
@@ -99,7 +102,8 @@ class ASDGSolver:
     """
 
     def __init__(self, space: DGSpace, safety: float = 0.9, exterior: Exterior | None = None,
-                 kernel: str | None = None, t0: float = 0.0) -> None:
+                 kernel: str | None = None, t0: float = 0.0,
+                 max_height: float = math.inf) -> None:
         domain = space.domain
         if domain.comm.size > 1:
             raise ValueError("numerics.method = 'asdg' runs in serial only (use one MPI rank)")
@@ -119,7 +123,8 @@ class ASDGSolver:
         self.kernel = kernel
         self.space = space
         self.mesh = mesh = TentMesh.build(domain, space.degree)
-        self.pitcher = TentPitcher(mesh.x, mesh.cells, domain.c_max, safety, t0=t0)
+        self.pitcher = TentPitcher(mesh.x, mesh.cells, domain.c_max, safety, t0=t0,
+                                   max_height=max_height)
         self.dispatch = BoundaryDispatch(mesh, exterior)
         self.energy = BoundaryEnergy(mesh, self.dispatch)
         self.interfaces = InterfaceStore(mesh, self.dispatch, self.energy)

@@ -47,6 +47,7 @@ __all__ = ["ASDG"]
 
 POINT_FIELDS = ("D", "eta", "gap", "s_bar")
 PROBE_SAMPLES_PER_SCALE = 20  # probe samples per load time scale (a source's period), at least
+TENTS_PER_PULSE = 20  # tents (in time) per pulse period at least: the tallest tent
 # what each retired solver adds to the run's totals (ASDG.rebuild)
 _COUNTS = ("work", "radiated", "crack_work", "elements", "mode_iterations", "mode_unconverged",
            "tents")
@@ -84,7 +85,8 @@ class ASDG(DGStateMethod):
         num = self.scene.numerics
         self.space = DGSpace(self.domain, int(num.degree), num.kernel)
         try:
-            self.solver = ASDGSolver(self.space, safety=float(num.cfl), t0=t0)
+            self.solver = ASDGSolver(self.space, safety=float(num.cfl), t0=t0,
+                                     max_height=self.max_tent_height())
         except ValueError as e:
             raise SetupError(str(e)) from None
         self._attach_probes()
@@ -104,6 +106,20 @@ class ASDG(DGStateMethod):
                              self.scene.geometry.h).reshape(self.solver.D.shape)
         self.itf = itf
         self._push()
+
+    def max_tent_height(self) -> float:
+        """The tallest tent: the shortest pulse period over :data:`TENTS_PER_PULSE` (else inf).
+
+        A tent's time span is where the solution is one polynomial in time: a Ricker source
+        (or pulse load) sampled by 6 tents per period gives seismograms 3.5x further from the
+        closed form than DG-RK's on the same mesh (whose CFL step samples it hundreds of
+        times); capped so, aSDG's explosive probes meet DG-RK's (tests/test_asdg_probes.py).
+        Rises (ramps, tables) need no cap: after them the load is steady.
+        """
+        from fenics_rockfrac.run.resolution import time_scales
+
+        pulses = [s.T for s in time_scales(self.scene) if s.pulse]
+        return min(pulses) / TENTS_PER_PULSE if pulses else math.inf
 
     # --- probes -----------------------------------------------------------------------------
     def probe_interval(self) -> float:
@@ -193,9 +209,9 @@ class ASDG(DGStateMethod):
 
     # --- stepping ---------------------------------------------------------------------------
     def load_dt(self, dt: float) -> float:
-        """About the tallest tent: the front's slope times the largest cell altitude."""
+        """About the tallest tent: the front's slope times the largest cell altitude, capped."""
         pt = self.solver.pitcher
-        return min(dt, float(pt.slope * pt.H.max()))
+        return min(dt, float(pt.slope * pt.H.max()), pt.max_height)
 
     def target_dt(self) -> float:
         """The interval between flat fronts: numerics.dt, else t_end / 20.
