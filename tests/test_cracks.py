@@ -258,6 +258,32 @@ def test_the_edit_memos_skip_failed_tries_and_change_no_edit():
     assert min(skipped.values()) > 0
 
 
+def test_a_crack_run_with_the_edit_memos_is_bitwise_the_run_without(monkeypatch):
+    """The compressed rectangle (l2, h = 10 mm, to 40 us, the crack network's sliver and
+    coarsening memos skipping tries): state, energies, cracks and point fields the same bits
+    as with every try made (remesh.quality.MEMO_ENABLED = False)."""
+    import fenics_rockfrac.remesh.quality as q
+    from fenics_rockfrac.run import run_scene
+    from fenics_rockfrac.scene import load_scene
+
+    sets = ["scene.t_end=4e-5", "geometry.h=0.01", "nucleation.model=l2", "nucleation.A0=0.01",
+            "output.png=false", "output.fields=false"]
+    runs = {}
+    for on in (True, False):
+        monkeypatch.setattr(q, "MEMO_ENABLED", on)
+        runs[on] = run_scene(load_scene("compression-rectangle", sets), None, progress=False)
+    a, b = runs[True], runs[False]
+    net = a.cracks.net
+    assert net._sliver_memo.skipped + net._coarsen_memo.skipped > 0
+    assert a["crack_timings"]["rebuilds"] >= 10
+    assert np.array_equal(a.method.y, b.method.y)
+    assert a["energies"] == b["energies"]
+    assert a["nucleations"] == b["nucleations"] and a["crack_length"] == b["crack_length"]
+    for name in ("D", "eta", "gap", "slip"):
+        assert np.array_equal(getattr(a.method.interfaces, name).x.array,
+                              getattr(b.method.interfaces, name).x.array), name
+
+
 def test_dense_random_crack_networks_leave_no_cell_below_a_twentieth_of_h_tip():
     """Four dense networks (30 random segments, many crossing at small angles or passing
     close to crack vertices): with the acute joins and the sliver removal the smallest

@@ -27,6 +27,8 @@ from fenics_rockfrac.remesh.mesh import (
 
 __all__ = ["EditMemo", "coarsen", "flip_edges", "grow_region", "repair", "smooth"]
 
+MEMO_ENABLED = True  # False: EditMemo skips nothing (the reference the tests compare against)
+
 _NXT = (1, 2, 0)
 _PRV = (2, 0, 1)
 _GAIN = 1e-6  # degrees: a flip or move must gain at least this (no churn, termination)
@@ -298,6 +300,11 @@ def _collapse_ok(mesh: TriMesh, v: int, w: int, ring: list[int], cells: list[int
     return bool(np.all(triangle_areas(Q) > 0) and triangle_min_angles(Q).min() >= floor)
 
 
+def after_delete(vertices: list[int], v: int, last: int) -> list[int]:
+    """The indices of ``vertices`` after vertex v was deleted (the last, ``last``, took v's)."""
+    return [v if u == last else u for u in vertices if u != v]
+
+
 def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
     """Collapse edge (v, w) onto w; v is removed (the last vertex takes its index)."""
     C = mesh.cells[cells]
@@ -312,12 +319,13 @@ class EditMemo:
     """Tries that found no edit, valid while nothing within two rings of them has changed.
 
     An edit try of a cell (:func:`~fenics_rockfrac.remesh.remove_slivers`) or of a vertex
-    (:func:`coarsen`) reads the cells around its vertices and their neighbours' stars: the
-    cells, coordinates, locks, edge tags, materials and kept flags within two rings. While
-    none of those changed, the try would fail again and is skipped. Every edit, and at the
-    next call every difference from the mesh the memo last saw (new cells, changed tags or
-    materials, moved, new, lock- or kept-changed vertices), forgets the failures within two
-    rings of what changed. A run with a memo makes exactly the edits of one without.
+    (:func:`coarsen`) reads the stars of its vertices and of their neighbours: the cells,
+    coordinates, locks, edge tags, materials and kept flags there. While none of those
+    changed, the try would fail again and is skipped. Every edit forgets the failures one
+    ring around its new cells (:meth:`edited`); at the next call every difference from the
+    mesh the memo last saw (new cells, changed tags or materials, moved, new, lock- or
+    kept-changed vertices) forgets those within two rings. A run with a memo makes exactly
+    the edits of one without (tests/test_cracks.py builds dense networks both ways).
 
     Args:
         kind: ``"cell"`` (failures by cid) or ``"vertex"`` (failures by vid).
@@ -338,7 +346,7 @@ class EditMemo:
 
     def skip(self, key: int) -> bool:
         """Whether the try of ``key`` (a cid or vid) would fail again (counted)."""
-        if key in self.failed:
+        if MEMO_ENABLED and key in self.failed:
             self.skipped += 1
             return True
         return False
@@ -383,10 +391,25 @@ class EditMemo:
         dirty[mesh.cells[changed].ravel()] = True
         self._forget_near(mesh, np.flatnonzero(dirty))
 
-    def edited(self, mesh: TriMesh, ch: Change) -> None:
-        """Forget the failures near an edit's new cells."""
-        slots = mesh.slot_of_cid(ch.added)
-        self._forget_near(mesh, np.unique(mesh.cells[slots[slots >= 0]].ravel()))
+    def edited(self, mesh: TriMesh, vertices: list[int]) -> None:
+        """Forget the failures an edit may have changed (``vertices``: its new cells').
+
+        Local, so an edit costs the same on any mesh: a try reads the stars of the try's
+        vertices and of their neighbours (module docstring), so a new cell at vertex u
+        changes the tries of u's ring: the vertices of u's ring (vertex tries), the cells
+        touching it (cell tries).
+        """
+        if not self.failed:
+            return
+        near = set(vertices)
+        for u in vertices:
+            near.update(mesh.ring(u)[0])
+        if self.kind == "vertex":
+            self.failed.difference_update(int(mesh.vid[u]) for u in near)
+            return
+        cid = mesh.cid
+        for u in near:
+            self.failed.difference_update(int(cid[c]) for c in mesh.star(u)[0])
 
     def finish(self, mesh: TriMesh, kept: set[int]) -> None:
         """Remember the mesh the failures hold for."""
@@ -431,15 +454,14 @@ def coarsen(mesh: TriMesh, size: Callable[[np.ndarray], np.ndarray],
             for w in (ring[k] for k in np.argsort(d2)[:tries]):
                 if _collapse_ok(mesh, v, w, ring, cells, min_angle_floor):
                     last = mesh.nv - 1
-                    ch = _collapse(mesh, v, w, cells)
-                    changes.append(ch)
+                    changes.append(_collapse(mesh, v, w, cells))
                     vmap[orig[v]] = -1
                     if v != last:  # the last vertex took v's index
                         vmap[orig[last]] = v
                         orig[v] = orig[last]
                     done += 1
-                    if memo is not None:
-                        memo.edited(mesh, ch)
+                    if memo is not None:  # the new cells' vertices: v's ring, renamed
+                        memo.edited(mesh, after_delete(ring, v, last))
                     break
             else:
                 if memo is not None:

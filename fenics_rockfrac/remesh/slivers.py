@@ -65,7 +65,7 @@ from fenics_rockfrac.remesh.mesh import (
     triangle_inscribed_diameters,
     triangle_min_angles,
 )
-from fenics_rockfrac.remesh.quality import EditMemo, _free_star
+from fenics_rockfrac.remesh.quality import EditMemo, _free_star, after_delete
 
 __all__ = ["SLIVER_AIM", "remove_slivers", "run_neighbours"]
 
@@ -198,14 +198,21 @@ def _collapse_edits(mesh: TriMesh, v: int, keep: set[int], floor: float) -> list
     return out
 
 
-def _apply(mesh: TriMesh, e: _Edit) -> Change:
-    """Carry out a flip, or a collapse of e.v onto e.w (e.v removed, e.w's edge tags kept)."""
+def _apply(mesh: TriMesh, e: _Edit) -> tuple[Change, list[int]]:
+    """Carry out a flip, or a collapse of e.v onto e.w (e.v removed, e.w's edge tags kept).
+
+    Returns the change and the vertices (indices, after the edit) of the new cells.
+    """
     if e.kind == "flip":
-        return mesh.flip(e.v, e.w)
+        f = mesh.flip_pair(e.v, e.w)
+        assert f is not None
+        return mesh.flip(e.v, e.w), [e.v, e.w, f[2], f[3]]
     v, w = e.v, e.w
     got = _collapse_cells(mesh, v, w)
     assert got is not None
     cells, tris = got
+    touched = sorted({int(u) for t in tris for u in t})
+    last = mesh.nv - 1
     tags = {}
     if e.run is not None:
         a, kind, lab = e.run
@@ -214,11 +221,12 @@ def _apply(mesh: TriMesh, e: _Edit) -> Change:
             mesh.edge_merged[mesh._vkey(a, w)] = (mesh._vkey(a, v), mesh._vkey(v, w))
     ch = mesh._replace(cells, [tuple(int(u) for u in t) for t in tris], None, tags)
     mesh._delete_vertex(v)
-    return ch
+    return ch, after_delete(touched, v, last)
 
 
-def _fix_cell(mesh: TriMesh, c: int, keep: set[int], floor: float) -> Change | None:
-    """The best acceptable edit of cell c, applied; None where none is."""
+def _fix_cell(mesh: TriMesh, c: int, keep: set[int], floor: float
+              ) -> tuple[Change, list[int]] | None:
+    """The best acceptable edit of cell c, applied (:func:`_apply`); None where none is."""
     cands: list[_Edit] = []
     for j in range(3):
         f = _flip_edit(mesh, c, j, floor)
@@ -271,12 +279,12 @@ def remove_slivers(mesh: TriMesh, h_tip: float, aim: float = SLIVER_AIM,
             c = int(mesh.slot_of_cid(np.array([cid]))[0])
             if c < 0:
                 continue  # an earlier edit of this pass removed it
-            ch = _fix_cell(mesh, c, kept, min_angle_floor)
-            if ch is not None:
-                changes.append(ch)
+            got = _fix_cell(mesh, c, kept, min_angle_floor)
+            if got is not None:
+                changes.append(got[0])
                 done += 1
                 if memo is not None:
-                    memo.edited(mesh, ch)
+                    memo.edited(mesh, got[1])
             elif memo is not None:
                 memo.failed.add(int(cid))
         if not done:
