@@ -119,6 +119,9 @@ def test_the_wellbore_runs_under_asdg_from_the_command_line(tmp_path):
     assert 0.0 < e["dissipated"] < 0.2 * e["work"]
     for f in ("cracks.csv", "nucleations.csv", "fields.pvd", "energy.csv"):
         assert (out / f).is_file()
+    # the interface samples of the cracks (read from the store's forms, compiled on first use)
+    rows = (out / "interfaces.csv").read_text().splitlines()
+    assert len(rows) > 1 and rows[0].startswith("t,interface,length,mean_D")
     # probes read inside the tents of every solver, across the rebuilds: one row per time
     t = np.loadtxt(out / "probes.csv", delimiter=",", skiprows=1, ndmin=2)[:, 0]
     assert t[0] == 0.0 and np.all(np.diff(t) > 0) and t[-1] == pytest.approx(s["t_end"])

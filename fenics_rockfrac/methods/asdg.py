@@ -205,6 +205,7 @@ class ASDG(DGStateMethod):
 
             v, sigma = ufl.split(self.space.q)
             self.itf.build(v, sigma, self.domain.mat, ufl.FacetNormal(self.space.msh))
+            self.itf.compile()
             self._itf_forms = True
 
     # --- stepping ---------------------------------------------------------------------------
