@@ -6,6 +6,7 @@ is not even created.
 
 import os
 
+import numpy as np
 import pytest
 from conftest import rockfrac
 
@@ -207,6 +208,39 @@ def test_interfaces_may_meet_and_cross_but_not_overlap(interfaces, message):
         with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("(", r"\(")
                            .replace(")", r"\)")):
             validate(sc)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_many_pieces_find_the_overlap_every_pair_would(seed):
+    """A crack run's rebuild validates hundreds of pieces; the box prefilter (scene.validate
+    ``_near``) must leave every pair that shares a stretch: 300 random pieces (short ones
+    on a grid of directions, so collinear neighbours occur) and one piece laid over piece
+    k give the error of the first overlapping pair in placement order, as a check of all
+    pairs finds it; without the copy they validate."""
+    from fenics_rockfrac.scene import validate
+    from fenics_rockfrac.scene.validate import _overlap
+
+    rng = np.random.default_rng(seed)
+    segs = []
+    while len(segs) < 300:
+        x0, y0 = rng.uniform(0.05, 0.95, 2)
+        a = rng.integers(0, 8) * np.pi / 8
+        L = rng.uniform(0.01, 0.04)
+        x1, y1 = x0 + L * np.cos(a), y0 + L * np.sin(a)
+        if 0.01 < x1 < 0.99 and 0.01 < y1 < 0.99:
+            q = (float(x0), float(y0), float(x1), float(y1))
+            if all((o := _overlap(q, r)) is None or o[4] <= 0 for r in segs):
+                segs.append(q)
+    base = {**BASE, "geometry": {"h": 0.2, "width": 1.0, "height": 1.0}}
+    validate({**base, "interface": [{"segment": list(q)} for q in segs]})
+    k = int(rng.integers(0, 300))
+    x0, y0, x1, y1 = segs[k]
+    copy = (x0, y0, 0.5 * (x0 + x1), 0.5 * (y0 + y1))  # half of piece k, on it
+    segs.insert(150 + seed, copy)
+    first = next(j for j, q in enumerate(segs) for r in segs[:j]
+                 if (o := _overlap(q, r)) is not None and o[4] > 0)
+    with pytest.raises(SceneError, match=rf"^interface\[{first}\]\.segment"):
+        validate({**base, "interface": [{"segment": list(q)} for q in segs]})
 
 
 @pytest.mark.parametrize("segment, message", [
