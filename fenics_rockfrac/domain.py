@@ -91,6 +91,48 @@ def locate_segment_facets(msh: dmesh.Mesh, seg: tuple[float, ...]) -> np.ndarray
     return dmesh.locate_entities(msh, 1, on)
 
 
+class FacetFinder:
+    """The facets of many straight pieces, found at once (:func:`locate_segment_facets` each).
+
+    The facets' two vertex coordinates are read once and sorted by their smaller x; a piece
+    tests only the facets inside its x range with the same test, so a crack mesh's hundreds
+    of pieces cost one pass, not one per piece. Returns what ``locate_segment_facets``
+    returns (local facets, owned and ghost, in increasing order).
+    """
+
+    def __init__(self, msh: dmesh.Mesh) -> None:
+        msh.topology.create_connectivity(1, 2)
+        fmap = msh.topology.index_map(1)
+        nf = fmap.size_local + fmap.num_ghosts
+        g = dmesh.entities_to_geometry(msh, 1, np.arange(nf, dtype=np.int32))
+        x = msh.geometry.x
+        self._a, self._b = x[g[:, 0], :2], x[g[:, 1], :2]
+        lo = np.minimum(self._a[:, 0], self._b[:, 0])
+        self._order = np.argsort(lo, kind="stable")
+        self._lo = lo[self._order]
+
+    def facets(self, seg: tuple[float, ...]) -> np.ndarray:
+        """Local facets whose both vertices lie on the segment (as locate_segment_facets)."""
+        x0, y0, x1, y1 = seg
+        d = np.array([x1 - x0, y1 - y0])
+        L = float(np.hypot(*d))
+        t = d / L
+        tol = 1e-8 * L
+        # a facet's vertices on the segment lie within tol of it: its smaller x is in range
+        hi = np.searchsorted(self._lo, max(x0, x1) + 2 * tol, side="right")
+        lo = np.searchsorted(self._lo, min(x0, x1) - 2 * tol, side="left")
+        cand = self._order[lo:hi]
+
+        def on(p: np.ndarray) -> np.ndarray:
+            rx, ry = p[:, 0] - x0, p[:, 1] - y0
+            s = rx * t[0] + ry * t[1]
+            dist = np.abs(rx * t[1] - ry * t[0])
+            return (dist < tol) & (s > -tol) & (s < L + tol)
+
+        hit = on(self._a[cand]) & on(self._b[cand])
+        return np.sort(cand[hit]).astype(np.int32)
+
+
 def facet_lengths(msh: dmesh.Mesh, facets: np.ndarray) -> np.ndarray:
     """Lengths of the given local facets."""
     if facets.size == 0:
@@ -121,11 +163,12 @@ class InterfaceGeometry:
         self.facets: list[np.ndarray] = []
         fmap = msh.topology.index_map(1)
         owner = np.full(fmap.size_local + fmap.num_ghosts, -1, dtype=np.int64)
+        finder = FacetFinder(msh)
         for i, spec in enumerate(specs):
             pf = []
             others: set[int] = set()  # interfaces that took facets of this one
             for seg in self.pieces[i]:  # a facet belongs to one piece of one interface only
-                f = locate_segment_facets(msh, seg)
+                f = finder.facets(seg)
                 others.update(int(j) for j in np.unique(owner[f]) if 0 <= j < i)
                 f = f[owner[f] < 0].astype(np.int32)
                 owner[f] = i

@@ -154,3 +154,38 @@ def test_polyline_interface_equals_its_segments_and_a_bonded_one_is_invisible():
         assert res["energies"][key] == pytest.approx(ref["energies"][key], rel=1e-10, abs=1e-12)
     a, b = ref.state, res.state
     assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a))
+
+
+def test_facet_finder_finds_the_facets_locate_entities_finds():
+    """FacetFinder (one pass for all of a rebuild's pieces) against DOLFINx's
+    locate_entities per piece (locate_segment_facets) on an unstructured and a crossed
+    mesh: segments along mesh edges (chains of facets, one facet, a diagonal), pieces through
+    cells, and pieces that end inside a facet give the same facets."""
+    from dolfinx import mesh as dmesh
+    from mpi4py import MPI
+
+    from fenics_rockfrac.domain import FacetFinder, locate_segment_facets
+
+    rng = np.random.default_rng(5)
+    for diagonal in (dmesh.DiagonalType.crossed, dmesh.DiagonalType.right):
+        msh = dmesh.create_unit_square(MPI.COMM_SELF, 8, 6, dmesh.CellType.triangle,
+                                       diagonal=diagonal)
+        msh.topology.create_entities(1)
+        msh.topology.create_connectivity(1, 2)
+        x = msh.geometry.x
+        g = dmesh.entities_to_geometry(msh, 1, np.arange(
+            msh.topology.index_map(1).size_local, dtype=np.int32))
+        segs = [(0.0, 0.5, 1.0, 0.5), (0.25, 0.0, 0.25, 1.0), (0.0, 0.0, 1.0, 1.0),
+                (0.1, 0.5, 0.6, 0.5)]
+        for e in g[rng.choice(len(g), 20, replace=False)]:  # single facets, both ways
+            a, b = x[e[0], :2], x[e[1], :2]
+            segs += [(*a, *b), (*b, *a), (*a, *(a + 0.7 * (b - a)))]
+        segs += [tuple(rng.uniform(0, 1, 4)) for _ in range(20)]
+        finder = FacetFinder(msh)
+        found = 0
+        for seg in segs:
+            want = np.sort(locate_segment_facets(msh, seg))
+            got = finder.facets(seg)
+            assert np.array_equal(got, want), seg
+            found += len(got)
+        assert found > 40
