@@ -316,7 +316,7 @@ def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
 
 @dataclass
 class EditMemo:
-    """Tries that found no edit, valid while nothing within two rings of them has changed.
+    """Tries that found no edit, skipped while nothing they read has changed.
 
     An edit try of a cell (:func:`~fenics_rockfrac.remesh.remove_slivers`) or of a vertex
     (:func:`coarsen`) reads the stars of its vertices and of their neighbours: the cells,
@@ -343,6 +343,10 @@ class EditMemo:
     params: tuple[float, ...] | None = None
     seen: dict[str, np.ndarray] | None = None
     skipped: int = 0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("cell", "vertex"):
+            raise ValueError(f"EditMemo kind {self.kind!r}: use 'cell' or 'vertex'")
 
     def skip(self, key: int) -> bool:
         """Whether the try of ``key`` (a cid or vid) would fail again (counted)."""
