@@ -124,21 +124,19 @@ def run_neighbours(mesh: TriMesh, v: int) -> tuple[int, int, int, int] | None:
     return int(a), int(b), int(ka), int(la)
 
 
-def _quality(P: np.ndarray) -> tuple[float, float]:
-    """(smallest inscribed diameter, smallest angle) of triangles P (k, 3, 2)."""
-    return (float(triangle_inscribed_diameters(P).min()),
-            float(triangle_min_angles(P).min()))
-
-
 def _accept(old: np.ndarray, new: np.ndarray, floor: float) -> float | None:
     """The new cells' smallest inscribed diameter if they may replace the old, else None."""
     A = triangle_areas(new)
     scale = float(np.max(np.ptp(old, axis=1)) ** 2)
     if np.any(A <= 1e-12 * scale):
         return None
-    d_old, a_old = _quality(old)
-    d_new, a_new = _quality(new)
-    if d_new <= _GAIN * d_old or a_new < min(floor, a_old) - _ANGLE_TOL:
+    d_old = float(triangle_inscribed_diameters(old).min())
+    d_new = float(triangle_inscribed_diameters(new).min())
+    if d_new <= _GAIN * d_old:  # (before the angles: most tries stop here)
+        return None
+    a_old = float(triangle_min_angles(old).min())
+    a_new = float(triangle_min_angles(new).min())
+    if a_new < min(floor, a_old) - _ANGLE_TOL:
         return None
     return d_new
 
@@ -273,10 +271,13 @@ def remove_slivers(mesh: TriMesh, h_tip: float, aim: float = SLIVER_AIM,
             vids = mesh.vid[mesh.cells[bad]]
             bad = bad[np.isin(vids, list(inreg)).any(axis=1)]
         done = 0
-        for cid in mesh.cid[bad[np.argsort(d[bad])]].copy():
-            if memo is not None and memo.skip(int(cid)):
+        slots = bad[np.argsort(d[bad])]
+        for slot, cid in zip(slots.tolist(), mesh.cid[slots].tolist(), strict=True):
+            if memo is not None and memo.skip(cid):
                 continue  # it failed, and nothing it reads has changed since
-            c = int(mesh.slot_of_cid(np.array([cid]))[0])
+            # its slot at the pass's start, unless an earlier edit of the pass moved it
+            c = slot if slot < mesh.nc and int(mesh.cid[slot]) == cid else int(
+                mesh.slot_of_cid(np.array([cid]))[0])
             if c < 0:
                 continue  # an earlier edit of this pass removed it
             got = _fix_cell(mesh, c, kept, min_angle_floor)
