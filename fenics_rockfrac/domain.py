@@ -74,30 +74,13 @@ def pieces_of(spec: Interface) -> list[tuple[float, float, float, float]]:
     return [spec.segment]
 
 
-def locate_segment_facets(msh: dmesh.Mesh, seg: tuple[float, ...]) -> np.ndarray:
-    """Local facets (owned and ghost) whose both vertices lie on the segment."""
-    x0, y0, x1, y1 = seg
-    d = np.array([x1 - x0, y1 - y0])
-    L = float(np.hypot(*d))
-    t = d / L
-    tol = 1e-8 * L
-
-    def on(x: np.ndarray) -> np.ndarray:
-        rx, ry = x[0] - x0, x[1] - y0
-        s = rx * t[0] + ry * t[1]
-        dist = np.abs(rx * t[1] - ry * t[0])
-        return (dist < tol) & (s > -tol) & (s < L + tol)
-
-    return dmesh.locate_entities(msh, 1, on)
-
-
 class FacetFinder:
-    """The facets of many straight pieces, found at once (:func:`locate_segment_facets` each).
+    """The facets of straight pieces: those whose both vertices lie on the piece.
 
     The facets' two vertex coordinates are read once and sorted by their smaller x; a piece
-    tests only the facets inside its x range with the same test, so a crack mesh's hundreds
-    of pieces cost one pass, not one per piece. Returns what ``locate_segment_facets``
-    returns (local facets, owned and ghost, in increasing order).
+    tests only the facets inside its x range, so a crack mesh's hundreds of pieces cost one
+    pass, not one ``dolfinx.mesh.locate_entities`` over every vertex per piece (the same
+    facets: tests/test_interfaces.py). Local facets, owned and ghost, in increasing order.
     """
 
     def __init__(self, msh: dmesh.Mesh) -> None:
@@ -112,7 +95,7 @@ class FacetFinder:
         self._lo = lo[self._order]
 
     def facets(self, seg: tuple[float, ...]) -> np.ndarray:
-        """Local facets whose both vertices lie on the segment (as locate_segment_facets)."""
+        """Local facets whose both vertices lie within 1e-8 of its length of the segment."""
         x0, y0, x1, y1 = seg
         d = np.array([x1 - x0, y1 - y0])
         L = float(np.hypot(*d))

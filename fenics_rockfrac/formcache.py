@@ -220,8 +220,7 @@ def replay(recipe: Recipe, roles: dict[str, Any], entity_maps: list[Any] | None 
     except KeyError:
         return None
     if subdomains is not None:
-        sd = {t: sorted(((int(i), np.ascontiguousarray(e, dtype=np.int32)) for i, e in v),
-                        key=lambda x: x[0]) for t, v in subdomains.items()}
+        sd = _explicit(subdomains)
     else:
         sd = {t: get_integration_domains(t, None if r is None else roles[r], list(ids))
               for t, r, ids in recipe.subdomains}
@@ -229,6 +228,12 @@ def replay(recipe: Recipe, roles: dict[str, Any], entity_maps: list[Any] | None 
                          [roles[r] for r in recipe.spaces],
                          [roles[r] for r in recipe.coefficients],
                          [roles[r] for r in recipe.constants], sd, entity_maps)
+
+
+def _explicit(subdomains: dict[Any, list[tuple[int, Any]]]) -> dict[Any, Any]:
+    """Integration entities given per integral type, as the form constructor takes them."""
+    return {t: sorted(((int(i), np.ascontiguousarray(e, dtype=np.int32)) for i, e in v),
+                      key=lambda x: x[0]) for t, v in subdomains.items()}
 
 
 def on_entities(compiled: fem.Form, form: ufl.Form, subdomains: dict[Any, list[tuple[int, Any]]],
@@ -240,9 +245,7 @@ def on_entities(compiled: fem.Form, form: ufl.Form, subdomains: dict[Any, list[t
     id is missing integrate nothing. For a cluster of local time stepping: the forms of every
     interface facet on the cluster's facets, with no compilation.
     """
-    sd = {t: sorted(((int(i), np.ascontiguousarray(e, dtype=np.int32)) for i, e in v),
-                    key=lambda x: x[0]) for t, v in subdomains.items()}
-    return _create(compiled, form, sd, entity_maps)
+    return _create(compiled, form, _explicit(subdomains), entity_maps)
 
 
 class FormCache:

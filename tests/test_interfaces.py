@@ -158,13 +158,25 @@ def test_polyline_interface_equals_its_segments_and_a_bonded_one_is_invisible():
 
 def test_facet_finder_finds_the_facets_locate_entities_finds():
     """FacetFinder (one pass for all of a rebuild's pieces) against DOLFINx's
-    locate_entities per piece (locate_segment_facets) on an unstructured and a crossed
+    locate_entities per piece with the same marker on a crossed and a right-diagonal
     mesh: segments along mesh edges (chains of facets, one facet, a diagonal), pieces through
     cells, and pieces that end inside a facet give the same facets."""
     from dolfinx import mesh as dmesh
     from mpi4py import MPI
 
-    from fenics_rockfrac.domain import FacetFinder, locate_segment_facets
+    from fenics_rockfrac.domain import FacetFinder
+
+    def located(msh, seg):
+        x0, y0, x1, y1 = seg
+        L = float(np.hypot(x1 - x0, y1 - y0))
+        t, tol = np.array([x1 - x0, y1 - y0]) / L, 1e-8 * L
+
+        def on(x):
+            rx, ry = x[0] - x0, x[1] - y0
+            s, dist = rx * t[0] + ry * t[1], np.abs(rx * t[1] - ry * t[0])
+            return (dist < tol) & (s > -tol) & (s < L + tol)
+
+        return np.sort(dmesh.locate_entities(msh, 1, on))
 
     rng = np.random.default_rng(5)
     for diagonal in (dmesh.DiagonalType.crossed, dmesh.DiagonalType.right):
@@ -184,7 +196,7 @@ def test_facet_finder_finds_the_facets_locate_entities_finds():
         finder = FacetFinder(msh)
         found = 0
         for seg in segs:
-            want = np.sort(locate_segment_facets(msh, seg))
+            want = located(msh, seg)
             got = finder.facets(seg)
             assert np.array_equal(got, want), seg
             found += len(got)

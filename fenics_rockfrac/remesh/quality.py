@@ -314,6 +314,13 @@ def _collapse(mesh: TriMesh, v: int, w: int, cells: list[int]) -> Change:
     return ch
 
 
+def _match(old: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each of ``ids``, its row in ``old`` and whether it is there (ids are unique)."""
+    o = np.argsort(old)
+    j = o[np.clip(np.searchsorted(old[o], ids), 0, max(len(o) - 1, 0))]
+    return j, old[j] == ids
+
+
 @dataclass
 class EditMemo:
     """Tries that found no edit, skipped while nothing they read has changed.
@@ -375,18 +382,14 @@ class EditMemo:
         vid, cid = mesh.vid, mesh.cid
         dirty = np.zeros(mesh.nv, dtype=bool)
         # vertices: new, moved, lock or kept flag changed
-        o = np.argsort(old["vid"])
-        j = o[np.clip(np.searchsorted(old["vid"][o], vid), 0, max(len(o) - 1, 0))]
-        known = old["vid"][j] == vid
+        j, known = _match(old["vid"], vid)
         jk = j[known]
         dirty |= ~known
         dirty[known] |= (np.any(old["x"][jk] != mesh.x[known], axis=1)
                          | (old["locked"][jk] != mesh.locked[known])
                          | (old["kept"][jk] != np.isin(vid[known], list(kept))))
         # cells: new, or their tags or material changed
-        o = np.argsort(old["cid"])
-        j = o[np.clip(np.searchsorted(old["cid"][o], cid), 0, max(len(o) - 1, 0))]
-        same = old["cid"][j] == cid
+        j, same = _match(old["cid"], cid)
         js = j[same]
         changed = ~same
         changed[same] |= (np.any(old["ek"][js] != mesh.edge_kind[same], axis=1)
